@@ -1,0 +1,1 @@
+"""Robot backends: the simulation and real-robot adapters behind one protocol (no Qt)."""

@@ -1,0 +1,41 @@
+"""The robot backends KinTeach knows, by id (SPEC §2.1, §9).
+
+Whether a backend can be used in this installation is the engine's answer
+(`EngineLink.unavailable_reason`), not this list's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from kinteach_gui.core.errors import UnknownChoiceError
+
+
+@dataclass(frozen=True, slots=True)
+class BackendChoice:
+    """A backend as the user picks it.
+
+    ``needs_host`` says whether a robot address must be given (real robots do, the simulation
+    does not).
+    """
+
+    id: str
+    label: str
+    needs_host: bool
+
+
+BACKENDS: tuple[BackendChoice, ...] = (
+    BackendChoice("sim", "Simulation (MuJoCo)", needs_host=False),
+    BackendChoice("ur-rtde", "Universal Robots (RTDE)", needs_host=True),
+)
+
+BACKEND_IDS: tuple[str, ...] = tuple(b.id for b in BACKENDS)
+DEFAULT_BACKEND = "sim"
+
+
+def backend_choice(backend_id: str) -> BackendChoice:
+    """The backend with this id; raises `UnknownChoiceError` naming the valid ids."""
+    for backend in BACKENDS:
+        if backend.id == backend_id:
+            return backend
+    raise UnknownChoiceError("backend", backend_id, BACKEND_IDS)

@@ -1,0 +1,1 @@
+"""Types shared by every layer: errors, choices, resource paths. No Qt, no robot libraries."""

@@ -1,0 +1,1 @@
+"""The worker-thread engine that owns the robot backend (no Qt)."""

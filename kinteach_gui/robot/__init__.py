@@ -1,0 +1,1 @@
+"""Robot models, kinematics, collision and scenes (no Qt)."""

@@ -1,0 +1,1 @@
+"""Workspace, recordings, motion files and their importers/exporters (no Qt)."""

@@ -1,0 +1,198 @@
+"""Start the desktop application: one QApplication, the connect screen, then the main window."""
+
+from __future__ import annotations
+
+import logging
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from PySide6.QtCore import QObject, QSettings, QTimer, Slot
+from PySide6.QtWidgets import QApplication, QWidget
+
+from kinteach_gui import __version__
+from kinteach_gui.core.logs import configure_logging
+from kinteach_gui.diagnostics import check_stack, format_stack
+from kinteach_gui.engine.connection import ConnectionSettings, EngineLink
+from kinteach_gui.storage.locations import log_dir
+from kinteach_gui.ui.connect_screen import ConnectScreen
+from kinteach_gui.ui.connection_adapter import QtConnectionListener
+from kinteach_gui.ui.error_notifier import ErrorNotifier
+from kinteach_gui.ui.icons import app_icon
+from kinteach_gui.ui.main_window import MainWindow
+from kinteach_gui.ui.qt_messages import route_qt_messages_to_log
+from kinteach_gui.ui.settings import open_settings
+
+log = logging.getLogger(__name__)
+
+NO_BACKEND_REASON = (
+    "No robot backend is part of this KinTeach installation yet, so there is nothing to connect to. "
+    "Install a KinTeach version that includes the simulation or a robot adapter."
+)
+
+
+@dataclass(frozen=True, slots=True)
+class LaunchOptions:
+    """The ``kinteach`` command line. ``None`` means "not given"."""
+
+    robot: str | None = None
+    backend: str | None = None
+    host: str | None = None
+    workspace: Path | None = None
+    scene: Path | None = None
+    smoke_seconds: float | None = None
+    screenshot: Path | None = None
+
+
+class AppController(QObject):
+    """Leads from the connect screen to the main window and wires both to the engine link.
+
+    Parameters
+    ----------
+    link : EngineLink or None
+        The engine; ``None`` when this installation has no robot backend, in which case the
+        connect screen says so and offers nothing to connect to.
+    """
+
+    def __init__(self, settings: QSettings, link: EngineLink | None, notifier: ErrorNotifier) -> None:
+        super().__init__()
+        self._settings = settings
+        self._link = link
+        self._notifier = notifier
+        self._listener = QtConnectionListener()
+        self.connect_screen = ConnectScreen(self._unavailable_reason)
+        self.main_window: MainWindow | None = None
+
+        self.connect_screen.connectRequested.connect(self._connect)
+        self.connect_screen.cancelRequested.connect(self._cancel)
+        self.connect_screen.startRequested.connect(self._start)
+        self._listener.progress.connect(self.connect_screen.show_progress)
+        self._listener.succeeded.connect(self.connect_screen.show_connected)
+        self._listener.failed.connect(self.connect_screen.show_failure)
+
+    def _unavailable_reason(self, backend_id: str) -> str | None:
+        if self._link is None:
+            return NO_BACKEND_REASON
+        return self._link.unavailable_reason(backend_id)
+
+    def show_first_screen(self, options: LaunchOptions) -> None:
+        """The connect screen with the last choices, overridden by the command line.
+
+        With both ``--robot`` and ``--backend`` given it connects straight away; a failure
+        leaves the user on the connect screen with the reason.
+        """
+        screen = self.connect_screen
+        screen.restore(self._settings)
+        screen.set_choices(options.robot, options.backend, options.host, options.workspace, options.scene)
+        screen.show()
+        self._notifier.set_parent_window(screen)
+        if options.robot is not None and options.backend is not None:
+            screen.request_connect()
+
+    def current_window(self) -> QWidget:
+        """The window the user is looking at."""
+        if self.main_window is not None and self.main_window.isVisible():
+            return self.main_window
+        return self.connect_screen
+
+    @Slot(object)
+    def _connect(self, settings: ConnectionSettings) -> None:
+        self.connect_screen.save(self._settings)
+        assert self._link is not None  # the screen only asks when a backend is available
+        self._link.start_connect(settings, self._listener)
+
+    @Slot()
+    def _cancel(self) -> None:
+        if self._link is not None:
+            self._link.cancel_connect()
+
+    @Slot(object)
+    def _start(self, settings: ConnectionSettings) -> None:
+        self.connect_screen.save(self._settings)
+        window = MainWindow(settings)
+        window.restore(self._settings)
+        window.stopRequested.connect(self._stop)
+        window.closing.connect(self._main_window_closing)
+        self.main_window = window
+        self._notifier.set_parent_window(window)
+        window.show()
+        self.connect_screen.hide()
+
+    @Slot()
+    def _stop(self) -> None:
+        if self._link is not None:
+            self._link.stop()
+
+    @Slot()
+    def _main_window_closing(self) -> None:
+        self._stop()
+        if self.main_window is not None:
+            self.main_window.save(self._settings)
+        self._settings.sync()
+
+    def save(self) -> None:
+        """Persist the last choices and window geometry."""
+        if self.main_window is not None and self.main_window.isVisible():
+            self.main_window.save(self._settings)
+        elif self.main_window is None:
+            self.connect_screen.save(self._settings)
+        self._settings.sync()
+
+
+def create_application() -> QApplication:
+    """The QApplication, created once per process."""
+    app = QApplication.instance()
+    if app is None:
+        route_qt_messages_to_log()
+        app = QApplication(sys.argv[:1])
+    app.setApplicationName("KinTeach")
+    app.setOrganizationName("KinTeach")
+    app.setApplicationVersion(__version__)
+    app.setDesktopFileName("kinteach")
+    app.setWindowIcon(app_icon())
+    return app
+
+
+def take_screenshot(widget: QWidget, path: Path) -> None:
+    """Save what ``widget`` shows as a PNG; raises `OSError` when nothing could be written."""
+    image = widget.grab()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if image.isNull() or not image.save(str(path), "PNG"):
+        raise OSError(f"could not write the screenshot {path} (is the folder writable?)")
+
+
+def run(options: LaunchOptions, link: EngineLink | None = None) -> int:
+    """Run the application until the last window closes; returns the exit code."""
+    configure_logging(log_dir())
+    stack_ok = True
+    if options.smoke_seconds is not None:
+        components = check_stack()
+        print(format_stack(components), flush=True)
+        stack_ok = all(c.ok for c in components)
+
+    app = create_application()
+    notifier = ErrorNotifier()
+    notifier.install()
+    controller = AppController(open_settings(), link, notifier)
+    app.aboutToQuit.connect(controller.save)
+    try:
+        controller.show_first_screen(options)
+        if options.smoke_seconds is not None:
+            QTimer.singleShot(int(options.smoke_seconds * 1000), lambda: _finish_smoke(app, controller, options, stack_ok))
+        return app.exec()
+    finally:
+        notifier.uninstall()
+
+
+def _finish_smoke(app: QApplication, controller: AppController, options: LaunchOptions, stack_ok: bool) -> None:
+    code = 0 if stack_ok else 1
+    if not stack_ok:
+        print("kinteach --smoke: some components are missing (see above)", file=sys.stderr, flush=True)
+    if options.screenshot is not None:
+        try:
+            take_screenshot(controller.current_window(), options.screenshot)
+            print(f"screenshot: {options.screenshot}", flush=True)
+        except OSError as exc:
+            print(f"kinteach --smoke: {exc}", file=sys.stderr, flush=True)
+            code = 1
+    app.exit(code)

@@ -1,0 +1,119 @@
+"""The main window: the tab area (Record, Learn, Execute, Refine), an always-visible STOP, a status bar."""
+
+from __future__ import annotations
+
+import time
+
+from PySide6.QtCore import QSettings, Qt, Signal, Slot
+from PySide6.QtGui import QAction, QCloseEvent, QKeySequence
+from PySide6.QtWidgets import QLabel, QMainWindow, QMessageBox, QTabWidget, QToolBar, QWidget
+
+from kinteach_gui.backends.catalog import backend_choice
+from kinteach_gui.diagnostics import check_stack, format_stack
+from kinteach_gui.engine.connection import ConnectionSettings
+from kinteach_gui.robot.catalog import robot_choice
+from kinteach_gui.ui.icons import app_icon
+from kinteach_gui.ui.settings import read_bytes
+
+STOP_STYLE = (
+    "QToolButton#stopButton { background: #c62828; color: white; font-weight: bold; font-size: 15pt;"
+    " border-radius: 6px; padding: 6px 28px; }"
+    "QToolButton#stopButton:pressed { background: #8e0000; }"
+)
+
+
+class MainWindow(QMainWindow):
+    """Holds the workflow tabs for one connected robot.
+
+    ``stopRequested`` is emitted by the STOP action (toolbar button, Esc) from any tab, and
+    ``closing`` when the window closes; the application wires both to the engine's stop.
+    """
+
+    stopRequested = Signal()
+    closing = Signal()
+
+    def __init__(self, connection: ConnectionSettings, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.connection = connection
+        robot = robot_choice(connection.robot)
+        backend = backend_choice(connection.backend)
+        where = f" at {connection.host}" if connection.host else ""
+        self.setWindowTitle(f"KinTeach — {robot.label} · {backend.label}{where}")
+        self.setWindowIcon(app_icon())
+        self.setObjectName("mainWindow")
+
+        self.tabs = QTabWidget()
+        self.tabs.setObjectName("workflowTabs")
+        self.tabs.setDocumentMode(True)
+        self.setCentralWidget(self.tabs)
+
+        self.stop_action = QAction("STOP", self)
+        self.stop_action.setObjectName("stopAction")
+        self.stop_action.setShortcuts([QKeySequence(Qt.Key.Key_Escape)])
+        # Esc must stop the robot whichever widget has focus, dialogs of this window included.
+        self.stop_action.setShortcutContext(Qt.ShortcutContext.ApplicationShortcut)
+        self.stop_action.setToolTip("Stop all robot motion now (Esc)")
+        self.stop_action.triggered.connect(self._on_stop)
+
+        toolbar = QToolBar("Safety")
+        toolbar.setObjectName("safetyToolbar")
+        toolbar.setMovable(False)
+        toolbar.setFloatable(False)
+        toolbar.addAction(self.stop_action)
+        toolbar.widgetForAction(self.stop_action).setObjectName("stopButton")
+        toolbar.setStyleSheet(STOP_STYLE)
+        self.addToolBar(Qt.ToolBarArea.TopToolBarArea, toolbar)
+
+        file_menu = self.menuBar().addMenu("&File")
+        quit_action = file_menu.addAction("&Quit")
+        quit_action.setShortcut(QKeySequence.StandardKey.Quit)
+        quit_action.triggered.connect(self.close)
+        help_menu = self.menuBar().addMenu("&Help")
+        help_menu.addAction("&About KinTeach").triggered.connect(self.show_about)
+
+        self.connection_label = QLabel(f"{robot.label} · {backend.label}{where}")
+        self.robot_state_label = QLabel("No robot state received yet")
+        for label in (self.robot_state_label, self.connection_label):
+            label.setStyleSheet("padding: 0 10px; border-left: 1px solid #b8c4cc;")
+            self.statusBar().addPermanentWidget(label)
+        self.statusBar().showMessage("Connected.", 5000)
+
+    def add_screen(self, widget: QWidget, title: str) -> int:
+        """Add a workflow tab; returns its index."""
+        return self.tabs.addTab(widget, title)
+
+    @Slot()
+    def _on_stop(self) -> None:
+        self.statusBar().showMessage(f"STOP sent at {time.strftime('%H:%M:%S')}.")
+        self.stopRequested.emit()
+
+    @Slot()
+    def show_about(self) -> None:
+        box = QMessageBox(self)
+        box.setWindowTitle("About KinTeach")
+        box.setIconPixmap(app_icon().pixmap(64, 64))
+        box.setText("KinTeach — teach collaborative robots by demonstration.")
+        box.setInformativeText("Installed components are listed in the details.")
+        box.setDetailedText(format_stack(check_stack()))
+        box.setAttribute(Qt.WidgetAttribute.WA_DeleteOnClose)
+        box.open()
+
+    def restore(self, settings: QSettings) -> None:
+        geometry = read_bytes(settings, "main/geometry")
+        if geometry is None or not self.restoreGeometry(geometry):
+            self.resize(1280, 800)
+        state = read_bytes(settings, "main/state")
+        if state is not None:
+            self.restoreState(state)
+        tab = settings.value("main/tab", 0)
+        if isinstance(tab, (int, str)) and str(tab).isdigit() and int(tab) < self.tabs.count():
+            self.tabs.setCurrentIndex(int(tab))
+
+    def save(self, settings: QSettings) -> None:
+        settings.setValue("main/geometry", self.saveGeometry())
+        settings.setValue("main/state", self.saveState())
+        settings.setValue("main/tab", self.tabs.currentIndex())
+
+    def closeEvent(self, event: QCloseEvent) -> None:  # noqa: N802 (Qt override)
+        self.closing.emit()
+        super().closeEvent(event)

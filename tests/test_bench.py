@@ -1,0 +1,30 @@
+"""`python -m kinteach_gui.bench` prints one well-formed JSON line per measurement (SPEC §10)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from kinteach_gui.bench.__main__ import GROUPS, main
+
+
+def test_every_line_has_a_value_and_a_baseline_from_the_same_run() -> None:
+    result = subprocess.run([sys.executable, "-m", "kinteach_gui.bench", "startup", "--repeat", "1"],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    rows = [json.loads(line) for line in result.stdout.splitlines()]
+    assert [row["name"] for row in rows] == ["cli_version_ms", "gui_first_screen_ms"]
+    for row in rows:
+        assert set(row) == {"name", "value", "unit", "baseline", "baseline_value", "ratio", "params"}
+        assert row["unit"] == "ms" and row["value"] > 0 and row["baseline_value"] > 0
+        assert row["ratio"] == pytest.approx(row["baseline_value"] / row["value"], rel=1e-3)
+
+
+def test_an_unknown_group_lists_the_valid_ones(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        main(["gpu"])
+    assert exit_.value.code == 2
+    assert f"unknown group 'gpu'; valid groups: {', '.join(GROUPS)}" in capsys.readouterr().err

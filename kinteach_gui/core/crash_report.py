@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import platform
-import sys
 import traceback
 from dataclasses import dataclass
 from types import TracebackType
@@ -56,10 +55,3 @@ def describe(
     )
     return ErrorReport(title, message, details, defect)
 
-
-def describe_current() -> ErrorReport:
-    """Describe the exception being handled right now (inside an ``except`` block)."""
-    exc_type, exc, tb = sys.exc_info()
-    if exc_type is None:
-        raise RuntimeError("describe_current() called outside an except block")
-    return describe(exc_type, exc, tb)

@@ -98,7 +98,9 @@ class AppController(QObject):
     @Slot(object)
     def _connect(self, settings: ConnectionSettings) -> None:
         self.connect_screen.save(self._settings)
-        assert self._link is not None  # the screen only asks when a backend is available
+        if self._link is None:  # the screen only asks when a backend is available
+            self.connect_screen.show_failure(NO_BACKEND_REASON)
+            return
         self._link.start_connect(settings, self._listener)
 
     @Slot()

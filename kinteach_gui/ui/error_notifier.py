@@ -21,6 +21,8 @@ from kinteach_gui.core.crash_report import ErrorReport, describe
 
 log = logging.getLogger(__name__)
 
+KEEP_REPORTS = 100
+
 
 class ErrorNotifier(QObject):
     """Shows uncaught exceptions to the user; create it in the GUI thread."""
@@ -34,6 +36,7 @@ class ErrorNotifier(QObject):
         self._previous_threading_hook = None
         self._dialog: QMessageBox | None = None
         self._more = 0
+        #: The most recent reports, newest last (at most `KEEP_REPORTS`).
         self.reports: list[ErrorReport] = []
         self.reported.connect(self._show, Qt.ConnectionType.QueuedConnection)
 
@@ -84,7 +87,7 @@ class ErrorNotifier(QObject):
 
     @Slot(object)
     def _show(self, report: ErrorReport) -> None:
-        self.reports.append(report)
+        self.reports = [*self.reports[-(KEEP_REPORTS - 1):], report]
         log.error("%s: %s\n%s", report.title, report.message, report.details)
         if self._dialog is not None:
             self._more += 1

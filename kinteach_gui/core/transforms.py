@@ -1,0 +1,113 @@
+"""Rigid transforms as numpy arrays: rotation matrices (..., 3, 3), homogeneous poses (..., 4, 4).
+
+Names follow frames: ``world_T_tool`` maps tool coordinates to world coordinates.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
+    """Rotation from roll-pitch-yaw (URDF convention, R = Rz(yaw) Ry(pitch) Rx(roll)); rpy (..., 3) [rad]."""
+    rpy = np.asarray(rpy, dtype=float)
+    cr, sr = np.cos(rpy[..., 0]), np.sin(rpy[..., 0])
+    cp, sp = np.cos(rpy[..., 1]), np.sin(rpy[..., 1])
+    cy, sy = np.cos(rpy[..., 2]), np.sin(rpy[..., 2])
+    out = np.empty(rpy.shape[:-1] + (3, 3))
+    out[..., 0, 0] = cy * cp
+    out[..., 0, 1] = cy * sp * sr - sy * cr
+    out[..., 0, 2] = cy * sp * cr + sy * sr
+    out[..., 1, 0] = sy * cp
+    out[..., 1, 1] = sy * sp * sr + cy * cr
+    out[..., 1, 2] = sy * sp * cr - cy * sr
+    out[..., 2, 0] = -sp
+    out[..., 2, 1] = cp * sr
+    out[..., 2, 2] = cp * cr
+    return out
+
+
+def pose(rotation: np.ndarray | None = None, translation: np.ndarray | None = None) -> np.ndarray:
+    """A (4, 4) homogeneous transform."""
+    out = np.eye(4)
+    if rotation is not None:
+        out[:3, :3] = rotation
+    if translation is not None:
+        out[:3, 3] = translation
+    return out
+
+
+def pose_from_xyz_rpy(xyz, rpy) -> np.ndarray:
+    """(4, 4) pose from a position [m] and roll-pitch-yaw [rad]."""
+    return pose(rpy_to_matrix(np.asarray(rpy, dtype=float)), np.asarray(xyz, dtype=float))
+
+
+def axis_angle_to_matrix(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rotations about one unit ``axis`` (3,) by ``angle`` (N,) [rad]; returns (N, 3, 3) (Rodrigues)."""
+    x, y, z = axis
+    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    s = np.sin(angle)[:, None, None]
+    c = np.cos(angle)[:, None, None]
+    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
+
+
+def matrix_to_quaternion(rotation: np.ndarray) -> np.ndarray:
+    """Unit quaternions (w, x, y, z) with w ≥ 0 from rotations (..., 3, 3)."""
+    r = np.asarray(rotation, dtype=float)
+    flat = r.reshape(-1, 3, 3)
+    q = np.empty((flat.shape[0], 4))
+    for i, m in enumerate(flat):
+        trace = m[0, 0] + m[1, 1] + m[2, 2]
+        if trace > 0:
+            s = 2.0 * np.sqrt(trace + 1.0)
+            q[i] = (0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s)
+        elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+            s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+            q[i] = ((m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s)
+        elif m[1, 1] > m[2, 2]:
+            s = 2.0 * np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+            q[i] = ((m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s)
+        else:
+            s = 2.0 * np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+            q[i] = ((m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s)
+    q[q[:, 0] < 0] *= -1.0
+    return q.reshape(r.shape[:-2] + (4,))
+
+
+def quaternion_to_matrix(quaternion: np.ndarray) -> np.ndarray:
+    """Rotations (..., 3, 3) from quaternions (w, x, y, z) (..., 4); normalised first."""
+    q = np.asarray(quaternion, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    out = np.empty(q.shape[:-1] + (3, 3))
+    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    out[..., 0, 1] = 2 * (x * y - w * z)
+    out[..., 0, 2] = 2 * (x * z + w * y)
+    out[..., 1, 0] = 2 * (x * y + w * z)
+    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    out[..., 1, 2] = 2 * (y * z - w * x)
+    out[..., 2, 0] = 2 * (x * z - w * y)
+    out[..., 2, 1] = 2 * (y * z + w * x)
+    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return out
+
+
+def rotation_log(rotation: np.ndarray) -> np.ndarray:
+    """Rotation vector (axis × angle) [rad] of rotations (..., 3, 3)."""
+    r = np.asarray(rotation, dtype=float)
+    cos = np.clip((np.trace(r, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
+    angle = np.arccos(cos)
+    vee = np.stack([r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]], axis=-1)
+    sin = np.sin(angle)
+    small = sin < 1e-9
+    scale = np.where(small, 0.5, angle / (2.0 * np.where(small, 1.0, sin)))
+    out = vee * scale[..., None]
+    near_pi = small & (angle > 3.0)
+    if np.any(near_pi):  # 180°: axis from the symmetric part
+        for index in zip(*np.nonzero(near_pi)) if r.ndim > 2 else [()]:
+            m = r[index]
+            axis = np.sqrt(np.clip((np.diag(m) + 1.0) / 2.0, 0.0, None))
+            k = int(np.argmax(axis))
+            axis = (m[k] + np.eye(3)[k]) / (2.0 * axis[k]) if axis[k] > 0 else axis
+            out[index] = axis / np.linalg.norm(axis) * np.pi
+    return out

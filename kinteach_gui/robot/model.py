@@ -1,0 +1,162 @@
+"""A robot model loaded from ``resources/robots/<id>/``: kinematic tree, limits, collision hulls.
+
+Pinocchio reads the URDF; `RobotModel` keeps what trajectory-wide numpy kinematics and the
+collision checker need: per joint its parent, fixed placement and axis; per link its convex
+hull (vertices in the parent joint's frame) as a coal object.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from kinteach_gui.core.errors import KinTeachError
+from kinteach_gui.core.resources import resource_path
+from kinteach_gui.robot.catalog import RobotChoice, robot_choice
+from kinteach_gui.robot.meshes import read_mesh_vertices
+
+
+@dataclass(frozen=True, eq=False)
+class CollisionBody:
+    """One link's collision hull.
+
+    Attributes
+    ----------
+    link : str
+        URDF link name.
+    joint : int
+        Index (0-based, into the robot's joints) of the joint that moves it; -1 for the base.
+    joint_T_body : (4, 4) array
+        Placement of the hull in that joint's frame [m].
+    vertices : (k, 3) array
+        Hull vertices in the body frame [m].
+    shape : coal.Convex
+    """
+
+    link: str
+    joint: int
+    joint_T_body: np.ndarray
+    vertices: np.ndarray
+    shape: coal.CollisionGeometry = field(repr=False)
+
+
+@dataclass(eq=False)
+class RobotModel:
+    """Kinematics and collision geometry of one robot, base frame = world unless placed by a scene.
+
+    Attributes
+    ----------
+    joint_names : tuple of str
+        Actuated joints in kinematic order.
+    lower, upper : (n_joints,) arrays [rad]
+    velocity_limits : (n_joints,) array [rad/s]
+    acceleration_limits : (n_joints,) array [rad/s²]
+    parents : (n_joints,) int array
+        Parent joint of each joint, -1 for the base.
+    joint_placements : (n_joints, 4, 4) array
+        Parent joint frame → joint frame at q = 0.
+    axes : (n_joints, 3) array
+        Joint axes in their own frames (unit vectors).
+    flange_joint : int
+        Joint carrying the flange; ``joint_T_flange`` (4, 4) its placement.
+    """
+
+    choice: RobotChoice
+    pin_model: pin.Model = field(repr=False)
+    joint_names: tuple[str, ...]
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity_limits: np.ndarray
+    acceleration_limits: np.ndarray
+    home: np.ndarray
+    parents: np.ndarray
+    joint_placements: np.ndarray
+    axes: np.ndarray
+    bodies: tuple[CollisionBody, ...]
+    flange_joint: int
+    joint_T_flange: np.ndarray
+    digest: str
+
+    @property
+    def id(self) -> str:
+        return self.choice.id
+
+    @property
+    def dof(self) -> int:
+        return len(self.joint_names)
+
+    def body(self, link: str) -> CollisionBody:
+        for body in self.bodies:
+            if body.link == link:
+                return body
+        raise KinTeachError(f"robot {self.id} has no link {link!r}; links: {', '.join(b.link for b in self.bodies)}")
+
+
+def _axis_of(joint: pin.JointModel) -> np.ndarray:
+    name = joint.shortname()
+    simple = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
+    if name in simple:
+        return np.array(simple[name])
+    if name == "JointModelRevoluteUnaligned":
+        return np.asarray(joint.extract().axis, dtype=float)
+    raise KinTeachError(f"joint type {name} is not supported; KinTeach handles revolute joints only")
+
+
+def convex_hull(vertices: np.ndarray) -> coal.ConvexBase:
+    """A coal convex shape of the hull of ``vertices`` (k, 3) [m]."""
+    points = coal.StdVec_Vec3s()
+    points.extend(np.ascontiguousarray(vertices, dtype=float))
+    return coal.Convex.convexHull(points, False, None)
+
+
+def robot_dir(robot_id: str) -> Path:
+    return resource_path("robots", robot_choice(robot_id).id)
+
+
+@functools.lru_cache(maxsize=None)
+def load_robot(robot_id: str) -> RobotModel:
+    """The model of robot ``robot_id`` (cached: models are immutable once loaded)."""
+    choice = robot_choice(robot_id)
+    folder = robot_dir(robot_id)
+    urdf = folder / f"{robot_id}.urdf"
+    model = pin.buildModelFromUrdf(str(urdf))
+    geometry = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION, package_dirs=[str(folder)])
+    n = model.njoints - 1
+    names = tuple(model.names[i] for i in range(1, model.njoints))
+    placements = np.stack([model.jointPlacements[i].homogeneous for i in range(1, model.njoints)])
+    parents = np.array([model.parents[i] - 1 for i in range(1, model.njoints)])
+    axes = np.stack([_axis_of(model.joints[i]) for i in range(1, model.njoints)])
+    bodies = []
+    digest = hashlib.sha256(urdf.read_bytes())
+    for obj in geometry.geometryObjects:
+        path = Path(obj.meshPath)
+        vertices = read_mesh_vertices(path)
+        digest.update(path.read_bytes())
+        link = model.frames[obj.parentFrame].name
+        bodies.append(CollisionBody(link, obj.parentJoint - 1, obj.placement.homogeneous.copy(), vertices, convex_hull(vertices)))
+    flange = model.frames[model.getFrameId(choice.flange_frame)]
+    if len(choice.home) != n or len(choice.acceleration_limits) != n:
+        raise KinTeachError(f"robot {robot_id}: the catalog's home/acceleration limits do not match its {n} joints")
+    return RobotModel(
+        choice=choice,
+        pin_model=model,
+        joint_names=names,
+        lower=model.lowerPositionLimit.copy(),
+        upper=model.upperPositionLimit.copy(),
+        velocity_limits=model.velocityLimit.copy(),
+        acceleration_limits=np.array(choice.acceleration_limits),
+        home=np.array(choice.home),
+        parents=parents,
+        joint_placements=placements,
+        axes=axes,
+        bodies=tuple(bodies),
+        flange_joint=flange.parentJoint - 1,
+        joint_T_flange=flange.placement.homogeneous.copy(),
+        digest=digest.hexdigest(),
+    )

@@ -1,0 +1,350 @@
+"""Prove a joint plan safe: limits, workspace, self- and scene collision, at and between samples.
+
+Between two samples the robot moves along the straight joint-space segment (the controllers
+interpolate linearly). For each pair of objects that must keep apart, with distance ``d`` at
+a checked configuration, the pair's motion bound (`CollisionPair.weights` · |Δq|, summed
+along the path) says how far along the plan they provably cannot close the gap ``d −
+clearance``: the checker jumps there and measures again (conservative advancement). A gap
+smaller than one segment's bound is searched inside the segment the same way. Nothing
+between samples is assumed; a pair is certified over the whole plan or reported at the first
+configuration where it comes closer than the required clearance.
+"""
+
+from __future__ import annotations
+
+import enum
+import hashlib
+import time
+from dataclasses import dataclass, field
+
+import coal
+import numpy as np
+
+from kinteach_gui.core.plan import JointPlan
+from kinteach_gui.robot.collision import CollisionObject, CollisionPair, CollisionWorld
+from kinteach_gui.robot.kinematics import joint_frames
+from kinteach_gui.robot.model import RobotModel
+from kinteach_gui.robot.scene import Scene
+
+
+class ViolationKind(str, enum.Enum):
+    JOINT_LIMIT = "joint_limit"
+    VELOCITY = "velocity"
+    ACCELERATION = "acceleration"
+    WORKSPACE = "workspace"
+    SELF_COLLISION = "self_collision"
+    SCENE_COLLISION = "scene_collision"
+
+
+@dataclass(frozen=True)
+class ValidationOptions:
+    """What counts as safe.
+
+    Attributes
+    ----------
+    joint_margin_rad : float
+        Keep this far inside the position limits [rad].
+    clearance_m : float
+        Objects that must not touch keep at least this gap [m] (robot model error, tracking error).
+    resolution_m : float
+        Gaps within this much of ``clearance_m`` count as a violation rather than being refined
+        forever [m].
+    find_all : bool
+        Report the first violation of every joint/pair and kind, not only the first overall.
+    """
+
+    joint_margin_rad: float = 0.01
+    clearance_m: float = 0.005
+    resolution_m: float = 1e-4
+    find_all: bool = False
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One reason the plan is unsafe. ``sample`` is the index before the event when ``between_samples``."""
+
+    kind: ViolationKind
+    sample: int
+    time: float
+    message: str
+    joint: str | None = None
+    pair: tuple[str, str] | None = None
+    distance_m: float | None = None  # negative: penetration depth
+    point: tuple[float, float, float] | None = None  # world [m]
+    between_samples: bool = False
+
+    def to_dict(self) -> dict:
+        return {
+            "kind": self.kind.value, "sample": self.sample, "time": round(self.time, 6), "message": self.message,
+            "joint": self.joint, "pair": list(self.pair) if self.pair else None,
+            "distance_m": None if self.distance_m is None else round(self.distance_m, 6),
+            "point": None if self.point is None else [round(v, 6) for v in self.point],
+            "between_samples": self.between_samples,
+        }
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """Proof of a passing check: exactly this plan, this robot model, this scene, these options."""
+
+    plan_sha256: str
+    robot: str
+    robot_sha256: str
+    scene_sha256: str
+    options: ValidationOptions
+
+    @property
+    def digest(self) -> str:
+        text = f"{self.plan_sha256}|{self.robot}|{self.robot_sha256}|{self.scene_sha256}|{self.options}"
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class ValidationReport:
+    """The verdict. ``violations`` are sorted by time; ``time_scale`` ≥ 1 is the factor by which the
+    plan must be slowed down to meet the velocity and acceleration limits."""
+
+    violations: tuple[Violation, ...]
+    min_clearance_m: float
+    min_clearance_pair: tuple[str, str] | None
+    min_clearance_time: float | None
+    time_scale: float
+    certificate: Certificate | None
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return not self.violations
+
+    @property
+    def first_violation(self) -> Violation | None:
+        return self.violations[0] if self.violations else None
+
+    def to_dict(self) -> dict:
+        return {
+            "ok": self.ok,
+            "first_violation": self.first_violation.to_dict() if self.first_violation else None,
+            "violations": [v.to_dict() for v in self.violations],
+            "min_clearance_m": None if not np.isfinite(self.min_clearance_m) else round(self.min_clearance_m, 6),
+            "min_clearance_pair": list(self.min_clearance_pair) if self.min_clearance_pair else None,
+            "min_clearance_time": self.min_clearance_time,
+            "time_scale": round(self.time_scale, 4),
+            "certificate": self.certificate.digest if self.certificate else None,
+            "stats": self.stats,
+        }
+
+
+class _PairDistance:
+    """Signed distance of one pair at given object poses, with coal's cached solver."""
+
+    def __init__(self, pair: CollisionPair) -> None:
+        self.pair = pair
+        self._solve = coal.ComputeDistance(pair.a.shape, pair.b.shape)
+        self._request = coal.DistanceRequest()
+        self._result = coal.DistanceResult()
+
+    def __call__(self, pose_a, pose_b) -> tuple[float, np.ndarray]:
+        self._result.clear()
+        d = self._solve(coal.Transform3s(*pose_a), coal.Transform3s(*pose_b), self._request, self._result)
+        return float(d), self._result.getNearestPoint1()
+
+
+class PlanValidator:
+    """Validates plans for one robot in one scene (build once, reuse for every edit of a goal)."""
+
+    def __init__(self, model: RobotModel, scene: Scene, options: ValidationOptions | None = None) -> None:
+        self.model = model
+        self.scene = scene
+        self.options = options or ValidationOptions()
+        self.world = CollisionWorld(model, scene)
+        self._distances = [_PairDistance(p) for p in self.world.pairs]
+        flange = model.joint_T_flange @ scene.flange_T_tcp
+        self._joint_T_tcp = flange
+        self._tcp_reach = self.world._chain_length[:, model.flange_joint] + np.linalg.norm(flange[:3, 3])
+        self._tcp_reach[[k for k in range(model.dof) if k not in self.world._ancestors(model.flange_joint)]] = 0.0
+
+    # ------------------------------------------------------------------ entry
+    def validate(self, plan: JointPlan) -> ValidationReport:
+        """Check ``plan`` (joints in any order, matched by name) and return the verdict."""
+        started = time.perf_counter()
+        plan = plan.in_order(self.model.joint_names)
+        t, q = plan.times, plan.positions
+        violations: list[Violation] = []
+        violations += self._limits(t, q)
+        time_scale, rate_violations = self._rates(t, q)
+        violations += rate_violations
+        rotation, position = joint_frames(self.model, q, self.world.world_T_base)
+        abs_dq = np.abs(np.diff(q, axis=0))
+        if self.scene.workspace is not None:
+            violations += self._workspace(t, q, rotation, position, abs_dq)
+        stats = {"pairs": len(self._distances), "distance_queries": 0, "refined_segments": 0}
+        clearance = [np.inf, None, None]
+        for pair_distance in self._distances:
+            found = self._pair(pair_distance, t, q, rotation, position, abs_dq, stats, clearance)
+            if found is not None:
+                violations.append(found)
+        violations.sort(key=lambda v: (v.time, list(ViolationKind).index(v.kind)))
+        if not self.options.find_all:
+            violations = violations[:1]
+        certificate = None
+        if not violations:
+            certificate = Certificate(plan.digest(), self.model.id, self.model.digest, self.scene.digest, self.options)
+        stats["samples"] = len(t)
+        stats["seconds"] = round(time.perf_counter() - started, 6)
+        return ValidationReport(tuple(violations), clearance[0], clearance[1], clearance[2], time_scale, certificate, stats)
+
+    # ----------------------------------------------------------- limits
+    def _limits(self, t: np.ndarray, q: np.ndarray) -> list[Violation]:
+        margin = self.options.joint_margin_rad
+        low, high = self.model.lower + margin, self.model.upper - margin
+        out = []
+        for j, name in enumerate(self.model.joint_names):
+            outside = (q[:, j] < low[j]) | (q[:, j] > high[j])
+            if np.any(outside):
+                i = int(np.argmax(outside))
+                bound = low[j] if q[i, j] < low[j] else high[j]
+                out.append(Violation(
+                    ViolationKind.JOINT_LIMIT, i, float(t[i]),
+                    f"{name} reaches {q[i, j]:.4f} rad at t = {t[i]:.3f} s; allowed "
+                    f"[{low[j]:.4f}, {high[j]:.4f}] rad (limits less a {margin} rad margin)",
+                    joint=name, distance_m=None,
+                ))
+                if not self.options.find_all:
+                    break
+        return out
+
+    def _rates(self, t: np.ndarray, q: np.ndarray) -> tuple[float, list[Violation]]:
+        dt = np.diff(t)
+        velocity = np.diff(q, axis=0) / dt[:, None]
+        v_ratio = np.abs(velocity) / self.model.velocity_limits
+        scale = float(np.max(v_ratio)) if len(v_ratio) else 0.0
+        out = []
+        if len(t) >= 3:
+            acceleration = np.diff(velocity, axis=0) / ((t[2:] - t[:-2]) / 2)[:, None]
+            a_ratio = np.abs(acceleration) / self.model.acceleration_limits
+            scale = max(scale, float(np.sqrt(np.max(a_ratio))))
+        else:
+            a_ratio = np.zeros((0, self.model.dof))
+        for kind, ratio, offset, limits, unit in (
+            (ViolationKind.VELOCITY, v_ratio, 0, self.model.velocity_limits, "rad/s"),
+            (ViolationKind.ACCELERATION, a_ratio, 1, self.model.acceleration_limits, "rad/s²"),
+        ):
+            over = ratio > 1.0 + 1e-9
+            if np.any(over):
+                i, j = (int(v) for v in np.argwhere(over)[0])
+                value = ratio[i, j] * limits[j]
+                out.append(Violation(
+                    kind, i + offset, float(t[i + offset]),
+                    f"{self.model.joint_names[j]} {kind.value} {value:.3f} {unit} at t = {t[i + offset]:.3f} s exceeds "
+                    f"{limits[j]:.3f} {unit}; slowing the plan down by {scale:.2f}× (τ × {scale:.2f}) satisfies all limits",
+                    joint=self.model.joint_names[j],
+                ))
+        return max(1.0, scale), out
+
+    # -------------------------------------------------------- workspace
+    def _tcp_points(self, rotation: np.ndarray, position: np.ndarray) -> np.ndarray:
+        j = self.model.flange_joint
+        offset = self._joint_T_tcp[:3, 3]
+        return (position[j] + np.einsum("abn,b->an", rotation[j], offset)).T
+
+    def _workspace(self, t, q, rotation, position, abs_dq) -> list[Violation]:
+        workspace = self.scene.workspace
+        points = self._tcp_points(rotation, position)
+        margin = workspace.margin(points)
+        outside = margin < 0
+        if np.any(outside):
+            i = int(np.argmax(outside))
+            return [Violation(ViolationKind.WORKSPACE, i, float(t[i]),
+                              f"the tool centre point leaves the {workspace.type} workspace at t = {t[i]:.3f} s "
+                              f"by {-margin[i] * 1000:.1f} mm", distance_m=float(margin[i]), point=tuple(points[i]))]
+        bound = abs_dq @ self._tcp_reach
+        for i in np.nonzero(margin[:-1] + margin[1:] < bound)[0]:
+            def margin_at(s: float, i: int = int(i)) -> tuple[float, np.ndarray]:
+                r, p = joint_frames(self.model, q[i] + s * (q[i + 1] - q[i]), self.world.world_T_base)
+                point = self._tcp_points(r, p)
+                return float(workspace.margin(point)[0]), point[0]
+
+            failed = _advance_in_segment(margin_at, float(margin[i]), float(bound[i]), 0.0, self.options.resolution_m)
+            if failed is not None:
+                s, value, point = failed
+                when = float(t[i] + s * (t[i + 1] - t[i]))
+                return [Violation(ViolationKind.WORKSPACE, int(i), when,
+                                  f"the tool centre point leaves the {workspace.type} workspace between samples {i} "
+                                  f"and {i + 1} (t = {when:.3f} s)", distance_m=value, point=tuple(point), between_samples=True)]
+        return []
+
+    # ---------------------------------------------------------- collision
+    def _pair(self, pair_distance: _PairDistance, t, q, rotation, position, abs_dq, stats, clearance) -> Violation | None:
+        pair = pair_distance.pair
+        world = self.world
+        need = self.options.clearance_m
+        bound = abs_dq @ pair.weights
+        travelled = np.concatenate([[0.0], np.cumsum(bound)])
+        last = len(t) - 1
+        i = 0
+        while True:
+            d, point = pair_distance(world.object_pose(pair.a, rotation, position, i), world.object_pose(pair.b, rotation, position, i))
+            stats["distance_queries"] += 1
+            if d < clearance[0]:
+                clearance[:] = [d, pair.names, float(t[i])]
+            if d <= need:
+                return self._collision(pair, i, float(t[i]), d, point, False)
+            if i == last:
+                return None
+            reach = int(np.searchsorted(travelled, travelled[i] + (d - need), side="left")) - 1
+            if reach >= last:
+                return None
+            if reach > i:
+                i = reach
+                continue
+            stats["refined_segments"] += 1
+
+            def distance_at(s: float, i: int = i) -> tuple[float, np.ndarray]:
+                r, p = joint_frames(self.model, q[i] + s * (q[i + 1] - q[i]), world.world_T_base)
+                stats["distance_queries"] += 1
+                return pair_distance(world.object_pose(pair.a, r, p, 0), world.object_pose(pair.b, r, p, 0))
+
+            failed = _advance_in_segment(distance_at, d, float(bound[i]), need, self.options.resolution_m)
+            if failed is not None:
+                s, value, where = failed
+                if value < clearance[0]:
+                    clearance[:] = [value, pair.names, float(t[i] + s * (t[i + 1] - t[i]))]
+                return self._collision(pair, i, float(t[i] + s * (t[i + 1] - t[i])), value, where, True)
+            i += 1
+
+    def _collision(self, pair: CollisionPair, sample: int, when: float, d: float, point, between: bool) -> Violation:
+        kind = ViolationKind.SELF_COLLISION if pair.is_self else ViolationKind.SCENE_COLLISION
+        need = self.options.clearance_m
+        what = f"penetrate by {-d * 1000:.1f} mm" if d < 0 else f"come within {d * 1000:.1f} mm (clearance {need * 1000:.1f} mm required)"
+        where = f"between samples {sample} and {sample + 1}" if between else f"at sample {sample}"
+        return Violation(kind, sample, when, f"{pair.a.name} and {pair.b.name} {what} {where} (t = {when:.3f} s)",
+                         pair=pair.names, distance_m=d, point=tuple(float(v) for v in point), between_samples=between)
+
+
+def _advance_in_segment(value_at, start_value: float, bound: float, need: float, resolution: float):
+    """Conservative advancement along one segment s ∈ [0, 1].
+
+    ``value_at(s) -> (value, point)`` is a clearance-like quantity that changes by at most
+    ``bound`` over the whole segment. Returns ``None`` when it provably stays above ``need``,
+    else ``(s, value, point)`` where it does not (or comes within ``resolution`` of it).
+    """
+    s, value = 0.0, start_value
+    point = None
+    while True:
+        gap = value - need
+        if gap <= resolution:
+            if point is None:
+                value, point = value_at(s)
+            return s, value, point
+        s = s + gap / bound if bound > 0 else 1.0
+        if s >= 1.0:
+            return None
+        value, point = value_at(s)
+
+
+def validate_plan(plan: JointPlan, model: RobotModel, scene: Scene, options: ValidationOptions | None = None) -> ValidationReport:
+    """Convenience: build a `PlanValidator` and check one plan."""
+    return PlanValidator(model, scene, options).validate(plan)
+
+
+__all__ = ["CollisionObject", "PlanValidator", "ValidationOptions", "ValidationReport", "Violation", "ViolationKind", "validate_plan"]

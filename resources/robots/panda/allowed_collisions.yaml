@@ -1,0 +1,142 @@
+# Link pairs the collision checker skips, and why. Generated; do not edit by hand.
+robot: panda
+generated_by: python -m kinteach_gui.robot.allowed_collisions panda --samples 20000 --seed 0
+method:
+  samples: 20000
+  seed: 0
+  never_gap_m: 0.05
+  srdf_gap_m: 0.0
+  distribution: uniform within the joint position limits
+allowed:
+- links:
+  - panda_link0
+  - panda_link1
+  min_distance_m: 0.001
+  reason: adjacent
+- links:
+  - panda_link0
+  - panda_link2
+  min_distance_m: 0.124
+  reason: srdf
+- links:
+  - panda_link0
+  - panda_link3
+  min_distance_m: 0.1501
+  reason: srdf
+- links:
+  - panda_link0
+  - panda_link4
+  min_distance_m: 0.0553
+  reason: srdf
+- links:
+  - panda_link1
+  - panda_link2
+  min_distance_m: -0.0428
+  reason: adjacent
+- links:
+  - panda_link1
+  - panda_link3
+  min_distance_m: 0.1259
+  reason: srdf
+- links:
+  - panda_link1
+  - panda_link4
+  min_distance_m: 0.1133
+  reason: srdf
+- links:
+  - panda_link2
+  - panda_link3
+  min_distance_m: 0.001
+  reason: adjacent
+- links:
+  - panda_link2
+  - panda_link4
+  min_distance_m: 0.0473
+  reason: srdf
+- links:
+  - panda_link3
+  - panda_link4
+  min_distance_m: -0.0462
+  reason: adjacent
+- links:
+  - panda_link3
+  - panda_link5
+  min_distance_m: 0.0505
+  reason: srdf
+- links:
+  - panda_link3
+  - panda_link6
+  min_distance_m: 0.1585
+  reason: srdf
+- links:
+  - panda_link3
+  - panda_link7
+  min_distance_m: 0.1606
+  reason: srdf
+- links:
+  - panda_link4
+  - panda_link5
+  min_distance_m: -0.0046
+  reason: adjacent
+- links:
+  - panda_link4
+  - panda_link6
+  min_distance_m: 0.1363
+  reason: srdf
+- links:
+  - panda_link4
+  - panda_link7
+  min_distance_m: 0.1522
+  reason: srdf
+- links:
+  - panda_link5
+  - panda_link6
+  min_distance_m: -0.0502
+  reason: adjacent
+- links:
+  - panda_link6
+  - panda_link7
+  min_distance_m: 0.0006
+  reason: adjacent
+checked:
+- links:
+  - panda_link0
+  - panda_link5
+  min_distance_m: -0.1402
+- links:
+  - panda_link0
+  - panda_link6
+  min_distance_m: -0.1271
+- links:
+  - panda_link0
+  - panda_link7
+  min_distance_m: -0.1042
+- links:
+  - panda_link1
+  - panda_link5
+  min_distance_m: -0.1228
+- links:
+  - panda_link1
+  - panda_link6
+  min_distance_m: -0.0804
+- links:
+  - panda_link1
+  - panda_link7
+  min_distance_m: -0.0806
+- links:
+  - panda_link2
+  - panda_link5
+  min_distance_m: -0.0547
+- links:
+  - panda_link2
+  - panda_link6
+  min_distance_m: -0.0541
+- links:
+  - panda_link2
+  - panda_link7
+  min_distance_m: -0.0558
+- links:
+  - panda_link5
+  - panda_link7
+  min_distance_m: -0.0525
+  note: disabled by the SRDF, but collided in sampling

@@ -1,0 +1,101 @@
+# Link pairs the collision checker skips, and why. Generated; do not edit by hand.
+robot: ur10
+generated_by: python -m kinteach_gui.robot.allowed_collisions ur10 --samples 20000 --seed 0
+method:
+  samples: 20000
+  seed: 0
+  never_gap_m: 0.05
+  srdf_gap_m: 0.0
+  distribution: uniform within the joint position limits
+allowed:
+- links:
+  - base_link
+  - shoulder_link
+  min_distance_m: 0.0003
+  reason: adjacent
+- links:
+  - forearm_link
+  - upper_arm_link
+  min_distance_m: -0.0249
+  reason: adjacent
+- links:
+  - forearm_link
+  - wrist_1_link
+  min_distance_m: -0.0009
+  reason: adjacent
+- links:
+  - shoulder_link
+  - upper_arm_link
+  min_distance_m: -0.0001
+  reason: adjacent
+- links:
+  - wrist_1_link
+  - wrist_2_link
+  min_distance_m: -0.0
+  reason: adjacent
+- links:
+  - wrist_2_link
+  - wrist_3_link
+  min_distance_m: -0.0
+  reason: adjacent
+checked:
+- links:
+  - base_link
+  - forearm_link
+  min_distance_m: -0.1044
+- links:
+  - base_link
+  - upper_arm_link
+  min_distance_m: -0.007
+- links:
+  - base_link
+  - wrist_1_link
+  min_distance_m: 0.0149
+- links:
+  - base_link
+  - wrist_2_link
+  min_distance_m: -0.0028
+- links:
+  - base_link
+  - wrist_3_link
+  min_distance_m: -0.0244
+- links:
+  - forearm_link
+  - shoulder_link
+  min_distance_m: -0.0943
+- links:
+  - forearm_link
+  - wrist_2_link
+  min_distance_m: -0.024
+- links:
+  - forearm_link
+  - wrist_3_link
+  min_distance_m: -0.0451
+- links:
+  - shoulder_link
+  - wrist_1_link
+  min_distance_m: 0.0239
+- links:
+  - shoulder_link
+  - wrist_2_link
+  min_distance_m: 0.0018
+- links:
+  - shoulder_link
+  - wrist_3_link
+  min_distance_m: -0.0194
+- links:
+  - upper_arm_link
+  - wrist_1_link
+  min_distance_m: -0.1241
+- links:
+  - upper_arm_link
+  - wrist_2_link
+  min_distance_m: -0.1413
+- links:
+  - upper_arm_link
+  - wrist_3_link
+  min_distance_m: -0.1146
+- links:
+  - wrist_1_link
+  - wrist_3_link
+  min_distance_m: 0.0182

@@ -1,0 +1,105 @@
+# Link pairs the collision checker skips, and why. Generated; do not edit by hand.
+robot: ur3
+generated_by: python -m kinteach_gui.robot.allowed_collisions ur3 --samples 20000 --seed 0
+method:
+  samples: 20000
+  seed: 0
+  never_gap_m: 0.05
+  srdf_gap_m: 0.0
+  distribution: uniform within the joint position limits
+allowed:
+- links:
+  - base_link
+  - shoulder_link
+  min_distance_m: -0.0
+  reason: adjacent
+- links:
+  - forearm_link
+  - upper_arm_link
+  min_distance_m: -0.0174
+  reason: adjacent
+- links:
+  - forearm_link
+  - wrist_1_link
+  min_distance_m: -0.0061
+  reason: adjacent
+- links:
+  - shoulder_link
+  - upper_arm_link
+  min_distance_m: -0.0
+  reason: adjacent
+- links:
+  - wrist_1_link
+  - wrist_2_link
+  min_distance_m: -0.0037
+  reason: adjacent
+- links:
+  - wrist_1_link
+  - wrist_3_link
+  min_distance_m: 0.0114
+  reason: srdf
+- links:
+  - wrist_2_link
+  - wrist_3_link
+  min_distance_m: -0.0
+  reason: adjacent
+checked:
+- links:
+  - base_link
+  - forearm_link
+  min_distance_m: -0.0901
+- links:
+  - base_link
+  - upper_arm_link
+  min_distance_m: -0.0394
+  note: disabled by the SRDF, but collided in sampling
+- links:
+  - base_link
+  - wrist_1_link
+  min_distance_m: -0.0342
+- links:
+  - base_link
+  - wrist_2_link
+  min_distance_m: -0.0279
+- links:
+  - base_link
+  - wrist_3_link
+  min_distance_m: -0.0475
+- links:
+  - forearm_link
+  - shoulder_link
+  min_distance_m: -0.0686
+- links:
+  - forearm_link
+  - wrist_2_link
+  min_distance_m: -0.0144
+  note: disabled by the SRDF, but collided in sampling
+- links:
+  - forearm_link
+  - wrist_3_link
+  min_distance_m: -0.0489
+  note: disabled by the SRDF, but collided in sampling
+- links:
+  - shoulder_link
+  - wrist_1_link
+  min_distance_m: 0.0119
+- links:
+  - shoulder_link
+  - wrist_2_link
+  min_distance_m: 0.0058
+- links:
+  - shoulder_link
+  - wrist_3_link
+  min_distance_m: -0.0282
+- links:
+  - upper_arm_link
+  - wrist_1_link
+  min_distance_m: -0.0887
+- links:
+  - upper_arm_link
+  - wrist_2_link
+  min_distance_m: -0.0948
+- links:
+  - upper_arm_link
+  - wrist_3_link
+  min_distance_m: -0.0794

@@ -1,0 +1,105 @@
+# Link pairs the collision checker skips, and why. Generated; do not edit by hand.
+robot: ur5
+generated_by: python -m kinteach_gui.robot.allowed_collisions ur5 --samples 20000 --seed 0
+method:
+  samples: 20000
+  seed: 0
+  never_gap_m: 0.05
+  srdf_gap_m: 0.0
+  distribution: uniform within the joint position limits
+allowed:
+- links:
+  - base_link
+  - shoulder_link
+  min_distance_m: 0.003
+  reason: adjacent
+- links:
+  - forearm_link
+  - upper_arm_link
+  min_distance_m: -0.0
+  reason: adjacent
+- links:
+  - forearm_link
+  - wrist_1_link
+  min_distance_m: -0.0014
+  reason: adjacent
+- links:
+  - shoulder_link
+  - upper_arm_link
+  min_distance_m: 0.0001
+  reason: adjacent
+- links:
+  - wrist_1_link
+  - wrist_2_link
+  min_distance_m: 0.0016
+  reason: adjacent
+- links:
+  - wrist_1_link
+  - wrist_3_link
+  min_distance_m: 0.0134
+  reason: srdf
+- links:
+  - wrist_2_link
+  - wrist_3_link
+  min_distance_m: -0.0002
+  reason: adjacent
+checked:
+- links:
+  - base_link
+  - forearm_link
+  min_distance_m: -0.102
+- links:
+  - base_link
+  - upper_arm_link
+  min_distance_m: -0.0395
+  note: disabled by the SRDF, but collided in sampling
+- links:
+  - base_link
+  - wrist_1_link
+  min_distance_m: -0.0465
+- links:
+  - base_link
+  - wrist_2_link
+  min_distance_m: -0.0406
+- links:
+  - base_link
+  - wrist_3_link
+  min_distance_m: -0.0479
+- links:
+  - forearm_link
+  - shoulder_link
+  min_distance_m: -0.0779
+- links:
+  - forearm_link
+  - wrist_2_link
+  min_distance_m: -0.0206
+  note: disabled by the SRDF, but collided in sampling
+- links:
+  - forearm_link
+  - wrist_3_link
+  min_distance_m: -0.0447
+  note: disabled by the SRDF, but collided in sampling
+- links:
+  - shoulder_link
+  - wrist_1_link
+  min_distance_m: -0.0069
+- links:
+  - shoulder_link
+  - wrist_2_link
+  min_distance_m: -0.0251
+- links:
+  - shoulder_link
+  - wrist_3_link
+  min_distance_m: -0.0491
+- links:
+  - upper_arm_link
+  - wrist_1_link
+  min_distance_m: -0.078
+- links:
+  - upper_arm_link
+  - wrist_2_link
+  min_distance_m: -0.102
+- links:
+  - upper_arm_link
+  - wrist_3_link
+  min_distance_m: -0.0952

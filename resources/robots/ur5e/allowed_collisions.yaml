@@ -1,0 +1,101 @@
+# Link pairs the collision checker skips, and why. Generated; do not edit by hand.
+robot: ur5e
+generated_by: python -m kinteach_gui.robot.allowed_collisions ur5e --samples 20000 --seed 0
+method:
+  samples: 20000
+  seed: 0
+  never_gap_m: 0.05
+  srdf_gap_m: 0.0
+  distribution: uniform within the joint position limits
+allowed:
+- links:
+  - base_link
+  - shoulder_link
+  min_distance_m: 0.0
+  reason: adjacent
+- links:
+  - forearm_link
+  - upper_arm_link
+  min_distance_m: -0.0001
+  reason: adjacent
+- links:
+  - forearm_link
+  - wrist_1_link
+  min_distance_m: 0.0
+  reason: adjacent
+- links:
+  - shoulder_link
+  - upper_arm_link
+  min_distance_m: -0.0039
+  reason: adjacent
+- links:
+  - wrist_1_link
+  - wrist_2_link
+  min_distance_m: 0.0
+  reason: adjacent
+- links:
+  - wrist_2_link
+  - wrist_3_link
+  min_distance_m: -0.0
+  reason: adjacent
+checked:
+- links:
+  - base_link
+  - forearm_link
+  min_distance_m: -0.1229
+- links:
+  - base_link
+  - upper_arm_link
+  min_distance_m: -0.0086
+- links:
+  - base_link
+  - wrist_1_link
+  min_distance_m: -0.0151
+- links:
+  - base_link
+  - wrist_2_link
+  min_distance_m: -0.0058
+- links:
+  - base_link
+  - wrist_3_link
+  min_distance_m: -0.0428
+- links:
+  - forearm_link
+  - shoulder_link
+  min_distance_m: -0.0802
+- links:
+  - forearm_link
+  - wrist_2_link
+  min_distance_m: 0.0089
+- links:
+  - forearm_link
+  - wrist_3_link
+  min_distance_m: -0.0301
+- links:
+  - shoulder_link
+  - wrist_1_link
+  min_distance_m: -0.014
+- links:
+  - shoulder_link
+  - wrist_2_link
+  min_distance_m: -0.0051
+- links:
+  - shoulder_link
+  - wrist_3_link
+  min_distance_m: -0.044
+- links:
+  - upper_arm_link
+  - wrist_1_link
+  min_distance_m: -0.1016
+- links:
+  - upper_arm_link
+  - wrist_2_link
+  min_distance_m: -0.1219
+- links:
+  - upper_arm_link
+  - wrist_3_link
+  min_distance_m: -0.0975
+- links:
+  - wrist_1_link
+  - wrist_3_link
+  min_distance_m: 0.0138

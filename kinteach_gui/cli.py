@@ -12,13 +12,16 @@ import sys
 from collections.abc import Callable
 
 from kinteach_gui import __version__
+from kinteach_gui.commands import check
 from kinteach_gui.core.errors import KinTeachError
 
 #: A subcommand: adds its arguments to its parser and returns the function that runs it.
 Subcommand = Callable[[argparse.ArgumentParser], Callable[[argparse.Namespace], int]]
 
 #: name → (one-line help, subcommand), in the order --help lists them.
-SUBCOMMANDS: dict[str, tuple[str, Subcommand]] = {}
+SUBCOMMANDS: dict[str, tuple[str, Subcommand]] = {
+    "check": (check.SUMMARY, check.add_arguments),
+}
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -51,8 +51,28 @@ def _version_of(module_name: str, distribution: str) -> str:
         return value if isinstance(value, str) else "unknown version"
 
 
-def check_stack() -> list[ComponentStatus]:
-    """Import every runtime dependency; never raises."""
+def check_robot_models() -> ComponentStatus:
+    """Load every shipped robot model and certify its home pose in the default scene; never raises."""
+    try:
+        from kinteach_gui.core.plan import JointPlan
+        from kinteach_gui.robot.catalog import ROBOT_IDS
+        from kinteach_gui.robot.model import load_robot
+        from kinteach_gui.robot.scene import default_scene
+        from kinteach_gui.robot.validation import validate_plan
+
+        scene = default_scene()
+        for robot_id in ROBOT_IDS:
+            model = load_robot(robot_id)
+            report = validate_plan(JointPlan([0.0, 1.0], [model.home, model.home], model.joint_names), model, scene)
+            if not report.ok:
+                return ComponentStatus("robot models", None, f"{robot_id} home pose fails its check: {report.first_violation.message}")
+        return ComponentStatus("robot models", f"{', '.join(ROBOT_IDS)} load and pass their home check", None)
+    except Exception as exc:  # a missing resource or a broken binary; report, do not crash the self-test
+        return ComponentStatus("robot models", None, f"{type(exc).__name__}: {exc}")
+
+
+def check_stack(models: bool = False) -> list[ComponentStatus]:
+    """Import every runtime dependency (and with ``models``, load the robot models); never raises."""
     result = [ComponentStatus("KinTeach", __version__, None), ComponentStatus("Python", platform.python_version(), None)]
     for name, module_name, distribution in RUNTIME_MODULES:
         try:
@@ -60,6 +80,8 @@ def check_stack() -> list[ComponentStatus]:
             result.append(ComponentStatus(name, _version_of(module_name, distribution), None))
         except Exception as exc:  # a broken binary raises ImportError, OSError or worse; report all
             result.append(ComponentStatus(name, None, f"{type(exc).__name__}: {exc}"))
+    if models:
+        result.append(check_robot_models())
     return result
 
 

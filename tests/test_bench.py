@@ -23,6 +23,15 @@ def test_every_line_has_a_value_and_a_baseline_from_the_same_run() -> None:
         assert row["ratio"] == pytest.approx(row["baseline_value"] / row["value"], rel=1e-3)
 
 
+def test_the_validate_group_measures_against_the_naive_checker() -> None:
+    result = subprocess.run([sys.executable, "-m", "kinteach_gui.bench", "validate", "--repeat", "1", "--quick"],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    rows = [json.loads(line) for line in result.stdout.splitlines()]
+    assert [row["name"] for row in rows] == ["validate_101_points_s", "validate_1001_points_s"]
+    assert all(row["baseline"] == "naive_fcl_per_sample" and row["params"]["pairs"] > 30 for row in rows)
+
+
 def test_an_unknown_group_lists_the_valid_ones(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as exit_:
         main(["gpu"])

@@ -18,6 +18,12 @@ def test_every_runtime_dependency_imports_here() -> None:
     assert dict((c.name, c.version) for c in components)["mujoco"] == "4.0.1"  # SPEC §7 pin
 
 
+def test_the_robot_models_check_loads_every_robot() -> None:
+    status = diagnostics.check_robot_models()
+    assert status.ok, status.error
+    assert status.version == "ur3, ur5, ur10, ur5e, panda load and pass their home check"
+
+
 def test_a_missing_component_is_reported_not_raised(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(diagnostics, "RUNTIME_MODULES", (("gripper driver", "no_such_module_xyz", "no-such"),))
     components = diagnostics.check_stack()

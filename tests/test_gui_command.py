@@ -86,6 +86,7 @@ def test_smoke_shows_the_connect_screen_and_saves_it(tmp_path: Path) -> None:
     for name, _module, _dist in RUNTIME_MODULES:
         assert name in result.stdout
     assert "MISSING" not in result.stdout
+    assert "robot models     ur3, ur5, ur10, ur5e, panda load and pass their home check" in result.stdout
     width, height, colours = image_facts(shot)
     assert (width, height) == (760, 600)  # the connect screen's first-run size
     assert colours > 20  # text, icon and fields, not a blank window

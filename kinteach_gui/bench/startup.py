@@ -39,7 +39,8 @@ def _runner(args: list[str], env: dict[str, str]) -> Callable[[], None]:
     return run
 
 
-def run(repeat: int) -> Iterator[BenchResult]:
+def run(repeat: int, quick: bool = False) -> Iterator[BenchResult]:
+    del quick  # already small
     env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
     python = sys.executable
     baseline = median_ms(_runner([python, "-c", "pass"], env), repeat)

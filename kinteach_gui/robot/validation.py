@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import coal
 import numpy as np
+import pinocchio as pin
 
 from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.robot.collision import CollisionObject, CollisionPair, CollisionWorld
@@ -158,6 +159,7 @@ class PlanValidator:
         self.options = options or ValidationOptions()
         self.world = CollisionWorld(model, scene)
         self._distances = [_PairDistance(p) for p in self.world.pairs]
+        self._pin_data = model.pin_model.createData()
         flange = model.joint_T_flange @ scene.flange_T_tcp
         self._joint_T_tcp = flange
         self._tcp_reach = self.world._chain_length[:, model.flange_joint] + np.linalg.norm(flange[:3, 3])
@@ -183,7 +185,8 @@ class PlanValidator:
             found = self._pair(pair_distance, t, q, rotation, position, abs_dq, stats, clearance)
             if found is not None:
                 violations.append(found)
-        violations.sort(key=lambda v: (v.time, list(ViolationKind).index(v.kind)))
+        # Earliest first; at the same instant, the kind listed first, then the deepest penetration.
+        violations.sort(key=lambda v: (v.time, list(ViolationKind).index(v.kind), v.distance_m if v.distance_m is not None else 0.0))
         if not self.options.find_all:
             violations = violations[:1]
         certificate = None
@@ -241,6 +244,18 @@ class PlanValidator:
                 ))
         return max(1.0, scale), out
 
+    def _frames_at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`joint_frames` layout for one configuration, through Pinocchio (cheaper for a single q)."""
+        pin.forwardKinematics(self.model.pin_model, self._pin_data, q)
+        base = self.world.world_T_base
+        n = self.model.dof
+        rotation, position = np.empty((n, 3, 3, 1)), np.empty((n, 3, 1))
+        for j in range(n):
+            pose = base @ self._pin_data.oMi[j + 1].homogeneous
+            rotation[j, :, :, 0] = pose[:3, :3]
+            position[j, :, 0] = pose[:3, 3]
+        return rotation, position
+
     # -------------------------------------------------------- workspace
     def _tcp_points(self, rotation: np.ndarray, position: np.ndarray) -> np.ndarray:
         j = self.model.flange_joint
@@ -260,7 +275,7 @@ class PlanValidator:
         bound = abs_dq @ self._tcp_reach
         for i in np.nonzero(margin[:-1] + margin[1:] < bound)[0]:
             def margin_at(s: float, i: int = int(i)) -> tuple[float, np.ndarray]:
-                r, p = joint_frames(self.model, q[i] + s * (q[i + 1] - q[i]), self.world.world_T_base)
+                r, p = self._frames_at(q[i] + s * (q[i + 1] - q[i]))
                 point = self._tcp_points(r, p)
                 return float(workspace.margin(point)[0]), point[0]
 
@@ -287,7 +302,7 @@ class PlanValidator:
             stats["distance_queries"] += 1
             if d < clearance[0]:
                 clearance[:] = [d, pair.names, float(t[i])]
-            if d <= need:
+            if d <= need + self.options.resolution_m:
                 return self._collision(pair, i, float(t[i]), d, point, False)
             if i == last:
                 return None
@@ -300,22 +315,28 @@ class PlanValidator:
             stats["refined_segments"] += 1
 
             def distance_at(s: float, i: int = i) -> tuple[float, np.ndarray]:
-                r, p = joint_frames(self.model, q[i] + s * (q[i + 1] - q[i]), world.world_T_base)
+                r, p = self._frames_at(q[i] + s * (q[i + 1] - q[i]))
                 stats["distance_queries"] += 1
                 return pair_distance(world.object_pose(pair.a, r, p, 0), world.object_pose(pair.b, r, p, 0))
 
             failed = _advance_in_segment(distance_at, d, float(bound[i]), need, self.options.resolution_m)
             if failed is not None:
-                s, value, where = failed
+                # Where the gap closes is found; report how deep it gets in the rest of the segment.
+                s0 = failed[0]
+                scan = [failed] + [(s, *distance_at(s)) for s in np.linspace(s0, 1.0, 9)[1:]]
+                s, value, where = min(scan, key=lambda item: item[1])
+                when = float(t[i] + s * (t[i + 1] - t[i]))
                 if value < clearance[0]:
-                    clearance[:] = [value, pair.names, float(t[i] + s * (t[i + 1] - t[i]))]
-                return self._collision(pair, i, float(t[i] + s * (t[i + 1] - t[i])), value, where, True)
+                    clearance[:] = [value, pair.names, when]
+                return self._collision(pair, i, when, value, where, True)
             i += 1
 
     def _collision(self, pair: CollisionPair, sample: int, when: float, d: float, point, between: bool) -> Violation:
         kind = ViolationKind.SELF_COLLISION if pair.is_self else ViolationKind.SCENE_COLLISION
         need = self.options.clearance_m
-        what = f"penetrate by {-d * 1000:.1f} mm" if d < 0 else f"come within {d * 1000:.1f} mm (clearance {need * 1000:.1f} mm required)"
+        required = (need + self.options.resolution_m) * 1000
+        what = (f"penetrate by {-d * 1000:.1f} mm" if d < 0
+                else f"come within {d * 1000:.2f} mm of each other (more than {required:.1f} mm required)")
         where = f"between samples {sample} and {sample + 1}" if between else f"at sample {sample}"
         return Violation(kind, sample, when, f"{pair.a.name} and {pair.b.name} {what} {where} (t = {when:.3f} s)",
                          pair=pair.names, distance_m=d, point=tuple(float(v) for v in point), between_samples=between)

@@ -168,7 +168,7 @@ def run(options: LaunchOptions, link: EngineLink | None = None) -> int:
     configure_logging(log_dir())
     stack_ok = True
     if options.smoke_seconds is not None:
-        components = check_stack()
+        components = check_stack(models=True)
         print(format_stack(components), flush=True)
         stack_ok = all(c.ok for c in components)
 

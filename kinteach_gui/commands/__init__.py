@@ -1,0 +1,1 @@
+"""``kinteach-cli`` subcommands, one module each; `kinteach_gui.cli` lists them."""

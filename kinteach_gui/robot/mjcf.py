@@ -1,0 +1,103 @@
+"""Write one robot in one scene as MuJoCo MJCF text, from the same objects the checker uses.
+
+Body frames are the joint frames of `RobotModel`, geoms are the same convex hulls, tool
+shapes and scene shapes; allowed-collision pairs become ``<exclude>`` entries, so MuJoCo and
+the validator agree on what may touch. Nothing here imports MuJoCo: the simulation backend
+compiles the text.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+from kinteach_gui.core.transforms import matrix_to_quaternion
+from kinteach_gui.robot.collision import CollisionWorld
+from kinteach_gui.robot.model import RobotModel
+from kinteach_gui.robot.scene import Scene, Shape
+
+
+def _fmt(values) -> str:
+    return " ".join(f"{float(v):.9g}" for v in np.ravel(values))
+
+
+def _place(element: ET.Element, pose: np.ndarray) -> None:
+    element.set("pos", _fmt(pose[:3, 3]))
+    element.set("quat", _fmt(matrix_to_quaternion(pose[:3, :3])))
+
+
+def _shape_geom(parent: ET.Element, asset: ET.Element, shape: Shape, name: str, pose: np.ndarray, rgba: str) -> None:
+    geom = ET.SubElement(parent, "geom", name=name, rgba=rgba)
+    _place(geom, pose)
+    if shape.type == "box":
+        geom.set("type", "box")
+        geom.set("size", _fmt(np.asarray(shape.size) / 2))
+    elif shape.type == "cylinder":
+        geom.set("type", "cylinder")
+        geom.set("size", _fmt([shape.radius, shape.length / 2]))
+    elif shape.type == "sphere":
+        geom.set("type", "sphere")
+        geom.set("size", _fmt([shape.radius]))
+    else:
+        ET.SubElement(asset, "mesh", name=f"mesh_{name}", vertex=_fmt(shape.vertices))
+        geom.set("type", "mesh")
+        geom.set("mesh", f"mesh_{name}")
+
+
+def build_mjcf(model: RobotModel, scene: Scene, timestep: float = 0.002) -> str:
+    """MJCF text (string) of ``model`` standing in ``scene``. Geom names equal collision-object names."""
+    world = CollisionWorld(model, scene)
+    root = ET.Element("mujoco", model=f"kinteach-{model.id}")
+    ET.SubElement(root, "compiler", angle="radian", autolimits="true")
+    ET.SubElement(root, "option", timestep=f"{timestep:g}", integrator="implicitfast")
+    asset = ET.SubElement(root, "asset")
+    worldbody = ET.SubElement(root, "worldbody")
+    ET.SubElement(worldbody, "light", pos="0 0 3", dir="0 0 -1", directional="true")
+    for shape in (scene.table, *scene.obstacles):
+        _shape_geom(worldbody, asset, shape, shape.name, shape.parent_T_shape, "0.75 0.7 0.6 1")
+
+    bodies: dict[int, ET.Element] = {}
+    base = ET.SubElement(worldbody, "body", name="robot_base")
+    _place(base, scene.world_T_base)
+    bodies[-1] = base
+    for j in range(model.dof):
+        parent = bodies[model.parents[j]]
+        link = next((b.link for b in model.bodies if b.joint == j), model.joint_names[j])
+        body = ET.SubElement(parent, "body", name=link)
+        _place(body, model.joint_placements[j])
+        inertia = model.pin_model.inertias[j + 1]
+        if inertia.mass > 0:
+            full = inertia.inertia
+            ET.SubElement(body, "inertial", pos=_fmt(inertia.lever), mass=f"{inertia.mass:.9g}",
+                          fullinertia=_fmt([full[0, 0], full[1, 1], full[2, 2], full[0, 1], full[0, 2], full[1, 2]]))
+        else:
+            ET.SubElement(body, "inertial", pos="0 0 0", mass="0.01", diaginertia="1e-5 1e-5 1e-5")
+        lower, upper = model.lower[j], model.upper[j]
+        ET.SubElement(body, "joint", name=model.joint_names[j], type="hinge", axis=_fmt(model.axes[j]),
+                      range=_fmt([lower, upper]), damping="0.5", armature="0.01")
+        bodies[j] = body
+    for obj in world.links:
+        body_vertices = model.body(obj.name).vertices
+        ET.SubElement(asset, "mesh", name=f"mesh_{obj.name}", vertex=_fmt(body_vertices))
+        geom = ET.SubElement(bodies[obj.joint], "geom", name=obj.name, type="mesh", mesh=f"mesh_{obj.name}", rgba="0.6 0.75 0.85 1")
+        _place(geom, obj.frame_T_object)
+    flange_body = bodies[model.flange_joint]
+    site = ET.SubElement(flange_body, "site", name="flange", size="0.005")
+    _place(site, model.joint_T_flange)
+    tcp = ET.SubElement(flange_body, "site", name="tcp", size="0.005")
+    _place(tcp, model.joint_T_flange @ scene.flange_T_tcp)
+    for shape, obj in zip(scene.tool_shapes, world.tool):
+        _shape_geom(flange_body, asset, shape, obj.name, obj.frame_T_object, "0.3 0.3 0.3 1")
+
+    contact = ET.SubElement(root, "contact")
+    names = {j: next((b.link for b in model.bodies if b.joint == j), model.joint_names[j]) for j in range(model.dof)}
+    names[-1] = "robot_base"
+    for pair in sorted(world.allowed, key=sorted):
+        a, b = sorted(pair)
+        body_a = next((names[o.joint] for o in world.links if o.name == a), None)
+        body_b = next((names[o.joint] for o in world.links if o.name == b), None)
+        if body_a and body_b and body_a != body_b:
+            ET.SubElement(contact, "exclude", body1=body_a, body2=body_b)
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode")

@@ -8,23 +8,33 @@ and propagates with its traceback.
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from collections.abc import Callable
 
 from kinteach_gui import __version__
-from kinteach_gui.commands import check
 from kinteach_gui.core.errors import KinTeachError
 
 #: A subcommand: adds its arguments to its parser and returns the function that runs it.
 Subcommand = Callable[[argparse.ArgumentParser], Callable[[argparse.Namespace], int]]
 
-#: name → (one-line help, subcommand), in the order --help lists them.
-SUBCOMMANDS: dict[str, tuple[str, Subcommand]] = {
-    "check": (check.SUMMARY, check.add_arguments),
+
+def _lazy(module: str) -> Callable[[], Subcommand]:
+    """Import a command module only when its command runs: `--version` must not load Pinocchio."""
+    return lambda: importlib.import_module(module).add_arguments
+
+
+#: name → (one-line help, loader of the subcommand), in the order --help lists them.
+SUBCOMMANDS: dict[str, tuple[str, Callable[[], Subcommand]]] = {
+    "check": (
+        "check a plan: limits, workspace, self- and scene collision at and between samples",
+        _lazy("kinteach_gui.commands.check"),
+    ),
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
+    """The parser; only the ``selected`` command's arguments are loaded."""
     parser = argparse.ArgumentParser(
         prog="kinteach-cli",
         description="KinTeach on the command line: inspect, import, learn, plan, check and execute "
@@ -33,14 +43,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"kinteach-cli {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
-    for name, (summary, subcommand) in SUBCOMMANDS.items():
+    for name, (summary, load) in SUBCOMMANDS.items():
         sub = commands.add_parser(name, help=summary, description=summary)
-        sub.set_defaults(run=subcommand(sub))
+        if name == selected:
+            sub.set_defaults(run=load()(sub))
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else argv
+    parser = build_parser(next((a for a in argv if not a.startswith("-")), None))
     args = parser.parse_args(argv)
     if getattr(args, "run", None) is None:
         parser.print_usage(sys.stderr)

@@ -24,6 +24,12 @@ def test_version_and_help_from_the_installed_command() -> None:
     assert "Exit codes: 0 ok, 1 check/validation failed, 2 bad input or usage, 3" in help_.stdout
 
 
+def test_version_does_not_load_the_robot_stack() -> None:
+    code = "import sys, kinteach_gui.cli as c; c.build_parser(); print('pinocchio' in sys.modules)"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert result.stdout.strip() == "False"
+
+
 def test_no_command_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main([]) == 2
     assert "a command is required" in capsys.readouterr().err
@@ -59,12 +65,12 @@ def _failing(error: Exception):
 def test_errors_map_to_their_exit_codes(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], error: Exception, code: int
 ) -> None:
-    monkeypatch.setitem(cli.SUBCOMMANDS, "probe", ("a probe command", _failing(error)))
+    monkeypatch.setitem(cli.SUBCOMMANDS, "probe", ("a probe command", lambda: _failing(error)))
     assert cli.main(["probe"]) == code
     assert capsys.readouterr().err == f"kinteach-cli probe: {error}\n"
 
 
 def test_a_defect_is_not_swallowed(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setitem(cli.SUBCOMMANDS, "probe", ("a probe command", _failing(ZeroDivisionError("bug"))))
+    monkeypatch.setitem(cli.SUBCOMMANDS, "probe", ("a probe command", lambda: _failing(ZeroDivisionError("bug"))))
     with pytest.raises(ZeroDivisionError):
         cli.main(["probe"])

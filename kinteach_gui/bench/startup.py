@@ -45,10 +45,10 @@ def run(repeat: int, quick: bool = False) -> Iterator[BenchResult]:
     python = sys.executable
     baseline = median_ms(_runner([python, "-c", "pass"], env), repeat)
     value = median_ms(_runner([python, "-m", "kinteach_gui.cli", "--version"], env), repeat)
-    yield BenchResult("cli_version_ms", value, "ms", "python_c_pass_ms", baseline, {"repeat": repeat})
+    yield BenchResult("cli_version_ms", value, "ms", "python_c_pass_ms", baseline, {"repeat": repeat, "statistic": "median"})
 
     with tempfile.TemporaryDirectory() as scratch:
         env["KINTEACH_SETTINGS"] = str(Path(scratch) / "settings.ini")
         baseline = median_ms(_runner([python, "-c", BARE_QT], env), repeat)
         value = median_ms(_runner([python, "-c", FIRST_SCREEN], env), repeat)
-    yield BenchResult("gui_first_screen_ms", value, "ms", "bare_pyside6_widget_ms", baseline, {"repeat": repeat})
+    yield BenchResult("gui_first_screen_ms", value, "ms", "bare_pyside6_widget_ms", baseline, {"repeat": repeat, "statistic": "median"})

@@ -17,9 +17,6 @@ from kinteach_gui.robot.scene import default_scene, load_scene
 from kinteach_gui.robot.validation import PlanValidator, ValidationOptions, ValidationReport
 from kinteach_gui.storage.plan_csv import read_plan_csv
 
-SUMMARY = "check a plan: limits, workspace, self- and scene collision at and between samples"
-
-
 def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("plan", type=Path, metavar="PLAN.csv", help="plan file: header t,<joint names>; s and rad")
     parser.add_argument("--robot", required=True, choices=ROBOT_IDS, help="robot model")

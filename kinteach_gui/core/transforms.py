@@ -42,15 +42,6 @@ def pose_from_xyz_rpy(xyz, rpy) -> np.ndarray:
     return pose(rpy_to_matrix(np.asarray(rpy, dtype=float)), np.asarray(xyz, dtype=float))
 
 
-def axis_angle_to_matrix(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Rotations about one unit ``axis`` (3,) by ``angle`` (N,) [rad]; returns (N, 3, 3) (Rodrigues)."""
-    x, y, z = axis
-    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    s = np.sin(angle)[:, None, None]
-    c = np.cos(angle)[:, None, None]
-    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
-
-
 def matrix_to_quaternion(rotation: np.ndarray) -> np.ndarray:
     """Unit quaternions (w, x, y, z) with w ≥ 0 from rotations (..., 3, 3)."""
     r = np.asarray(rotation, dtype=float)
@@ -72,24 +63,6 @@ def matrix_to_quaternion(rotation: np.ndarray) -> np.ndarray:
             q[i] = ((m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s)
     q[q[:, 0] < 0] *= -1.0
     return q.reshape(r.shape[:-2] + (4,))
-
-
-def quaternion_to_matrix(quaternion: np.ndarray) -> np.ndarray:
-    """Rotations (..., 3, 3) from quaternions (w, x, y, z) (..., 4); normalised first."""
-    q = np.asarray(quaternion, dtype=float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    out = np.empty(q.shape[:-1] + (3, 3))
-    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    out[..., 0, 1] = 2 * (x * y - w * z)
-    out[..., 0, 2] = 2 * (x * z + w * y)
-    out[..., 1, 0] = 2 * (x * y + w * z)
-    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    out[..., 1, 2] = 2 * (y * z - w * x)
-    out[..., 2, 0] = 2 * (x * z - w * y)
-    out[..., 2, 1] = 2 * (y * z + w * x)
-    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
-    return out
 
 
 def rotation_log(rotation: np.ndarray) -> np.ndarray:

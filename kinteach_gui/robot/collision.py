@@ -17,7 +17,6 @@ import coal
 import numpy as np
 import yaml
 
-from kinteach_gui.core.errors import InputError
 from kinteach_gui.robot.model import RobotModel, convex_hull, robot_dir
 from kinteach_gui.robot.scene import Scene, Shape
 
@@ -191,10 +190,3 @@ class CollisionWorld:
 def allowed_pairs_file(robot_id: str) -> Path:
     return robot_dir(robot_id) / "allowed_collisions.yaml"
 
-
-def check_allowed_entries(robot_id: str, links: set[str]) -> None:
-    """Raise `InputError` if the allowed-collision file names a link the robot does not have."""
-    for pair in load_allowed_pairs(robot_id):
-        unknown = sorted(pair - links)
-        if unknown:
-            raise InputError(f"{allowed_pairs_file(robot_id)} names unknown link {unknown[0]!r}; links: {', '.join(sorted(links))}")

@@ -11,7 +11,7 @@ import yaml
 from kinteach_gui.core.transforms import rotation_log
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.collision import load_allowed_pairs
-from kinteach_gui.robot.kinematics import IKSolver, flange_poses, jacobian, joint_poses, tcp_poses
+from kinteach_gui.robot.kinematics import IKSolver, body_poses, flange_poses, jacobian, joint_poses, tcp_poses
 from kinteach_gui.robot.mjcf import build_mjcf
 from kinteach_gui.robot.model import load_robot, robot_dir
 from kinteach_gui.robot.scene import default_scene
@@ -72,6 +72,12 @@ def test_fk_agrees_with_mujoco(robot_id: str) -> None:
             np.testing.assert_allclose(data.xpos[body], ours[i, j, :3, 3], atol=1e-8)
             np.testing.assert_allclose(data.xmat[body].reshape(3, 3), ours[i, j, :3, :3], atol=1e-8)
         np.testing.assert_allclose(data.site_xpos[site], tcp[i, :3, 3], atol=1e-8)
+        drawn = body_poses(model, q[i])[0]
+        for k, body in enumerate(model.bodies):
+            geom = mj.geom(body.link)
+            # MuJoCo re-centres a mesh geom on the mesh's own centre (mesh_pos in the mesh frame).
+            centre = drawn[k, :3, :3] @ mj.mesh_pos[geom.dataid[0]] + drawn[k, :3, 3]
+            np.testing.assert_allclose(data.geom_xpos[geom.id], centre, atol=1e-8)
 
 
 @pytest.mark.parametrize("robot_id", ROBOT_IDS)

@@ -68,6 +68,7 @@ ROW = ",".join(["0.0"] * 7)
     ("text", "problem"),
     [
         ("", "the file is empty"),
+        (b"t,a\n\xff\xfe,1\n", "is not UTF-8 text"),
         (UR_HEADER + "\n", "a plan needs at least 2 samples, got 0"),
         ("time,a,b\n0,1,2\n", "expected 't,<joint names>'"),
         (UR_HEADER + "\n" + ROW + "\n0.1,0,0,nan,0,0,0\n", "line 3, column 'elbow_joint': 'nan' is not a finite number"),
@@ -79,7 +80,7 @@ ROW = ",".join(["0.0"] * 7)
 )
 def test_bad_plans_exit_2_saying_what_is_wrong(tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, problem: str) -> None:
     path = tmp_path / "plan.csv"
-    path.write_text(text)
+    path.write_bytes(text if isinstance(text, bytes) else text.encode())
     assert cli.main(["check", str(path), "--robot", "ur5"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("kinteach-cli check: ")

@@ -64,7 +64,7 @@ def sampled_min_distances(model: RobotModel, samples: int, seed: int) -> dict[fr
             d, _ = solve(world.object_pose(solve.pair.a, rotation, position, i), world.object_pose(solve.pair.b, rotation, position, i))
             low[k] = min(low[k], d)
             high[k] = max(high[k], d)
-    return {frozenset(p.names): (float(lo), float(hi)) for p, lo, hi in zip(pairs, low, high)}
+    return {frozenset(p.names): (float(lo), float(hi)) for p, lo, hi in zip(pairs, low, high, strict=True)}
 
 
 def compute(robot_id: str, samples: int, seed: int, never_gap: float, srdf_gap: float) -> dict:

@@ -87,7 +87,7 @@ def build_mjcf(model: RobotModel, scene: Scene, timestep: float = 0.002) -> str:
     _place(site, model.joint_T_flange)
     tcp = ET.SubElement(flange_body, "site", name="tcp", size="0.005")
     _place(tcp, model.joint_T_flange @ scene.flange_T_tcp)
-    for shape, obj in zip(scene.tool_shapes, world.tool):
+    for shape, obj in zip(scene.tool_shapes, world.tool, strict=True):
         _shape_geom(flange_body, asset, shape, obj.name, obj.frame_T_object, "0.3 0.3 0.3 1")
 
     contact = ET.SubElement(root, "contact")

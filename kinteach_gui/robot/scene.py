@@ -36,6 +36,7 @@ import numpy as np
 import yaml
 
 from kinteach_gui.core.errors import InputError
+from kinteach_gui.core.files import read_text_file
 from kinteach_gui.core.resources import resource_path
 from kinteach_gui.core.transforms import pose_from_xyz_rpy
 from kinteach_gui.robot.meshes import read_mesh_vertices
@@ -234,12 +235,7 @@ def _jsonable(data: Any) -> Any:
 def load_scene(path: str | Path) -> Scene:
     """Read a scene file; raises `InputError` saying what is wrong and where."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"scene file {path} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"scene file {path} cannot be read: {exc}") from None
+    text = read_text_file(path, "scene file")
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:

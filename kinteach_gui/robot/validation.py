@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from kinteach_gui.core.plan import JointPlan
-from kinteach_gui.robot.collision import CollisionObject, CollisionPair, CollisionWorld
+from kinteach_gui.robot.collision import CollisionPair, CollisionWorld
 from kinteach_gui.robot.kinematics import joint_frames
 from kinteach_gui.robot.model import RobotModel
 from kinteach_gui.robot.scene import Scene
@@ -205,7 +205,6 @@ class PlanValidator:
             outside = (q[:, j] < low[j]) | (q[:, j] > high[j])
             if np.any(outside):
                 i = int(np.argmax(outside))
-                bound = low[j] if q[i, j] < low[j] else high[j]
                 out.append(Violation(
                     ViolationKind.JOINT_LIMIT, i, float(t[i]),
                     f"{name} reaches {q[i, j]:.4f} rad at t = {t[i]:.3f} s; allowed "
@@ -367,5 +366,3 @@ def validate_plan(plan: JointPlan, model: RobotModel, scene: Scene, options: Val
     """Convenience: build a `PlanValidator` and check one plan."""
     return PlanValidator(model, scene, options).validate(plan)
 
-
-__all__ = ["CollisionObject", "PlanValidator", "ValidationOptions", "ValidationReport", "Violation", "ViolationKind", "validate_plan"]

@@ -10,18 +10,14 @@ from pathlib import Path
 import numpy as np
 
 from kinteach_gui.core.errors import InputError
+from kinteach_gui.core.files import read_text_file
 from kinteach_gui.core.plan import JointPlan
 
 
 def read_plan_csv(path: str | Path) -> JointPlan:
     """Read a plan; raises `InputError` naming the row and column of the first problem."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise InputError(f"plan file {path} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"plan file {path} cannot be read as text: {exc}") from None
+    text = read_text_file(path, "plan file")
     rows = [row for row in csv.reader(text.splitlines()) if row and any(cell.strip() for cell in row)]
     if not rows:
         raise InputError(f"{path}: the file is empty; expected a header 't,<joint names>' and one row per sample")
@@ -53,7 +49,7 @@ def write_plan_csv(plan: JointPlan, path: str | Path) -> None:
     with tmp.open("w", encoding="utf-8", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(["t", *plan.joint_names])
-        for t, q in zip(plan.times, plan.positions):
+        for t, q in zip(plan.times, plan.positions, strict=True):
             writer.writerow([repr(float(t)), *(repr(float(v)) for v in q)])
         f.flush()
         os.fsync(f.fileno())

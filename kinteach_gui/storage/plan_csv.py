@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import csv
+import io
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +12,7 @@ import numpy as np
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.core.files import read_text_file
 from kinteach_gui.core.plan import JointPlan
+from kinteach_gui.storage.atomic import atomic_write_text
 
 
 def read_plan_csv(path: str | Path) -> JointPlan:
@@ -44,13 +45,9 @@ def read_plan_csv(path: str | Path) -> JointPlan:
 
 def write_plan_csv(plan: JointPlan, path: str | Path) -> None:
     """Write a plan atomically (temporary file, fsync, rename)."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    with tmp.open("w", encoding="utf-8", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(["t", *plan.joint_names])
-        for t, q in zip(plan.times, plan.positions, strict=True):
-            writer.writerow([repr(float(t)), *(repr(float(v)) for v in q)])
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(["t", *plan.joint_names])
+    for t, q in zip(plan.times, plan.positions, strict=True):
+        writer.writerow([repr(float(t)), *(repr(float(v)) for v in q)])
+    atomic_write_text(Path(path), out.getvalue())

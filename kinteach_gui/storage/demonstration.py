@@ -1,0 +1,313 @@
+"""Demonstrations read from recordings: ROS 1 ``.bag``, ROS 2 bag folders, ``.mcap``/``.db3`` files, CSV.
+
+Joint states are mapped by name to the order the caller asks for (the thesis's bags list
+joints alphabetically), time stamps are the messages' header stamps (the bag's receive time
+when a header is empty), and irregular timing is detected and reported rather than hidden:
+duplicate stamps are dropped, out-of-order samples sorted, gaps counted. On request the
+demonstration is resampled to a uniform period and its motionless start and end trimmed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import hashlib
+import io
+import math
+from dataclasses import dataclass, field, replace
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+from rosbags.highlevel import AnyReader
+
+from kinteach_gui.core.errors import InputError
+from kinteach_gui.core.files import read_text_file
+from kinteach_gui.storage import messages
+from kinteach_gui.storage.atomic import atomic_write_text
+from kinteach_gui.storage.recording import JOINT_TOPIC, POSE_TOPIC, WRENCH_TOPIC, RecordingInfo
+
+BAG_SUFFIXES = (".bag", ".mcap", ".db3")
+#: A step longer than this many times the median step counts as a gap.
+GAP_FACTOR = 3.0
+
+
+@dataclass(frozen=True, eq=False)
+class Demonstration:
+    """One demonstration.
+
+    Attributes
+    ----------
+    times : (N,) array [s], from 0
+    positions : (N, n_joints) array [rad]
+    joint_names : tuple of str
+    tcp_pose : (N, 7) array or None
+        x, y, z [m], qw, qx, qy, qz, sampled at ``times`` (nearest earlier message).
+    wrench : (N, 6) array or None
+        Force [N] and torque [N m] at the flange.
+    source : Path
+    sha256 : str
+        Of the source file (or of every file of a bag folder, in name order).
+    notes : list of str
+        What was found and done: gaps, duplicates, sorting, resampling, trimming.
+    """
+
+    times: np.ndarray
+    positions: np.ndarray
+    joint_names: tuple[str, ...]
+    source: Path
+    sha256: str
+    tcp_pose: np.ndarray | None = None
+    wrench: np.ndarray | None = None
+    robot: str | None = None
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1] - self.times[0])
+
+    @property
+    def period(self) -> float:
+        """Median sampling period [s]."""
+        return float(np.median(np.diff(self.times)))
+
+
+def file_sha256(path: Path) -> str:
+    """sha256 of a file, or of all files of a folder (names and contents, sorted)."""
+    h = hashlib.sha256()
+    files = sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else [path]
+    for file in files:
+        if path.is_dir():
+            h.update(str(file.relative_to(path)).encode())
+        with file.open("rb") as f:
+            for block in iter(lambda f=f: f.read(1 << 20), b""):
+                h.update(block)
+    return h.hexdigest()
+
+
+def list_topics(path: Path) -> dict[str, tuple[str, int]]:
+    """topic → (message type, count) of a bag."""
+    with _open_bag(path) as reader:
+        out: dict[str, tuple[str, int]] = {}
+        for c in reader.connections:
+            msgtype, count = out.get(c.topic, (c.msgtype, 0))
+            out[c.topic] = (msgtype, count + c.msgcount)
+        return out
+
+
+@contextlib.contextmanager
+def _open_bag(path: Path) -> Iterator[AnyReader]:
+    if not path.exists():
+        raise InputError(f"{path} does not exist")
+    reader = AnyReader([path], default_typestore=messages.TYPESTORE)
+    try:
+        reader.open()
+    except Exception as exc:  # rosbags raises many types for damaged files, not one base class
+        raise InputError(f"{path} is not a readable ROS bag ({type(exc).__name__}: {exc}); "
+                         f"expected a ROS 1 .bag, a ROS 2 bag folder, or an .mcap/.db3 file") from None
+    try:
+        yield reader
+    finally:
+        reader.close()
+
+
+def load_demonstration(
+    path: str | Path,
+    joint_names: tuple[str, ...] | None = None,
+    *,
+    joint_topic: str = JOINT_TOPIC,
+    pose_topic: str = POSE_TOPIC,
+    wrench_topic: str = WRENCH_TOPIC,
+    resample_period: float | None = None,
+    trim_threshold: float | None = None,
+) -> Demonstration:
+    """Read a demonstration from a bag or a CSV file.
+
+    Parameters
+    ----------
+    joint_names : tuple of str, optional
+        Order (and selection) of joints wanted; default: the order in the file.
+    resample_period : float, optional
+        Resample to this uniform period [s] (linear interpolation).
+    trim_threshold : float, optional
+        Drop the motionless start and end: samples before any joint has moved this far from
+        its first value, and after the last one that differs this much from the final value [rad].
+    """
+    path = Path(path)
+    if path.suffix.lower() == ".csv":
+        demo = _read_csv(path, joint_names)
+    else:
+        demo = _read_bag(path, joint_names, joint_topic, pose_topic, wrench_topic)
+    if trim_threshold is not None:
+        demo = trim(demo, trim_threshold)
+    if resample_period is not None:
+        demo = resample(demo, resample_period)
+    return demo
+
+
+def _read_bag(path: Path, wanted: tuple[str, ...] | None, joint_topic: str, pose_topic: str, wrench_topic: str) -> Demonstration:
+    stamps, rows, pose_rows, wrench_rows = [], [], [], []
+    names_in_file: tuple[str, ...] | None = None
+    with _open_bag(path) as reader:
+        by_topic = {c.topic: c for c in reader.connections}
+        if joint_topic not in by_topic:
+            found = ", ".join(f"{t} ({c.msgtype})" for t, c in sorted(by_topic.items())) or "none"
+            raise InputError(f"{path}: no {joint_topic} topic; topics found: {found}")
+        if by_topic[joint_topic].msgtype != messages.JOINT_STATE and by_topic[joint_topic].msgtype != "sensor_msgs/msg/JointState":
+            raise InputError(f"{path}: {joint_topic} carries {by_topic[joint_topic].msgtype}; expected sensor_msgs/JointState")
+        wanted_topics = [by_topic[t] for t in (joint_topic, pose_topic, wrench_topic) if t in by_topic]
+        try:
+            for connection, received, raw in reader.messages(connections=wanted_topics):
+                message = reader.deserialize(raw, connection.msgtype)
+                stamp = messages.stamp_ns(message) or received
+                if connection.topic == joint_topic:
+                    names = tuple(message.name)
+                    if names_in_file is None:
+                        names_in_file = names
+                    position = np.asarray(message.position, dtype=float)
+                    if len(position) != len(names):
+                        raise InputError(f"{path}: a {joint_topic} message at {stamp / 1e9:.3f} s has {len(names)} names "
+                                         f"but {len(position)} positions")
+                    order = _order(path, names, wanted or names_in_file)
+                    stamps.append(stamp)
+                    rows.append(position[order])
+                elif connection.topic == pose_topic:
+                    pose_rows.append((stamp, messages.pose_vector(message)))
+                else:
+                    wrench_rows.append((stamp, messages.wrench_vector(message)))
+        except InputError:
+            raise
+        except Exception as exc:  # a truncated or corrupt message
+            raise InputError(f"{path}: a message cannot be read ({type(exc).__name__}: {exc}); the bag is damaged") from None
+    if not rows:
+        raise InputError(f"{path}: {joint_topic} has no messages; nothing to learn from")
+    info = RecordingInfo.read(path) if path.is_dir() else None
+    names = tuple(wanted or names_in_file)
+    demo = _regularise(path, np.array(stamps, dtype=np.int64), np.array(rows), names)
+    base = int(demo.extra_start_ns)
+    times = demo.times
+    pose = _align(pose_rows, base, times) if pose_rows else None
+    wrench = _align(wrench_rows, base, times) if wrench_rows else None
+    return Demonstration(times, demo.positions, names, path, file_sha256(path), pose, wrench,
+                         info.robot if info else None, demo.notes)
+
+
+def _order(path: Path, names: tuple[str, ...], wanted: tuple[str, ...]) -> list[int]:
+    missing = [n for n in wanted if n not in names]
+    if missing:
+        raise InputError(f"{path}: joint {missing[0]!r} is missing; the file has {', '.join(names)}")
+    return [names.index(n) for n in wanted]
+
+
+@dataclass(frozen=True)
+class _Regular:
+    times: np.ndarray
+    positions: np.ndarray
+    notes: tuple[str, ...]
+    extra_start_ns: int
+
+
+def _regularise(path: Path, stamps: np.ndarray, positions: np.ndarray, names: tuple[str, ...]) -> _Regular:
+    notes = []
+    bad = np.argwhere(~np.isfinite(positions))
+    if len(bad):
+        row, col = bad[0]
+        raise InputError(f"{path}: sample {row}: {names[col]} is {positions[row, col]}; positions must be finite")
+    order = np.argsort(stamps, kind="stable")
+    if np.any(order != np.arange(len(order))):
+        notes.append(f"{int(np.sum(np.diff(stamps) < 0))} non-increasing time stamps; samples sorted by time")
+        stamps, positions = stamps[order], positions[order]
+    keep = np.concatenate([[True], np.diff(stamps) > 0])
+    if not np.all(keep):
+        notes.append(f"{int(np.sum(~keep))} duplicate time stamps dropped")
+        stamps, positions = stamps[keep], positions[keep]
+    if len(stamps) < 2:
+        raise InputError(f"{path}: only {len(stamps)} distinct sample; a demonstration needs at least 2")
+    times = (stamps - stamps[0]) / 1e9
+    steps = np.diff(times)
+    median = float(np.median(steps))
+    gaps = steps > GAP_FACTOR * median
+    if np.any(gaps):
+        notes.append(f"{int(np.sum(gaps))} gaps longer than {GAP_FACTOR:g}× the {median * 1000:.1f} ms period "
+                     f"(longest {np.max(steps) * 1000:.1f} ms at {times[int(np.argmax(steps))]:.3f} s)")
+    return _Regular(times, positions, tuple(notes), int(stamps[0]))
+
+
+def _align(rows: list[tuple[int, np.ndarray]], start_ns: int, times: np.ndarray) -> np.ndarray:
+    """Values of a side topic at the joint-state times (the latest message not after each)."""
+    stamps = np.array([(s - start_ns) / 1e9 for s, _ in rows])
+    values = np.array([v for _, v in rows])
+    order = np.argsort(stamps, kind="stable")
+    stamps, values = stamps[order], values[order]
+    index = np.clip(np.searchsorted(stamps, times, side="right") - 1, 0, len(stamps) - 1)
+    return values[index]
+
+
+def resample(demo: Demonstration, period: float) -> Demonstration:
+    """The demonstration on a uniform grid of ``period`` [s] (linear interpolation)."""
+    if not (math.isfinite(period) and period > 0):
+        raise InputError(f"the resampling period {period!r} s must be a positive number of seconds")
+    times = np.arange(0.0, demo.times[-1] + period * 1e-9, period)
+    positions = np.column_stack([np.interp(times, demo.times, demo.positions[:, j]) for j in range(demo.positions.shape[1])])
+
+    def side(values: np.ndarray | None) -> np.ndarray | None:
+        if values is None:
+            return None
+        return np.column_stack([np.interp(times, demo.times, values[:, k]) for k in range(values.shape[1])])
+
+    note = f"resampled from a {demo.period * 1000:.2f} ms median period to {period * 1000:.2f} ms ({len(times)} samples)"
+    return replace(demo, times=times, positions=positions, tcp_pose=side(demo.tcp_pose), wrench=side(demo.wrench),
+                   notes=(*demo.notes, note))
+
+
+def trim(demo: Demonstration, threshold: float) -> Demonstration:
+    """Without the motionless start and end (see `load_demonstration`)."""
+    if not (math.isfinite(threshold) and threshold > 0):
+        raise InputError(f"the trim threshold {threshold!r} rad must be a positive number")
+    moved_from_start = np.max(np.abs(demo.positions - demo.positions[0]), axis=1) > threshold
+    moved_from_end = np.max(np.abs(demo.positions - demo.positions[-1]), axis=1) > threshold
+    if not np.any(moved_from_start):
+        raise InputError(f"{demo.source}: no joint moves more than {threshold} rad; nothing is left after trimming")
+    first = max(int(np.argmax(moved_from_start)) - 1, 0)
+    last = min(len(demo.times) - 1 - int(np.argmax(moved_from_end[::-1])) + 1, len(demo.times) - 1)
+    cut = slice(first, last + 1)
+    note = f"trimmed {demo.times[first]:.3f} s motionless at the start and {demo.times[-1] - demo.times[last]:.3f} s at the end (threshold {threshold} rad)"
+    times = demo.times[cut] - demo.times[first]
+    return replace(demo, times=times, positions=demo.positions[cut],
+                   tcp_pose=None if demo.tcp_pose is None else demo.tcp_pose[cut],
+                   wrench=None if demo.wrench is None else demo.wrench[cut], notes=(*demo.notes, note))
+
+
+# ---------------------------------------------------------------- CSV
+def _read_csv(path: Path, wanted: tuple[str, ...] | None) -> Demonstration:
+    text = read_text_file(path, "recording file")
+    rows = [row for row in csv.reader(text.splitlines()) if row and any(cell.strip() for cell in row)]
+    if not rows or rows[0][0].strip() != "t" or len(rows[0]) < 2:
+        raise InputError(f"{path}: expected a header 't,<joint names>' (time in s, joints in rad)")
+    header = [cell.strip() for cell in rows[0]]
+    values = np.empty((len(rows) - 1, len(header)))
+    for r, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise InputError(f"{path}: line {r} has {len(row)} values; the header has {len(header)}")
+        for c, cell in enumerate(row):
+            try:
+                values[r - 2, c] = float(cell)
+            except ValueError:
+                raise InputError(f"{path}: line {r}, column {header[c]!r}: {cell.strip()!r} is not a number") from None
+    names = tuple(header[1:])
+    order = _order(path, names, wanted or names)
+    stamps = np.round(values[:, 0] * 1e9).astype(np.int64)
+    if not np.all(np.isfinite(values[:, 0])):
+        raise InputError(f"{path}: a time value is not finite")
+    regular = _regularise(path, stamps, values[:, 1:][:, order], tuple(wanted or names))
+    return Demonstration(regular.times, regular.positions, tuple(wanted or names), path, file_sha256(path), notes=regular.notes)
+
+
+def write_demonstration_csv(demo: Demonstration, path: Path) -> None:
+    """Export joint positions as CSV (``t,<joint names>``), atomically."""
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(["t", *demo.joint_names])
+    for t, q in zip(demo.times, demo.positions, strict=True):
+        writer.writerow([repr(float(t)), *(repr(float(v)) for v in q)])
+    atomic_write_text(Path(path), out.getvalue())

@@ -1,0 +1,184 @@
+"""Recordings: one ROS 2 bag (sqlite3 storage) per demonstration, written while recording.
+
+Why sqlite3 and not MCAP: a SIGKILL at any moment leaves an sqlite database consistent (its
+write-ahead log is replayed on the next open), so committing every `COMMIT_INTERVAL_S` of
+recorded time bounds the loss to that interval without a custom recovery parser. An MCAP file
+cut off before its footer needs exactly such a parser. Both are ROS 2 bag formats that
+``ros2 bag`` and rosbags read, and KinTeach reads MCAP bags written by other tools.
+
+A bag folder ``<name>/`` holds ``<name>.db3``, ``metadata.yaml`` (written on close, as ROS 2
+expects) and ``kinteach.yaml`` (robot, rate, scene, notes; written atomically when recording
+starts, so a bag that lost its ``metadata.yaml`` in a crash still says what it is).
+`open_recording` recovers such a bag by copying every committed message into a new bag; the
+original moves to the workspace's trash, never deleted.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sqlite3
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+from rosbags.rosbag2 import StoragePlugin, Writer
+
+from kinteach_gui.core.errors import InputError
+from kinteach_gui.storage import messages
+from kinteach_gui.storage.atomic import atomic_write_text
+
+JOINT_TOPIC, POSE_TOPIC, WRENCH_TOPIC = "/joint_states", "/tcp_pose", "/tcp_wrench"
+SIDECAR = "kinteach.yaml"
+COMMIT_INTERVAL_S = 0.25
+BAG_VERSION = 9
+
+
+@dataclass(frozen=True)
+class RecordingInfo:
+    """What a recording is: the sidecar's content."""
+
+    robot: str
+    joint_names: tuple[str, ...]
+    rate_hz: float
+    scene: str = ""
+    notes: str = ""
+    started: str = ""
+    extra: dict = field(default_factory=dict)
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump({"format": "kinteach-recording", "format_version": 1, "robot": self.robot,
+                               "joint_names": list(self.joint_names), "rate_hz": float(self.rate_hz), "scene": self.scene,
+                               "notes": self.notes, "started": self.started, **self.extra}, sort_keys=False)
+
+    @staticmethod
+    def read(folder: Path) -> RecordingInfo | None:
+        path = folder / SIDECAR
+        if not path.exists():
+            return None
+        try:
+            data = yaml.safe_load(path.read_text(encoding="utf-8"))
+            return RecordingInfo(str(data["robot"]), tuple(str(n) for n in data["joint_names"]), float(data["rate_hz"]),
+                                 str(data.get("scene", "")), str(data.get("notes", "")), str(data.get("started", "")))
+        except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError) as exc:
+            raise InputError(f"{path} is damaged ({exc}); expected robot, joint_names and rate_hz") from None
+
+
+class RecordingWriter:
+    """Writes one demonstration into a new bag folder ``path``.
+
+    Call `write_sample` for every control cycle (from one thread); the data is committed every
+    `COMMIT_INTERVAL_S` of recorded time. `close` finishes the bag (metadata.yaml).
+    """
+
+    def __init__(self, path: Path, info: RecordingInfo) -> None:
+        self.path = Path(path)
+        if self.path.exists():
+            raise InputError(f"a recording named {self.path.name!r} already exists in {self.path.parent}; choose another name")
+        self.info = info
+        self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.SQLITE3)
+        self._writer.open()
+        # rosbags keeps one transaction open until close; commit it ourselves, durably for a crash.
+        self._conn: sqlite3.Connection = self._writer.storage.conn
+        self._conn.commit()
+        self._conn.execute("PRAGMA journal_mode=WAL")
+        self._conn.execute("PRAGMA synchronous=NORMAL")
+        self._joints = self._writer.add_connection(JOINT_TOPIC, messages.JOINT_STATE, typestore=messages.TYPESTORE)
+        self._pose = self._writer.add_connection(POSE_TOPIC, messages.POSE_STAMPED, typestore=messages.TYPESTORE)
+        self._wrench = self._writer.add_connection(WRENCH_TOPIC, messages.WRENCH_STAMPED, typestore=messages.TYPESTORE)
+        self._conn.commit()
+        for key in ("robot", "rate_hz", "scene", "notes"):
+            self._writer.set_custom_data(f"kinteach.{key}", str(getattr(info, key)))
+        atomic_write_text(self.path / SIDECAR, info.to_yaml())
+        self._last_commit_ns: int | None = None
+        self.samples = 0
+        self._zeros = np.zeros(len(info.joint_names))
+
+    def write_sample(
+        self,
+        stamp_ns: int,
+        q: np.ndarray,
+        qd: np.ndarray | None = None,
+        effort: np.ndarray | None = None,
+        tcp_pose: np.ndarray | None = None,
+        wrench: np.ndarray | None = None,
+    ) -> None:
+        """One sample: q, qd, effort (n_joints,) [rad, rad/s, N m]; tcp_pose (7,) [m, quaternion w-first]; wrench (6,) [N, N m]."""
+        stamp_ns = int(stamp_ns)
+        zeros = self._zeros
+        self._writer.write(self._joints, stamp_ns, messages.joint_state(
+            stamp_ns, self.info.joint_names, q, zeros if qd is None else qd, zeros if effort is None else effort))
+        if tcp_pose is not None:
+            self._writer.write(self._pose, stamp_ns, messages.pose_stamped(stamp_ns, tcp_pose))
+        if wrench is not None:
+            self._writer.write(self._wrench, stamp_ns, messages.wrench_stamped(stamp_ns, wrench))
+        self.samples += 1
+        if self._last_commit_ns is None:
+            self._last_commit_ns = stamp_ns
+        elif stamp_ns - self._last_commit_ns >= COMMIT_INTERVAL_S * 1e9:
+            self._conn.commit()
+            self._last_commit_ns = stamp_ns
+
+    def close(self) -> Path:
+        """Finish the bag; returns its folder."""
+        self._writer.close()
+        return self.path
+
+    def __enter__(self) -> RecordingWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+@dataclass(frozen=True)
+class RecoveryReport:
+    """A bag that lost its metadata in a crash, rebuilt."""
+
+    path: Path
+    messages: int
+    original_moved_to: Path
+
+
+def needs_recovery(folder: Path) -> bool:
+    """A bag folder with a database but no metadata.yaml: the recording did not close."""
+    return folder.is_dir() and not (folder / "metadata.yaml").exists() and any(folder.glob("*.db3"))
+
+
+def recover(folder: Path, trash: Path) -> RecoveryReport:
+    """Rebuild an unclosed bag from its committed messages; the original moves into ``trash``."""
+    folder = Path(folder)
+    (db,) = list(folder.glob("*.db3"))[:1] or [None]
+    if db is None:
+        raise InputError(f"{folder} has no .db3 database to recover")
+    try:
+        conn = sqlite3.connect(db)  # replays the write-ahead log of the killed writer
+        topics = {row[0]: (row[1], row[2]) for row in conn.execute("SELECT id, name, type FROM topics")}
+        rows = conn.execute("SELECT topic_id, timestamp, data FROM messages ORDER BY timestamp, id").fetchall()
+        conn.close()
+    except sqlite3.DatabaseError as exc:
+        raise InputError(f"{db} is not a readable bag database ({exc}); it was left as it is") from None
+    info = RecordingInfo.read(folder)
+    # Stage under the same folder name so the new bag's files carry the recording's name.
+    staging_parent = folder.parent / f".recovering-{folder.name}"
+    shutil.rmtree(staging_parent, ignore_errors=True)
+    staging_parent.mkdir()
+    staged = staging_parent / folder.name
+    writer = Writer(staged, version=BAG_VERSION, storage_plugin=StoragePlugin.SQLITE3)
+    writer.open()
+    if info is not None:
+        for key in ("robot", "rate_hz", "scene", "notes"):
+            writer.set_custom_data(f"kinteach.{key}", str(getattr(info, key)))
+    connections = {tid: writer.add_connection(name, msgtype, typestore=messages.TYPESTORE) for tid, (name, msgtype) in topics.items()}
+    for topic_id, stamp, data in rows:
+        writer.write(connections[topic_id], stamp, data)
+    writer.close()
+    if info is not None:
+        atomic_write_text(staged / SIDECAR, info.to_yaml())
+    trash.mkdir(parents=True, exist_ok=True)
+    moved = trash / f"{folder.name}-unclosed-{time.strftime('%Y%m%d-%H%M%S')}"
+    folder.rename(moved)
+    staged.rename(folder)
+    staging_parent.rmdir()
+    return RecoveryReport(folder, len(rows), moved)

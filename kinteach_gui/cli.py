@@ -26,6 +26,11 @@ def _lazy(module: str) -> Callable[[], Subcommand]:
 
 #: name → (one-line help, loader of the subcommand), in the order --help lists them.
 SUBCOMMANDS: dict[str, tuple[str, Callable[[], Subcommand]]] = {
+    "info": ("summary of a bag, recording CSV, motion, plan or scene file", _lazy("kinteach_gui.commands.info")),
+    "import": (
+        "import a ROS 1/ROS 2 bag, CSV or thesis motion YAML into the workspace",
+        _lazy("kinteach_gui.commands.import_file"),
+    ),
     "check": (
         "check a plan: limits, workspace, self- and scene collision at and between samples",
         _lazy("kinteach_gui.commands.check"),

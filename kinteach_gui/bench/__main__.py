@@ -6,13 +6,14 @@ import argparse
 import sys
 from collections.abc import Callable, Iterator
 
-from kinteach_gui.bench import startup, validate
+from kinteach_gui.bench import startup, storage, validate
 from kinteach_gui.bench.results import BenchResult
 
 #: group name → runner(repeat, quick) yielding results; every group runs when none is named.
 GROUPS: dict[str, Callable[[int, bool], Iterator[BenchResult]]] = {
     "startup": startup.run,
     "validate": validate.run,
+    "storage": storage.run,
 }
 
 

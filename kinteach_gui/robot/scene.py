@@ -239,7 +239,7 @@ def load_scene(path: str | Path) -> Scene:
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise InputError(f"scene file {path} is not valid YAML (or uses a tag that is not allowed): {exc}") from None
+        raise InputError(f"scene file {path} is not valid YAML (or uses a tag that is not allowed): {' '.join(str(exc).split())}") from None
     try:
         return scene_from_dict(data, base_dir=path.parent)
     except InputError as exc:

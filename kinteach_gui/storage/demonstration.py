@@ -148,6 +148,7 @@ def load_demonstration(
 def _read_bag(path: Path, wanted: tuple[str, ...] | None, joint_topic: str, pose_topic: str, wrench_topic: str) -> Demonstration:
     stamps, rows, pose_rows, wrench_rows = [], [], [], []
     names_in_file: tuple[str, ...] | None = None
+    orders: dict[tuple[str, ...], list[int]] = {}
     with _open_bag(path) as reader:
         by_topic = {c.topic: c for c in reader.connections}
         if joint_topic not in by_topic:
@@ -168,7 +169,9 @@ def _read_bag(path: Path, wanted: tuple[str, ...] | None, joint_topic: str, pose
                     if len(position) != len(names):
                         raise InputError(f"{path}: a {joint_topic} message at {stamp / 1e9:.3f} s has {len(names)} names "
                                          f"but {len(position)} positions")
-                    order = _order(path, names, wanted or names_in_file)
+                    order = orders.get(names)
+                    if order is None:
+                        order = orders[names] = _order(path, names, wanted or names_in_file)
                     stamps.append(stamp)
                     rows.append(position[order])
                 elif connection.topic == pose_topic:

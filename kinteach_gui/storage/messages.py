@@ -31,8 +31,9 @@ def stamp_ns(message: object) -> int:
 
 def joint_state(stamp: int, names: tuple[str, ...], q: np.ndarray, qd: np.ndarray, effort: np.ndarray) -> bytes:
     """CDR bytes of a JointState: positions [rad], velocities [rad/s], efforts [N m]."""
-    message = _JointState(header=header(stamp), name=list(names), position=np.asarray(q, dtype=np.float64),
-                          velocity=np.asarray(qd, dtype=np.float64), effort=np.asarray(effort, dtype=np.float64))
+    # rosbags serialises arrays by reinterpreting their memory: they must be contiguous float64.
+    message = _JointState(header=header(stamp), name=list(names), position=np.ascontiguousarray(q, dtype=np.float64),
+                          velocity=np.ascontiguousarray(qd, dtype=np.float64), effort=np.ascontiguousarray(effort, dtype=np.float64))
     return TYPESTORE.serialize_cdr(message, JOINT_STATE)
 
 

@@ -1,0 +1,188 @@
+"""Motion files: a learned movement primitive as human-readable YAML (``motions/<name>/vNNN.yaml``).
+
+Schema version 1::
+
+    schema_version: 1
+    kind: kinteach-motion
+    name: pick and place
+    version: 2                     # refinement writes a new version ...
+    parent_version: 1              # ... naming the one it started from (null for the first)
+    formulation: joint             # joint | cartesian | rosdmp
+    robot: ur3                     # null when unknown (an imported file)
+    joint_names: [shoulder_pan_joint, ...]   # or the Cartesian dimensions' names
+    parameters: {K: 100.0, D: 20.0, n_bases: 50, dt: 0.008}   # numbers, strings, lists of numbers
+    weights: [[...], ...]          # (n_dims, n_weights)
+    start: [...]                   # (n_dims,)
+    goal: [...]
+    duration: 16.016               # [s]
+    source: {path: recordings/pick, sha256: 3f2a...}
+    created: '2026-12-14T14:36:24+00:00'
+    notes: ''
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from kinteach_gui.core.errors import InputError
+from kinteach_gui.core.files import read_text_file
+from kinteach_gui.storage.atomic import atomic_write_text
+
+SCHEMA_VERSION = 1
+KIND = "kinteach-motion"
+FORMULATIONS = ("joint", "cartesian", "rosdmp")
+_KEYS = {"schema_version", "kind", "name", "version", "parent_version", "formulation", "robot", "joint_names",
+         "parameters", "weights", "start", "goal", "duration", "source", "created", "notes"}
+_REQUIRED = _KEYS - {"parent_version", "robot", "notes", "source", "version"}
+
+
+@dataclass(frozen=True, eq=False)
+class MotionFile:
+    """The contents of a motion file; arrays are numpy, shapes as in the schema."""
+
+    name: str
+    formulation: str
+    joint_names: tuple[str, ...]
+    parameters: dict[str, Any]
+    weights: np.ndarray
+    start: np.ndarray
+    goal: np.ndarray
+    duration: float
+    robot: str | None = None
+    version: int = 1
+    parent_version: int | None = None
+    source_path: str = ""
+    source_sha256: str = ""
+    created: str = field(default_factory=lambda: dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"))
+    notes: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "schema_version": SCHEMA_VERSION, "kind": KIND, "name": self.name, "version": self.version,
+            "parent_version": self.parent_version, "formulation": self.formulation, "robot": self.robot,
+            "joint_names": list(self.joint_names), "parameters": _plain(self.parameters),
+            "weights": self.weights.tolist(), "start": self.start.tolist(), "goal": self.goal.tolist(),
+            "duration": float(self.duration), "source": {"path": self.source_path, "sha256": self.source_sha256},
+            "created": self.created, "notes": self.notes,
+        }
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump(self.to_dict(), sort_keys=False, width=120, default_flow_style=None)
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _fail(where: str, problem: str) -> InputError:
+    return InputError(f"motion file: {where}: {problem}")
+
+
+def _numbers(value: Any, where: str) -> np.ndarray:
+    if not isinstance(value, list) or not value:
+        raise _fail(where, f"expected a non-empty list of numbers, got {value!r}"[:200])
+    out = np.empty(len(value))
+    for i, v in enumerate(value):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise _fail(f"{where}[{i}]", f"expected a finite number, got {v!r}")
+        out[i] = v
+    return out
+
+
+def motion_from_dict(data: Any) -> MotionFile:
+    """Check parsed YAML and build a `MotionFile`; raises `InputError` naming the first problem."""
+    if not isinstance(data, dict):
+        raise _fail("top level", f"expected a mapping, got {type(data).__name__}")
+    unknown = sorted(set(map(str, data)) - _KEYS)
+    if unknown:
+        raise _fail("top level", f"unknown key {unknown[0]!r}; valid keys: {', '.join(sorted(_KEYS))}")
+    missing = sorted(_REQUIRED - set(data))
+    if missing:
+        raise _fail("top level", f"missing key {missing[0]!r}")
+    if data["schema_version"] != SCHEMA_VERSION:
+        raise _fail("schema_version", f"version {data['schema_version']!r} is not supported; this KinTeach reads {SCHEMA_VERSION}")
+    if data["kind"] != KIND:
+        raise _fail("kind", f"expected {KIND!r}, got {data['kind']!r}")
+    if data["formulation"] not in FORMULATIONS:
+        raise _fail("formulation", f"unknown formulation {data['formulation']!r}; valid: {', '.join(FORMULATIONS)}")
+    names = data["joint_names"]
+    if not isinstance(names, list) or not names or not all(isinstance(n, str) and n for n in names) or len(set(names)) != len(names):
+        raise _fail("joint_names", "expected a list of distinct, non-empty names")
+    n = len(names)
+    weights_in = data["weights"]
+    if not isinstance(weights_in, list) or len(weights_in) != n:
+        raise _fail("weights", f"expected {n} rows (one per joint), got {len(weights_in) if isinstance(weights_in, list) else weights_in!r}")
+    rows = [_numbers(row, f"weights[{i}]") for i, row in enumerate(weights_in)]
+    if len({len(r) for r in rows}) != 1:
+        raise _fail("weights", f"rows have different lengths {sorted({len(r) for r in rows})}; every joint needs the same number of weights")
+    start, goal = _numbers(data["start"], "start"), _numbers(data["goal"], "goal")
+    for key, vector in (("start", start), ("goal", goal)):
+        if len(vector) != n:
+            raise _fail(key, f"has {len(vector)} values; expected {n}, one per joint")
+    duration = data["duration"]
+    if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not (math.isfinite(duration) and duration > 0):
+        raise _fail("duration", f"expected a positive number of seconds, got {duration!r}")
+    parameters = data["parameters"]
+    if not isinstance(parameters, dict):
+        raise _fail("parameters", "expected a mapping of names to numbers, strings or lists of numbers")
+    for key, value in parameters.items():
+        ok = isinstance(value, (str, bool, int)) or (isinstance(value, float) and math.isfinite(value))
+        if isinstance(value, list):
+            _numbers(value, f"parameters.{key}")
+            ok = True
+        if not ok:
+            raise _fail(f"parameters.{key}", f"expected a finite number, a string or a list of numbers, got {value!r}")
+    version = data.get("version", 1)
+    parent = data.get("parent_version")
+    if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+        raise _fail("version", f"expected a positive whole number, got {version!r}")
+    if parent is not None and (isinstance(parent, bool) or not isinstance(parent, int) or not 1 <= parent < version):
+        raise _fail("parent_version", f"expected null or a version below {version}, got {parent!r}")
+    source = data.get("source") or {}
+    if not isinstance(source, dict):
+        raise _fail("source", "expected a mapping with path and sha256")
+    robot = data.get("robot")
+    if robot is not None and not isinstance(robot, str):
+        raise _fail("robot", f"expected a robot id or null, got {robot!r}")
+    created = data["created"]
+    try:
+        dt.datetime.fromisoformat(str(created))
+    except ValueError:
+        raise _fail("created", f"expected an ISO 8601 time, got {created!r}") from None
+    return MotionFile(str(data["name"]), data["formulation"], tuple(names), dict(parameters), np.vstack(rows), start, goal,
+                      float(duration), robot, version, parent, str(source.get("path", "")), str(source.get("sha256", "")),
+                      str(created), str(data.get("notes") or ""))
+
+
+def load_motion(path: str | Path) -> MotionFile:
+    """Read and check a motion file (safe YAML: no tags that build Python objects)."""
+    path = Path(path)
+    text = read_text_file(path, "motion file")
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise InputError(f"{path}: not valid YAML, or a tag that is not allowed: {' '.join(str(exc).split())}") from None
+    try:
+        return motion_from_dict(data)
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None
+
+
+def save_motion(motion: MotionFile, path: str | Path) -> Path:
+    """Write a motion file atomically."""
+    path = Path(path)
+    atomic_write_text(path, motion.to_yaml())
+    return path

@@ -1,0 +1,264 @@
+"""The user's workspace: ``recordings/``, ``motions/``, ``scenes/``, ``trash/``.
+
+Opening scans everything; a file that cannot be read is listed as damaged with the reason and
+never stops the rest from loading. A recording whose writer was killed is recovered on the
+scan (the original kept in the trash). Delete moves to ``trash/`` and can be undone; rename
+and duplicate keep names unique. Nothing here overwrites a user's file.
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+import re
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from kinteach_gui.core.errors import InputError
+from kinteach_gui.storage.atomic import atomic_write_text
+from kinteach_gui.storage.demonstration import BAG_SUFFIXES, list_topics
+from kinteach_gui.storage.locations import default_workspace
+from kinteach_gui.storage.motion_file import MotionFile, load_motion, save_motion
+from kinteach_gui.storage.recording import JOINT_TOPIC, RecordingInfo, needs_recovery, recover
+
+FOLDERS = ("recordings", "motions", "scenes", "trash")
+_BAD_NAME = re.compile(r"[/\\\x00-\x1f]")
+ORIGIN_SUFFIX = ".origin.json"
+
+
+class EntryKind(str, enum.Enum):
+    RECORDING = "recording"
+    MOTION = "motion"
+    SCENE = "scene"
+
+
+@dataclass(frozen=True)
+class LibraryEntry:
+    """One item of the library. ``damaged`` is the reason it cannot be used, or None."""
+
+    kind: EntryKind
+    name: str
+    path: Path
+    damaged: str | None = None
+    summary: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class TrashItem:
+    """A deleted item: where it is now and where it came from."""
+
+    path: Path
+    original: Path
+    deleted: str
+
+
+def validate_name(name: str) -> str:
+    """A file or folder name the user typed; raises `InputError` saying what is allowed."""
+    stripped = name.strip()
+    if not stripped:
+        raise InputError("the name is empty; type a name")
+    if len(stripped) > 100:
+        raise InputError(f"the name is {len(stripped)} characters long; at most 100")
+    if stripped.startswith(".") or _BAD_NAME.search(stripped):
+        raise InputError(f"{stripped!r} cannot be used as a name: no leading '.', no '/', '\\' or control characters")
+    return stripped
+
+
+class Workspace:
+    """A workspace folder (created with its sub-folders if missing)."""
+
+    def __init__(self, root: str | Path | None = None) -> None:
+        self.root = Path(root) if root is not None else default_workspace()
+        if self.root.exists() and not self.root.is_dir():
+            raise InputError(f"the workspace {self.root} is a file; expected a folder")
+        for folder in FOLDERS:
+            (self.root / folder).mkdir(parents=True, exist_ok=True)
+        self.recovered: list[str] = []
+
+    @property
+    def recordings(self) -> Path:
+        return self.root / "recordings"
+
+    @property
+    def motions(self) -> Path:
+        return self.root / "motions"
+
+    @property
+    def scenes(self) -> Path:
+        return self.root / "scenes"
+
+    @property
+    def trash(self) -> Path:
+        return self.root / "trash"
+
+    # ------------------------------------------------------------- scanning
+    def scan(self) -> list[LibraryEntry]:
+        """Every recording, motion version and scene, damaged ones included."""
+        entries: list[LibraryEntry] = []
+        for path in sorted(self.recordings.iterdir()):
+            if path.name.startswith("."):
+                continue
+            entries.append(self._recording_entry(path))
+        for path in sorted(self.motions.rglob("*.yaml")):
+            if not any(part.startswith(".") for part in path.relative_to(self.motions).parts):
+                entries.append(self._motion_entry(path))
+        for path in sorted(self.scenes.glob("*.y*ml")):
+            entries.append(self._scene_entry(path))
+        return entries
+
+    def _recording_entry(self, path: Path) -> LibraryEntry:
+        name = path.stem if path.is_file() else path.name
+        if path.is_file() and path.suffix.lower() not in (*BAG_SUFFIXES, ".csv"):
+            return LibraryEntry(EntryKind.RECORDING, name, path, f"{path.suffix or 'no'} suffix; expected a bag folder, .bag, .mcap, .db3 or .csv")
+        try:
+            if needs_recovery(path):
+                report = recover(path, self.trash)
+                self.recovered.append(f"{name}: recovered {report.messages} messages after an unfinished recording; "
+                                      f"the original is in {report.original_moved_to}")
+            if path.suffix.lower() == ".csv":
+                return LibraryEntry(EntryKind.RECORDING, name, path, None, {"format": "csv"})
+            topics = list_topics(path)
+            info = RecordingInfo.read(path) if path.is_dir() else None
+            summary = {"topics": {t: n for t, (_, n) in topics.items()}}
+            if info is not None:
+                summary |= {"robot": info.robot, "rate_hz": info.rate_hz, "notes": info.notes}
+            if JOINT_TOPIC not in topics:
+                return LibraryEntry(EntryKind.RECORDING, name, path, f"no {JOINT_TOPIC} topic (found: {', '.join(topics) or 'none'})", summary)
+            return LibraryEntry(EntryKind.RECORDING, name, path, None, summary)
+        except InputError as exc:
+            return LibraryEntry(EntryKind.RECORDING, name, path, str(exc))
+
+    def _motion_entry(self, path: Path) -> LibraryEntry:
+        try:
+            motion = load_motion(path)
+        except InputError as exc:
+            return LibraryEntry(EntryKind.MOTION, path.stem, path, str(exc))
+        return LibraryEntry(EntryKind.MOTION, motion.name, path, None,
+                            {"version": motion.version, "formulation": motion.formulation, "robot": motion.robot})
+
+    def _scene_entry(self, path: Path) -> LibraryEntry:
+        try:
+            data = yaml.safe_load(path.read_text(encoding="utf-8"))
+            if not isinstance(data, dict) or "schema_version" not in data:
+                raise InputError("not a scene file (no schema_version)")
+        except (OSError, UnicodeDecodeError, yaml.YAMLError, InputError) as exc:
+            return LibraryEntry(EntryKind.SCENE, path.stem, path, f"{path}: {exc}".replace("\n", " "))
+        return LibraryEntry(EntryKind.SCENE, str(data.get("name", path.stem)), path)
+
+    # ------------------------------------------------------------- naming
+    def new_recording_path(self, name: str) -> Path:
+        """Where a new recording called ``name`` goes; raises if the name is taken."""
+        path = self.recordings / validate_name(name)
+        if path.exists():
+            raise InputError(f"a recording named {path.name!r} already exists; choose another name")
+        return path
+
+    def _unique(self, folder: Path, stem: str, suffix: str) -> Path:
+        candidate = folder / f"{stem}{suffix}"
+        index = 2
+        while candidate.exists():
+            candidate = folder / f"{stem} {index}{suffix}"
+            index += 1
+        return candidate
+
+    # ---------------------------------------------------------- motions
+    def motion_versions(self, name: str) -> list[Path]:
+        folder = self.motions / validate_name(name)
+        return sorted(folder.glob("v[0-9][0-9][0-9].yaml"))
+
+    def save_motion_version(self, motion: MotionFile) -> Path:
+        """Store ``motion`` as the next version of its name; its ``version`` field is set to match."""
+        folder = self.motions / validate_name(motion.name)
+        folder.mkdir(exist_ok=True)
+        versions = [int(p.stem[1:]) for p in self.motion_versions(motion.name)]
+        version = max(versions, default=0) + 1
+        if motion.parent_version is not None and motion.parent_version not in versions:
+            raise InputError(f"motion {motion.name!r} has no version {motion.parent_version} to refine; versions: {versions or 'none'}")
+        stored = MotionFile(**{**motion.__dict__, "version": version})
+        return save_motion(stored, folder / f"v{version:03d}.yaml")
+
+    # ------------------------------------------------------ delete, undo
+    def delete(self, path: Path) -> TrashItem:
+        """Move a library item into the trash; `restore` brings it back."""
+        path = self._inside(path)
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        target = self._unique(self.trash, f"{stamp} {path.name}", "")
+        path.rename(target)
+        origin = {"original": str(path.relative_to(self.root)), "deleted": stamp}
+        atomic_write_text(target.with_name(target.name + ORIGIN_SUFFIX), json.dumps(origin))
+        return TrashItem(target, path, stamp)
+
+    def trash_items(self) -> list[TrashItem]:
+        items = []
+        for marker in sorted(self.trash.glob(f"*{ORIGIN_SUFFIX}")):
+            item = marker.with_name(marker.name.removesuffix(ORIGIN_SUFFIX))
+            try:
+                origin = json.loads(marker.read_text(encoding="utf-8"))
+                items.append(TrashItem(item, self.root / origin["original"], str(origin["deleted"])))
+            except (OSError, ValueError, KeyError):
+                continue  # a marker without its item, or garbage: not restorable, left alone
+        return [i for i in items if i.path.exists()]
+
+    def restore(self, item: TrashItem) -> Path:
+        """Put a deleted item back where it was; raises if that place is taken meanwhile."""
+        if item.original.exists():
+            raise InputError(f"cannot restore {item.original.name!r}: an item of that name exists again; rename it first")
+        item.original.parent.mkdir(parents=True, exist_ok=True)
+        item.path.rename(item.original)
+        item.path.with_name(item.path.name + ORIGIN_SUFFIX).unlink(missing_ok=True)
+        return item.original
+
+    # ---------------------------------------------------- rename, duplicate
+    def rename(self, path: Path, new_name: str) -> Path:
+        path = self._inside(path)
+        name = validate_name(new_name)
+        target = path.with_name(name + (path.suffix if path.is_file() else ""))
+        if target.exists():
+            raise InputError(f"{target.name!r} already exists; choose another name")
+        if _is_sqlite_bag(path):
+            _copy_bag(path, target)
+            shutil.rmtree(path)
+        else:
+            path.rename(target)
+        return target
+
+    def duplicate(self, path: Path) -> Path:
+        """A copy named "<name> copy" (or "<name> copy 2", ...)."""
+        path = self._inside(path)
+        if path.is_dir():
+            target = self._unique(path.parent, f"{path.name} copy", "")
+            if _is_sqlite_bag(path):
+                _copy_bag(path, target)
+            else:
+                shutil.copytree(path, target)
+            return target
+        target = self._unique(path.parent, f"{path.stem} copy", path.suffix)
+        shutil.copy2(path, target)
+        return target
+
+    def _inside(self, path: Path) -> Path:
+        path = Path(path)
+        resolved = path.resolve()
+        if self.root.resolve() not in resolved.parents or not path.exists():
+            raise InputError(f"{path} is not an item of the workspace {self.root}")
+        return path
+
+
+def _is_sqlite_bag(path: Path) -> bool:
+    return path.is_dir() and (path / f"{path.name}.db3").exists()
+
+
+def _copy_bag(path: Path, target: Path) -> None:
+    """Copy a ROS 2 bag folder: its database is named after the folder, and metadata.yaml says so."""
+    staging = target.with_name(f".{target.name}.copying")
+    shutil.rmtree(staging, ignore_errors=True)
+    shutil.copytree(path, staging)
+    (staging / f"{path.name}.db3").rename(staging / f"{target.name}.db3")
+    metadata = staging / "metadata.yaml"
+    if metadata.exists():
+        atomic_write_text(metadata, metadata.read_text(encoding="utf-8").replace(f"{path.name}.db3", f"{target.name}.db3"))
+    staging.rename(target)

@@ -32,6 +32,16 @@ def test_the_validate_group_measures_against_the_naive_checker() -> None:
     assert all(row["baseline"] == "naive_fcl_per_sample" and row["params"]["pairs"] > 30 for row in rows)
 
 
+def test_the_storage_group_reports_the_real_time_margin() -> None:
+    result = subprocess.run([sys.executable, "-m", "kinteach_gui.bench", "storage", "--repeat", "1", "--quick"],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    rows = [json.loads(line) for line in result.stdout.splitlines()]
+    assert [row["name"] for row in rows] == ["write_6s_500hz_s", "read_10000_messages_s"]
+    assert rows[0]["params"]["messages"] == 9000
+    assert rows[0]["params"]["realtime_margin"] == pytest.approx(6 / rows[0]["value"], rel=0.01)
+
+
 def test_an_unknown_group_lists_the_valid_ones(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as exit_:
         main(["gpu"])

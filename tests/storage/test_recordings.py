@@ -98,6 +98,7 @@ def test_sigkill_while_recording_loses_at_most_a_second(tmp_path: Path) -> None:
             last_stamp = metadata["starting_time"]["nanoseconds_since_epoch"] + metadata["duration"]["nanoseconds"]
             assert len(load_demonstration(path).times) == metadata["message_count"] // 3
         losses.append((killed_at - last_stamp) / 1e9)
+    print(f"SIGKILL trials: data lost [s] = {sorted(round(v, 3) for v in losses)}")
     assert max(losses) <= 1.0, losses
     assert min(losses) >= 0.0
     assert len(workspace.trash_items()) == 0  # originals of recovered bags are kept, but are not "deleted items"

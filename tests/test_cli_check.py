@@ -14,7 +14,7 @@ import yaml
 from kinteach_gui import cli
 from kinteach_gui.bench.validate import PICK_PLACE_SCENE, pick_and_place
 from kinteach_gui.core.plan import JointPlan
-from kinteach_gui.storage.plan_csv import read_plan_csv, write_plan_csv
+from kinteach_gui.storage.joint_csv import read_plan_csv, write_plan_csv
 
 UR_HEADER = "t,shoulder_pan_joint,shoulder_lift_joint,elbow_joint,wrist_1_joint,wrist_2_joint,wrist_3_joint"
 

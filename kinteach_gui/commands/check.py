@@ -15,7 +15,7 @@ from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import default_scene, load_scene
 from kinteach_gui.robot.validation import PlanValidator, ValidationOptions, ValidationReport
-from kinteach_gui.storage.plan_csv import read_plan_csv
+from kinteach_gui.storage.joint_csv import read_plan_csv
 
 def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("plan", type=Path, metavar="PLAN.csv", help="plan file: header t,<joint names>; s and rad")

@@ -33,10 +33,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from kinteach_gui.core.errors import InputError
-from kinteach_gui.core.files import read_text_file
+from kinteach_gui.core.yaml_files import load_yaml
 from kinteach_gui.core.resources import resource_path
 from kinteach_gui.core.transforms import pose_from_xyz_rpy
 from kinteach_gui.robot.meshes import read_mesh_vertices
@@ -235,11 +234,7 @@ def _jsonable(data: Any) -> Any:
 def load_scene(path: str | Path) -> Scene:
     """Read a scene file; raises `InputError` saying what is wrong and where."""
     path = Path(path)
-    text = read_text_file(path, "scene file")
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise InputError(f"scene file {path} is not valid YAML (or uses a tag that is not allowed): {' '.join(str(exc).split())}") from None
+    data = load_yaml(path, "scene file")
     try:
         return scene_from_dict(data, base_dir=path.parent)
     except InputError as exc:

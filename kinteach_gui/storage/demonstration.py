@@ -10,9 +10,7 @@ demonstration is resampled to a uniform period and its motionless start and end 
 from __future__ import annotations
 
 import contextlib
-import csv
 import hashlib
-import io
 import math
 from dataclasses import dataclass, field, replace
 from collections.abc import Iterator
@@ -22,9 +20,8 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 
 from kinteach_gui.core.errors import InputError
-from kinteach_gui.core.files import read_text_file
 from kinteach_gui.storage import messages
-from kinteach_gui.storage.atomic import atomic_write_text
+from kinteach_gui.storage.joint_csv import read_joint_csv, write_joint_csv
 from kinteach_gui.storage.recording import JOINT_TOPIC, POSE_TOPIC, WRENCH_TOPIC, RecordingInfo
 
 BAG_SUFFIXES = (".bag", ".mcap", ".db3")
@@ -283,34 +280,12 @@ def trim(demo: Demonstration, threshold: float) -> Demonstration:
 
 # ---------------------------------------------------------------- CSV
 def _read_csv(path: Path, wanted: tuple[str, ...] | None) -> Demonstration:
-    text = read_text_file(path, "recording file")
-    rows = [row for row in csv.reader(text.splitlines()) if row and any(cell.strip() for cell in row)]
-    if not rows or rows[0][0].strip() != "t" or len(rows[0]) < 2:
-        raise InputError(f"{path}: expected a header 't,<joint names>' (time in s, joints in rad)")
-    header = [cell.strip() for cell in rows[0]]
-    values = np.empty((len(rows) - 1, len(header)))
-    for r, row in enumerate(rows[1:], start=2):
-        if len(row) != len(header):
-            raise InputError(f"{path}: line {r} has {len(row)} values; the header has {len(header)}")
-        for c, cell in enumerate(row):
-            try:
-                values[r - 2, c] = float(cell)
-            except ValueError:
-                raise InputError(f"{path}: line {r}, column {header[c]!r}: {cell.strip()!r} is not a number") from None
-    names = tuple(header[1:])
+    times, names, values = read_joint_csv(path, "recording file")
     order = _order(path, names, wanted or names)
-    stamps = np.round(values[:, 0] * 1e9).astype(np.int64)
-    if not np.all(np.isfinite(values[:, 0])):
-        raise InputError(f"{path}: a time value is not finite")
-    regular = _regularise(path, stamps, values[:, 1:][:, order], tuple(wanted or names))
+    regular = _regularise(path, np.round(times * 1e9).astype(np.int64), values[:, order], tuple(wanted or names))
     return Demonstration(regular.times, regular.positions, tuple(wanted or names), path, file_sha256(path), notes=regular.notes)
 
 
 def write_demonstration_csv(demo: Demonstration, path: Path) -> None:
     """Export joint positions as CSV (``t,<joint names>``), atomically."""
-    out = io.StringIO()
-    writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(["t", *demo.joint_names])
-    for t, q in zip(demo.times, demo.positions, strict=True):
-        writer.writerow([repr(float(t)), *(repr(float(v)) for v in q)])
-    atomic_write_text(Path(path), out.getvalue())
+    write_joint_csv(Path(path), demo.joint_names, demo.times, demo.positions)

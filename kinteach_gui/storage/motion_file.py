@@ -32,7 +32,7 @@ import numpy as np
 import yaml
 
 from kinteach_gui.core.errors import InputError
-from kinteach_gui.core.files import read_text_file
+from kinteach_gui.core.yaml_files import load_yaml
 from kinteach_gui.storage.atomic import atomic_write_text
 
 SCHEMA_VERSION = 1
@@ -170,11 +170,7 @@ def motion_from_dict(data: Any) -> MotionFile:
 def load_motion(path: str | Path) -> MotionFile:
     """Read and check a motion file (safe YAML: no tags that build Python objects)."""
     path = Path(path)
-    text = read_text_file(path, "motion file")
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise InputError(f"{path}: not valid YAML, or a tag that is not allowed: {' '.join(str(exc).split())}") from None
+    data = load_yaml(path, "motion file")
     try:
         return motion_from_dict(data)
     except InputError as exc:

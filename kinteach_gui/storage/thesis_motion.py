@@ -15,7 +15,7 @@ import numpy as np
 import yaml
 
 from kinteach_gui.core.errors import InputError
-from kinteach_gui.core.files import read_text_file
+from kinteach_gui.core.yaml_files import load_yaml
 from kinteach_gui.storage.demonstration import file_sha256
 from kinteach_gui.storage.motion_file import MotionFile
 
@@ -63,11 +63,7 @@ def is_thesis_motion(text: str) -> bool:
 def load_thesis_motion(path: str | Path) -> MotionFile:
     """A thesis ``*.bag.yaml`` as a ``rosdmp`` motion (robot unknown: the file does not say)."""
     path = Path(path)
-    text = read_text_file(path, "thesis motion file")
-    try:
-        data = yaml.load(text, Loader=_ThesisLoader)  # noqa: S506 - restricted loader, see module docstring
-    except yaml.YAMLError as exc:
-        raise InputError(f"{path}: refused: {' '.join(str(exc).split())}") from None
+    data = load_yaml(path, "thesis motion file", _ThesisLoader)
     try:
         return _convert(data, path)
     except (KeyError, IndexError, TypeError, ValueError) as exc:

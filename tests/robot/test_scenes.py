@@ -85,7 +85,7 @@ def test_the_digest_follows_content_not_formatting(tmp_path: Path) -> None:
          "must be below max"),
         ("schema_version: 1\ntable: {size: [1, 1]}\nworkspace: {type: cube}\n", "expected 'sphere' (center, radius) or 'box'"),
         ("- just\n- a list\n", "top level: expected a mapping"),
-        ("schema_version: 1\ntable: [unclosed\n", "is not valid YAML"),
+        ("schema_version: 1\ntable: [unclosed\n", "not valid YAML"),
         ("!!python/object/apply:os.system ['echo owned']\n", "a tag that is not allowed"),
     ],
 )

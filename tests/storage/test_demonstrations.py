@@ -156,10 +156,10 @@ def test_wrong_message_type_on_the_joint_topic(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("text", "problem"),
     [
-        ("x,a\n0,1\n", "expected a header 't,<joint names>'"),
+        ("x,a\n0,1\n", "the header is 'x,a'; expected 't,<joint names>'"),
         ("t,a\n0,1\n1,zz\n", "line 3, column 'a': 'zz' is not a number"),
         ("t,a\n0,1\n1\n", "line 3 has 1 values; the header has 2"),
-        ("t,a\n0,nan\n1,2\n", "sample 0: a is nan"),
+        ("t,a\n0,nan\n1,2\n", "line 2, column 'a': 'nan' is not a finite number"),
         ("t,a\n0,1\n", "only 1 distinct sample"),
     ],
 )

@@ -1,4 +1,7 @@
-"""Plan CSV files (SPEC §9): header ``t,<joint names>``, seconds and radians, one row per sample."""
+"""Joint trajectory CSV (SPEC §9): header ``t,<joint names>``, seconds and radians, one row per sample.
+
+Plans and recordings share the format; `read_joint_csv` checks every cell once for both.
+"""
 
 from __future__ import annotations
 
@@ -15,10 +18,13 @@ from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.storage.atomic import atomic_write_text
 
 
-def read_plan_csv(path: str | Path) -> JointPlan:
-    """Read a plan; raises `InputError` naming the row and column of the first problem."""
-    path = Path(path)
-    text = read_text_file(path, "plan file")
+def read_joint_csv(path: Path, what: str) -> tuple[np.ndarray, tuple[str, ...], np.ndarray]:
+    """Times (N,) [s], joint names and positions (N, n) [rad] of a CSV file.
+
+    Raises `InputError` naming the file, line and column of the first problem; ``what``
+    names the file in messages ("plan file").
+    """
+    text = read_text_file(path, what)
     rows = [row for row in csv.reader(text.splitlines()) if row and any(cell.strip() for cell in row)]
     if not rows:
         raise InputError(f"{path}: the file is empty; expected a header 't,<joint names>' and one row per sample")
@@ -37,17 +43,29 @@ def read_plan_csv(path: str | Path) -> JointPlan:
             if not math.isfinite(value):
                 raise InputError(f"{path}: line {r}, column {header[c]!r}: {cell.strip()!r} is not a finite number")
             values[r - 2, c] = value
+    return values[:, 0], tuple(header[1:]), values[:, 1:]
+
+
+def write_joint_csv(path: Path, names: tuple[str, ...], times: np.ndarray, positions: np.ndarray) -> None:
+    """Write times (N,) [s] and positions (N, n) [rad] atomically (temporary file, fsync, rename)."""
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(["t", *names])
+    for t, q in zip(times, positions, strict=True):
+        writer.writerow([repr(float(t)), *(repr(float(v)) for v in q)])
+    atomic_write_text(Path(path), out.getvalue())
+
+
+def read_plan_csv(path: str | Path) -> JointPlan:
+    """Read a plan; raises `InputError` naming the row and column of the first problem."""
+    path = Path(path)
+    times, names, positions = read_joint_csv(path, "plan file")
     try:
-        return JointPlan(values[:, 0], values[:, 1:], tuple(header[1:]))
+        return JointPlan(times, positions, names)
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
 
 
 def write_plan_csv(plan: JointPlan, path: str | Path) -> None:
-    """Write a plan atomically (temporary file, fsync, rename)."""
-    out = io.StringIO()
-    writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(["t", *plan.joint_names])
-    for t, q in zip(plan.times, plan.positions, strict=True):
-        writer.writerow([repr(float(t)), *(repr(float(v)) for v in q)])
-    atomic_write_text(Path(path), out.getvalue())
+    """Write a plan atomically."""
+    write_joint_csv(Path(path), plan.joint_names, plan.times, plan.positions)

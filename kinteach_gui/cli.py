@@ -31,6 +31,9 @@ SUBCOMMANDS: dict[str, tuple[str, Callable[[], Subcommand]]] = {
         "import a ROS 1/ROS 2 bag, CSV or thesis motion YAML into the workspace",
         _lazy("kinteach_gui.commands.import_file"),
     ),
+    "learn": ("learn a movement primitive (joint, Cartesian, ROS-DMP, reversible) from a recording",
+              _lazy("kinteach_gui.commands.learn")),
+    "plan": ("plan a joint trajectory (CSV) from a motion for a start, goal and duration", _lazy("kinteach_gui.commands.plan")),
     "check": (
         "check a plan: limits, workspace, self- and scene collision at and between samples",
         _lazy("kinteach_gui.commands.check"),

@@ -42,6 +42,15 @@ def test_the_storage_group_reports_the_real_time_margin() -> None:
     assert rows[0]["params"]["realtime_margin"] == pytest.approx(6 / rows[0]["value"], rel=0.01)
 
 
+def test_the_motion_group_compares_with_per_sample_python() -> None:
+    result = subprocess.run([sys.executable, "-m", "kinteach_gui.bench", "motion", "--repeat", "1", "--quick"],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    rows = [json.loads(line) for line in result.stdout.splitlines()]
+    assert [row["name"] for row in rows] == ["learn_ms", "plan_1001_points_ms"]
+    assert rows[0]["params"]["relative_weight_difference"] < 1e-10  # the baseline computes the same weights
+
+
 def test_an_unknown_group_lists_the_valid_ones(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as exit_:
         main(["gpu"])

@@ -65,6 +65,40 @@ def matrix_to_quaternion(rotation: np.ndarray) -> np.ndarray:
     return q.reshape(r.shape[:-2] + (4,))
 
 
+def quaternion_to_matrix(quaternion: np.ndarray) -> np.ndarray:
+    """Rotations (..., 3, 3) from quaternions (w, x, y, z) (..., 4); normalised first."""
+    q = np.asarray(quaternion, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    out = np.empty(q.shape[:-1] + (3, 3))
+    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    out[..., 0, 1] = 2 * (x * y - w * z)
+    out[..., 0, 2] = 2 * (x * z + w * y)
+    out[..., 1, 0] = 2 * (x * y + w * z)
+    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    out[..., 1, 2] = 2 * (y * z - w * x)
+    out[..., 2, 0] = 2 * (x * z - w * y)
+    out[..., 2, 1] = 2 * (y * z + w * x)
+    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return out
+
+
+def poses_to_matrices(poses: np.ndarray) -> np.ndarray:
+    """(N, 7) poses (x, y, z [m], qw, qx, qy, qz) → (N, 4, 4) transforms."""
+    poses = np.asarray(poses, dtype=float)
+    out = np.zeros((len(poses), 4, 4))
+    out[:, :3, :3] = quaternion_to_matrix(poses[:, 3:7])
+    out[:, :3, 3] = poses[:, :3]
+    out[:, 3, 3] = 1.0
+    return out
+
+
+def matrices_to_poses(transforms: np.ndarray) -> np.ndarray:
+    """(N, 4, 4) transforms → (N, 7) poses (x, y, z, qw, qx, qy, qz)."""
+    transforms = np.asarray(transforms, dtype=float)
+    return np.column_stack([transforms[:, :3, 3], matrix_to_quaternion(transforms[:, :3, :3])])
+
+
 def rotation_log(rotation: np.ndarray) -> np.ndarray:
     """Rotation vector (axis × angle) [rad] of rotations (..., 3, 3)."""
     r = np.asarray(rotation, dtype=float)

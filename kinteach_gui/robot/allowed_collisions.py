@@ -55,7 +55,7 @@ def sampled_min_distances(model: RobotModel, samples: int, seed: int) -> dict[fr
     pairs = [p for p in world.pairs if p.a.kind == "link" and p.b.kind == "link"]
     solvers = [_PairDistance(p) for p in pairs]
     rng = np.random.default_rng(seed)
-    q = rng.uniform(model.lower, model.upper, size=(samples, model.dof))
+    q = rng.uniform(*model.sampling_bounds(), size=(samples, model.dof))
     rotation, position = joint_frames(model, q)
     low = np.full(len(pairs), np.inf)
     high = np.full(len(pairs), -np.inf)

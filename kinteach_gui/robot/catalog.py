@@ -28,6 +28,8 @@ class RobotChoice:
         A safe, collision-free pose, arm up (n_joints,) [rad].
     acceleration_limits : tuple of float
         (n_joints,) [rad/s²].
+    unlimited_joints : tuple of str
+        Joints that turn without end on the real robot although the URDF limits them.
     """
 
     id: str
@@ -36,13 +38,15 @@ class RobotChoice:
     flange_frame: str
     home: tuple[float, ...]
     acceleration_limits: tuple[float, ...]
+    unlimited_joints: tuple[str, ...] = ()
 
 
 _UR_HOME = (0.0, -_HALF_PI, _HALF_PI, -_HALF_PI, -_HALF_PI, 0.0)
 _UR_ACC = (8.0, 8.0, 8.0, 12.0, 12.0, 12.0)
 
 ROBOTS: tuple[RobotChoice, ...] = (
-    RobotChoice("ur3", "UR3 (CB3)", "Universal Robots", "tool0", _UR_HOME, _UR_ACC),
+    # The UR3's wrist 3 turns infinitely (UR3 CB3 data sheet); the thesis's demonstrations reach 9.1 rad.
+    RobotChoice("ur3", "UR3 (CB3)", "Universal Robots", "tool0", _UR_HOME, _UR_ACC, ("wrist_3_joint",)),
     RobotChoice("ur5", "UR5 (CB3)", "Universal Robots", "tool0", _UR_HOME, _UR_ACC),
     RobotChoice("ur10", "UR10 (CB3)", "Universal Robots", "tool0", _UR_HOME, _UR_ACC),
     RobotChoice("ur5e", "UR5e (e-Series)", "Universal Robots", "tool0", _UR_HOME, _UR_ACC),

@@ -73,9 +73,10 @@ def build_mjcf(model: RobotModel, scene: Scene, timestep: float = 0.002) -> str:
                           fullinertia=_fmt([full[0, 0], full[1, 1], full[2, 2], full[0, 1], full[0, 2], full[1, 2]]))
         else:
             ET.SubElement(body, "inertial", pos="0 0 0", mass="0.01", diaginertia="1e-5 1e-5 1e-5")
-        lower, upper = model.lower[j], model.upper[j]
-        ET.SubElement(body, "joint", name=model.joint_names[j], type="hinge", axis=_fmt(model.axes[j]),
-                      range=_fmt([lower, upper]), damping="0.5", armature="0.01")
+        joint = ET.SubElement(body, "joint", name=model.joint_names[j], type="hinge", axis=_fmt(model.axes[j]),
+                              damping="0.5", armature="0.01")
+        if np.isfinite(model.lower[j]) and np.isfinite(model.upper[j]):
+            joint.set("range", _fmt([model.lower[j], model.upper[j]]))
         bodies[j] = body
     for obj in world.links:
         body_vertices = model.body(obj.name).vertices

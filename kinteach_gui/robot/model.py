@@ -55,6 +55,7 @@ class RobotModel:
     joint_names : tuple of str
         Actuated joints in kinematic order.
     lower, upper : (n_joints,) arrays [rad]
+        Position limits; ±inf for joints without end stops.
     velocity_limits : (n_joints,) array [rad/s]
     acceleration_limits : (n_joints,) array [rad/s²]
     parents : (n_joints,) int array
@@ -90,6 +91,10 @@ class RobotModel:
     @property
     def dof(self) -> int:
         return len(self.joint_names)
+
+    def sampling_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Position limits with endless joints taken as one turn each way (for random sampling)."""
+        return np.maximum(self.lower, -2 * np.pi), np.minimum(self.upper, 2 * np.pi)
 
     def body(self, link: str) -> CollisionBody:
         for body in self.bodies:
@@ -140,6 +145,9 @@ def load_robot(robot_id: str) -> RobotModel:
         digest.update(path.read_bytes())
         link = model.frames[obj.parentFrame].name
         bodies.append(CollisionBody(link, obj.parentJoint - 1, obj.placement.homogeneous.copy(), vertices, convex_hull(vertices)))
+    lower, upper = model.lowerPositionLimit.copy(), model.upperPositionLimit.copy()
+    for name in choice.unlimited_joints:
+        lower[names.index(name)], upper[names.index(name)] = -np.inf, np.inf
     flange = model.frames[model.getFrameId(choice.flange_frame)]
     if len(choice.home) != n or len(choice.acceleration_limits) != n:
         raise KinTeachError(f"robot {robot_id}: the catalog's home/acceleration limits do not match its {n} joints")
@@ -147,8 +155,8 @@ def load_robot(robot_id: str) -> RobotModel:
         choice=choice,
         pin_model=model,
         joint_names=names,
-        lower=model.lowerPositionLimit.copy(),
-        upper=model.upperPositionLimit.copy(),
+        lower=lower,
+        upper=upper,
         velocity_limits=model.velocityLimit.copy(),
         acceleration_limits=np.array(choice.acceleration_limits),
         home=np.array(choice.home),

@@ -7,7 +7,7 @@ Schema version 1::
     name: pick and place
     version: 2                     # refinement writes a new version ...
     parent_version: 1              # ... naming the one it started from (null for the first)
-    formulation: joint             # joint | cartesian | rosdmp
+    formulation: joint             # joint | cartesian | rosdmp | reversible
     robot: ur3                     # null when unknown (an imported file)
     joint_names: [shoulder_pan_joint, ...]   # or the Cartesian dimensions' names
     parameters: {K: 100.0, D: 20.0, n_bases: 50, dt: 0.008}   # numbers, strings, lists of numbers
@@ -37,7 +37,7 @@ from kinteach_gui.storage.atomic import atomic_write_text
 
 SCHEMA_VERSION = 1
 KIND = "kinteach-motion"
-FORMULATIONS = ("joint", "cartesian", "rosdmp")
+FORMULATIONS = ("joint", "cartesian", "rosdmp", "reversible")
 _KEYS = {"schema_version", "kind", "name", "version", "parent_version", "formulation", "robot", "joint_names",
          "parameters", "weights", "start", "goal", "duration", "source", "created", "notes"}
 _REQUIRED = _KEYS - {"parent_version", "robot", "notes", "source", "version"}

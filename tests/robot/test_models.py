@@ -21,7 +21,8 @@ UR_JOINTS = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_
 
 def random_configurations(model, count: int, seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
-    return rng.uniform(np.maximum(model.lower, -np.pi), np.minimum(model.upper, np.pi), size=(count, model.dof))
+    low, high = model.sampling_bounds()
+    return rng.uniform(np.maximum(low, -np.pi), np.minimum(high, np.pi), size=(count, model.dof))
 
 
 @pytest.mark.parametrize("robot_id", ROBOT_IDS)
@@ -33,6 +34,7 @@ def test_every_robot_ships_complete(robot_id: str) -> None:
     expected = UR_JOINTS if robot_id.startswith("ur") else tuple(f"panda_joint{i}" for i in range(1, 8))
     assert model.joint_names == expected
     assert np.all(model.lower < model.home) and np.all(model.home < model.upper)
+    assert np.all(np.isfinite(model.lower)) == (robot_id != "ur3")  # the UR3's wrist 3 turns endlessly
     assert np.all(model.velocity_limits > 0) and np.all(model.acceleration_limits > 0)
     assert len(model.bodies) == model.dof + 1  # base plus one link per joint
     assert all(len(body.vertices) >= 4 for body in model.bodies)

@@ -47,7 +47,7 @@ def test_collision_verdicts_agree_with_mujoco(robot_id: str) -> None:
     rng = np.random.default_rng(7)
     agree = colliding = 0
     disagreements = []
-    for q in rng.uniform(model.lower, model.upper, size=(1000, model.dof)):
+    for q in rng.uniform(*model.sampling_bounds(), size=(1000, model.dof)):
         rotation, position = joint_frames(model, q)
         data.qpos[:] = q
         mujoco.mj_forward(mj, data)

@@ -1,0 +1,231 @@
+"""Cartesian DMP: position with classical or global spatial scaling, orientation as unit quaternions.
+
+Position (3 dims, plus any extra channels) is a `JointDMP`. On a new start and goal the
+forcing term is scaled
+
+* ``"global"`` (default; Koutras & Doulgeri, RO-MAN 2020): by K_s = (‖g − y₀‖ / ‖g_d − y₀,d‖) R,
+  R the minimum rotation taking the demonstrated direction onto the new one (``rotation_axis=
+  "normal"``: the rotation whose axis is closest to the workbench normal z), so the whole path is
+  moved by a similarity transform and axes with equal start and goal still generalise;
+* ``"classical"`` (Ijspeert): per axis by (g − y₀)/(g_d − y₀,d), left at 1 where the demonstration
+  did not move along an axis (where the classical formula divides by zero).
+
+Orientation models:
+
+* ``"nonoscillating"`` (default; Koutras & Doulgeri): the orientation relative to the start,
+  e = 2 log(q ∗ q̄₀) ∈ ℝ³, follows a linear DMP like a position, q = exp(e/2) ∗ q₀. Its error
+  dynamics are linear, so a far goal is approached like a critically damped spring.
+* ``"ude"`` (Ude et al. 2014): τη̇ = K·2 log(g ∗ q̄) − D η + K f(x), τq̇ = ½ η ∗ q, integrated
+  on the sphere; nonlinear in the error, which shows for large rotations.
+
+Poses are (x, y, z [m], qw, qx, qy, qz).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from kinteach_gui.core.errors import InputError
+from kinteach_gui.motion import quaternions as quat
+from kinteach_gui.motion.demonstration import uniform_demo
+from kinteach_gui.motion.joint_dmp import ALPHA_X, JointDMP, positive
+
+SCALINGS = ("global", "classical", "none")
+ORIENTATIONS = ("nonoscillating", "ude")
+ROTATION_AXES = ("minimal", "normal")
+
+
+def poses_to_vectors(poses: np.ndarray, q0: np.ndarray) -> np.ndarray:
+    """(N, 7) poses → (N, 6): position and e = 2 log(q ∗ q̄₀)."""
+    q = quat.continuous(poses[:, 3:7])
+    return np.column_stack([poses[:, :3], 2.0 * quat.log(quat.multiply(q, quat.conjugate(q0)))])
+
+
+def vectors_to_poses(vectors: np.ndarray, q0: np.ndarray) -> np.ndarray:
+    """(N, 6) → (N, 7) poses (inverse of `poses_to_vectors`)."""
+    q = quat.multiply(quat.exp(vectors[:, 3:6] / 2.0), q0)
+    return np.column_stack([vectors[:, :3], quat.continuous(q)])
+
+
+def rotation_between(a: np.ndarray, b: np.ndarray, axis: str = "minimal", normal=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """A rotation (3, 3) taking direction a onto direction b.
+
+    ``"minimal"``: the smallest such rotation (axis a × b). ``"normal"``: among all rotations
+    taking a onto b, the one whose axis is closest to ``normal``.
+    """
+    a = np.asarray(a, dtype=float) / np.linalg.norm(a)
+    b = np.asarray(b, dtype=float) / np.linalg.norm(b)
+    if axis == "minimal":
+        k = np.cross(a, b)
+    else:
+        m = a - b  # valid axes are orthogonal to a − b; project the normal onto that plane
+        n = np.asarray(normal, dtype=float)
+        k = n - (n @ m) / (m @ m) * m if m @ m > 1e-18 else n
+    if np.linalg.norm(k) < 1e-12:
+        if a @ b > 0:
+            return np.eye(3)
+        k = np.cross(a, [1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.cross(a, [0.0, 1.0, 0.0])
+    k = k / np.linalg.norm(k)
+    pa, pb = a - (a @ k) * k, b - (b @ k) * k  # rotate about k: angle between the projections
+    angle = math.atan2(np.cross(pa, pb) @ k, pa @ pb)
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * kx + (1.0 - math.cos(angle)) * kx @ kx
+
+
+class CartesianDMP:
+    """A DMP of TCP poses (N, 7) and optional extra channels (N, n_extra).
+
+    Parameters
+    ----------
+    n_bases, k, d, alpha_x, width, regularization
+        As `JointDMP`.
+    scaling : {"global", "classical", "none"}
+    rotation_axis : {"minimal", "normal"}
+        Which rotation global scaling uses.
+    orientation : {"nonoscillating", "ude"}
+    n_extra : int
+        Extra channels learned alongside (e.g. contact force).
+    """
+
+    formulation = "cartesian"
+
+    def __init__(self, n_bases: int = 50, k: float = 100.0, d: float | None = None, alpha_x: float = ALPHA_X,
+                 width: float = 1.0, regularization: float = 1e-8, scaling: str = "global", rotation_axis: str = "minimal",
+                 orientation: str = "nonoscillating", n_extra: int = 0) -> None:
+        for name, value, valid in (("scaling", scaling, SCALINGS), ("orientation", orientation, ORIENTATIONS),
+                                   ("rotation_axis", rotation_axis, ROTATION_AXES)):
+            if value not in valid:
+                raise InputError(f"unknown {name} {value!r}; valid: {', '.join(valid)}")
+        self.scaling, self.rotation_axis, self.orientation, self.n_extra = scaling, rotation_axis, orientation, n_extra
+        self.dmp = JointDMP(6 + n_extra, n_bases, k, d, alpha_x, width, regularization)
+
+    # ----------------------------------------------------------- learning
+    def imitate(self, times: np.ndarray, poses: np.ndarray, extra: np.ndarray | None = None) -> CartesianDMP:
+        """Learn from times (N,) [s], poses (N, 7) and extra channels (N, n_extra)."""
+        poses = np.asarray(poses, dtype=float)
+        if poses.ndim != 2 or poses.shape[1] != 7:
+            raise InputError(f"poses must be (N, 7): x, y, z, qw, qx, qy, qz; got shape {poses.shape}")
+        if np.any(np.abs(np.linalg.norm(poses[:, 3:], axis=1) - 1.0) > 1e-3):
+            raise InputError("orientations must be unit quaternions (w, x, y, z)")
+        extra = np.zeros((len(poses), 0)) if extra is None else np.asarray(extra, dtype=float).reshape(len(poses), -1)
+        if extra.shape[1] != self.n_extra:
+            raise InputError(f"expected {self.n_extra} extra channels, got {extra.shape[1]}")
+        self.q0_ = quat.continuous(poses[:, 3:7])[0]
+        vectors = np.column_stack([poses_to_vectors(poses, self.q0_), extra])
+        self.dmp.imitate(times, vectors)
+        t, v, period, _ = uniform_demo(times, vectors)
+        self.start_pose_ = vectors_to_poses(v[:1, :6], self.q0_)[0]
+        self.goal_pose_ = vectors_to_poses(v[-1:, :6], self.q0_)[0]
+        if self.orientation == "ude":
+            self._learn_ude(t, vectors_to_poses(v[:, :6], self.q0_)[:, 3:], period)
+        self.configure()
+        return self
+
+    def _learn_ude(self, t: np.ndarray, q: np.ndarray, period: float) -> None:
+        tau = float(t[-1])
+        q = quat.continuous(q)
+        dq = np.gradient(q, period, axis=0)
+        omega = 2.0 * quat.multiply(dq, quat.conjugate(q))[:, 1:]  # world angular velocity [rad/s]
+        eta = tau * omega
+        eta_dot = np.gradient(eta, period, axis=0)
+        error = 2.0 * quat.log(quat.multiply(q[-1], quat.conjugate(q)))
+        target = (tau * eta_dot + self.dmp.d * eta) / self.dmp.k - error
+        phase = np.exp(-self.dmp.alpha_x * t / tau)
+        phi = self.dmp.features(phase)
+        gram = phi.T @ phi + self.dmp.regularization * np.eye(self.dmp.n_bases)
+        self.ude_weights_ = np.linalg.solve(gram, phi.T @ target).T  # (3, n_bases)
+
+    # ----------------------------------------------------------- planning
+    def configure(self, start: np.ndarray | None = None, goal: np.ndarray | None = None, tau: float | None = None,
+                  extra_start=None, extra_goal=None) -> CartesianDMP:
+        """New start and goal poses (7,) and duration τ [s]."""
+        start = self.start_pose_ if start is None else self._pose("start", start)
+        goal = self.goal_pose_ if goal is None else self._pose("goal", goal)
+        self.start_pose, self.goal_pose = start, goal
+        self.q_start = quat.normalise(start[3:])
+        e_goal = 2.0 * quat.log(quat.multiply(quat.normalise(goal[3:]), quat.conjugate(self.q_start)))
+        extras_start = self.dmp.start_[6:] if extra_start is None else np.asarray(extra_start, dtype=float)
+        extras_goal = self.dmp.goal_[6:] if extra_goal is None else np.asarray(extra_goal, dtype=float)
+        self.dmp.configure(start=np.concatenate([start[:3], np.zeros(3), extras_start]),
+                           goal=np.concatenate([goal[:3], e_goal, extras_goal]), tau=tau)
+        scaling = np.eye(self.dmp.n_dims)
+        scaling[:3, :3] = self._position_scaling(start[:3], goal[:3])
+        self.dmp.scaling = scaling
+        return self
+
+    def _pose(self, name: str, value) -> np.ndarray:
+        pose = np.asarray(value, dtype=float).reshape(-1)
+        if pose.shape != (7,) or not np.all(np.isfinite(pose)) or np.linalg.norm(pose[3:]) < 1e-9:
+            raise InputError(f"{name} must be a pose x, y, z, qw, qx, qy, qz; got {np.asarray(value).tolist()}")
+        return pose
+
+    def _position_scaling(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        demo = self.dmp.goal_[:3] - self.dmp.start_[:3]
+        new = goal - start
+        if self.scaling == "none":
+            return np.eye(3)
+        if self.scaling == "classical":
+            ratio = np.ones(3)
+            moved = np.abs(demo) > 1e-9
+            ratio[moved] = new[moved] / demo[moved]
+            return np.diag(ratio)
+        if np.linalg.norm(demo) < 1e-9 or np.linalg.norm(new) < 1e-9:
+            return np.eye(3)  # a closed path (start = goal): nothing to scale by
+        return np.linalg.norm(new) / np.linalg.norm(demo) * rotation_between(demo, new, self.rotation_axis)
+
+    def open_loop(self, dt: float | None = None, duration: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Plan: times (N,) [s], poses (N, 7), extra channels (N, n_extra)."""
+        times, vectors = self.dmp.open_loop(dt, duration)
+        poses = vectors_to_poses(vectors[:, :6], self.q_start)
+        if self.orientation == "ude":
+            poses[:, 3:] = self._ude_orientation(times)
+        return times, poses, vectors[:, 6:]
+
+    def _ude_orientation(self, times: np.ndarray, substeps: int = 10) -> np.ndarray:
+        """Integrate Ude's orientation system along ``times`` (exponential map, ``substeps`` per step)."""
+        tau, k, d = self.dmp.tau, self.dmp.k, self.dmp.d
+        goal = quat.normalise(self.goal_pose[3:])
+        phase = np.exp(-self.dmp.alpha_x * times / tau)
+        forcing = self.dmp.features(phase) @ self.ude_weights_.T
+        q, eta = self.q_start.copy(), np.zeros(3)
+        out = np.empty((len(times), 4))
+        out[0] = q
+        for i in range(1, len(times)):
+            h = (times[i] - times[i - 1]) / substeps
+            for _ in range(substeps):
+                error = 2.0 * quat.log(quat.multiply(goal, quat.conjugate(q)))
+                eta = eta + h / tau * (k * error - d * eta + k * forcing[i - 1])
+                q = quat.normalise(quat.multiply(quat.exp(h / (2.0 * tau) * eta), q))
+            out[i] = q
+        return quat.continuous(out)
+
+    # ------------------------------------------------------ serialisation
+    def get_params(self) -> dict[str, Any]:
+        params = self.dmp.get_params()
+        params["formulation"] = self.formulation
+        params["parameters"] |= {"scaling": self.scaling, "rotation_axis": self.rotation_axis, "orientation": self.orientation,
+                                 "n_extra": self.n_extra, "start_quaternion": self.q0_.tolist()}
+        if self.orientation == "ude":
+            params["parameters"]["ude_weights"] = self.ude_weights_.ravel().tolist()
+        return params
+
+    @classmethod
+    def from_params(cls, weights, start, goal, duration: float, parameters: dict[str, Any]) -> CartesianDMP:
+        p = dict(parameters)
+        dmp = cls(n_bases=int(p.get("n_bases", np.asarray(weights).shape[1])), k=float(p["K"]), d=float(p["D"]),
+                  alpha_x=float(p.get("alpha_x", ALPHA_X)), width=float(p.get("width", 1.0)),
+                  regularization=float(p.get("regularization", 1e-8)), scaling=str(p.get("scaling", "global")),
+                  rotation_axis=str(p.get("rotation_axis", "minimal")), orientation=str(p.get("orientation", "nonoscillating")),
+                  n_extra=int(p.get("n_extra", 0)))
+        dmp.dmp = JointDMP.from_params(weights, start, goal, duration, p)
+        dmp.q0_ = quat.normalise(np.asarray(p["start_quaternion"], dtype=float))
+        if dmp.orientation == "ude":
+            dmp.ude_weights_ = np.asarray(p["ude_weights"], dtype=float).reshape(3, -1)
+        vectors = np.vstack([dmp.dmp.start_[:6], dmp.dmp.goal_[:6]])
+        dmp.start_pose_, dmp.goal_pose_ = vectors_to_poses(vectors, dmp.q0_)
+        dmp.configure()
+        return dmp
+

@@ -1,0 +1,274 @@
+"""Joint-space DMP (Ijspeert et al. 2013; the Pastor et al. 2009 form), any number of dimensions.
+
+    τ ẋ = −α_x x                                         canonical system (phase, 1 → 0)
+    τ ż = K (g − y) − D z − K (g − y₀) x + K S f(x)      transformation system
+    τ ẏ = z
+    f(x) = Σᵢ ψᵢ(x) wᵢ / Σᵢ ψᵢ(x) · x,   ψᵢ(x) = exp(−hᵢ (x − cᵢ)²)
+
+Basis centres cᵢ are spaced evenly in time over the demonstration; widths follow from their
+spacing. Weights are fitted by regularised least squares. ``S`` is the identity here; the
+Cartesian DMP sets it for spatial scaling. Open-loop plans integrate the transformation
+system exactly (first-order hold on the drive), all samples at once. Extra dimensions (a
+contact-force channel, say) are learned alongside the joints like any other.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from kinteach_gui.core.errors import InputError
+from kinteach_gui.motion.demonstration import uniform_demo
+from kinteach_gui.motion.linear import affine_scan, second_order_step
+
+ALPHA_X = math.log(100.0)  # the phase reaches 0.01 at t = τ
+
+
+def positive(name: str, value: float) -> float:
+    """``value`` as a float; raises `InputError` unless it is a positive finite number."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) or not math.isfinite(value) or value <= 0:
+        raise InputError(f"{name} must be a positive number, got {value!r}")
+    return float(value)
+
+
+def phase_rate(tracking_error: np.ndarray | None, error_limit: np.ndarray | None) -> float:
+    """Seed 003's progression rate 1 − min(1, maxⱼ |eⱼ| / e_max,ⱼ); 1 without an error."""
+    if tracking_error is None:
+        return 1.0
+    if error_limit is None:
+        raise InputError("a tracking error needs its error limit (e_max per dimension)")
+    e = np.abs(np.asarray(tracking_error, dtype=float))
+    limit = np.asarray(error_limit, dtype=float)
+    if np.any(limit <= 0) or not np.all(np.isfinite(e)):
+        raise InputError("error limits must be positive and tracking errors finite")
+    return 1.0 - min(1.0, float(np.max(e / limit)))
+
+
+class JointDMP:
+    """A DMP over ``n_dims`` dimensions sharing one phase.
+
+    Parameters
+    ----------
+    n_dims : int
+    n_bases : int
+        Gaussian basis functions per dimension (default 50, the thesis's value).
+    k : float
+        Stiffness K (default 100).
+    d : float, optional
+        Damping D; default 2√K (critically damped).
+    alpha_x : float
+        Canonical decay (default ln 100: the phase is 0.01 at t = τ).
+    width : float
+        Basis overlap: hᵢ = 1 / (width · Δcᵢ)², Δcᵢ the spacing of the centres.
+    regularization : float
+        Ridge term λ of the least-squares fit.
+
+    Attributes
+    ----------
+    weights_ : (n_dims, n_bases) array
+    start_, goal_ : (n_dims,) arrays
+        The demonstration's first and last values.
+    tau_ : float [s]
+        Duration of the demonstration.
+    period_ : float [s]
+        Its sampling period (after resampling, if that was needed).
+    notes_ : list of str
+    """
+
+    formulation = "joint"
+
+    def __init__(self, n_dims: int, n_bases: int = 50, k: float = 100.0, d: float | None = None,
+                 alpha_x: float = ALPHA_X, width: float = 1.0, regularization: float = 1e-8) -> None:
+        if isinstance(n_dims, bool) or not isinstance(n_dims, int) or n_dims < 1:
+            raise InputError(f"n_dims must be a positive whole number, got {n_dims!r}")
+        if isinstance(n_bases, bool) or not isinstance(n_bases, int) or n_bases < 1:
+            raise InputError(f"the number of basis functions must be at least 1, got {n_bases!r}")
+        self.n_dims = n_dims
+        self.n_bases = n_bases
+        self.k = positive("K", k)
+        self.d = 2.0 * math.sqrt(self.k) if d is None else positive("D", d)
+        self.alpha_x = positive("alpha_x", alpha_x)
+        self.width = positive("width", width)
+        if isinstance(regularization, bool) or not (math.isfinite(regularization) and regularization >= 0):
+            raise InputError(f"regularization must be a number ≥ 0, got {regularization!r}")
+        self.regularization = float(regularization)
+        self.weights_: np.ndarray | None = None
+        self.notes_: list[str] = []
+        self.scaling = np.eye(n_dims)
+        centres = np.exp(-self.alpha_x * np.linspace(0.0, 1.0, n_bases))
+        spacing = np.abs(np.diff(centres)) if n_bases > 1 else np.array([1.0])
+        self._centres = centres
+        self._widths = 1.0 / (self.width * np.append(spacing, spacing[-1])) ** 2
+
+    # -------------------------------------------------------------- bases
+    def features(self, phase: np.ndarray) -> np.ndarray:
+        """Normalised, phase-scaled basis activations (N, n_bases) at phases (N,)."""
+        phase = np.asarray(phase, dtype=float)
+        windows = self._windows(phase)
+        if windows is None:
+            psi = np.exp(-self._widths * (phase[:, None] - self._centres) ** 2)
+        else:  # a decreasing phase: each basis only where it is above e^-36 of its peak
+            psi = np.zeros((len(phase), self.n_bases))
+            for i, (first, last) in enumerate(zip(*windows, strict=True)):
+                psi[first:last, i] = np.exp(-self._widths[i] * np.square(phase[first:last] - self._centres[i]))
+        total = psi.sum(axis=1)
+        if np.any(total == 0.0):  # beyond every basis: use them all
+            far = total == 0.0
+            psi[far] = np.exp(-self._widths * (phase[far, None] - self._centres) ** 2)
+            total[far] = psi[far].sum(axis=1)
+        return psi * (phase / np.maximum(total, 1e-300))[:, None]
+
+    def _windows(self, phase: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """Per basis, the sample range where it matters, for a decreasing phase; None otherwise."""
+        if len(phase) < 4 * self.n_bases or np.any(np.diff(phase) > 0):
+            return None
+        reach = 6.0 / np.sqrt(self._widths)
+        first = np.searchsorted(-phase, -(self._centres + reach), side="left")
+        last = np.searchsorted(-phase, -(self._centres - reach), side="right")
+        return first, last
+
+    def forcing(self, phase: np.ndarray) -> np.ndarray:
+        """f(x), (N, n_dims).
+
+        For a decreasing phase (a plan), each basis is evaluated only over the samples where it
+        is above e^-36 of its peak: exact to rounding and several times cheaper than all
+        N × n_bases activations.
+        """
+        weights = self._require()
+        phase = np.asarray(phase, dtype=float)
+        windows = self._windows(phase)
+        if windows is None:
+            return self.features(phase) @ weights.T
+        first, last = windows
+        numerator = np.zeros((self.n_dims, len(phase)))
+        denominator = np.zeros(len(phase))
+        for i in range(self.n_bases):
+            window = slice(first[i], last[i])
+            psi = np.exp(-self._widths[i] * np.square(phase[window] - self._centres[i]))
+            denominator[window] += psi
+            numerator[:, window] += weights[:, i, None] * psi
+        numerator = numerator.T
+        uncovered = denominator == 0.0  # beyond every basis (planning past τ): use them all
+        if np.any(uncovered):
+            numerator[uncovered] = self.features(phase[uncovered]) @ weights.T / phase[uncovered, None]
+            denominator[uncovered] = 1.0
+        return numerator * (phase / denominator)[:, None]
+
+    def _require(self) -> np.ndarray:
+        if self.weights_ is None:
+            raise InputError("the DMP has not learned anything yet; call imitate() first")
+        return self.weights_
+
+    # ----------------------------------------------------------- learning
+    def imitate(self, times: np.ndarray, values: np.ndarray) -> JointDMP:
+        """Learn from one demonstration: times (N,) [s], values (N, n_dims)."""
+        t, y, period, note = uniform_demo(times, values)
+        if y.shape[1] != self.n_dims:
+            raise InputError(f"the demonstration has {y.shape[1]} dimensions; this DMP has {self.n_dims}")
+        tau = float(t[-1])
+        yd = np.gradient(y, period, axis=0)
+        ydd = np.gradient(yd, period, axis=0)
+        start, goal = y[0], y[-1]
+        phase = np.exp(-self.alpha_x * t / tau)
+        target = (tau**2 * ydd + self.d * tau * yd) / self.k - (goal - y) + (goal - start) * phase[:, None]
+        phi = self.features(phase)
+        gram = phi.T @ phi + self.regularization * np.eye(self.n_bases)
+        self.weights_ = np.linalg.solve(gram, phi.T @ target).T
+        self.start_, self.goal_, self.tau_, self.period_ = start.copy(), goal.copy(), tau, period
+        self.notes_ = [note] if note else []
+        self.configure()
+        return self
+
+    # ----------------------------------------------------------- planning
+    def configure(self, start: np.ndarray | None = None, goal: np.ndarray | None = None, tau: float | None = None) -> JointDMP:
+        """Start, goal (n_dims,) and duration τ [s] of the next plan; each defaults to the demonstration's."""
+        self._require()
+        self.start = self._vector("start", self.start_ if start is None else start)
+        self.goal = self._vector("goal", self.goal_ if goal is None else goal)
+        self.tau = self.tau_ if tau is None else positive("tau", tau)
+        self.reset()
+        return self
+
+    def _vector(self, name: str, value) -> np.ndarray:
+        vector = np.asarray(value, dtype=float).reshape(-1)
+        if vector.shape != (self.n_dims,) or not np.all(np.isfinite(vector)):
+            raise InputError(f"{name} must be {self.n_dims} finite numbers, got {np.asarray(value).tolist()}")
+        return vector
+
+    def _drive(self, phase: np.ndarray) -> np.ndarray:
+        """u(x) = K g − K (g − y₀) x + K S f(x), (N, n_dims)."""
+        shaped = self.forcing(phase) @ self.scaling.T
+        return self.k * (self.goal - (self.goal - self.start) * phase[:, None] + shaped)
+
+    def open_loop(self, dt: float | None = None, duration: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Plan from the configured start: times (N,) [s] from 0 to τ (or ``duration``) and values (N, n_dims)."""
+        self._require()
+        dt = self.period_ if dt is None else positive("dt", dt)
+        horizon = self.tau if duration is None else positive("duration", duration)
+        steps = max(1, int(round(horizon / dt)))
+        times = np.arange(steps + 1) * dt
+        drive = self._drive(np.exp(-self.alpha_x * times / self.tau))
+        dims = self.n_dims
+        phi, gamma0, gamma1 = second_order_step(np.full(dims, self.k), np.full(dims, self.d), self.tau, dt)
+        u = drive.T[:, :, None]  # (n_dims, N + 1, 1)
+        offsets = (gamma0 - gamma1)[:, None, :] * u[:, :-1] + gamma1[:, None, :] * u[:, 1:]
+        states = affine_scan(phi, offsets, np.column_stack([self.start, np.zeros(dims)]))
+        return times, states[:, :, 0].T
+
+    # -------------------------------------------------------- closed loop
+    def reset(self) -> None:
+        """Back to the configured start, at rest, phase 1."""
+        self.phase = 1.0
+        self.y = self.start.copy()
+        self.z = np.zeros(self.n_dims)
+
+    def step(self, dt: float, tracking_error: np.ndarray | None = None,
+             error_limit: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Advance by ``dt`` [s]; returns the reference position (n_dims,) and velocity (n_dims,) [/s].
+
+        With a ``tracking_error`` (n_dims,) and its ``error_limit`` (n_dims,), time progresses at
+        the rate 1 − min(1, maxⱼ |eⱼ| / e_max,ⱼ) (seed 003): a blocked robot makes the motion wait
+        where it is instead of pulling on, and it resumes as the error shrinks.
+        """
+        rate = phase_rate(tracking_error, error_limit)
+        h = positive("dt", dt) * rate
+        if h == 0.0:
+            return self.y.copy(), np.zeros(self.n_dims)
+        phases = self.phase * np.exp(-self.alpha_x * np.array([0.0, h]) / self.tau)
+        u = self._drive(phases)
+        dims = self.n_dims
+        phi, gamma0, gamma1 = second_order_step(np.full(dims, self.k), np.full(dims, self.d), self.tau, h)
+        state = np.einsum("dij,dj->di", phi, np.stack([self.y, self.z], axis=1))
+        state += (gamma0 - gamma1) * u[0][:, None] + gamma1 * u[1][:, None]
+        self.y, self.z = state[:, 0], state[:, 1]
+        self.phase = float(phases[1])
+        return self.y.copy(), self.z / self.tau * rate
+
+    # ------------------------------------------------------ serialisation
+    def get_params(self) -> dict[str, Any]:
+        """What a motion file stores: weights (n_dims, n_bases), start, goal, duration, parameters."""
+        return {"formulation": self.formulation, "weights": self._require().copy(), "start": self.start_.copy(),
+                "goal": self.goal_.copy(), "duration": self.tau_,
+                "parameters": {"K": self.k, "D": self.d, "n_bases": self.n_bases, "alpha_x": self.alpha_x,
+                               "width": self.width, "regularization": self.regularization, "dt": self.period_}}
+
+    @classmethod
+    def from_params(cls, weights, start, goal, duration: float, parameters: dict[str, Any]) -> JointDMP:
+        """Rebuild a learned DMP from `get_params` output (as read from a motion file)."""
+        weights = np.asarray(weights, dtype=float)
+        try:
+            dmp = cls(weights.shape[0], n_bases=int(parameters.get("n_bases", weights.shape[1])), k=float(parameters["K"]),
+                      d=float(parameters["D"]), alpha_x=float(parameters.get("alpha_x", ALPHA_X)),
+                      width=float(parameters.get("width", 1.0)), regularization=float(parameters.get("regularization", 1e-8)))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputError(f"joint DMP parameters are incomplete or not numbers ({exc}); expected K, D, n_bases") from None
+        if weights.shape != (dmp.n_dims, dmp.n_bases):
+            raise InputError(f"weights have shape {weights.shape}; expected ({dmp.n_dims}, {dmp.n_bases})")
+        dmp.weights_ = weights
+        dmp.start_, dmp.goal_ = dmp._vector("start", start), dmp._vector("goal", goal)
+        dmp.tau_ = positive("duration", duration)
+        dmp.period_ = positive("dt", float(parameters.get("dt", 0.008)))
+        dmp.configure()
+        return dmp

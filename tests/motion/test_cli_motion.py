@@ -1,0 +1,76 @@
+"""``kinteach-cli learn`` and ``plan``: from a real recording to a checked joint plan, and bad input."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kinteach_gui import cli
+from kinteach_gui.storage.joint_csv import read_plan_csv
+from kinteach_gui.storage.motion_file import load_motion
+from tests.conftest import shared_fixture
+from tests.storage.helpers import UR
+
+
+@pytest.fixture(scope="module")
+def bag() -> Path:
+    return shared_fixture("roy_dmp/polyscope_smooth_pick_place.bag")
+
+
+@pytest.mark.parametrize("formulation", ["joint", "rosdmp", "reversible", "cartesian"])
+def test_learn_plan_check(tmp_path: Path, capsys: pytest.CaptureFixture[str], bag: Path, formulation: str) -> None:
+    motion, plan = tmp_path / "m.yaml", tmp_path / "p.csv"
+    assert cli.main(["learn", str(bag), "--robot", "ur3", "--formulation", formulation, "--out", str(motion)]) == 0
+    out = capsys.readouterr().out
+    assert f"learned a {formulation} motion from 1237 samples" in out and "reproduction error: RMS" in out
+    stored = load_motion(motion)
+    assert stored.formulation == formulation and stored.robot == "ur3" and len(stored.source_sha256) == 64
+    assert cli.main(["plan", str(motion), "--out", str(plan)]) == 0
+    planned = read_plan_csv(plan)
+    assert planned.joint_names == UR
+    assert planned.duration == pytest.approx(9.9, abs=0.05)
+    assert cli.main(["check", str(plan), "--robot", "ur3"]) == 0
+
+
+def test_plan_to_a_new_goal_and_reverse(tmp_path: Path, bag: Path) -> None:
+    motion = tmp_path / "m.yaml"
+    assert cli.main(["learn", str(bag), "--robot", "ur3", "--out", str(motion)]) == 0
+    goal = load_motion(motion).goal + np.array([0.2, 0.0, 0.0, 0.0, 0.0, 0.0])
+    assert cli.main(["plan", str(motion), "--out", str(tmp_path / "a.csv"), "--goal=" + ",".join(map(str, goal)),
+                     "--tau", "12", "--dt", "0.004"]) == 0
+    forward = read_plan_csv(tmp_path / "a.csv")
+    assert forward.duration == pytest.approx(12.0) and np.abs(forward.positions[-1] - goal).max() < 0.02
+    assert cli.main(["plan", str(motion), "--out", str(tmp_path / "b.csv"), "--goal=" + ",".join(map(str, goal)),
+                     "--tau", "12", "--dt", "0.004", "--reverse"]) == 0
+    np.testing.assert_array_equal(read_plan_csv(tmp_path / "b.csv").positions, forward.positions[::-1])
+
+
+@pytest.mark.parametrize(
+    ("args", "problem"),
+    [
+        (["plan", "{motion}", "--out", "{tmp}/x.csv", "--goal", "1,2"], "goal must be 6 finite numbers"),
+        (["plan", "{motion}", "--out", "{tmp}/x.csv", "--tau", "-1"], "tau must be a positive number"),
+        (["plan", "{motion}", "--out", "{tmp}/x.csv", "--dt", "0"], "--dt must be a positive number"),
+        (["plan", "{motion}", "--out", "{motion}"], "exists; choose a new file name"),
+        (["learn", "{tmp}/none.bag", "--out", "{tmp}/y.yaml"], "does not exist"),
+        (["learn", "{bag}", "--out", "{tmp}/y.yaml", "--bases", "0"], "--bases must be at least 1"),
+        (["learn", "{bag}", "--out", "{tmp}/y.yaml", "--k", "nan"], "K must be a positive number"),
+        (["learn", "{bag}", "--out", "{tmp}/y.yaml", "--formulation", "cartesian"], "give --robot"),
+    ],
+)
+def test_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str], bag: Path, args: list[str], problem: str) -> None:
+    motion = tmp_path / "m.yaml"
+    assert cli.main(["learn", str(bag), "--robot", "ur3", "--out", str(motion)]) == 0
+    capsys.readouterr()
+    filled = [a.format(motion=motion, tmp=tmp_path, bag=bag) for a in args]
+    assert cli.main(filled) == 2
+    assert problem in capsys.readouterr().err
+
+
+def test_a_constant_recording_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    csv = tmp_path / "still.csv"
+    csv.write_text("t,a,b\n" + "".join(f"{i * 0.01},1.0,2.0\n" for i in range(50)))
+    assert cli.main(["learn", str(csv), "--out", str(tmp_path / "m.yaml")]) == 2
+    assert "does not move" in capsys.readouterr().err

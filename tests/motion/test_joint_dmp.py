@@ -1,0 +1,145 @@
+"""The joint DMP: it reproduces real demonstrations, generalises, waits when blocked, refuses bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from kinteach_gui.core.errors import InputError
+from kinteach_gui.motion.joint_dmp import JointDMP, phase_rate
+from kinteach_gui.motion.linear import affine_scan, expm
+from kinteach_gui.storage.demonstration import load_demonstration
+from tests.conftest import shared_fixture
+from tests.storage.helpers import UR
+
+
+def smooth_demo(n: int = 1000, duration: float = 4.0) -> tuple[np.ndarray, np.ndarray]:
+    t = np.linspace(0.0, duration, n)
+    s = t / duration
+    blend = 10 * s**3 - 15 * s**4 + 6 * s**5
+    y = np.column_stack([blend * (j + 1) * 0.3 + 0.2 * np.sin(2 * np.pi * s) * (j % 2) for j in range(3)])
+    return t, y
+
+
+def test_the_scan_equals_the_sequential_recursion() -> None:
+    rng = np.random.default_rng(0)
+    matrix = np.array([[[1.0, 0.001], [-0.1, 0.998]], [[0.99, 0.01], [-0.2, 0.97]]])
+    offsets = rng.normal(size=(2, 1000, 2))
+    start = rng.normal(size=(2, 2))
+    expected = np.empty((2, 1001, 2))
+    expected[:, 0] = start
+    for k in range(1000):
+        expected[:, k + 1] = np.einsum("dij,dj->di", matrix, expected[:, k]) + offsets[:, k]
+    for n in (1, 15, 16, 17, 255, 1000):
+        np.testing.assert_allclose(affine_scan(matrix, offsets[:, :n], start), expected[:, : n + 1], rtol=0, atol=1e-11)
+
+
+def test_expm_matches_a_known_exponential() -> None:
+    a = np.array([[0.0, 1.0], [-100.0, -20.0]])  # critically damped, ω = 10
+    t = 0.05
+    expected = np.exp(-10 * t) * np.array([[1 + 10 * t, t], [-100 * t, 1 - 10 * t]])
+    np.testing.assert_allclose(expm(a * t), expected, atol=1e-14)
+
+
+@pytest.mark.parametrize(("bag", "limit_mrad"), [("Pick_and_place_1.bag", 5.0), ("polyscope_smooth_pick_place.bag", 5.0)])
+def test_the_real_demonstrations_are_reproduced(bag: str, limit_mrad: float) -> None:
+    demo = load_demonstration(shared_fixture(f"roy_dmp/{bag}"), UR)
+    dmp = JointDMP(6).imitate(demo.times, demo.positions)
+    times, plan = dmp.open_loop()
+    reference = np.column_stack([np.interp(times, demo.times, demo.positions[:, j]) for j in range(6)])
+    rms = np.sqrt(np.mean((plan - reference) ** 2))
+    assert rms * 1000 < limit_mrad
+    assert np.abs(plan[-1] - demo.positions[-1]).max() < 0.01  # ends at the goal
+    assert dmp.notes_ and "resampled to a uniform" in dmp.notes_[0]  # real stamps jitter
+
+
+def test_a_new_goal_is_reached_without_overshoot() -> None:
+    t = np.linspace(0.0, 4.0, 1000)
+    s = t / 4.0
+    y = np.outer(10 * s**3 - 15 * s**4 + 6 * s**5, [0.3, 0.6, -0.9])  # point to point, no detour
+    dmp = JointDMP(3).imitate(t, y)
+    goal = y[-1] + np.array([0.5, -0.4, 0.3])
+    _, plan = dmp.configure(goal=goal).open_loop(duration=3 * dmp.tau_)
+    assert np.abs(plan[-1] - goal).max() < 1e-3
+    travel = goal - y[0]
+    past_goal = np.max((plan - goal) * np.sign(travel), axis=0)
+    # Stated bound: never beyond the new goal by more than 5 % of how far the goal moved.
+    assert np.all(past_goal < 0.05 * np.abs(goal - y[-1]))
+
+
+def test_equal_start_and_goal_still_reproduces_the_shape() -> None:
+    t = np.linspace(0, 2, 500)
+    loop = np.column_stack([np.sin(np.pi * t / 2) ** 2 * 0.3, np.zeros_like(t) + 0.1])  # there and back: start == goal
+    dmp = JointDMP(2).imitate(t, loop)
+    _, plan = dmp.open_loop()
+    assert np.abs(plan[:, 0] - loop[:, 0]).max() < 0.01
+
+
+def test_extra_dimensions_are_learned_alongside() -> None:
+    t, y = smooth_demo()
+    force = 5.0 + 2.0 * np.sin(np.linspace(0, 3, len(t))) ** 2  # a contact-force channel [N], from rest
+    dmp = JointDMP(4).imitate(t, np.column_stack([y, force]))
+    _, plan = dmp.open_loop()
+    assert np.abs(plan[:, 3] - np.interp(np.arange(len(plan)) * dmp.period_, t, force)).max() < 0.05
+
+
+def test_a_blocked_arm_stops_the_phase_and_resumes() -> None:
+    t, y = smooth_demo()
+    dmp = JointDMP(3).imitate(t, y)
+    limit = np.full(3, 0.05)
+    for _ in range(200):
+        dmp.step(0.002)
+    phase, held = dmp.phase, dmp.y.copy()
+    for _ in range(100):  # someone holds the arm: tracking error at the limit
+        reference, velocity = dmp.step(0.002, tracking_error=np.array([0.0, 0.06, 0.0]), error_limit=limit)
+    assert dmp.phase == phase and np.array_equal(reference, held) and not velocity.any()
+    assert phase_rate(np.array([0.0, 0.025, 0.0]), limit) == pytest.approx(0.5)
+    while dmp.phase > 1e-4:  # released
+        dmp.step(0.002)
+    assert np.abs(dmp.y - y[-1]).max() < 1e-2
+
+
+def test_closed_loop_steps_follow_the_open_loop_plan() -> None:
+    t, y = smooth_demo()
+    dmp = JointDMP(3).imitate(t, y)
+    times, plan = dmp.open_loop(dt=0.004)
+    dmp.reset()
+    stepped = np.array([dmp.start] + [dmp.step(0.004)[0] for _ in times[1:]])
+    np.testing.assert_allclose(stepped, plan, atol=1e-9)
+
+
+def test_parameters_round_trip() -> None:
+    t, y = smooth_demo()
+    dmp = JointDMP(3, n_bases=30, k=150.0).imitate(t, y)
+    params = dmp.get_params()
+    again = JointDMP.from_params(params["weights"], params["start"], params["goal"], params["duration"], params["parameters"])
+    np.testing.assert_array_equal(again.open_loop()[1], dmp.open_loop()[1])
+
+
+@pytest.mark.parametrize(
+    ("times", "values", "problem"),
+    [
+        ([0.0], [[1.0]], "at least 3 samples"),
+        ([0.0, 0.1, 0.2], [[1.0], [np.nan], [2.0]], "sample 1 is not a finite number"),
+        ([0.0, 0.1, 0.2], [[1.0], [1.0], [1.0]], "does not move"),
+        ([0.0, 0.0, 0.0], [[1.0], [2.0], [3.0]], "does not increase"),
+    ],
+)
+def test_bad_demonstrations(times, values, problem: str) -> None:
+    with pytest.raises(InputError, match=problem):
+        JointDMP(1).imitate(np.array(times), np.array(values))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "problem"),
+    [({"n_bases": 0}, "at least 1"), ({"k": -1.0}, "K must be a positive number"), ({"d": float("nan")}, "D must be"),
+     ({"regularization": -1.0}, "regularization must be")],
+)
+def test_bad_hyperparameters(kwargs: dict, problem: str) -> None:
+    with pytest.raises(InputError, match=problem):
+        JointDMP(2, **kwargs)
+
+
+def test_planning_before_learning_says_so() -> None:
+    with pytest.raises(InputError, match="has not learned anything yet"):
+        JointDMP(2).open_loop()

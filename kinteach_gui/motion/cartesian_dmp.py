@@ -31,7 +31,7 @@ import numpy as np
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.motion import quaternions as quat
 from kinteach_gui.motion.demonstration import uniform_demo
-from kinteach_gui.motion.joint_dmp import ALPHA_X, JointDMP, positive
+from kinteach_gui.motion.joint_dmp import ALPHA_X, JointDMP
 
 SCALINGS = ("global", "classical", "none")
 ORIENTATIONS = ("nonoscillating", "ude")
@@ -154,6 +154,7 @@ class CartesianDMP:
         scaling = np.eye(self.dmp.n_dims)
         scaling[:3, :3] = self._position_scaling(start[:3], goal[:3])
         self.dmp.scaling = scaling
+        self.reset()
         return self
 
     def _pose(self, name: str, value) -> np.ndarray:
@@ -184,21 +185,46 @@ class CartesianDMP:
             poses[:, 3:] = self._ude_orientation(times)
         return times, poses, vectors[:, 6:]
 
-    def _ude_orientation(self, times: np.ndarray, substeps: int = 10) -> np.ndarray:
-        """Integrate Ude's orientation system along ``times`` (exponential map, ``substeps`` per step)."""
+    def reset(self) -> None:
+        """Back to the configured start pose, at rest."""
+        self.dmp.reset()
+        self._ude_state = (self.q_start.copy(), np.zeros(3))
+
+    def step(self, dt: float, tracking_error: np.ndarray | None = None,
+             error_limit: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Advance by ``dt`` [s] (closed loop, see `JointDMP.step`); returns the pose (7,) and extra channels."""
+        before = self.dmp.phase
+        vector, _ = self.dmp.step(dt, tracking_error, error_limit)
+        pose = vectors_to_poses(vector[None, :6], self.q_start)[0]
+        if self.orientation == "ude":
+            h = self.dmp.tau * np.log(before / self.dmp.phase) / self.dmp.alpha_x if self.dmp.phase < before else 0.0
+            q, eta = self._ude_state
+            if h > 0:
+                forcing = self.dmp.features(np.array([before])) @ self.ude_weights_.T
+                q, eta = self._ude_advance(q, eta, forcing[0], h, 10)
+                self._ude_state = (q, eta)
+            pose[3:] = q
+        return pose, vector[6:]
+
+    def _ude_advance(self, q: np.ndarray, eta: np.ndarray, forcing: np.ndarray, duration: float, substeps: int):
         tau, k, d = self.dmp.tau, self.dmp.k, self.dmp.d
         goal = quat.normalise(self.goal_pose[3:])
-        phase = np.exp(-self.dmp.alpha_x * times / tau)
+        h = duration / substeps
+        for _ in range(substeps):
+            error = 2.0 * quat.log(quat.multiply(goal, quat.conjugate(q)))
+            eta = eta + h / tau * (k * error - d * eta + k * forcing)
+            q = quat.normalise(quat.multiply(quat.exp(h / (2.0 * tau) * eta), q))
+        return q, eta
+
+    def _ude_orientation(self, times: np.ndarray, substeps: int = 10) -> np.ndarray:
+        """Integrate Ude's orientation system along ``times`` (exponential map, ``substeps`` per step)."""
+        phase = np.exp(-self.dmp.alpha_x * times / self.dmp.tau)
         forcing = self.dmp.features(phase) @ self.ude_weights_.T
         q, eta = self.q_start.copy(), np.zeros(3)
         out = np.empty((len(times), 4))
         out[0] = q
         for i in range(1, len(times)):
-            h = (times[i] - times[i - 1]) / substeps
-            for _ in range(substeps):
-                error = 2.0 * quat.log(quat.multiply(goal, quat.conjugate(q)))
-                eta = eta + h / tau * (k * error - d * eta + k * forcing[i - 1])
-                q = quat.normalise(quat.multiply(quat.exp(h / (2.0 * tau) * eta), q))
+            q, eta = self._ude_advance(q, eta, forcing[i - 1], times[i] - times[i - 1], substeps)
             out[i] = q
         return quat.continuous(out)
 

@@ -78,6 +78,19 @@ def test_the_non_oscillating_orientation_reaches_a_far_goal_monotonically() -> N
     assert np.sum(np.diff(to_goal) > 1e-6) > 10  # and back: it oscillates
 
 
+@pytest.mark.parametrize("orientation", ["nonoscillating", "ude"])
+def test_closed_loop_steps_follow_the_plan_and_wait_when_blocked(orientation: str) -> None:
+    poses = planar_poses()
+    dmp = CartesianDMP(orientation=orientation).imitate(T, poses)
+    times, plan, _ = dmp.open_loop(dt=0.004)
+    dmp.reset()
+    stepped = [dmp.step(0.004)[0] for _ in times[1:201]]
+    assert np.abs(np.array(stepped)[:, :3] - plan[1:201, :3]).max() < 1e-9
+    assert quat.angle_between(np.array(stepped)[:, 3:], plan[1:201, 3:]).max() < 1e-6
+    held = dmp.step(0.004, tracking_error=np.full(6, 1.0), error_limit=np.full(6, 0.5))[0]
+    np.testing.assert_array_equal(held, stepped[-1])
+
+
 def test_bad_cartesian_input() -> None:
     with pytest.raises(InputError, match="unknown scaling 'diagonal'; valid: global, classical, none"):
         CartesianDMP(scaling="diagonal")

@@ -9,12 +9,11 @@
 
 from __future__ import annotations
 
-import time
 from collections.abc import Iterator
 
 import numpy as np
 
-from kinteach_gui.bench.results import BenchResult
+from kinteach_gui.bench.results import BenchResult, best_seconds
 from kinteach_gui.motion.joint_dmp import JointDMP
 
 
@@ -58,12 +57,7 @@ def plan_per_sample(dmp: JointDMP, dt: float, steps: int) -> np.ndarray:
 
 
 def _best(action, repeat: int) -> float:
-    best = np.inf
-    for _ in range(repeat):
-        start = time.perf_counter()
-        action()
-        best = min(best, time.perf_counter() - start)
-    return best * 1000.0
+    return best_seconds(action, repeat) * 1000.0
 
 
 def run(repeat: int, quick: bool = False) -> Iterator[BenchResult]:

@@ -50,3 +50,13 @@ def median_ms(action: Callable[[], object], repeat: int) -> float:
         action()
         times.append((time.perf_counter() - start) * 1000.0)
     return statistics.median(times)
+
+
+def best_seconds(action: Callable[[], object], repeat: int) -> float:
+    """Shortest wall time of ``action`` over ``repeat`` runs [s] (the least disturbed run)."""
+    best = float("inf")
+    for _ in range(max(1, repeat)):
+        start = time.perf_counter()
+        action()
+        best = min(best, time.perf_counter() - start)
+    return best

@@ -10,7 +10,6 @@
 from __future__ import annotations
 
 import tempfile
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -18,7 +17,7 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from kinteach_gui.bench.results import BenchResult
+from kinteach_gui.bench.results import BenchResult, best_seconds
 from kinteach_gui.storage import messages
 from kinteach_gui.storage.demonstration import load_demonstration
 from kinteach_gui.storage.recording import RecordingInfo, RecordingWriter
@@ -54,19 +53,14 @@ def _plain(folder: Path, n: int) -> None:
             writer.write(ws, stamp, messages.wrench_stamped(stamp, wrench[i]))
 
 
-def _timed(action) -> float:
-    start = time.perf_counter()
-    action()
-    return time.perf_counter() - start
-
-
 def run(repeat: int, quick: bool = False) -> Iterator[BenchResult]:
     seconds = 6 if quick else 60
     n = seconds * 500
     with tempfile.TemporaryDirectory() as scratch:
         root = Path(scratch)
-        ours = min(_timed(lambda k=k: _ours(root / f"ours{k}", n)) for k in range(repeat))
-        plain = min(_timed(lambda k=k: _plain(root / f"plain{k}", n)) for k in range(repeat))
+        runs = iter(range(10 * repeat))  # every run writes a new bag
+        ours = best_seconds(lambda: _ours(root / f"ours{next(runs)}", n), repeat)
+        plain = best_seconds(lambda: _plain(root / f"plain{next(runs)}", n), repeat)
         yield BenchResult(f"write_{seconds}s_500hz_s", ours, "s", "rosbags_plain_writer", plain,
                           {"messages": 3 * n, "realtime_margin": round(seconds / ours, 1), "repeat": repeat, "statistic": "best of repeat"})
 
@@ -83,7 +77,7 @@ def run(repeat: int, quick: bool = False) -> Iterator[BenchResult]:
                 for connection, _stamp, raw in reader.messages():
                     reader.deserialize(raw, connection.msgtype)
 
-        value = min(_timed(lambda: load_demonstration(bag, JOINTS)) for _ in range(repeat))
-        base = min(_timed(baseline) for _ in range(repeat))
+        value = best_seconds(lambda: load_demonstration(bag, JOINTS), repeat)
+        base = best_seconds(baseline, repeat)
         yield BenchResult(f"read_{count}_messages_s", value, "s", "rosbags_anyreader_deserialize", base,
                           {"messages": count, "repeat": repeat, "statistic": "best of repeat"})

@@ -12,7 +12,6 @@ no guarantee between samples.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Iterator
 
 import coal
@@ -20,7 +19,7 @@ import fcl
 import numpy as np
 import pinocchio as pin
 
-from kinteach_gui.bench.results import BenchResult
+from kinteach_gui.bench.results import BenchResult, best_seconds
 from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.core.transforms import pose_from_xyz_rpy
 from kinteach_gui.robot.collision import CollisionWorld
@@ -135,15 +134,6 @@ def _vec3s(points: np.ndarray) -> coal.StdVec_Vec3s:
     return out
 
 
-def _best_of(action, repeat: int) -> float:
-    best = np.inf
-    for _ in range(repeat):
-        start = time.perf_counter()
-        action()
-        best = min(best, time.perf_counter() - start)
-    return best
-
-
 def run(repeat: int, quick: bool = False) -> Iterator[BenchResult]:
     sizes = (101, 1001) if quick else (1001, 10001)
     for n in sizes:
@@ -155,8 +145,8 @@ def run(repeat: int, quick: bool = False) -> Iterator[BenchResult]:
         naive = NaiveFclChecker(validator.world)
         if naive.collides(plan) != -1:
             raise RuntimeError("the naive checker disagrees with the validator on the bench plan")
-        value = _best_of(lambda: validator.validate(plan), repeat)
-        baseline = _best_of(lambda: naive.collides(plan), max(1, repeat // 2))
+        value = best_seconds(lambda: validator.validate(plan), repeat)
+        baseline = best_seconds(lambda: naive.collides(plan), max(1, repeat // 2))
         params = {"samples": n, "pairs": len(validator.world.pairs), "distance_queries": report.stats["distance_queries"],
                   "min_clearance_m": round(report.min_clearance_m, 4), "repeat": repeat, "statistic": "best of repeat"}
         yield BenchResult(f"validate_{n}_points_s", value, "s", "naive_fcl_per_sample", baseline, params)

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from kinteach_gui.core.errors import InputError
+from kinteach_gui.motion.base import Primitive
 from kinteach_gui.motion.demonstration import uniform_demo
 from kinteach_gui.motion.linear import affine_scan, second_order_step
 
@@ -46,7 +47,7 @@ def phase_rate(tracking_error: np.ndarray | None, error_limit: np.ndarray | None
     return 1.0 - min(1.0, float(np.max(e / limit)))
 
 
-class JointDMP:
+class JointDMP(Primitive):
     """A DMP over ``n_dims`` dimensions sharing one phase.
 
     Parameters
@@ -156,11 +157,6 @@ class JointDMP:
             denominator[uncovered] = 1.0
         return numerator * (phase / denominator)[:, None]
 
-    def _require(self) -> np.ndarray:
-        if self.weights_ is None:
-            raise InputError("the DMP has not learned anything yet; call imitate() first")
-        return self.weights_
-
     # ----------------------------------------------------------- learning
     def imitate(self, times: np.ndarray, values: np.ndarray) -> JointDMP:
         """Learn from one demonstration: times (N,) [s], values (N, n_dims)."""
@@ -190,12 +186,6 @@ class JointDMP:
         self.tau = self.tau_ if tau is None else positive("tau", tau)
         self.reset()
         return self
-
-    def _vector(self, name: str, value) -> np.ndarray:
-        vector = np.asarray(value, dtype=float).reshape(-1)
-        if vector.shape != (self.n_dims,) or not np.all(np.isfinite(vector)):
-            raise InputError(f"{name} must be {self.n_dims} finite numbers, got {np.asarray(value).tolist()}")
-        return vector
 
     def _drive(self, phase: np.ndarray) -> np.ndarray:
         """u(x) = K g − K (g − y₀) x + K S f(x), (N, n_dims)."""

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from kinteach_gui.core.errors import InputError
+from kinteach_gui.motion.base import Primitive
 from kinteach_gui.motion.demonstration import uniform_demo
 from kinteach_gui.motion.joint_dmp import positive
 from kinteach_gui.motion.linear import affine_scan
@@ -31,7 +32,7 @@ MAX_PLAN_SECONDS = 1000.0
 PINV_CUTOFF = 1e-10
 
 
-class RosDMP:
+class RosDMP(Primitive):
     """A ROS-DMP over ``n_dims`` dimensions.
 
     Parameters
@@ -80,11 +81,6 @@ class RosDMP:
     def _features(self, u: np.ndarray) -> np.ndarray:
         return np.cos(np.pi * np.outer(u, np.arange(self.n_bases + 1)))
 
-    def _require(self) -> np.ndarray:
-        if self.weights_ is None:
-            raise InputError("the DMP has not learned anything yet; call imitate() first")
-        return self.weights_
-
     def imitate(self, times: np.ndarray, values: np.ndarray) -> RosDMP:
         """Learn from times (N,) [s] and values (N, n_dims), as the ROS DMP server's LearnDMPFromDemo."""
         t, x, period, note = uniform_demo(times, values)
@@ -114,12 +110,6 @@ class RosDMP:
         self.tau = self.tau_ if tau is None else positive("tau", tau)
         self.start_velocity = np.zeros(self.n_dims) if start_velocity is None else self._vector("start_velocity", start_velocity)
         return self
-
-    def _vector(self, name: str, value) -> np.ndarray:
-        vector = np.asarray(value, dtype=float).reshape(-1)
-        if vector.shape != (self.n_dims,) or not np.all(np.isfinite(vector)):
-            raise InputError(f"{name} must be {self.n_dims} finite numbers, got {np.asarray(value).tolist()}")
-        return vector
 
     def _plan(self, dt: float, steps: int) -> tuple[np.ndarray, np.ndarray]:
         """``steps`` plan steps: their end times (steps,) and positions (steps, n_dims)."""

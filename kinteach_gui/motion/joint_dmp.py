@@ -202,10 +202,12 @@ class JointDMP(Primitive):
         drive = self._drive(np.exp(-self.alpha_x * times / self.tau))
         dims = self.n_dims
         phi, gamma0, gamma1 = second_order_step(np.full(dims, self.k), np.full(dims, self.d), self.tau, dt)
-        u = drive.T[:, :, None]  # (n_dims, N + 1, 1)
-        offsets = (gamma0 - gamma1)[:, None, :] * u[:, :-1] + gamma1[:, None, :] * u[:, 1:]
-        states = affine_scan(phi, offsets, np.column_stack([self.start, np.zeros(dims)]))
-        return times, states[:, :, 0].T
+        u = drive.T  # (n_dims, N + 1)
+        hold = gamma0 - gamma1
+        offsets = (hold[:, 0, None] * u[:, :-1] + gamma1[:, 0, None] * u[:, 1:],
+                   hold[:, 1, None] * u[:, :-1] + gamma1[:, 1, None] * u[:, 1:])
+        positions, _ = affine_scan(phi, offsets, np.column_stack([self.start, np.zeros(dims)]))
+        return times, positions.T
 
     # -------------------------------------------------------- closed loop
     def reset(self) -> None:

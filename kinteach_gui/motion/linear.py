@@ -13,7 +13,7 @@ import numpy as np
 BLOCK = 16
 
 
-def affine_scan(matrix: np.ndarray, offsets: np.ndarray, initial: np.ndarray) -> np.ndarray:
+def affine_scan(matrix: np.ndarray, offsets: tuple[np.ndarray, np.ndarray], initial: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """All states of ``s[k+1] = M s[k] + c[k]`` for 2-state systems, M constant per system.
 
     Blocked, recursive scan: the steps are cut into blocks of `BLOCK`; all blocks are stepped
@@ -24,47 +24,56 @@ def affine_scan(matrix: np.ndarray, offsets: np.ndarray, initial: np.ndarray) ->
     Parameters
     ----------
     matrix : (d, 2, 2) array
-    offsets : (d, N, 2) array
+    offsets : pair of (d, N) arrays
+        The two components of every step's input c[k].
     initial : (d, 2) array
 
     Returns
     -------
-    states : (d, N + 1, 2) array; ``states[:, 0] = initial``.
+    first, second : (d, N + 1) arrays
+        The two state components; column 0 is ``initial``.
     """
     matrix = np.asarray(matrix, dtype=float)
     initial = np.asarray(initial, dtype=float)
-    d, n, _ = offsets.shape
+    c0, c1 = offsets
+    d, n = c0.shape
     m00, m01 = matrix[:, 0, 0, None], matrix[:, 0, 1, None]
     m10, m11 = matrix[:, 1, 0, None], matrix[:, 1, 1, None]
-    out = np.empty((d, n + 1, 2))
-    out[:, 0] = initial
+    first = np.empty((d, n + 1))
+    second = np.empty((d, n + 1))
+    first[:, 0], second[:, 0] = initial[:, 0], initial[:, 1]
     if n <= BLOCK:
         s0, s1 = initial[:, 0], initial[:, 1]
         for k in range(n):
-            s0, s1 = (m00[:, 0] * s0 + m01[:, 0] * s1 + offsets[:, k, 0], m10[:, 0] * s0 + m11[:, 0] * s1 + offsets[:, k, 1])
-            out[:, k + 1, 0], out[:, k + 1, 1] = s0, s1
-        return out
+            s0, s1 = (m00[:, 0] * s0 + m01[:, 0] * s1 + c0[:, k], m10[:, 0] * s0 + m11[:, 0] * s1 + c1[:, k])
+            first[:, k + 1], second[:, k + 1] = s0, s1
+        return first, second
     blocks = -(-n // BLOCK)
-    padded = np.zeros((d, blocks * BLOCK, 2))
-    padded[:, :n] = offsets
-    c = np.ascontiguousarray(padded.reshape(d, blocks, BLOCK, 2).transpose(3, 2, 0, 1))  # (2, BLOCK, d, blocks)
-    local = np.empty_like(c)
+    local0 = np.zeros((BLOCK, d, blocks))  # step in block, system, block
+    local1 = np.zeros((BLOCK, d, blocks))
+    p0 = np.zeros((d, blocks * BLOCK))
+    p1 = np.zeros((d, blocks * BLOCK))
+    p0[:, :n], p1[:, :n] = c0, c1
+    in0 = p0.reshape(d, blocks, BLOCK).transpose(2, 0, 1)
+    in1 = p1.reshape(d, blocks, BLOCK).transpose(2, 0, 1)
     s0 = np.zeros((d, blocks))
     s1 = np.zeros((d, blocks))
     for j in range(BLOCK):
-        s0, s1 = m00 * s0 + m01 * s1 + c[0, j], m10 * s0 + m11 * s1 + c[1, j]
-        local[0, j], local[1, j] = s0, s1
-    powers = np.empty((d, BLOCK, 2, 2))  # M^1 .. M^BLOCK
-    powers[:, 0] = matrix
+        s0, s1 = m00 * s0 + m01 * s1 + in0[j], m10 * s0 + m11 * s1 + in1[j]
+        local0[j], local1[j] = s0, s1
+    powers = np.empty((BLOCK, d, 2, 2))  # M^1 .. M^BLOCK
+    powers[0] = matrix
     for j in range(1, BLOCK):
-        powers[:, j] = powers[:, j - 1] @ matrix
-    ends = affine_scan(powers[:, -1], np.stack([local[0, -1], local[1, -1]], axis=-1), initial)  # block start states
-    st0, st1 = ends[:, :-1, 0], ends[:, :-1, 1]  # (d, blocks)
-    p = powers.transpose(2, 3, 1, 0)[..., None]  # (2, 2, BLOCK, d, 1)
-    local[0] += p[0, 0] * st0 + p[0, 1] * st1
-    local[1] += p[1, 0] * st0 + p[1, 1] * st1
-    out[:, 1:] = local.transpose(2, 3, 1, 0).reshape(d, blocks * BLOCK, 2)[:, :n]
-    return out
+        powers[j] = powers[j - 1] @ matrix
+    ends0, ends1 = affine_scan(powers[-1], (local0[-1], local1[-1]), initial)  # block start states
+    st0, st1 = ends0[:, :-1], ends1[:, :-1]  # (d, blocks)
+    q00, q01 = powers[:, :, 0, 0, None], powers[:, :, 0, 1, None]
+    q10, q11 = powers[:, :, 1, 0, None], powers[:, :, 1, 1, None]
+    local0 += q00 * st0 + q01 * st1
+    local1 += q10 * st0 + q11 * st1
+    first[:, 1:] = local0.transpose(1, 2, 0).reshape(d, blocks * BLOCK)[:, :n]
+    second[:, 1:] = local1.transpose(1, 2, 0).reshape(d, blocks * BLOCK)[:, :n]
+    return first, second
 
 
 def expm(a: np.ndarray) -> np.ndarray:

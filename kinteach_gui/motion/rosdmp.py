@@ -129,10 +129,9 @@ class RosDMP(Primitive):
         matrix[:, 0, 1] = ratio
         matrix[:, 1, 0] = -self.k * ratio
         matrix[:, 1, 1] = 1.0 - self.d * ratio
-        offsets = np.zeros((self.n_dims, len(sub_times), 2))
-        offsets[:, :, 1] = drive.T
-        states = affine_scan(matrix, offsets, np.column_stack([self.start, self.start_velocity]))
-        positions = states[:, self.integrate_iter::self.integrate_iter, 0].T
+        offsets = (np.zeros((self.n_dims, len(sub_times))), drive.T)
+        x, _ = affine_scan(matrix, offsets, np.column_stack([self.start, self.start_velocity]))
+        positions = x[:, self.integrate_iter::self.integrate_iter].T
         return starts + dt, positions
 
     def open_loop(self, dt: float = 0.008) -> tuple[np.ndarray, np.ndarray]:

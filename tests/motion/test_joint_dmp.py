@@ -31,7 +31,8 @@ def test_the_scan_equals_the_sequential_recursion() -> None:
     for k in range(1000):
         expected[:, k + 1] = np.einsum("dij,dj->di", matrix, expected[:, k]) + offsets[:, k]
     for n in (1, 15, 16, 17, 255, 1000):
-        np.testing.assert_allclose(affine_scan(matrix, offsets[:, :n], start), expected[:, : n + 1], rtol=0, atol=1e-11)
+        first, second = affine_scan(matrix, (offsets[:, :n, 0], offsets[:, :n, 1]), start)
+        np.testing.assert_allclose(np.stack([first, second], axis=-1), expected[:, : n + 1], rtol=0, atol=1e-11)
 
 
 def test_expm_matches_a_known_exponential() -> None:

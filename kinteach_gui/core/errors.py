@@ -45,3 +45,7 @@ class RobotConnectionError(KinTeachError):
     """A robot or simulation could not be reached, or the connection was lost."""
 
     exit_code = 3
+
+
+class BackendUnavailable(RobotConnectionError):
+    """The chosen robot backend is not part of this installation."""

@@ -68,15 +68,25 @@ class RecordingInfo:
 class RecordingWriter:
     """Writes one demonstration into a new bag folder ``path``.
 
-    Call `write_sample` for every control cycle (from one thread); the data is committed every
-    `COMMIT_INTERVAL_S` of recorded time. `close` finishes the bag (metadata.yaml).
+    Call `write_sample` for every control cycle and `close` at the end, both from one thread
+    (the bag is created on the first sample). The data is committed every `COMMIT_INTERVAL_S`
+    of recorded time; `close` finishes the bag (metadata.yaml).
     """
 
     def __init__(self, path: Path, info: RecordingInfo) -> None:
         self.path = Path(path)
         if self.path.exists():
             raise InputError(f"a recording named {self.path.name!r} already exists in {self.path.parent}; choose another name")
+        if not self.path.parent.is_dir():
+            raise InputError(f"the folder {self.path.parent} for the recording does not exist")
         self.info = info
+        self._writer: Writer | None = None
+        self._last_commit_ns: int | None = None
+        self.samples = 0
+        self._zeros = np.zeros(len(info.joint_names))
+
+    def _open(self) -> None:
+        """Create the bag. Happens on the first sample, in the thread that writes (sqlite's rule)."""
         self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.SQLITE3)
         self._writer.open()
         # rosbags keeps one transaction open until close; commit it ourselves, durably for a crash.
@@ -89,11 +99,8 @@ class RecordingWriter:
         self._wrench = self._writer.add_connection(WRENCH_TOPIC, messages.WRENCH_STAMPED, typestore=messages.TYPESTORE)
         self._conn.commit()
         for key in ("robot", "rate_hz", "scene", "notes"):
-            self._writer.set_custom_data(f"kinteach.{key}", str(getattr(info, key)))
-        atomic_write_text(self.path / SIDECAR, info.to_yaml())
-        self._last_commit_ns: int | None = None
-        self.samples = 0
-        self._zeros = np.zeros(len(info.joint_names))
+            self._writer.set_custom_data(f"kinteach.{key}", str(getattr(self.info, key)))
+        atomic_write_text(self.path / SIDECAR, self.info.to_yaml())
 
     def write_sample(
         self,
@@ -105,6 +112,8 @@ class RecordingWriter:
         wrench: np.ndarray | None = None,
     ) -> None:
         """One sample: q, qd, effort (n_joints,) [rad, rad/s, N m]; tcp_pose (7,) [m, quaternion w-first]; wrench (6,) [N, N m]."""
+        if self._writer is None:
+            self._open()
         stamp_ns = int(stamp_ns)
         zeros = self._zeros
         self._writer.write(self._joints, stamp_ns, messages.joint_state(
@@ -121,8 +130,10 @@ class RecordingWriter:
             self._last_commit_ns = stamp_ns
 
     def close(self) -> Path:
-        """Finish the bag; returns its folder."""
-        self._writer.close()
+        """Finish the bag; returns its folder. A writer that got no sample writes nothing."""
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
         return self.path
 
     def __enter__(self) -> RecordingWriter:

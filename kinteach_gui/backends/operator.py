@@ -1,0 +1,120 @@
+"""The simulated operator: a hand that pulls the tool toward a target with a spring and damper.
+
+Interactive use moves `target` (the GUI drags or nudges it); scripted demonstrations move it
+along a path with human-like tremor (band-limited noise, ~1.5 mm) and speed variation (a
+smooth random time warp). All randomness comes from the seed: the same seed gives the same
+demonstration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from kinteach_gui.core.errors import UnknownChoiceError
+
+DEMOS = ("pick_place", "curve", "write")
+
+
+@dataclass
+class Hand:
+    """Spring-damper hand on the TCP: F = K (target − p) − D v [N], only while ``active``.
+
+    ``on_tool`` says where it grips: on the tool (the flange F/T sensor then measures the hand
+    too, as when pushing the tool during refinement) or on the arm above the sensor (as when
+    guiding the robot by a handle: the sensor then measures only what the tool touches).
+    """
+
+    stiffness: float = 400.0  # N/m
+    damping: float = 60.0  # N s/m
+    target: np.ndarray | None = None
+    active: bool = False
+    on_tool: bool = False
+
+    def force(self, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        if not self.active or self.target is None:
+            return np.zeros(3)
+        return self.stiffness * (self.target - position) - self.damping * velocity
+
+
+@dataclass
+class ScriptedDemo:
+    """A TCP target path p(t) [m] for a demonstration of ``duration`` [s], relative to ``origin``."""
+
+    name: str
+    origin: np.ndarray
+    duration: float
+    seed: int = 0
+    start: np.ndarray | None = None  # where the hand picks the tool up
+    approach: float = 1.5  # [s] from ``start`` to the path's beginning
+    waypoints: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        if self.name not in DEMOS:
+            raise UnknownChoiceError("demonstration", self.name, DEMOS)
+        rng = np.random.default_rng(self.seed)
+        self._tremor_gain = rng.normal(size=(8, 3)) * 0.0015 / np.sqrt(8)  # ~1.5 mm of 6–11 Hz tremor
+        self._tremor_freq = 2 * np.pi * rng.uniform(6.0, 11.0, size=8)
+        self._tremor_phase = rng.uniform(0, 2 * np.pi, size=8)
+        warp = rng.normal(size=4) * 0.04  # speed variation, a few percent
+        grid = np.linspace(0.0, 1.0, 4001)
+        warped = np.clip(grid + sum(w * np.sin((k + 1) * np.pi * grid) / (k + 1) for k, w in enumerate(warp)), 0.0, 1.0)
+        self._grid = grid
+        self.waypoints = self._path(warped)  # the path sampled on a fine grid of normalised time
+
+    def _path(self, u: np.ndarray) -> np.ndarray:
+        """Path shape (N, 3) [m] relative to the origin, u ∈ [0, 1]."""
+        if self.name == "pick_place":
+            # over, down, up, across, down, up: a pick at +y, a place at −y
+            keys = np.array([[0, 0, 0], [0.05, 0.15, 0], [0.05, 0.15, -0.12], [0.05, 0.15, 0],
+                             [0.05, -0.15, 0], [0.05, -0.15, -0.12], [0.05, -0.15, 0]])
+            s = u * (len(keys) - 1)
+            i = np.minimum(s.astype(int), len(keys) - 2)
+            f = s - i
+            f = 10 * f**3 - 15 * f**4 + 6 * f**5  # each leg starts and ends at rest
+            return keys[i] + (keys[i + 1] - keys[i]) * f[:, None]
+        if self.name == "curve":
+            # a line with three loops, like the thesis's curve_line_with_circles
+            x = 0.3 * u
+            loops = 0.035 * np.sin(2 * np.pi * 3 * u)
+            return np.column_stack([x + loops * 0, 0.04 * (1 - np.cos(2 * np.pi * 3 * u)) * 0.5 + loops, 0.03 * np.sin(np.pi * u)])
+        # write: three strokes of a letter on the table, pen pressed 6 mm below the surface
+        strokes = np.array([[0.0, 0.0], [0.0, 0.08], [0.04, 0.04], [0.08, 0.08], [0.08, 0.0]])
+        s = u * (len(strokes) - 1)
+        i = np.minimum(s.astype(int), len(strokes) - 2)
+        f = s - i
+        xy = strokes[i] + (strokes[i + 1] - strokes[i]) * f[:, None]
+        return np.column_stack([xy, np.full(len(u), -0.006)])
+
+    @property
+    def total_duration(self) -> float:
+        """Approach plus the demonstration itself [s]."""
+        return self.duration + (self.approach if self.start is not None else 0.0)
+
+    def targets(self, times: np.ndarray) -> np.ndarray:
+        """Where the hand pulls at each of ``times`` (N,) [s]; (N, 3) [m]."""
+        times = np.asarray(times, dtype=float)
+        out = np.empty((len(times), 3))
+        t = times.copy()
+        if self.start is not None:
+            early = t < self.approach
+            f = t[early] / self.approach
+            f = 10 * f**3 - 15 * f**4 + 6 * f**5
+            out[early] = self.start + (self.origin + self.waypoints[0] - self.start) * f[:, None]
+            t = t - self.approach
+        else:
+            early = np.zeros(len(t), dtype=bool)
+        late = ~early
+        u = np.clip(t[late] / self.duration, 0.0, 1.0) * (len(self._grid) - 1)
+        i = np.minimum(u.astype(int), len(self._grid) - 2)
+        f = (u - i)[:, None]
+        tremor = np.sin(np.outer(t[late], self._tremor_freq) + self._tremor_phase) @ self._tremor_gain
+        if self.name == "write":
+            tremor[:, 2] = 0.0  # the table, not the hand, decides the pen's height
+        out[late] = self.origin + self.waypoints[i] * (1.0 - f) + self.waypoints[i + 1] * f + tremor
+        return out
+
+    def target(self, t: float) -> np.ndarray:
+        """Where the hand pulls at time t [s]."""
+        return self.targets(np.array([t]))[0]

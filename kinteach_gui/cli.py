@@ -34,6 +34,8 @@ SUBCOMMANDS: dict[str, tuple[str, Callable[[], Subcommand]]] = {
     "learn": ("learn a movement primitive (joint, Cartesian, ROS-DMP, reversible) from a recording",
               _lazy("kinteach_gui.commands.learn")),
     "plan": ("plan a joint trajectory (CSV) from a motion for a start, goal and duration", _lazy("kinteach_gui.commands.plan")),
+    "record": ("record a scripted demonstration in simulation (unpaced)", _lazy("kinteach_gui.commands.record")),
+    "execute": ("check a plan and run it on the simulation (or a robot)", _lazy("kinteach_gui.commands.execute")),
     "check": (
         "check a plan: limits, workspace, self- and scene collision at and between samples",
         _lazy("kinteach_gui.commands.check"),

@@ -124,3 +124,26 @@ def test_closing_the_main_window_stops_and_remembers_its_geometry(make_controlle
 
     again = _start_main_window(make_controller, qtbot, tmp_path, ThreadedFakeLink())
     assert (again.main_window.width(), again.main_window.height()) == (640, 480)
+
+
+def test_the_real_engine_connects_to_the_simulation(qtbot, tmp_path: Path) -> None:
+    from kinteach_gui.ui.app import default_link, start_heartbeat
+
+    engine = default_link()
+    controller = AppController(open_settings(), engine, ErrorNotifier())
+    qtbot.addWidget(controller.connect_screen)
+    heartbeat = start_heartbeat(engine, controller)
+    try:
+        controller.show_first_screen(LaunchOptions(robot="ur3", backend="sim", workspace=tmp_path))
+        screen = controller.connect_screen
+        qtbot.waitUntil(screen.start_button.isEnabled, timeout=30000)
+        assert screen.status_label.text() == "Connected to ur3; first robot state received."
+        qtbot.mouseClick(screen.start_button, Qt.MouseButton.LeftButton)
+        window = controller.main_window
+        qtbot.waitUntil(lambda: window.robot_state_label.text().startswith("Robot: idle"), timeout=5000)
+        qtbot.keyClick(window, Qt.Key.Key_Escape)  # STOP reaches the engine
+        qtbot.waitUntil(lambda: engine.status.message == "stopped", timeout=5000)
+        window.close()
+    finally:
+        heartbeat.stop()
+        engine.shutdown()

@@ -51,6 +51,15 @@ def test_the_motion_group_compares_with_per_sample_python() -> None:
     assert rows[0]["params"]["relative_weight_difference"] < 1e-10  # the baseline computes the same weights
 
 
+def test_the_sim_group_measures_the_engine_loop() -> None:
+    result = subprocess.run([sys.executable, "-m", "kinteach_gui.bench", "sim", "--repeat", "1", "--quick"],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    (row,) = [json.loads(line) for line in result.stdout.splitlines()]
+    assert row["name"] == "sim_realtime_factor" and row["baseline"] == "bare_mj_step"
+    assert row["params"]["simulated_s"] == pytest.approx(3.5, abs=0.01) and row["value"] > 1.0
+
+
 def test_an_unknown_group_lists_the_valid_ones(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as exit_:
         main(["gpu"])

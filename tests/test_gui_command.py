@@ -105,7 +105,7 @@ def test_make_demo_writes_a_screenshot_of_every_screen(tmp_path: Path) -> None:
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     shots = sorted(p.name for p in tmp_path.glob("*.png"))
-    assert shots == ["01-connect-simulation.png", "02-connect-ur-rtde-bad-address.png"]
+    assert shots == ["01-connect-simulation.png", "02-connect-ur-rtde-bad-address.png", "03-connected.png", "04-main-window.png"]
     for name in shots:
         _w, _h, colours = image_facts(tmp_path / name)
         assert colours > 20

@@ -97,7 +97,7 @@ class ExecutionResult:
     samples: int
     max_tracking_error: float
     rms_tracking_error: float
-    stalled_cycles: int  # cycles in which the plan's time stood still (arm held)
+    stalled_cycles: int  # cycles in which the plan's time (nearly) stood still: the arm was held
 
 
 @dataclass
@@ -242,6 +242,10 @@ class Engine:
         self._commands.append(("execute", _Execution(approach, 1.0, np.full(len(approach.joint_names), DEFAULT_ERROR_LIMIT),
                                                   then=follow_up)))
         return approach
+
+    def set_hand(self, target: np.ndarray | None, stiffness: float | None = None, on_tool: bool = False) -> None:
+        """The simulated operator's hand: pull the TCP toward ``target`` [m] (None lets go)."""
+        self._commands.append(("hand", (None if target is None else np.asarray(target, dtype=float), stiffness, on_tool)))
 
     def reset_fault(self) -> None:
         """The operator has seen the fault: back to idle."""
@@ -451,6 +455,17 @@ class Engine:
             demo = (script, measured.t, table)
             state = EngineState.RECORDING if sink is not None else EngineState.FREEDRIVE
             self._publish(state=state, message=f"demonstration {name}")
+        elif command == "hand":
+            target, stiffness, on_tool = arg
+            hand = getattr(backend, "hand", None)
+            if hand is None:
+                self._event("refused", "this robot has no simulated hand")
+            else:
+                hand.active = target is not None
+                hand.target = target
+                hand.on_tool = on_tool
+                if stiffness is not None:
+                    hand.stiffness = float(stiffness)
         elif command == "execute":
             if execution is not None:
                 self._event("refused", "a plan is already running")
@@ -467,7 +482,7 @@ class Engine:
         error = reference - measured.q
         rate = 1.0 - min(1.0, float(np.max(np.abs(error) / execution.error_limit)))  # seed 003: a held arm waits
         execution.errors.append(float(np.max(np.abs(error))))
-        if rate == 0.0:
+        if rate < 0.05:
             execution.stalled += 1
         dt = 1.0 / backend.info.rate_hz
         execution.t_plan = min(times[-1], execution.t_plan + dt * execution.speed * rate)

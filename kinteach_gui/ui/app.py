@@ -13,7 +13,9 @@ from PySide6.QtWidgets import QApplication, QWidget
 from kinteach_gui import __version__
 from kinteach_gui.core.logs import configure_logging
 from kinteach_gui.diagnostics import check_stack, format_stack
+from kinteach_gui.backends.registry import create_backend
 from kinteach_gui.engine.connection import ConnectionSettings, EngineLink
+from kinteach_gui.engine.engine import Engine
 from kinteach_gui.storage.locations import log_dir
 from kinteach_gui.ui.connect_screen import ConnectScreen
 from kinteach_gui.ui.connection_adapter import QtConnectionListener
@@ -119,6 +121,22 @@ class AppController(QObject):
         self._notifier.set_parent_window(window)
         window.show()
         self.connect_screen.hide()
+        if hasattr(self._link, "status"):
+            self._status_timer = QTimer(window)
+            self._status_timer.timeout.connect(self._show_status)
+            self._status_timer.start(STATUS_MS)
+            self._show_status()
+
+    @Slot()
+    def _show_status(self) -> None:
+        """The engine's state in the status bar (polled: the engine thread never touches widgets)."""
+        if self.main_window is None:
+            return
+        status = self._link.status
+        text = f"Robot: {status.state.value}, t = {status.t:.1f} s"
+        if status.faults:
+            text += f" — FAULT: {'; '.join(status.faults)}"
+        self.main_window.robot_state_label.setText(text)
 
     @Slot()
     def _stop(self) -> None:
@@ -139,6 +157,20 @@ class AppController(QObject):
         elif self.main_window is None:
             self.connect_screen.save(self._settings)
         self._settings.sync()
+
+
+HEARTBEAT_MS = 50
+STATUS_MS = 200
+
+
+def start_heartbeat(engine: object, parent: QObject) -> QTimer:
+    """Tell the engine every 50 ms that the GUI is alive; a frozen GUI then stops the robot (SPEC §5.3)."""
+    timer = QTimer(parent)
+    beat = getattr(engine, "heartbeat", None)
+    if beat is not None:
+        timer.timeout.connect(beat)
+        timer.start(HEARTBEAT_MS)
+    return timer
 
 
 def create_application() -> QApplication:
@@ -163,6 +195,11 @@ def take_screenshot(widget: QWidget, path: Path) -> None:
         raise OSError(f"could not write the screenshot {path} (is the folder writable?)")
 
 
+def default_link() -> Engine:
+    """The engine the application drives: real-time simulation or a real robot."""
+    return Engine(lambda settings: create_backend(settings, realtime=True), require_heartbeat=True)
+
+
 def run(options: LaunchOptions, link: EngineLink | None = None) -> int:
     """Run the application until the last window closes; returns the exit code."""
     configure_logging(log_dir())
@@ -175,14 +212,20 @@ def run(options: LaunchOptions, link: EngineLink | None = None) -> int:
     app = create_application()
     notifier = ErrorNotifier()
     notifier.install()
-    controller = AppController(open_settings(), link, notifier)
+    engine = default_link() if link is None else link
+    controller = AppController(open_settings(), engine, notifier)
     app.aboutToQuit.connect(controller.save)
+    heartbeat = start_heartbeat(engine, app)
     try:
         controller.show_first_screen(options)
         if options.smoke_seconds is not None:
             QTimer.singleShot(int(options.smoke_seconds * 1000), lambda: _finish_smoke(app, controller, options, stack_ok))
         return app.exec()
     finally:
+        heartbeat.stop()
+        shutdown = getattr(engine, "shutdown", None)
+        if shutdown is not None:
+            shutdown()
         notifier.uninstall()
 
 

@@ -22,29 +22,54 @@ def main(argv: list[str] | None = None) -> int:
 
     os.environ[SETTINGS_ENV] = str(args.out / "demo-settings.ini")
 
-    from kinteach_gui.ui.app import AppController, LaunchOptions, create_application, take_screenshot
+    import time
+
+    from kinteach_gui.ui.app import AppController, LaunchOptions, create_application, default_link, take_screenshot
     from kinteach_gui.ui.error_notifier import ErrorNotifier
     from kinteach_gui.ui.settings import open_settings
 
     app = create_application()
     notifier = ErrorNotifier()
-    controller = AppController(open_settings(), None, notifier)
-    controller.show_first_screen(LaunchOptions(workspace=Path("~/KinTeach workspace")))
+    engine = default_link()
+    engine.require_heartbeat = False  # nothing moves here, and the demo drives the event loop itself
+    controller = AppController(open_settings(), engine, notifier)
+    controller.show_first_screen(LaunchOptions(workspace=args.out / "workspace"))
     screen = controller.connect_screen
     screen.resize(820, 620)
 
-    shots: list[tuple[str, object]] = [
-        ("01-connect-simulation.png", lambda: None),
-        ("02-connect-ur-rtde-bad-address.png", lambda: screen.set_choices(backend="ur-rtde", host="192.168.1.300")),
-    ]
-    for name, prepare in shots:
-        prepare()
+    def settle(seconds: float = 0.0, until=lambda: True) -> None:
+        deadline = time.monotonic() + max(seconds, 30.0 if seconds == 0.0 else seconds)
+        while time.monotonic() < deadline:
+            app.processEvents()
+            if until() and seconds == 0.0:
+                break
+            time.sleep(0.01)
         for _ in range(5):
             app.processEvents()
-        take_screenshot(screen, args.out / name)
+
+    def shoot(widget, name: str) -> None:
+        take_screenshot(widget, args.out / name)
         print(args.out / name)
-    screen.close()
-    app.processEvents()
+
+    try:
+        screen.set_choices(backend="ur-rtde", host="192.168.1.300")
+        settle()
+        shoot(screen, "02-connect-ur-rtde-bad-address.png")
+        screen.set_choices(robot="ur5e", backend="sim")
+        settle()
+        shoot(screen, "01-connect-simulation.png")
+        screen.request_connect()
+        settle(until=screen.start_button.isEnabled)
+        shoot(screen, "03-connected.png")
+        screen.start_button.click()
+        settle()
+        controller.main_window.resize(1100, 700)
+        settle()
+        shoot(controller.main_window, "04-main-window.png")
+        controller.main_window.close()
+        app.processEvents()
+    finally:
+        engine.shutdown()
     return 0
 
 

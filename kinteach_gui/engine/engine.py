@@ -42,6 +42,7 @@ START_TOLERANCE = 0.01  # rad, per joint
 HEARTBEAT_TIMEOUT = 0.2  # s
 APPROACH_SPEED = 0.2  # fraction of the velocity limits for the move to the start
 DEFAULT_ERROR_LIMIT = 0.05  # rad: at this tracking error the plan's time stops
+STOPPED_SPEED = 0.01  # rad/s: below this on every joint the robot counts as stopped
 RECORD_BATCH = 25  # samples handed to the recorder thread at once (50 ms at 500 Hz)
 
 
@@ -386,10 +387,15 @@ class Engine:
                 if execution is not None:
                     self._finish(execution, False, "stopped by STOP")
                     execution = None
-                demo = None
-                if state not in (EngineState.FAULT,):
-                    state = EngineState.RECORDING if self._sink_queue is not None else EngineState.IDLE
-                    self._publish(state=state, message="stopped")
+                if demo is not None:
+                    backend.hand.active = False
+                    demo = None
+                if state is not EngineState.FAULT:
+                    state = EngineState.STOPPING
+                    self._publish(state=state, message="stopping")
+            if state is EngineState.STOPPING and float(np.max(np.abs(measured.qd))) < STOPPED_SPEED:
+                state = EngineState.RECORDING if self._sink_queue is not None else EngineState.IDLE
+                self._publish(state=state, message="stopped")
             while self._commands:
                 command, arg = self._commands.popleft()
                 state, execution, demo = self._apply(backend, command, arg, state, execution, demo, measured)

@@ -139,7 +139,9 @@ def test_stop_halts_within_one_cycle(engine: Engine) -> None:
     engine.wait_until(lambda s: s.progress > 0.2, 30)
     stopped_at = engine.status.t
     engine.stop()
+    engine.wait_until(lambda s: s.state is EngineState.STOPPING or s.message == "stopped", 10)
     engine.wait_until(lambda s: s.message == "stopped", 10)
+    assert engine.status.state is EngineState.IDLE
     after = engine.samples_since(stopped_at)
     first_hold = next(i for i, s in enumerate(after) if s.mode is Mode.HOLD)
     assert first_hold <= 12  # the stop is seen within a cycle; the GUI's view lags by up to its 0.02 s update

@@ -27,11 +27,13 @@ from typing import Protocol
 
 import numpy as np
 
+from kinteach_gui.backends.catalog import backend_choice
 from kinteach_gui.backends.operator import ScriptedDemo
 from kinteach_gui.backends.protocol import Mode, RobotBackend, RobotState
 from kinteach_gui.core.errors import InputError, KinTeachError, RobotConnectionError, ValidationFailed
 from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.engine.connection import ConnectionListener, ConnectionSettings
+from kinteach_gui.robot.catalog import robot_choice
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import Scene, default_scene, load_scene
 from kinteach_gui.robot.validation import Certificate, PlanValidator, ValidationReport
@@ -337,7 +339,8 @@ class Engine:
         self._latest = first
         self._recent: list[RobotState] = [first]
         self._publish(state=EngineState.IDLE, t=first.t, q=first.q, message="connected")
-        listener.connection_succeeded(f"Connected to {settings.robot}; first robot state received.")
+        label = f"{robot_choice(settings.robot).label} ({backend_choice(settings.backend).label})"
+        listener.connection_succeeded(f"Connected to {label}; first robot state received.")
         try:
             self._loop(backend)
         except Exception as exc:  # an engine defect must still leave the robot stopped

@@ -137,7 +137,7 @@ def test_the_real_engine_connects_to_the_simulation(qtbot, tmp_path: Path) -> No
         controller.show_first_screen(LaunchOptions(robot="ur3", backend="sim", workspace=tmp_path))
         screen = controller.connect_screen
         qtbot.waitUntil(screen.start_button.isEnabled, timeout=30000)
-        assert screen.status_label.text() == "Connected to UR3 (CB3) (Simulation (MuJoCo)); first robot state received."
+        assert screen.status_label.text() == "Connected to UR3 (CB3) · Simulation (MuJoCo); first robot state received."
         qtbot.mouseClick(screen.start_button, Qt.MouseButton.LeftButton)
         window = controller.main_window
         qtbot.waitUntil(lambda: window.robot_state_label.text().startswith("Robot: idle"), timeout=5000)

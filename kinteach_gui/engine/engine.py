@@ -339,7 +339,7 @@ class Engine:
         self._latest = first
         self._recent: list[RobotState] = [first]
         self._publish(state=EngineState.IDLE, t=first.t, q=first.q, message="connected")
-        label = f"{robot_choice(settings.robot).label} ({backend_choice(settings.backend).label})"
+        label = f"{robot_choice(settings.robot).label} · {backend_choice(settings.backend).label}"
         listener.connection_succeeded(f"Connected to {label}; first robot state received.")
         try:
             self._loop(backend)

@@ -2,9 +2,19 @@
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
 import numpy as np
 
 from kinteach_gui.core.errors import InputError
+
+
+def positive(name: str, value: float) -> float:
+    """``value`` as a float; raises `InputError` unless it is a positive finite number."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) or not math.isfinite(value) or value <= 0:
+        raise InputError(f"{name} must be a positive number, got {value!r}")
+    return float(value)
 
 
 class Primitive:
@@ -23,3 +33,12 @@ class Primitive:
         if vector.shape != (self.n_dims,) or not np.all(np.isfinite(vector)):
             raise InputError(f"{name} must be {self.n_dims} finite numbers, got {np.asarray(value).tolist()}")
         return vector
+
+    def _restore(self, weights: np.ndarray, start, goal, duration: float, parameters: dict[str, Any]):
+        """Set the learned state read from a motion file and configure to it; returns self."""
+        self.weights_ = weights
+        self.start_, self.goal_ = self._vector("start", start), self._vector("goal", goal)
+        self.tau_ = positive("duration", duration)
+        self.period_ = positive("dt", float(parameters.get("dt", 0.008)))
+        self.configure()
+        return self

@@ -20,18 +20,11 @@ from typing import Any
 import numpy as np
 
 from kinteach_gui.core.errors import InputError
-from kinteach_gui.motion.base import Primitive
+from kinteach_gui.motion.base import Primitive, positive
 from kinteach_gui.motion.demonstration import uniform_demo
 from kinteach_gui.motion.linear import affine_scan, second_order_step
 
 ALPHA_X = math.log(100.0)  # the phase reaches 0.01 at t = τ
-
-
-def positive(name: str, value: float) -> float:
-    """``value`` as a float; raises `InputError` unless it is a positive finite number."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) or not math.isfinite(value) or value <= 0:
-        raise InputError(f"{name} must be a positive number, got {value!r}")
-    return float(value)
 
 
 def phase_rate(tracking_error: np.ndarray | None, error_limit: np.ndarray | None) -> float:
@@ -258,9 +251,4 @@ class JointDMP(Primitive):
             raise InputError(f"joint DMP parameters are incomplete or not numbers ({exc}); expected K, D, n_bases") from None
         if weights.shape != (dmp.n_dims, dmp.n_bases):
             raise InputError(f"weights have shape {weights.shape}; expected ({dmp.n_dims}, {dmp.n_bases})")
-        dmp.weights_ = weights
-        dmp.start_, dmp.goal_ = dmp._vector("start", start), dmp._vector("goal", goal)
-        dmp.tau_ = positive("duration", duration)
-        dmp.period_ = positive("dt", float(parameters.get("dt", 0.008)))
-        dmp.configure()
-        return dmp
+        return dmp._restore(weights, start, goal, duration, parameters)

@@ -17,8 +17,9 @@ import numpy as np
 
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.motion import quaternions as quat
+from kinteach_gui.motion.base import positive
 from kinteach_gui.motion.cartesian_dmp import poses_to_vectors, vectors_to_poses
-from kinteach_gui.motion.joint_dmp import JointDMP, phase_rate, positive
+from kinteach_gui.motion.joint_dmp import JointDMP, phase_rate
 
 
 class ReversibleDMP:

@@ -22,9 +22,8 @@ from typing import Any
 import numpy as np
 
 from kinteach_gui.core.errors import InputError
-from kinteach_gui.motion.base import Primitive
+from kinteach_gui.motion.base import Primitive, positive
 from kinteach_gui.motion.demonstration import uniform_demo
-from kinteach_gui.motion.joint_dmp import positive
 from kinteach_gui.motion.linear import affine_scan
 
 ALPHA = -math.log(0.01)
@@ -172,9 +171,4 @@ class RosDMP(Primitive):
                       integrate_iter=int(parameters.get("integrate_iter", 1)))
         except KeyError as exc:
             raise InputError(f"ROS-DMP parameters lack {exc}; expected K and D") from None
-        dmp.weights_ = weights
-        dmp.start_, dmp.goal_ = dmp._vector("start", start), dmp._vector("goal", goal)
-        dmp.tau_ = positive("duration", duration)
-        dmp.period_ = positive("dt", float(parameters.get("dt", 0.008)))
-        dmp.configure()
-        return dmp
+        return dmp._restore(weights, start, goal, duration, parameters)

@@ -11,11 +11,16 @@ import pytest
 from kinteach_gui.bench.__main__ import GROUPS, main
 
 
-def test_every_line_has_a_value_and_a_baseline_from_the_same_run() -> None:
-    result = subprocess.run([sys.executable, "-m", "kinteach_gui.bench", "startup", "--repeat", "1"],
+def run_group(*args: str) -> list[dict]:
+    """The JSON lines of `python -m kinteach_gui.bench GROUP --repeat 1 ...`."""
+    result = subprocess.run([sys.executable, "-m", "kinteach_gui.bench", *args[:1], "--repeat", "1", *args[1:]],
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
-    rows = [json.loads(line) for line in result.stdout.splitlines()]
+    return [json.loads(line) for line in result.stdout.splitlines()]
+
+
+def test_every_line_has_a_value_and_a_baseline_from_the_same_run() -> None:
+    rows = run_group("startup")
     assert [row["name"] for row in rows] == ["cli_version_ms", "gui_first_screen_ms"]
     for row in rows:
         assert set(row) == {"name", "value", "unit", "baseline", "baseline_value", "ratio", "params"}
@@ -24,38 +29,26 @@ def test_every_line_has_a_value_and_a_baseline_from_the_same_run() -> None:
 
 
 def test_the_validate_group_measures_against_the_naive_checker() -> None:
-    result = subprocess.run([sys.executable, "-m", "kinteach_gui.bench", "validate", "--repeat", "1", "--quick"],
-                            capture_output=True, text=True, timeout=300)
-    assert result.returncode == 0, result.stderr
-    rows = [json.loads(line) for line in result.stdout.splitlines()]
+    rows = run_group("validate", "--quick")
     assert [row["name"] for row in rows] == ["validate_101_points_s", "validate_1001_points_s"]
     assert all(row["baseline"] == "naive_fcl_per_sample" and row["params"]["pairs"] > 30 for row in rows)
 
 
 def test_the_storage_group_reports_the_real_time_margin() -> None:
-    result = subprocess.run([sys.executable, "-m", "kinteach_gui.bench", "storage", "--repeat", "1", "--quick"],
-                            capture_output=True, text=True, timeout=300)
-    assert result.returncode == 0, result.stderr
-    rows = [json.loads(line) for line in result.stdout.splitlines()]
+    rows = run_group("storage", "--quick")
     assert [row["name"] for row in rows] == ["write_6s_500hz_s", "read_10000_messages_s"]
     assert rows[0]["params"]["messages"] == 9000
     assert rows[0]["params"]["realtime_margin"] == pytest.approx(6 / rows[0]["value"], rel=0.01)
 
 
 def test_the_motion_group_compares_with_per_sample_python() -> None:
-    result = subprocess.run([sys.executable, "-m", "kinteach_gui.bench", "motion", "--repeat", "1", "--quick"],
-                            capture_output=True, text=True, timeout=300)
-    assert result.returncode == 0, result.stderr
-    rows = [json.loads(line) for line in result.stdout.splitlines()]
+    rows = run_group("motion", "--quick")
     assert [row["name"] for row in rows] == ["learn_ms", "plan_1001_points_ms"]
     assert rows[0]["params"]["relative_weight_difference"] < 1e-10  # the baseline computes the same weights
 
 
 def test_the_sim_group_measures_the_engine_loop() -> None:
-    result = subprocess.run([sys.executable, "-m", "kinteach_gui.bench", "sim", "--repeat", "1", "--quick"],
-                            capture_output=True, text=True, timeout=300)
-    assert result.returncode == 0, result.stderr
-    (row,) = [json.loads(line) for line in result.stdout.splitlines()]
+    (row,) = run_group("sim", "--quick")
     assert row["name"] == "sim_realtime_factor" and row["baseline"] == "bare_mj_step"
     assert row["params"]["simulated_s"] == pytest.approx(3.5, abs=0.01) and row["value"] > 1.0
 

@@ -25,7 +25,7 @@ from kinteach_gui.robot.scene import Scene, default_scene
 
 TIMESTEP = 0.002
 BUFFER_SECONDS = 120.0
-#: Impedance per joint, scaled with the robot's size through the joint's reach (see `_gains`).
+#: Light joint damping in freedrive, so a push moves the arm but it does not drift on.
 FREEDRIVE_DAMPING = 0.8  # N m s/rad
 
 

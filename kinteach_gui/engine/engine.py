@@ -30,6 +30,7 @@ import numpy as np
 from kinteach_gui.backends.catalog import backend_choice
 from kinteach_gui.backends.operator import ScriptedDemo
 from kinteach_gui.backends.protocol import Mode, RobotBackend, RobotState
+from kinteach_gui.backends.registry import unavailable_reason as backend_unavailable_reason
 from kinteach_gui.core.errors import InputError, KinTeachError, RobotConnectionError, ValidationFailed
 from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.engine.connection import ConnectionListener, ConnectionSettings
@@ -45,7 +46,8 @@ HEARTBEAT_TIMEOUT = 0.2  # s
 APPROACH_SPEED = 0.2  # fraction of the velocity limits for the move to the start
 DEFAULT_ERROR_LIMIT = 0.05  # rad: at this tracking error the plan's time stops
 STOPPED_SPEED = 0.01  # rad/s: below this on every joint the robot counts as stopped
-RECORD_BATCH = 25  # samples handed to the recorder thread at once (50 ms at 500 Hz)
+RECORD_BATCH = 25
+RECENT_SAMPLES = 2000  # 4 s at 500 Hz for the screens' plots  # samples handed to the recorder thread at once (50 ms at 500 Hz)
 
 
 class EngineState(str, enum.Enum):
@@ -107,11 +109,18 @@ class ExecutionResult:
 class _Execution:
     plan: JointPlan
     speed: float
-    error_limit: np.ndarray
+    error_limit: float = DEFAULT_ERROR_LIMIT  # rad, every joint
     t_plan: float = 0.0
     errors: list[float] = field(default_factory=list)
     stalled: int = 0
     then: Callable[[], None] | None = None
+
+    def reference(self) -> np.ndarray:
+        """The plan's joint positions at ``t_plan`` (linear between samples), (n_joints,)."""
+        times, positions = self.plan.times, self.plan.positions
+        i = int(np.clip(np.searchsorted(times, self.t_plan, side="right") - 1, 0, len(times) - 2))
+        f = min(max((self.t_plan - times[i]) / (times[i + 1] - times[i]), 0.0), 1.0)
+        return positions[i] + (positions[i + 1] - positions[i]) * f
 
 
 class Engine:
@@ -140,6 +149,7 @@ class Engine:
         self._idle = threading.Event()
         self._last_heartbeat = time.monotonic()
         self._backend: RobotBackend | None = None
+        self._recent: collections.deque[RobotState] = collections.deque(maxlen=RECENT_SAMPLES)
         self.last_result: ExecutionResult | None = None
         self.last_error: str | None = None
 
@@ -184,9 +194,7 @@ class Engine:
         self._thread.start()
 
     def unavailable_reason(self, backend_id: str) -> str | None:
-        from kinteach_gui.backends.registry import unavailable_reason
-
-        return unavailable_reason(backend_id)
+        return backend_unavailable_reason(backend_id)
 
     def cancel_connect(self) -> None:
         self.shutdown()
@@ -226,7 +234,7 @@ class Engine:
         if not (0.0 < speed <= 1.0):
             raise InputError(f"the speed scale must be in (0, 1], got {speed}")
         self._gate(plan, certificate)
-        self._commands.append(("execute", _Execution(plan, speed, np.full(len(plan.joint_names), error_limit))))
+        self._commands.append(("execute", _Execution(plan, speed, error_limit)))
 
     def move_to_start(self, plan: JointPlan, then_execute: Certificate | None = None, speed: float = 1.0) -> JointPlan:
         """Plan, validate and run a slow approach to ``plan``'s start (then the plan itself, if certified)."""
@@ -240,10 +248,9 @@ class Engine:
             self._gate(plan, then_execute, check_start=False)
 
             def follow_up() -> None:
-                self._commands.append(("execute", _Execution(plan, speed, np.full(len(plan.joint_names), DEFAULT_ERROR_LIMIT))))
+                self._commands.append(("execute", _Execution(plan, speed)))
 
-        self._commands.append(("execute", _Execution(approach, 1.0, np.full(len(approach.joint_names), DEFAULT_ERROR_LIMIT),
-                                                  then=follow_up)))
+        self._commands.append(("execute", _Execution(approach, 1.0, then=follow_up)))
         return approach
 
     def set_hand(self, target: np.ndarray | None, stiffness: float | None = None, on_tool: bool = False) -> None:
@@ -337,7 +344,8 @@ class Engine:
             return
         self._backend = backend
         self._latest = first
-        self._recent: list[RobotState] = [first]
+        self._recent.clear()
+        self._recent.append(first)
         self._publish(state=EngineState.IDLE, t=first.t, q=first.q, message="connected")
         label = f"{robot_choice(settings.robot).label} · {backend_choice(settings.backend).label}"
         listener.connection_succeeded(f"Connected to {label}; first robot state received.")
@@ -370,8 +378,6 @@ class Engine:
             with self._lock:
                 self._latest = measured
                 self._recent.append(measured)
-                if len(self._recent) > 2000:
-                    del self._recent[:1000]
             if self._sink_queue is not None:
                 self._pending.append(measured)
                 self._recorded += 1
@@ -485,17 +491,16 @@ class Engine:
         return state, execution, demo
 
     def _track(self, backend, execution: _Execution, measured: RobotState, state):
-        plan = execution.plan
-        times, positions = plan.times, plan.positions
-        reference = np.array([np.interp(execution.t_plan, times, positions[:, j]) for j in range(positions.shape[1])])
+        times, positions = execution.plan.times, execution.plan.positions
+        reference = execution.reference()
         error = reference - measured.q
-        rate = 1.0 - min(1.0, float(np.max(np.abs(error) / execution.error_limit)))  # seed 003: a held arm waits
+        rate = 1.0 - min(1.0, float(np.max(np.abs(error))) / execution.error_limit)  # seed 003: a held arm waits
         execution.errors.append(float(np.max(np.abs(error))))
         if rate < 0.05:
             execution.stalled += 1
         dt = 1.0 / backend.info.rate_hz
         execution.t_plan = min(times[-1], execution.t_plan + dt * execution.speed * rate)
-        target = np.array([np.interp(execution.t_plan, times, positions[:, j]) for j in range(positions.shape[1])])
+        target = execution.reference()
         velocity = (target - reference) / dt
         backend.command(target, velocity)
         duration = times[-1] - times[0]

@@ -184,7 +184,7 @@ def _read_bag(path: Path, wanted: tuple[str, ...] | None, joint_topic: str, pose
     info = RecordingInfo.read(path) if path.is_dir() else None
     names = tuple(wanted or names_in_file)
     demo = _regularise(path, np.array(stamps, dtype=np.int64), np.array(rows), names)
-    base = int(demo.extra_start_ns)
+    base = int(demo.start_ns)
     times = demo.times
     pose = _align(pose_rows, base, times) if pose_rows else None
     wrench = _align(wrench_rows, base, times) if wrench_rows else None
@@ -204,7 +204,7 @@ class _Regular:
     times: np.ndarray
     positions: np.ndarray
     notes: tuple[str, ...]
-    extra_start_ns: int
+    start_ns: int
 
 
 def _regularise(path: Path, stamps: np.ndarray, positions: np.ndarray, names: tuple[str, ...]) -> _Regular:

@@ -53,8 +53,10 @@ test-fast: $(STAMP)
 bench: $(STAMP)
 	$(OFFSCREEN) $(BIN)/python -m kinteach_gui.bench $(ARGS)
 
+# Under Xvfb when it is installed (the 3D view is OpenGL), else offscreen (2D projections).
 demo: $(STAMP)
-	$(OFFSCREEN) $(BIN)/python -m kinteach_gui.ui.demo --out demo-output
+	@if command -v xvfb-run >/dev/null 2>&1; then QT_QPA_PLATFORM=xcb $(XVFB) $(BIN)/python -m kinteach_gui.ui.demo --out demo-output; \
+	else $(OFFSCREEN) $(BIN)/python -m kinteach_gui.ui.demo --out demo-output; fi
 
 package: $(STAMP)
 	$(BIN)/pyinstaller --noconfirm --log-level WARN --distpath dist --workpath build packaging/kinteach.spec

@@ -14,7 +14,10 @@ for _name in ("XDG_CONFIG_HOME", "XDG_DATA_HOME", "XDG_STATE_HOME"):
 
 import pytest  # noqa: E402
 
+from kinteach_gui.ui.app import share_opengl_contexts  # noqa: E402
 from tests.threadguard import ThreadGuard  # noqa: E402
+
+share_opengl_contexts()  # as the app does, before pytest-qt creates the QApplication
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_FIXTURES = REPO.parent / "shared" / "fixtures"

@@ -100,12 +100,16 @@ def test_smoke_reports_an_unwritable_screenshot(tmp_path: Path) -> None:
     assert "kinteach --smoke:" in result.stderr
 
 
+@pytest.mark.slow
 def test_make_demo_writes_a_screenshot_of_every_screen(tmp_path: Path) -> None:
-    result = subprocess.run([sys.executable, "-m", "kinteach_gui.ui.demo", "--out", str(tmp_path)],
-                            capture_output=True, text=True, timeout=120)
+    result = subprocess.run([sys.executable, "-m", "kinteach_gui.ui.demo", "--out", str(tmp_path), "--seconds", "3"],
+                            capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     shots = sorted(p.name for p in tmp_path.glob("*.png"))
-    assert shots == ["01-connect-simulation.png", "02-connect-ur-rtde-bad-address.png", "03-connected.png", "04-main-window.png"]
+    assert shots == ["01-connect-simulation.png", "02-connect-ur-rtde-bad-address.png", "03-connected.png",
+                     "04-record-live.png", "05-record-finished.png", "06-learn-preview.png", "07-execute-check-passed.png",
+                     "08-execute-running.png", "09-execute-completed.png", "10-execute-check-failed.png"]
+    assert "goal inside the table refused" in result.stdout and "tracking error max" in result.stdout
     for name in shots:
         _w, _h, colours = image_facts(tmp_path / name)
         assert colours > 20

@@ -39,7 +39,10 @@ class ThreadGuard:
         """Threads still running after waiting up to ``grace_s`` seconds for them to end."""
         deadline = time.monotonic() + grace_s
         while True:
-            names = [f"thread {t.name!r}" for t in threading.enumerate() if t not in self._python_before and t.is_alive()]
+            # A _DummyThread is a thread Python did not start (an idle QThreadPool worker that
+            # once logged); busy pool workers are counted below.
+            names = [f"thread {t.name!r}" for t in threading.enumerate()
+                     if t not in self._python_before and t.is_alive() and not isinstance(t, threading._DummyThread)]
             names += [
                 f"QThread {type(t).__name__} {t.objectName()!r}"
                 for t in list(_started_qthreads)

@@ -17,6 +17,7 @@ from kinteach_gui.robot.scene import default_scene, load_scene
 from kinteach_gui.robot.validation import PlanValidator, ValidationOptions, ValidationReport
 from kinteach_gui.storage.joint_csv import read_plan_csv
 
+
 def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("plan", type=Path, metavar="PLAN.csv", help="plan file: header t,<joint names>; s and rad")
     parser.add_argument("--robot", required=True, choices=ROBOT_IDS, help="robot model")

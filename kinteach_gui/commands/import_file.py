@@ -13,9 +13,9 @@ from pathlib import Path
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.model import load_robot
-from kinteach_gui.storage.demonstration import Demonstration, load_demonstration, write_demonstration_csv
+from kinteach_gui.storage.demonstration import load_demonstration, write_demonstration_csv
 from kinteach_gui.storage.motion_file import MotionFile, save_motion
-from kinteach_gui.storage.recording import RecordingInfo, RecordingWriter
+from kinteach_gui.storage.recording import write_recording
 from kinteach_gui.storage.thesis_motion import load_thesis_motion
 from kinteach_gui.storage.workspace import Workspace
 
@@ -68,13 +68,3 @@ def _motion_target(args: argparse.Namespace, motion: MotionFile, name: str) -> P
         return save_motion(motion, args.out)
     return Workspace(args.workspace).save_motion_version(MotionFile(**{**motion.__dict__, "name": name}))
 
-
-def write_recording(demo: Demonstration, path: Path, robot: str, notes: str = "") -> Path:
-    """Store a demonstration as a KinTeach recording bag at ``path`` (which must not exist)."""
-    rate = 1.0 / demo.period
-    with RecordingWriter(path, RecordingInfo(robot, demo.joint_names, rate, notes=notes)) as writer:
-        for i, t in enumerate(demo.times):
-            writer.write_sample(int(round(t * 1e9)), demo.positions[i],
-                                tcp_pose=None if demo.tcp_pose is None else demo.tcp_pose[i],
-                                wrench=None if demo.wrench is None else demo.wrench[i])
-    return path

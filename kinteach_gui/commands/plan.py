@@ -7,16 +7,13 @@ from pathlib import Path
 
 import numpy as np
 
-from kinteach_gui.commands.motion_io import primitive_from_motion
 from kinteach_gui.core.errors import InputError
-from kinteach_gui.core.plan import JointPlan
-from kinteach_gui.core.transforms import poses_to_matrices
 from kinteach_gui.robot.catalog import ROBOT_IDS
-from kinteach_gui.robot.kinematics import IKSolver
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import default_scene, load_scene
 from kinteach_gui.storage.joint_csv import write_plan_csv
 from kinteach_gui.storage.motion_file import load_motion
+from kinteach_gui.teaching.planning import PlanRequest, plan_motion
 
 
 def _numbers(text: str) -> np.ndarray:
@@ -47,34 +44,17 @@ def run(args: argparse.Namespace) -> int:
     if args.out.exists():
         raise InputError(f"{args.out} exists; choose a new file name")
     motion = load_motion(args.motion)
-    primitive = primitive_from_motion(motion)
-    if args.dt is not None and not (args.dt > 0):
-        raise InputError(f"--dt must be a positive number of seconds, got {args.dt}")
+    model = scene = None
     if motion.formulation == "cartesian":
-        plan = _cartesian(args, motion, primitive)
-    else:
-        dmp = primitive.forward if motion.formulation == "reversible" else primitive
-        dmp.configure(start=args.start, goal=args.goal, tau=args.tau)
-        times, values = dmp.open_loop(args.dt if args.dt is not None else dmp.period_)
-        plan = JointPlan(times - times[0], values, motion.joint_names)
-    if args.reverse:
-        plan = JointPlan(plan.times, plan.positions[::-1], plan.joint_names)
+        robot_id = args.robot or motion.robot
+        if robot_id not in ROBOT_IDS:
+            raise InputError(f"a Cartesian motion is planned to joints by IK: give --robot (one of {', '.join(ROBOT_IDS)})")
+        model = load_robot(robot_id)
+        scene = load_scene(args.scene) if args.scene else default_scene()
+    try:
+        plan = plan_motion(motion, PlanRequest(args.start, args.goal, args.tau, args.dt, args.reverse), model, scene)
+    except InputError as exc:
+        raise InputError(f"{exc} (options --start, --goal, --tau, --dt)") from None
     write_plan_csv(plan, args.out)
     print(f"planned {len(plan.times)} samples over {plan.duration:.3f} s{' (reversed)' if args.reverse else ''} -> {args.out}")
     return 0
-
-
-def _cartesian(args: argparse.Namespace, motion, primitive) -> JointPlan:
-    robot_id = args.robot or motion.robot
-    if robot_id not in ROBOT_IDS:
-        raise InputError(f"a Cartesian motion is planned to joints by IK: give --robot (one of {', '.join(ROBOT_IDS)})")
-    primitive.configure(start=args.start, goal=args.goal, tau=args.tau)
-    times, poses, _ = primitive.open_loop(args.dt)
-    model = load_robot(robot_id)
-    scene = load_scene(args.scene) if args.scene else default_scene()
-    ik = IKSolver(model, scene.flange_T_tcp, scene.world_T_base)
-    first = ik.solve(poses_to_matrices(poses[:1])[0], model.home)
-    if not first.success:
-        raise InputError(f"the start pose {np.round(poses[0], 4).tolist()} is out of the {robot_id}'s reach")
-    q = ik.cartesian_to_joint_path(poses_to_matrices(poses), first.q)
-    return JointPlan(times - times[0], q, model.joint_names)

@@ -42,12 +42,14 @@ from kinteach_gui.robot.validation import Certificate, PlanValidator, Validation
 log = logging.getLogger(__name__)
 
 START_TOLERANCE = 0.01  # rad, per joint
-HEARTBEAT_TIMEOUT = 0.2  # s
+# s. A GUI pass with software OpenGL (Mesa llvmpipe) composing a full window takes up to 0.25 s
+# on a 2-core machine; a frozen GUI still stops the robot within half a second.
+HEARTBEAT_TIMEOUT = 0.5
 APPROACH_SPEED = 0.2  # fraction of the velocity limits for the move to the start
 DEFAULT_ERROR_LIMIT = 0.05  # rad: at this tracking error the plan's time stops
 STOPPED_SPEED = 0.01  # rad/s: below this on every joint the robot counts as stopped
-RECORD_BATCH = 25
-RECENT_SAMPLES = 2000  # 4 s at 500 Hz for the screens' plots  # samples handed to the recorder thread at once (50 ms at 500 Hz)
+RECORD_BATCH = 25  # samples handed to the recorder thread at once (50 ms at 500 Hz)
+RECENT_SAMPLES = 5000  # 10 s at 500 Hz: what the screens' live plots can ask for
 
 
 class EngineState(str, enum.Enum):
@@ -71,6 +73,7 @@ class EngineStatus:
     q: np.ndarray | None = None
     progress: float = 0.0  # plan time done / plan duration, while executing
     tracking_error: float = 0.0  # max |q_ref - q| [rad], while executing
+    commanded: np.ndarray | None = None  # (n_joints,) [rad] the reference sent last, while executing
     recorded: int = 0  # samples recorded so far
     message: str = ""
     faults: tuple[str, ...] = ()
@@ -82,7 +85,8 @@ class EngineListener(Protocol):
     def engine_status(self, status: EngineStatus) -> None: ...
 
     def engine_event(self, kind: str, detail: str) -> None:
-        """``kind``: "recording_finished", "execution_finished", "execution_stopped", "fault", "demo_finished"."""
+        """``kind``: "recording_finished", "approach_finished", "execution_finished", "execution_stopped",
+        "fault", "refused", "demo_finished"."""
 
 
 class Sink(Protocol):
@@ -114,6 +118,7 @@ class _Execution:
     errors: list[float] = field(default_factory=list)
     stalled: int = 0
     then: Callable[[], None] | None = None
+    approach: bool = False  # the checked slow move to a plan's start
 
     def reference(self) -> np.ndarray:
         """The plan's joint positions at ``t_plan`` (linear between samples), (n_joints,)."""
@@ -152,6 +157,9 @@ class Engine:
         self._recent: collections.deque[RobotState] = collections.deque(maxlen=RECENT_SAMPLES)
         self.last_result: ExecutionResult | None = None
         self.last_error: str | None = None
+        self._model = None
+        self._scene: Scene | None = None
+        self._validator: PlanValidator | None = None
 
     # ================================================================ API
     @property
@@ -192,6 +200,30 @@ class Engine:
         self._running.set()
         self._thread = threading.Thread(target=self._run, args=(settings, listener), name="kinteach-engine", daemon=True)
         self._thread.start()
+
+    def set_listener(self, listener: EngineListener | None) -> None:
+        """Where status changes and events go from now on (one listener; None for none)."""
+        self._listener = listener
+
+    @property
+    def model(self):
+        """The connected robot's `RobotModel` (the one the gate validates with)."""
+        if self._model is None:
+            raise RobotConnectionError("not connected")
+        return self._model
+
+    @property
+    def scene(self) -> Scene:
+        """The scene the gate validates against."""
+        if self._scene is None:
+            raise RobotConnectionError("not connected")
+        return self._scene
+
+    def validate(self, plan: JointPlan) -> ValidationReport:
+        """Check ``plan`` with the gate's own validator; a passing report's certificate lets `execute` run it."""
+        if self._validator is None:
+            raise RobotConnectionError("not connected: connect before checking a plan")
+        return self._validator.validate(plan)
 
     def unavailable_reason(self, backend_id: str) -> str | None:
         return backend_unavailable_reason(backend_id)
@@ -234,6 +266,7 @@ class Engine:
         if not (0.0 < speed <= 1.0):
             raise InputError(f"the speed scale must be in (0, 1], got {speed}")
         self._gate(plan, certificate)
+        self.heartbeat()  # the client is alive now, however long the gate took
         self._commands.append(("execute", _Execution(plan, speed, error_limit)))
 
     def move_to_start(self, plan: JointPlan, then_execute: Certificate | None = None, speed: float = 1.0) -> JointPlan:
@@ -250,7 +283,8 @@ class Engine:
             def follow_up() -> None:
                 self._commands.append(("execute", _Execution(plan, speed)))
 
-        self._commands.append(("execute", _Execution(approach, 1.0, then=follow_up)))
+        self.heartbeat()  # the client is alive now, however long the checks took
+        self._commands.append(("execute", _Execution(approach, 1.0, then=follow_up, approach=True)))
         return approach
 
     def set_hand(self, target: np.ndarray | None, stiffness: float | None = None, on_tool: bool = False) -> None:
@@ -275,8 +309,14 @@ class Engine:
 
     def samples_since(self, t: float) -> list[RobotState]:
         """Recent measured states (copies), for plots; safe from any thread."""
-        with self._lock:
-            return [s for s in self._recent if s.t > t]
+        newer: list[RobotState] = []
+        with self._lock:  # walk back from the newest: the cost is the number of new samples
+            for state in reversed(self._recent):
+                if state.t <= t:
+                    break
+                newer.append(state)
+        newer.reverse()
+        return newer
 
     # ============================================================ helpers
     def _require_state(self) -> RobotState:
@@ -297,6 +337,10 @@ class Engine:
     def _gate(self, plan: JointPlan, certificate: Certificate | None, check_start: bool = True) -> ValidationReport:
         if self._backend is None:
             raise RobotConnectionError("not connected: connect before executing")
+        status = self.status
+        if status.state is EngineState.FAULT:
+            raise ValidationFailed(f"the robot is in a fault ({'; '.join(status.faults) or status.message}); "
+                                   "acknowledge it before running anything")
         if certificate is None:
             raise ValidationFailed("this plan was not checked; run Check and execute the plan it certified")
         report = self._validator.validate(plan)
@@ -333,7 +377,7 @@ class Engine:
         try:
             listener.connection_progress(f"Starting {settings.backend} for {settings.robot}…")
             self._model = load_robot(settings.robot)
-            self._scene: Scene = load_scene(settings.scene) if settings.scene else default_scene()
+            self._scene = load_scene(settings.scene) if settings.scene else default_scene()
             self._validator = PlanValidator(self._model, self._scene)
             backend = self._factory(settings)
             backend.connect(settings.timeout_s)
@@ -506,7 +550,7 @@ class Engine:
         duration = times[-1] - times[0]
         progress = (execution.t_plan - times[0]) / duration if duration > 0 else 1.0
         if len(execution.errors) % 10 == 0:
-            self._publish(progress=progress, tracking_error=execution.errors[-1])
+            self._publish(progress=progress, tracking_error=execution.errors[-1], commanded=target)
         if execution.t_plan >= times[-1] and np.max(np.abs(positions[-1] - measured.q)) < 0.01:
             backend.stop()
             self._finish(execution, True, "completed")
@@ -522,7 +566,10 @@ class Engine:
         errors = np.array(execution.errors) if execution.errors else np.zeros(1)
         self.last_result = ExecutionResult(completed, reason, len(execution.errors), float(errors.max()),
                                            float(np.sqrt(np.mean(errors**2))), execution.stalled)
-        self._event("execution_finished" if completed else "execution_stopped", reason)
+        if not completed:
+            self._event("execution_stopped", reason)
+        else:
+            self._event("approach_finished" if execution.approach else "execution_finished", reason)
 
     # ----------------------------------------------------------- recorder
     def _open_recording(self, sink: Sink) -> None:

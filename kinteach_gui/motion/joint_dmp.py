@@ -180,9 +180,11 @@ class JointDMP(Primitive):
         self.reset()
         return self
 
-    def _drive(self, phase: np.ndarray) -> np.ndarray:
-        """u(x) = K g − K (g − y₀) x + K S f(x), (N, n_dims)."""
+    def _drive(self, phase: np.ndarray, forced: np.ndarray | None = None) -> np.ndarray:
+        """u(x) = K g − K (g − y₀) x + K S f(x), (N, n_dims); without f where ``forced`` (N,) is False."""
         shaped = self.forcing(phase) @ self.scaling.T
+        if forced is not None:
+            shaped[~forced] = 0.0
         return self.k * (self.goal - (self.goal - self.start) * phase[:, None] + shaped)
 
     def open_loop(self, dt: float | None = None, duration: float | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -192,7 +194,11 @@ class JointDMP(Primitive):
         horizon = self.tau if duration is None else positive("duration", duration)
         steps = max(1, int(round(horizon / dt)))
         times = np.arange(steps + 1) * dt
-        drive = self._drive(np.exp(-self.alpha_x * times / self.tau))
+        # Past τ the forcing term is off: the weights were fit on t ∈ [0, τ] only, and the last
+        # basis extrapolated beyond pulls the system off its goal (0.27 rad at 1.5 τ on a
+        # recorded pick-and-place); without it the spring settles on the goal, which is what
+        # planning past τ is for.
+        drive = self._drive(np.exp(-self.alpha_x * times / self.tau), forced=times <= self.tau * (1 + 1e-9))
         dims = self.n_dims
         phi, gamma0, gamma1 = second_order_step(np.full(dims, self.k), np.full(dims, self.d), self.tau, dt)
         u = drive.T  # (n_dims, N + 1)

@@ -23,12 +23,11 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import yaml
 
-from kinteach_gui.robot.collision import allowed_pairs_file
+from kinteach_gui.robot.collision import CollisionWorld, allowed_pairs_file
 from kinteach_gui.robot.kinematics import joint_frames
 from kinteach_gui.robot.model import RobotModel, load_robot, robot_dir
 from kinteach_gui.robot.scene import scene_from_dict
 from kinteach_gui.robot.validation import _PairDistance
-from kinteach_gui.robot.collision import CollisionWorld
 
 
 def adjacent_pairs(model: RobotModel) -> set[frozenset[str]]:

@@ -120,6 +120,31 @@ def convex_hull(vertices: np.ndarray) -> coal.ConvexBase:
     return coal.Convex.convexHull(points, False, None)
 
 
+def hull_mesh(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Triangles of the convex hull of ``vertices`` (k, 3), to draw a body.
+
+    Returns
+    -------
+    points : (m, 3) array [m]
+    faces : (f, 3) int array of indices into ``points``
+    """
+    points = coal.StdVec_Vec3s()
+    points.extend(np.ascontiguousarray(vertices, dtype=float))
+    hull = coal.Convex.convexHull(points, True, None)
+    corners = np.array(hull.points(), dtype=float).reshape(-1, 3)
+    triangles = [hull.polygons(i) for i in range(hull.num_polygons)]
+    return corners, outward_faces(corners, np.array([[t[0], t[1], t[2]] for t in triangles], dtype=np.int32))
+
+
+def outward_faces(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """``faces`` (f, 3) of a convex mesh, each wound counter-clockwise seen from outside (normals outward)."""
+    a, b, c = points[faces[:, 0]], points[faces[:, 1]], points[faces[:, 2]]
+    inward = np.einsum("ij,ij->i", np.cross(b - a, c - a), a - points.mean(axis=0)) < 0
+    fixed = faces.copy()
+    fixed[inward, 1], fixed[inward, 2] = faces[inward, 2], faces[inward, 1]
+    return fixed
+
+
 def robot_dir(robot_id: str) -> Path:
     return resource_path("robots", robot_choice(robot_id).id)
 

@@ -35,9 +35,9 @@ from typing import Any
 import numpy as np
 
 from kinteach_gui.core.errors import InputError
-from kinteach_gui.core.yaml_files import load_yaml
 from kinteach_gui.core.resources import resource_path
 from kinteach_gui.core.transforms import pose_from_xyz_rpy
+from kinteach_gui.core.yaml_files import load_yaml
 from kinteach_gui.robot.meshes import read_mesh_vertices
 
 SCHEMA_VERSION = 1

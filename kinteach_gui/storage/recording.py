@@ -20,6 +20,7 @@ import sqlite3
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import yaml
@@ -28,6 +29,9 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.storage import messages
 from kinteach_gui.storage.atomic import atomic_write_text
+
+if TYPE_CHECKING:  # demonstration.py imports this module
+    from kinteach_gui.storage.demonstration import Demonstration
 
 JOINT_TOPIC, POSE_TOPIC, WRENCH_TOPIC = "/joint_states", "/tcp_pose", "/tcp_wrench"
 SIDECAR = "kinteach.yaml"
@@ -193,3 +197,14 @@ def recover(folder: Path, trash: Path) -> RecoveryReport:
     staged.rename(folder)
     staging_parent.rmdir()
     return RecoveryReport(folder, len(rows), moved)
+
+
+def write_recording(demo: Demonstration, path: Path, robot: str, notes: str = "") -> Path:
+    """Store a demonstration as a KinTeach recording bag at ``path`` (which must not exist)."""
+    rate = 1.0 / demo.period
+    with RecordingWriter(path, RecordingInfo(robot, demo.joint_names, rate, notes=notes)) as writer:
+        for i, t in enumerate(demo.times):
+            writer.write_sample(int(round(t * 1e9)), demo.positions[i],
+                                tcp_pose=None if demo.tcp_pose is None else demo.tcp_pose[i],
+                                wrench=None if demo.wrench is None else demo.wrench[i])
+    return path

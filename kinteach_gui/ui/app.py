@@ -7,22 +7,26 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from PySide6.QtCore import QObject, QSettings, QTimer, Slot
+from PySide6.QtCore import QCoreApplication, QObject, QSettings, Qt, QThreadPool, QTimer, Slot
 from PySide6.QtWidgets import QApplication, QWidget
 
 from kinteach_gui import __version__
+from kinteach_gui.backends.registry import create_backend
 from kinteach_gui.core.logs import configure_logging
 from kinteach_gui.diagnostics import check_stack, format_stack
-from kinteach_gui.backends.registry import create_backend
 from kinteach_gui.engine.connection import ConnectionSettings, EngineLink
 from kinteach_gui.engine.engine import Engine
 from kinteach_gui.storage.locations import log_dir
 from kinteach_gui.ui.connect_screen import ConnectScreen
-from kinteach_gui.ui.connection_adapter import QtConnectionListener
+from kinteach_gui.ui.engine_adapter import QtConnectionListener
 from kinteach_gui.ui.error_notifier import ErrorNotifier
+from kinteach_gui.ui.execute_tab import ExecuteTab
 from kinteach_gui.ui.icons import app_icon
+from kinteach_gui.ui.learn_tab import LearnTab
 from kinteach_gui.ui.main_window import MainWindow
 from kinteach_gui.ui.qt_messages import route_qt_messages_to_log
+from kinteach_gui.ui.record_tab import RecordTab
+from kinteach_gui.ui.session import Session
 from kinteach_gui.ui.settings import open_settings
 
 log = logging.getLogger(__name__)
@@ -64,10 +68,11 @@ class AppController(QObject):
         self._listener = QtConnectionListener()
         self.connect_screen = ConnectScreen(self._unavailable_reason)
         self.main_window: MainWindow | None = None
+        self.session: Session | None = None
 
         self.connect_screen.connectRequested.connect(self._connect)
         self.connect_screen.cancelRequested.connect(self._cancel)
-        self.connect_screen.startRequested.connect(self._start)
+        self.connect_screen.startRequested.connect(self.open_main_window)
         self._listener.progress.connect(self.connect_screen.show_progress)
         self._listener.succeeded.connect(self.connect_screen.show_connected)
         self._listener.failed.connect(self.connect_screen.show_failure)
@@ -111,7 +116,8 @@ class AppController(QObject):
             self._link.cancel_connect()
 
     @Slot(object)
-    def _start(self, settings: ConnectionSettings) -> None:
+    def open_main_window(self, settings: ConnectionSettings) -> None:
+        """The main window with the workflow tabs, for a connected engine (the connect screen hides)."""
         self.connect_screen.save(self._settings)
         window = MainWindow(settings)
         window.restore(self._settings)
@@ -119,24 +125,48 @@ class AppController(QObject):
         window.closing.connect(self._main_window_closing)
         self.main_window = window
         self._notifier.set_parent_window(window)
+        if hasattr(self._link, "samples_since"):  # a real engine: the workflow tabs
+            self._open_session(window, settings)
         window.show()
         self.connect_screen.hide()
-        if hasattr(self._link, "status"):
-            self._status_timer = QTimer(window)
-            self._status_timer.timeout.connect(self._show_status)
-            self._status_timer.start(STATUS_MS)
-            self._show_status()
 
-    @Slot()
-    def _show_status(self) -> None:
+    def _open_session(self, window: MainWindow, settings: ConnectionSettings) -> None:
+        session = Session(self._link, settings, window)
+        self.session = session
+        self.record_tab = RecordTab(session)
+        self.learn_tab = LearnTab(session)
+        self.execute_tab = ExecuteTab(session)
+        window.add_screen(self.record_tab, "1 · Record")
+        window.add_screen(self.learn_tab, "2 · Learn")
+        window.add_screen(self.execute_tab, "3 · Execute")
+        window.restore_tab(self._settings)
+        window.faultAcknowledged.connect(self._link.reset_fault)
+        session.feed.updated.connect(self._show_status)
+        session.events.status.connect(self._show_fault)
+        session.feed.start()
+        session.refresh_library()
+        self._show_fault(self._link.status)
+
+    @Slot(object)
+    def _show_status(self, batch) -> None:
         """The engine's state in the status bar (polled: the engine thread never touches widgets)."""
         if self.main_window is None:
             return
-        status = self._link.status
+        status = batch.status
+        self._status_ticks = (getattr(self, "_status_ticks", 0) + 1) % TEXT_EVERY
+        if self._status_ticks and bool(status.faults) == self.main_window.fault_banner.isVisible():
+            return  # text at a few hertz: every label change repaints the window
         text = f"Robot: {status.state.value}, t = {status.t:.1f} s"
         if status.faults:
             text += f" — FAULT: {'; '.join(status.faults)}"
         self.main_window.robot_state_label.setText(text)
+        if bool(status.faults) != self.main_window.fault_banner.isVisible():
+            self._show_fault(status)
+
+    @Slot(object)
+    def _show_fault(self, status) -> None:
+        if self.main_window is not None:
+            self.main_window.show_fault("; ".join(status.faults) if status.faults else None)
 
     @Slot()
     def _stop(self) -> None:
@@ -146,6 +176,9 @@ class AppController(QObject):
     @Slot()
     def _main_window_closing(self) -> None:
         self._stop()
+        if self.session is not None:
+            self.session.close()
+        QThreadPool.globalInstance().waitForDone(10_000)  # learning/checking jobs finish before the engine goes
         if self.main_window is not None:
             self.main_window.save(self._settings)
         self._settings.sync()
@@ -160,7 +193,7 @@ class AppController(QObject):
 
 
 HEARTBEAT_MS = 50
-STATUS_MS = 200
+TEXT_EVERY = 6  # feed polls per status-bar update (30 Hz / 6 = 5 Hz)
 
 
 def start_heartbeat(engine: object, parent: QObject) -> QTimer:
@@ -173,11 +206,22 @@ def start_heartbeat(engine: object, parent: QObject) -> QTimer:
     return timer
 
 
+def share_opengl_contexts() -> None:
+    """Before the QApplication exists: let every 3D view use one OpenGL context.
+
+    pyqtgraph compiles its shaders once per process, so a second view with a context of its
+    own draws nothing (pyqtgraph issues #1822, #2618, #3455); the Record, Learn and Execute
+    tabs each have a view.
+    """
+    QCoreApplication.setAttribute(Qt.ApplicationAttribute.AA_ShareOpenGLContexts)
+
+
 def create_application() -> QApplication:
     """The QApplication, created once per process."""
     app = QApplication.instance()
     if app is None:
         route_qt_messages_to_log()
+        share_opengl_contexts()
         app = QApplication(sys.argv[:1])
     app.setApplicationName("KinTeach")
     app.setOrganizationName("KinTeach")

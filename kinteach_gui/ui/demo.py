@@ -1,7 +1,11 @@
-"""``make demo``: run the application headless and save a screenshot of every screen it offers.
+"""``make demo``: the whole workflow, headless, with a screenshot of every screen and tab.
 
-Usage: ``python -m kinteach_gui.ui.demo [--out demo-output]``. Exits 0 when every screenshot
-was written. Settings go to a scratch file inside the output folder, never the user's.
+Connects to the simulation, records a scripted demonstration, learns it, checks and executes
+it for a new goal, then shows a check that fails (a goal inside the table). Usage:
+``python -m kinteach_gui.ui.demo [--out demo-output]``; exits 0 when every step worked and
+every screenshot was written. Settings go to a scratch file inside the output folder.
+Under an X server (``xvfb-run``) the 3D view is OpenGL; on the offscreen platform it shows
+the 2D projections.
 """
 
 from __future__ import annotations
@@ -9,47 +13,69 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 from pathlib import Path
+
+
+class DemoFailed(Exception):
+    """A workflow step did not reach its expected state."""
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m kinteach_gui.ui.demo", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("demo-output"), help="folder for the PNG files")
+    parser.add_argument("--seconds", type=float, default=6.0, help="length of the scripted demonstration")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
     from kinteach_gui.ui.settings import SETTINGS_ENV
 
     os.environ[SETTINGS_ENV] = str(args.out / "demo-settings.ini")
+    try:
+        return _run(args)
+    except DemoFailed as exc:
+        print(f"make demo: {exc}", file=sys.stderr)
+        return 1
 
-    import time
 
-    from kinteach_gui.ui.app import AppController, LaunchOptions, create_application, default_link, take_screenshot
+def _run(args: argparse.Namespace) -> int:
+    import shutil
+
+    from kinteach_gui.engine.engine import EngineState
+    from kinteach_gui.ui.app import (
+        AppController,
+        LaunchOptions,
+        create_application,
+        default_link,
+        start_heartbeat,
+        take_screenshot,
+    )
     from kinteach_gui.ui.error_notifier import ErrorNotifier
     from kinteach_gui.ui.settings import open_settings
 
+    workspace = args.out / "workspace"
+    shutil.rmtree(workspace, ignore_errors=True)
     app = create_application()
-    notifier = ErrorNotifier()
     engine = default_link()
-    engine.require_heartbeat = False  # nothing moves here, and the demo drives the event loop itself
-    controller = AppController(open_settings(), engine, notifier)
-    controller.show_first_screen(LaunchOptions(workspace=args.out / "workspace"))
+    heartbeat = start_heartbeat(engine, app)
+    controller = AppController(open_settings(), engine, ErrorNotifier())
+    controller.show_first_screen(LaunchOptions(workspace=workspace))
     screen = controller.connect_screen
     screen.resize(820, 620)
 
-    def settle(seconds: float = 0.0, until=lambda: True) -> None:
-        deadline = time.monotonic() + max(seconds, 30.0 if seconds == 0.0 else seconds)
-        while time.monotonic() < deadline:
+    def settle(until=lambda: True, timeout: float = 30.0, what: str = "") -> None:
+        deadline = time.monotonic() + timeout
+        while not until():
+            if time.monotonic() > deadline:
+                raise DemoFailed(f"timed out after {timeout:.0f} s waiting for: {what or 'the screen'} (engine: {engine.status}, {engine.last_error})")
             app.processEvents()
-            if until() and seconds == 0.0:
-                break
             time.sleep(0.01)
-        for _ in range(5):
+        for _ in range(10):
             app.processEvents()
 
     def shoot(widget, name: str) -> None:
         take_screenshot(widget, args.out / name)
-        print(args.out / name)
+        print(args.out / name, flush=True)
 
     try:
         screen.set_choices(backend="ur-rtde", host="192.168.1.300")
@@ -59,16 +85,84 @@ def main(argv: list[str] | None = None) -> int:
         settle()
         shoot(screen, "01-connect-simulation.png")
         screen.request_connect()
-        settle(until=screen.start_button.isEnabled)
+        settle(screen.start_button.isEnabled, what="connected")
         shoot(screen, "03-connected.png")
         screen.start_button.click()
+        settle(lambda: controller.main_window is not None)
+        window = controller.main_window
+        window.resize(1360, 860)
+        record, learn, execute = controller.record_tab, controller.learn_tab, controller.execute_tab
+
+        # Record: the simulated operator demonstrates a pick-and-place.
+        window.tabs.setCurrentWidget(record)
+        record.name_edit.setText("pick and place")
+        record.record_demo()
+        settle(lambda: engine.status.state is EngineState.RECORDING, what="recording")
+        settle(lambda: engine.status.recorded > 500 * args.seconds * 0.5, timeout=60, what="half the demonstration")
+        shoot(window, "04-record-live.png")
+        settle(lambda: record.selected_path() is not None and record.selected_path().name == "pick and place",
+               timeout=60 + 2 * args.seconds, what="the recording in the list")
+        settle(lambda: "learning uses" in record.trim_label.text(), what="the recording's plots")
+        shoot(window, "05-record-finished.png")
+
+        # Learn: joint-space DMP with the defaults; save it.
+        window.tabs.setCurrentWidget(learn)
+        settle(lambda: learn.recording_combo.findData(str(record.selected_path())) >= 0, what="the recording in the Learn tab")
+        learn.select_recording(record.selected_path())
+        learn.start_learning()
+        settle(lambda: learn.result is not None, what="learning")
+        shoot(window, "06-learn-preview.png")
+        learn.name_edit.setText("pick and place")
+        if learn.save_motion() is None:
+            raise DemoFailed(f"saving the motion failed: {learn.save_label.text()}")
         settle()
-        controller.main_window.resize(1100, 700)
+
+        # Execute: a new goal (base turned by 0.3 rad), checked, then run.
+        record.freedrive_button.setChecked(False)  # the arm holds still, so the check's start state holds
+        settle(lambda: engine.status.state is EngineState.IDLE, what="freedrive off")
+        window.tabs.setCurrentWidget(execute)
+        settle(lambda: execute.motion_combo.findData(str(learn.saved_path)) >= 0, what="the motion in the Execute tab")
+        execute.select_motion(learn.saved_path)
         settle()
-        shoot(controller.main_window, "04-main-window.png")
-        controller.main_window.close()
+        goal = execute.goal.joints()
+        goal[0] += 0.3
+        execute.goal.set_joints(goal)
+        execute.check()
+        settle(lambda: execute.checked is not None or "Not checked" in execute.verdict.text(), what="the check")
+        if execute.checked is None:
+            raise DemoFailed(execute.verdict.text())
+        if not execute.checked.report.ok:
+            raise DemoFailed(f"the check failed: {execute.verdict.text()}")
+        shoot(window, "07-execute-check-passed.png")
+        execute.execute()
+        settle(lambda: engine.status.state is EngineState.EXECUTING or "Not executed" in execute.run_label.text(),
+               what="execution to start")
+        if "Not executed" in execute.run_label.text():
+            raise DemoFailed(execute.run_label.text())
+        settle(lambda: execute.progress.value() > 500, timeout=120, what="half of the execution")
+        shoot(window, "08-execute-running.png")
+        settle(lambda: "Last run" in execute.run_label.text(), timeout=180, what="the execution to finish")
+        if "Last run completed" not in execute.run_label.text():
+            raise DemoFailed(f"the execution did not complete: {execute.run_label.text()}")
+        shoot(window, "09-execute-completed.png")
+
+        # A goal inside the table: the check fails and Execute stays disabled.
+        pose = execute.goal.pose()
+        pose[2] = -0.05
+        execute.goal.mode.setCurrentIndex(1)
+        execute.goal.field.setText(", ".join(f"{v:.4f}" for v in pose))
+        execute.check()
+        settle(lambda: execute.checked is not None or "Not checked" in execute.verdict.text(), what="the failing check")
+        if execute.can_execute or execute.checked is None or execute.checked.report.ok:
+            raise DemoFailed(f"a goal inside the table was not refused: {execute.verdict.text()}")
+        shoot(window, "10-execute-check-failed.png")
+        print(f"workflow: {engine.last_result.samples} cycles executed, tracking error max "
+              f"{engine.last_result.max_tracking_error * 1000:.2f} mrad; goal inside the table refused: "
+              f"{execute.checked.report.first_violation.message}", flush=True)
+        window.close()
         app.processEvents()
     finally:
+        heartbeat.stop()
         engine.shutdown()
     return 0
 

@@ -6,7 +6,17 @@ import time
 
 from PySide6.QtCore import QSettings, Qt, Signal, Slot
 from PySide6.QtGui import QAction, QCloseEvent, QKeySequence
-from PySide6.QtWidgets import QLabel, QMainWindow, QMessageBox, QTabWidget, QToolBar, QWidget
+from PySide6.QtWidgets import (
+    QHBoxLayout,
+    QLabel,
+    QMainWindow,
+    QMessageBox,
+    QPushButton,
+    QTabWidget,
+    QToolBar,
+    QVBoxLayout,
+    QWidget,
+)
 
 from kinteach_gui.backends.catalog import backend_choice
 from kinteach_gui.diagnostics import check_stack, format_stack
@@ -31,6 +41,7 @@ class MainWindow(QMainWindow):
 
     stopRequested = Signal()
     closing = Signal()
+    faultAcknowledged = Signal()
 
     def __init__(self, connection: ConnectionSettings, parent: QWidget | None = None) -> None:
         super().__init__(parent)
@@ -45,7 +56,25 @@ class MainWindow(QMainWindow):
         self.tabs = QTabWidget()
         self.tabs.setObjectName("workflowTabs")
         self.tabs.setDocumentMode(True)
-        self.setCentralWidget(self.tabs)
+        self.fault_banner = QWidget()
+        self.fault_banner.setObjectName("faultBanner")
+        self.fault_banner.setStyleSheet("#faultBanner { background: #b3261e; } QLabel { color: white; font-weight: bold; }")
+        banner = QHBoxLayout(self.fault_banner)
+        self.fault_text = QLabel("")
+        self.fault_text.setWordWrap(True)
+        banner.addWidget(self.fault_text, 1)
+        self.acknowledge_button = QPushButton("I have checked the robot — acknowledge")
+        self.acknowledge_button.setObjectName("acknowledgeFault")
+        self.acknowledge_button.clicked.connect(self.faultAcknowledged)
+        banner.addWidget(self.acknowledge_button)
+        self.fault_banner.hide()
+        central = QWidget()
+        column = QVBoxLayout(central)
+        column.setContentsMargins(0, 0, 0, 0)
+        column.setSpacing(0)
+        column.addWidget(self.fault_banner)
+        column.addWidget(self.tabs, 1)
+        self.setCentralWidget(central)
 
         self.stop_action = QAction("STOP", self)
         self.stop_action.setObjectName("stopAction")
@@ -78,6 +107,12 @@ class MainWindow(QMainWindow):
             self.statusBar().addPermanentWidget(label)
         self.statusBar().showMessage("Connected.", 5000)
 
+    def show_fault(self, message: str | None) -> None:
+        """Show the robot's fault (it stays until the operator acknowledges it), or hide the banner."""
+        self.fault_banner.setVisible(message is not None)
+        if message is not None:
+            self.fault_text.setText(f"The robot stopped: {message}. Nothing moves until you acknowledge.")
+
     def add_screen(self, widget: QWidget, title: str) -> int:
         """Add a workflow tab; returns its index."""
         return self.tabs.addTab(widget, title)
@@ -105,6 +140,10 @@ class MainWindow(QMainWindow):
         state = read_bytes(settings, "main/state")
         if state is not None:
             self.restoreState(state)
+        self.restore_tab(settings)
+
+    def restore_tab(self, settings: QSettings) -> None:
+        """Back to the tab the user was on last time (once the tabs exist)."""
         tab = settings.value("main/tab", 0)
         if isinstance(tab, (int, str)) and str(tab).isdigit() and int(tab) < self.tabs.count():
             self.tabs.setCurrentIndex(int(tab))

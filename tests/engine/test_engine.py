@@ -168,13 +168,15 @@ def test_a_held_arm_stalls_the_plan_which_resumes_on_release(engine: Engine) -> 
 
 
 def test_a_missing_heartbeat_stops_motion(engine: Engine) -> None:
-    plan = away_and_back(engine, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0], duration=6.0)
+    # Long enough that the watchdog (HEARTBEAT_TIMEOUT of wall time; the simulation runs unpaced) fires mid-plan.
+    plan = away_and_back(engine, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0], duration=60.0)
     engine.execute(plan, certified(plan))
     engine.wait_until(lambda s: s.state is EngineState.EXECUTING, 10)
     status = engine.wait_until(lambda s: s.state is EngineState.FAULT, 10, heartbeat=False)
     assert status.faults == ("heartbeat lost",) and not engine.last_result.completed
-    with pytest.raises(ValidationFailed, match="not at the plan's start"):
-        engine.execute(plan, certified(plan))  # and nothing resumes by itself
+    with pytest.raises(ValidationFailed, match="in a fault .heartbeat lost.; acknowledge it"):
+        engine.execute(plan, certified(plan))  # nothing runs until the operator acknowledges
+    assert engine.status.state is EngineState.FAULT  # and nothing resumes by itself
     engine.reset_fault()
     engine.wait_until(lambda s: s.state is EngineState.IDLE, 10)
 

@@ -41,7 +41,8 @@ def test_plan_to_a_new_goal_and_reverse(tmp_path: Path, bag: Path) -> None:
     assert cli.main(["plan", str(motion), "--out", str(tmp_path / "a.csv"), "--goal=" + ",".join(map(str, goal)),
                      "--tau", "12", "--dt", "0.004"]) == 0
     forward = read_plan_csv(tmp_path / "a.csv")
-    assert forward.duration == pytest.approx(12.0) and np.abs(forward.positions[-1] - goal).max() < 0.02
+    # τ = 12 s, then on until settled at the goal (at most 2 τ)
+    assert 12.0 <= forward.duration <= 24.0 and np.abs(forward.positions[-1] - goal).max() <= 0.002
     assert cli.main(["plan", str(motion), "--out", str(tmp_path / "b.csv"), "--goal=" + ",".join(map(str, goal)),
                      "--tau", "12", "--dt", "0.004", "--reverse"]) == 0
     np.testing.assert_array_equal(read_plan_csv(tmp_path / "b.csv").positions, forward.positions[::-1])
@@ -52,12 +53,12 @@ def test_plan_to_a_new_goal_and_reverse(tmp_path: Path, bag: Path) -> None:
     [
         (["plan", "{motion}", "--out", "{tmp}/x.csv", "--goal", "1,2"], "goal must be 6 finite numbers"),
         (["plan", "{motion}", "--out", "{tmp}/x.csv", "--tau", "-1"], "tau must be a positive number"),
-        (["plan", "{motion}", "--out", "{tmp}/x.csv", "--dt", "0"], "--dt must be a positive number"),
+        (["plan", "{motion}", "--out", "{tmp}/x.csv", "--dt", "0"], "dt must be a positive number"),
         (["plan", "{motion}", "--out", "{motion}"], "exists; choose a new file name"),
         (["learn", "{tmp}/none.bag", "--out", "{tmp}/y.yaml"], "does not exist"),
-        (["learn", "{bag}", "--out", "{tmp}/y.yaml", "--bases", "0"], "--bases must be at least 1"),
-        (["learn", "{bag}", "--out", "{tmp}/y.yaml", "--k", "nan"], "K must be a positive number"),
-        (["learn", "{bag}", "--out", "{tmp}/y.yaml", "--formulation", "cartesian"], "give --robot"),
+        (["learn", "{bag}", "--out", "{tmp}/y.yaml", "--bases", "0"], "basis functions must be a whole number from 1 to 1000, got 0 (options --bases"),
+        (["learn", "{bag}", "--out", "{tmp}/y.yaml", "--k", "nan"], "K (stiffness) must be a positive number"),
+        (["learn", "{bag}", "--out", "{tmp}/y.yaml", "--formulation", "cartesian"], "--robot"),
     ],
 )
 def test_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str], bag: Path, args: list[str], problem: str) -> None:

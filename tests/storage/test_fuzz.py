@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.robot.scene import load_scene
 from kinteach_gui.storage.demonstration import load_demonstration
-from kinteach_gui.storage.motion_file import load_motion
 from kinteach_gui.storage.joint_csv import read_plan_csv
+from kinteach_gui.storage.motion_file import load_motion
 from kinteach_gui.storage.thesis_motion import load_thesis_motion
 from tests.storage.helpers import trajectory, write_ros1_bag
 

@@ -1,4 +1,4 @@
-"""Between motion files (storage) and movement-primitive objects (motion), for the commands."""
+"""Between motion files (storage) and movement-primitive objects (motion)."""
 
 from __future__ import annotations
 

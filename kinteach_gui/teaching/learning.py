@@ -1,0 +1,210 @@
+"""Learn a movement primitive from a demonstration and measure how well it reproduces it.
+
+The Learn tab and ``kinteach-cli learn`` both call `learn`; nothing here knows about screens.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from kinteach_gui.core.errors import InputError, UnknownChoiceError
+from kinteach_gui.core.transforms import matrices_to_poses
+from kinteach_gui.motion import FORMULATIONS, CartesianDMP, JointDMP, ReversibleDMP, RosDMP
+from kinteach_gui.motion.joint_dmp import ALPHA_X
+from kinteach_gui.robot.kinematics import tcp_poses
+from kinteach_gui.robot.model import RobotModel
+from kinteach_gui.robot.scene import Scene
+from kinteach_gui.storage.demonstration import Demonstration, resample
+from kinteach_gui.storage.motion_file import MotionFile
+from kinteach_gui.teaching.primitives import motion_from_primitive, primitive_from_motion
+
+CARTESIAN_NAMES = ("x", "y", "z", "ex", "ey", "ez")
+#: Parameters each formulation uses (the others do not apply and are ignored).
+PARAMETERS_BY_FORMULATION = {
+    "joint": ("n_bases", "k", "d", "width", "alpha_x", "dt", "regularization"),
+    "reversible": ("n_bases", "k", "d", "width", "alpha_x", "dt", "regularization"),
+    "cartesian": ("n_bases", "k", "d", "width", "alpha_x", "dt", "regularization"),
+    "rosdmp": ("n_bases", "k", "d", "dt"),
+}
+FORMULATION_LABELS = {
+    "joint": "Joint-space DMP",
+    "cartesian": "Cartesian DMP (position + orientation)",
+    "rosdmp": "ROS-DMP compatible (Fourier)",
+    "reversible": "Reversible joint DMP (runs backwards too)",
+}
+
+
+@dataclass(frozen=True)
+class LearnParameters:
+    """Hyperparameters (SPEC §2.3 defaults).
+
+    Attributes
+    ----------
+    n_bases : int
+        Basis functions per dimension (ROS-DMP: Fourier order).
+    k : float
+        Stiffness K [1/s²].
+    d : float or None
+        Damping D [1/s]; None links it to K as 2√K (critically damped).
+    width : float
+        Basis width as a multiple of the spacing between basis centres.
+    alpha_x : float
+        Phase decay: the phase reaches e^-α_x at t = τ.
+    dt : float or None
+        Resample the demonstration to this period [s]; None keeps the recording's.
+    regularization : float
+        Ridge term of the weights' least squares.
+    """
+
+    formulation: str = "joint"
+    n_bases: int = 50
+    k: float = 100.0
+    d: float | None = None
+    width: float = 1.0
+    alpha_x: float = ALPHA_X
+    dt: float | None = None
+    regularization: float = 1e-8
+
+    @property
+    def damping(self) -> float:
+        return 2.0 * math.sqrt(self.k) if self.d is None else self.d
+
+    def check(self) -> LearnParameters:
+        """Raise `InputError` naming the first unusable value; returns self."""
+        if self.formulation not in FORMULATIONS:
+            raise UnknownChoiceError("formulation", self.formulation, FORMULATIONS)
+        if isinstance(self.n_bases, bool) or not isinstance(self.n_bases, int) or not 1 <= self.n_bases <= 1000:
+            raise InputError(f"the number of basis functions must be a whole number from 1 to 1000, got {self.n_bases!r}")
+        for name, label in (("k", "K (stiffness)"), ("width", "the basis width"), ("alpha_x", "α_x (phase decay)")):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise InputError(f"{label} must be a positive number, got {value!r}")
+        if self.d is not None and not (math.isfinite(self.d) and self.d > 0):
+            raise InputError(f"D (damping) must be a positive number (or linked to K as 2√K), got {self.d!r}")
+        if self.dt is not None and not (math.isfinite(self.dt) and 1e-4 <= self.dt <= 0.1):
+            raise InputError(f"dt must be a period from 0.0001 to 0.1 s (or the recording's own), got {self.dt!r}")
+        if not (math.isfinite(self.regularization) and self.regularization >= 0):
+            raise InputError(f"the regularisation must be zero or a positive number, got {self.regularization!r}")
+        return self
+
+    def used(self) -> dict[str, object]:
+        """The parameters this formulation uses, by name."""
+        names = PARAMETERS_BY_FORMULATION[self.formulation]
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name in names}
+
+
+@dataclass(frozen=True, eq=False)
+class LearnResult:
+    """A learned motion and how it replays its demonstration.
+
+    Attributes
+    ----------
+    times : (N,) array [s]
+        The demonstration's sample times (from 0).
+    demonstrated, reproduced : (N, n) arrays
+        Joint positions [rad] (TCP x, y, z [m] for the Cartesian formulation) of the demonstration
+        and of the motion's open-loop replay at the same times.
+    demonstrated_tcp, reproduced_tcp : (N, 3) arrays or None [m]
+        TCP paths in the world (None when no robot model was given for a joint formulation).
+    unit : "rad" or "m"
+    """
+
+    motion: MotionFile
+    demonstration: Demonstration
+    value_names: tuple[str, ...]
+    times: np.ndarray
+    demonstrated: np.ndarray
+    reproduced: np.ndarray
+    demonstrated_tcp: np.ndarray | None
+    reproduced_tcp: np.ndarray | None
+    unit: str
+    rms_error: float
+    max_error: float
+    learn_ms: float
+
+
+def learn(demo: Demonstration, parameters: LearnParameters, model: RobotModel | None = None, scene: Scene | None = None,
+          name: str | None = None) -> LearnResult:
+    """Fit ``parameters.formulation`` to ``demo`` and replay it over the demonstration.
+
+    ``model`` and ``scene`` give the TCP path by FK (needed for the Cartesian formulation when
+    the recording has no /tcp_pose, and for the 3D preview of joint formulations).
+    """
+    p = parameters.check()
+    if len(demo.times) < 3:
+        raise InputError(f"the demonstration has {len(demo.times)} samples; learning needs at least 3")
+    if p.dt is not None:
+        demo = resample(demo, p.dt)
+    demo_tcp = _tcp_path(demo, model, scene)
+    started = time.perf_counter()
+    if p.formulation == "cartesian":
+        poses = demo_tcp
+        if poses is None:
+            raise InputError("this recording has no /tcp_pose; name the robot (command line: --robot) so the TCP path can be computed by FK")
+        primitive = CartesianDMP(n_bases=p.n_bases, k=p.k, d=p.damping, alpha_x=p.alpha_x, width=p.width,
+                                 regularization=p.regularization).imitate(demo.times, poses)
+        names, values = CARTESIAN_NAMES, poses
+    elif p.formulation == "rosdmp":
+        primitive = RosDMP(len(demo.joint_names), n_bases=p.n_bases, k=p.k, d=p.damping).imitate(demo.times, demo.positions)
+        names, values = demo.joint_names, demo.positions
+    else:
+        cls = ReversibleDMP if p.formulation == "reversible" else JointDMP
+        primitive = cls(len(demo.joint_names), n_bases=p.n_bases, k=p.k, d=p.damping, alpha_x=p.alpha_x, width=p.width,
+                        regularization=p.regularization).imitate(demo.times, demo.positions)
+        names, values = demo.joint_names, demo.positions
+    learn_ms = (time.perf_counter() - started) * 1000
+    notes = "; ".join([*demo.notes, *getattr(primitive, "notes_", [])])
+    motion = motion_from_primitive(primitive, name or demo.source.stem, names, model.id if model else demo.robot,
+                                   source_path=str(demo.source), source_sha256=demo.sha256, notes=notes)
+    times = demo.times - demo.times[0]
+    replay_t, replay = replay_motion(motion)
+    if p.formulation == "cartesian":
+        demonstrated = values[:, :3]
+        reproduced = _at(times, replay_t, replay[:, :3])
+        reproduced_tcp = reproduced
+    else:
+        demonstrated = values
+        reproduced = _at(times, replay_t, replay)
+        reproduced_tcp = None if demo_tcp is None or model is None or scene is None else matrices_to_poses(
+            tcp_poses(model, reproduced, scene.flange_T_tcp, scene.world_T_base))[:, :3]
+    error = reproduced - demonstrated
+    return LearnResult(motion, demo, tuple(names), times, demonstrated, reproduced,
+                       None if demo_tcp is None else demo_tcp[:, :3], reproduced_tcp,
+                       "m" if p.formulation == "cartesian" else "rad", float(np.sqrt(np.mean(error**2))),
+                       float(np.max(np.abs(error))), learn_ms)
+
+
+def replay_motion(motion: MotionFile) -> tuple[np.ndarray, np.ndarray]:
+    """The motion's open-loop run to its own start and goal: times (M,) [s] and values (M, n).
+
+    Values are joint positions [rad], or poses (M, 7) for the Cartesian formulation.
+    """
+    primitive = primitive_from_motion(motion)
+    if motion.formulation == "cartesian":
+        t, poses, _ = primitive.open_loop()
+        return t, poses
+    if motion.formulation == "reversible":
+        return primitive.forward.open_loop()
+    if motion.formulation == "rosdmp":
+        return primitive.open_loop(primitive.period_)
+    return primitive.open_loop()
+
+
+def _at(times: np.ndarray, source_t: np.ndarray, values: np.ndarray) -> np.ndarray:
+    return np.column_stack([np.interp(times, source_t, values[:, j]) for j in range(values.shape[1])])
+
+
+def _tcp_path(demo: Demonstration, model: RobotModel | None, scene: Scene | None) -> np.ndarray | None:
+    """The demonstration's TCP poses (N, 7): recorded, else by FK, else None."""
+    if demo.tcp_pose is not None and np.all(np.isfinite(demo.tcp_pose)) and np.any(demo.tcp_pose):
+        return demo.tcp_pose
+    if model is None or scene is None:
+        return None
+    if tuple(demo.joint_names) != tuple(model.joint_names):
+        raise InputError(f"the recording's joints ({', '.join(demo.joint_names)}) are not the {model.id}'s "
+                         f"({', '.join(model.joint_names)}); choose the robot it was recorded with")
+    return matrices_to_poses(tcp_poses(model, demo.positions, scene.flange_T_tcp, scene.world_T_base))

@@ -1,0 +1,534 @@
+"""Execute tab (SPEC §2.4): plan a motion for a start and goal, check it, and run exactly what was checked."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyqtgraph as pg
+from PySide6.QtCore import Slot
+from PySide6.QtWidgets import (
+    QCheckBox,
+    QComboBox,
+    QDoubleSpinBox,
+    QFormLayout,
+    QGroupBox,
+    QHBoxLayout,
+    QProgressBar,
+    QPushButton,
+    QVBoxLayout,
+    QWidget,
+)
+
+from kinteach_gui.core.errors import InputError, KinTeachError
+from kinteach_gui.core.plan import JointPlan
+from kinteach_gui.core.transforms import matrices_to_poses
+from kinteach_gui.engine.engine import START_TOLERANCE, EngineState
+from kinteach_gui.robot.kinematics import tcp_poses
+from kinteach_gui.robot.validation import ValidationReport
+from kinteach_gui.storage.motion_file import MotionFile, load_motion
+from kinteach_gui.storage.workspace import EntryKind
+from kinteach_gui.teaching.planning import PlanRequest, joints_for_pose, plan_motion
+from kinteach_gui.teaching.primitives import primitive_from_motion
+from kinteach_gui.ui.fields import ERROR_STYLE, CheckedField, format_vector, number_parser, vector_parser
+from kinteach_gui.ui.live_feed import FeedBatch
+from kinteach_gui.ui.plots import RollingPlot, make_plot, pen
+from kinteach_gui.ui.scene_view import SceneView
+from kinteach_gui.ui.session import Session
+from kinteach_gui.ui.tab_layout import lay_out_tab, note_label
+from kinteach_gui.ui.worker import Job
+
+JOINTS, POSE = "joints", "pose"
+PASS_STYLE = "background: #e5f4e7; color: #1b5e20; border: 1px solid #7cb684; border-radius: 4px; padding: 6px;"
+FAIL_STYLE = "background: #fdecea; color: #8e1b10; border: 1px solid #e39a92; border-radius: 4px; padding: 6px;"
+NEUTRAL_STYLE = "background: #eef1f4; color: #34434d; border: 1px solid #c8d0d6; border-radius: 4px; padding: 6px;"
+FIRST_RUN_SPEED = 0.5
+
+
+@dataclass(frozen=True, eq=False)
+class CheckedPlan:
+    """A plan, its passing or failing report and the robot joints [rad] when it was checked."""
+
+    plan: JointPlan
+    report: ValidationReport
+    q_at_check: np.ndarray
+
+
+class TargetField(QWidget):
+    """A start or goal: joints [rad] or a TCP pose (x, y, z [m], qw, qx, qy, qz), with "take from robot"."""
+
+    def __init__(self, label: str, tab: ExecuteTab) -> None:
+        super().__init__()
+        self.label = label
+        self.tab = tab
+        self.mode = QComboBox()
+        self.mode.addItem("Joints [rad]", JOINTS)
+        self.mode.addItem("TCP pose: x, y, z [m], qw, qx, qy, qz", POSE)
+        self.field = CheckedField(lambda text: text)
+        self.take = QPushButton("Take from robot")
+        self.take.setToolTip(f"Use the robot's current position as the {label}")
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        row = QHBoxLayout()
+        row.addWidget(self.mode, 1)
+        row.addWidget(self.take)
+        layout.addLayout(row)
+        layout.addWidget(self.field)
+        self.mode.currentIndexChanged.connect(self._mode_changed)
+        self.take.clicked.connect(self.take_from_robot)
+        self._set_parser()
+
+    def _set_parser(self) -> None:
+        model = self.tab.session.model
+        if self.mode.currentData() == JOINTS:
+            self.field.set_parser(vector_parser(self.label, model.dof, model.lower, model.upper, model.joint_names))
+        else:
+            self.field.set_parser(_pose_parser(self.label))
+
+    @Slot()
+    def _mode_changed(self) -> None:
+        """Convert what is shown to the other representation when it is valid."""
+        previous = JOINTS if self.mode.currentData() == POSE else POSE
+        text = self.field.text()
+        try:
+            if previous == JOINTS:
+                q = vector_parser(self.label, self.tab.session.model.dof)(text)
+                text = format_vector(self.tab.pose_of(q))
+            else:
+                text = format_vector(self.tab.joints_of(_pose_parser(self.label)(text)))
+        except KinTeachError:
+            pass
+        self._set_parser()
+        self.field.setText(text)
+
+    def set_joints(self, q: np.ndarray) -> None:
+        self.field.setText(format_vector(q if self.mode.currentData() == JOINTS else self.tab.pose_of(q)))
+
+    @Slot()
+    def take_from_robot(self) -> None:
+        q = self.tab.engine.status.q
+        if q is None:
+            self.field.error.setText("No robot state yet.")
+            self.field.error.show()
+            return
+        self.set_joints(q)
+
+    def joints(self) -> np.ndarray:
+        """Joint positions (n_joints,) [rad]; raises `InputError` with what is wrong."""
+        value = self.field.value()
+        return value if self.mode.currentData() == JOINTS else self.tab.joints_of(value)
+
+    def pose(self) -> np.ndarray:
+        """TCP pose (7,); raises `InputError`."""
+        value = self.field.value()
+        return value if self.mode.currentData() == POSE else self.tab.pose_of(value)
+
+
+def _pose_parser(label: str):
+    parse = vector_parser(label, 7)
+
+    def pose(text: str) -> np.ndarray:
+        values = parse(text)
+        norm = float(np.linalg.norm(values[3:]))
+        if norm < 1e-6:
+            raise InputError(f"{label}: the quaternion qw, qx, qy, qz is zero; a rotation needs a unit quaternion")
+        values[3:] /= norm
+        return values
+
+    return pose
+
+
+class ExecuteTab(QWidget):
+    """Choose a motion, start/goal, τ, speed and direction; Check; Execute only what passed."""
+
+    def __init__(self, session: Session, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.session = session
+        self.engine = session.engine
+        self.motion: MotionFile | None = None
+        self.checked: CheckedPlan | None = None
+        self._job: Job | None = None
+        self._executing = False
+        self._frame = 0
+        self._runs: set[str] = set()  # motions run at least once this session (later runs may go faster)
+        self._build()
+        session.libraryChanged.connect(self.refresh_motions)
+        session.feed.updated.connect(self._on_feed)
+        session.events.event.connect(self._on_event)
+        session.events.status.connect(self._on_status)
+        self.refresh_motions()
+
+    # -------------------------------------------------------------- layout
+    def _build(self) -> None:
+        controls = QVBoxLayout()
+        what = QGroupBox("1 · Motion")
+        w = QFormLayout(what)
+        self.motion_combo = QComboBox()
+        self.motion_combo.setObjectName("executeMotion")
+        self.motion_combo.currentIndexChanged.connect(self._motion_changed)
+        w.addRow("Motion", self.motion_combo)
+        self.motion_label = note_label()
+        w.addRow(self.motion_label)
+        controls.addWidget(what)
+
+        where = QGroupBox("2 · Start, goal and timing")
+        f = QFormLayout(where)
+        self.start = TargetField("start", self)
+        self.goal = TargetField("goal", self)
+        f.addRow("Start", self.start)
+        f.addRow("Goal", self.goal)
+        self.tau = CheckedField(number_parser("τ", 0.1, 600, blank=None), "", "the demonstration's duration")
+        f.addRow("τ (duration) [s]", self.tau)
+        self.speed = QDoubleSpinBox()
+        self.speed.setRange(0.05, 1.0)
+        self.speed.setSingleStep(0.05)
+        self.speed.setValue(FIRST_RUN_SPEED)
+        self.speed.setToolTip("Fraction of the planned speed; a new motion runs at 0.5 first")
+        f.addRow("Speed scale", self.speed)
+        self.reverse = QCheckBox("Reverse: run backwards along the same path (retract)")
+        f.addRow(self.reverse)
+        controls.addWidget(where)
+        for field in (self.start.field, self.goal.field, self.tau):
+            field.changed.connect(lambda: self.invalidate("an input changed"))
+        for box in (self.start.mode, self.goal.mode):
+            box.currentIndexChanged.connect(lambda _: self.invalidate("an input changed"))
+        self.speed.valueChanged.connect(lambda _: self.invalidate("the speed changed"))
+        self.reverse.toggled.connect(lambda _: self.invalidate("the direction changed"))
+
+        check = QGroupBox("3 · Check, then execute")
+        c = QVBoxLayout(check)
+        self.check_button = QPushButton("Check")
+        self.check_button.setObjectName("checkButton")
+        self.check_button.clicked.connect(self.check)
+        c.addWidget(self.check_button)
+        self.verdict = note_label("Not checked.", NEUTRAL_STYLE)
+        self.verdict.setObjectName("checkVerdict")
+        c.addWidget(self.verdict)
+        self.slower_button = QPushButton("Use the slower timing")
+        self.slower_button.hide()
+        self.slower_button.clicked.connect(self._use_slower)
+        c.addWidget(self.slower_button)
+        self.execute_button = QPushButton("Execute")
+        self.execute_button.setObjectName("executeButton")
+        self.execute_button.setEnabled(False)
+        self.execute_button.clicked.connect(self.execute)
+        c.addWidget(self.execute_button)
+        self.progress = QProgressBar()
+        self.progress.setRange(0, 1000)
+        self.progress.setFormat("%p %")
+        c.addWidget(self.progress)
+        self.run_label = note_label(style="")
+        self.run_label.setObjectName("runLabel")
+        c.addWidget(self.run_label)
+        controls.addWidget(check)
+        controls.addStretch(1)
+
+        self.plan_plot = make_plot("Planned joints", "q", "rad")
+        self.violation_line = pg.InfiniteLine(angle=90, pen=pg.mkPen((200, 20, 20), width=2), label="violation",
+                                              labelOpts={"color": (200, 20, 20), "position": 0.1})
+        self.violation_line.hide()
+        self.track_widget = make_plot("Commanded (dashed) vs measured (solid)", "q", "rad", grid=False)
+        names = self.session.model.joint_names
+        self.measured = RollingPlot(self.track_widget, names, window_s=15)
+        self.commanded = RollingPlot(self.track_widget, tuple("" for _ in names), window_s=15, rate_hz=40, legend=False)
+        for i, curve in enumerate(self.commanded.curves):
+            curve.setPen(pen(i, dashed=True, width=2.2))
+        self.view = SceneView(self.session.model, self.session.scene)
+        lay_out_tab(self, controls, [self.view, self.plan_plot, self.track_widget], [380, 200, 200], (360, 470))
+
+    # ---------------------------------------------------------- conversions
+    def pose_of(self, q: np.ndarray) -> np.ndarray:
+        s = self.session
+        return matrices_to_poses(tcp_poses(s.model, np.asarray(q)[None], s.scene.flange_T_tcp, s.scene.world_T_base))[0]
+
+    def joints_of(self, pose: np.ndarray) -> np.ndarray:
+        seed = self.engine.status.q if self.engine.status.q is not None else self.session.model.home
+        return joints_for_pose(self.session.model, self.session.scene, pose, seed)
+
+    # -------------------------------------------------------------- motions
+    @Slot()
+    def refresh_motions(self) -> None:
+        current = self.motion_combo.currentData()
+        self.motion_combo.blockSignals(True)
+        self.motion_combo.clear()
+        for entry in self.session.entries:
+            if entry.kind is EntryKind.MOTION and entry.damaged is None:
+                robot = entry.summary.get("robot")
+                if robot not in (None, self.session.model.id):
+                    continue
+                self.motion_combo.addItem(f"{entry.name} · v{entry.summary.get('version', 1)} · {entry.summary.get('formulation')}",
+                                          str(entry.path))
+        index = self.motion_combo.findData(current)
+        self.motion_combo.setCurrentIndex(index if index >= 0 else self.motion_combo.count() - 1)
+        self.motion_combo.blockSignals(False)
+        if self.motion_combo.currentData() != current:
+            self._motion_changed()
+        self._update_buttons()
+
+    def select_motion(self, path: Path) -> None:
+        index = self.motion_combo.findData(str(path))
+        if index < 0:
+            raise InputError(f"{path} is not in the motion list")
+        self.motion_combo.setCurrentIndex(index)
+
+    @Slot()
+    def _motion_changed(self) -> None:
+        path = self.motion_combo.currentData()
+        self.motion = None
+        if path is not None:
+            try:
+                self.motion = load_motion(path)
+            except InputError as exc:
+                self.motion_label.setText(f"Cannot use this motion: {exc}")
+        if self.motion is not None:
+            m = self.motion
+            self.motion_label.setText(f"{m.formulation} motion from {Path(m.source_path).name or 'unknown'}, "
+                                      f"{m.duration:.2f} s, created {m.created}.")
+            cartesian = m.formulation == "cartesian"
+            ends = (m.start, m.goal)
+            if cartesian:
+                primitive = primitive_from_motion(m)
+                ends = (primitive.start_pose_, primitive.goal_pose_)
+            for target, value in zip((self.start, self.goal), ends, strict=True):
+                target.mode.blockSignals(True)
+                target.mode.setCurrentIndex(1 if cartesian else 0)
+                target.mode.blockSignals(False)
+                target._set_parser()
+                target.field.setText(format_vector(value))
+            self.speed.setValue(1.0 if str(path) in self._runs else FIRST_RUN_SPEED)
+        self.invalidate("another motion is selected")
+
+    # ---------------------------------------------------------------- check
+    def request(self) -> PlanRequest:
+        """The plan request from the fields; raises `InputError` naming the field."""
+        if self.motion is None:
+            raise InputError("choose a motion first (learn one in the Learn tab)")
+        cartesian = self.motion.formulation == "cartesian"
+        start = self.start.pose() if cartesian else self.start.joints()
+        goal = self.goal.pose() if cartesian else self.goal.joints()
+        return PlanRequest(start=start, goal=goal, tau=self.tau.value(), reverse=self.reverse.isChecked())
+
+    @Slot()
+    def check(self) -> None:
+        self.invalidate("checking again")
+        try:
+            request = self.request()
+        except KinTeachError as exc:
+            self._show_verdict(False, f"Not checked: {exc}")
+            return
+        motion, session, engine = self.motion, self.session, self.engine
+        q_now = None if engine.status.q is None else engine.status.q.copy()
+        seed = q_now
+
+        def work() -> CheckedPlan:
+            plan = plan_motion(motion, request, session.model, session.scene, q_seed=seed)
+            return CheckedPlan(plan, engine.validate(plan), q_now)
+
+        self._job = Job(work, self)
+        self._job.finished.connect(self._checked)
+        self._job.failed.connect(lambda message: self._show_verdict(False, f"Not checked: {message}"))
+        self._job.failed.connect(lambda _: self._update_buttons())
+        self.verdict.setText("Checking: planning and validating every sample and between samples…")
+        self.verdict.setStyleSheet(NEUTRAL_STYLE)
+        self._job.start()
+        self._update_buttons()
+
+    @property
+    def busy(self) -> bool:
+        return self._job is not None and self._job.running
+
+    @Slot(object)
+    def _checked(self, result: CheckedPlan) -> None:
+        self.checked = result
+        report, plan = result.report, result.plan
+        self._plot_plan(plan)
+        s = self.session
+        path_points = matrices_to_poses(tcp_poses(s.model, plan.in_order(s.model.joint_names).positions,
+                                                  s.scene.flange_T_tcp, s.scene.world_T_base))[:, :3]
+        self.view.set_path("plan", path_points)
+        if report.ok:
+            pair = " – ".join(report.min_clearance_pair) if report.min_clearance_pair else "—"
+            text = (f"✔ Safe: {len(plan.times)} samples over {plan.duration:.2f} s, limits kept, no collision at any "
+                    f"sample or between samples. Closest approach {report.min_clearance_m * 1000:.1f} mm ({pair}).")
+            offset = self._start_offset(plan)
+            if offset > START_TOLERANCE:
+                text += (f"\nThe robot is {offset:.3f} rad from the start: Execute first moves there slowly "
+                         "(that move is checked too), then runs the motion.")
+            self._show_verdict(True, text)
+            self.view.set_markers(None)
+            self.view.set_configuration(plan.in_order(s.model.joint_names).positions[-1])
+        else:
+            v = report.first_violation
+            where = f" at ({v.point[0]:.3f}, {v.point[1]:.3f}, {v.point[2]:.3f}) m" if v.point else ""
+            kind = v.kind.value.replace("_", " ")
+            self._show_verdict(False, f"✘ Not safe ({kind}): {v.message}{where}. Execute stays disabled; change the "
+                                      "goal, start or τ and check again.")
+            self.violation_line.setPos(v.time)
+            self.violation_line.show()
+            positions = plan.in_order(s.model.joint_names).positions
+            self.view.set_configuration(positions[min(v.sample, len(positions) - 1)])
+            self.view.set_markers(np.array([v.point]) if v.point else path_points[min(v.sample, len(path_points) - 1)][None])
+            if report.time_scale > 1.0:
+                self.slower_button.setText(f"Use the slower timing (τ × {report.time_scale:.2f})")
+                self.slower_button.show()
+        self._update_buttons()
+
+    def _plot_plan(self, plan: JointPlan) -> None:
+        self.plan_plot.clear()
+        positions = plan.in_order(self.session.model.joint_names).positions
+        for i, name in enumerate(self.session.model.joint_names):
+            self.plan_plot.plot(plan.times, positions[:, i], pen=pen(i), name=name)
+        self.plan_plot.addItem(self.violation_line)
+        self.violation_line.hide()
+
+    def _use_slower(self) -> None:
+        if self.checked is None:
+            return
+        self.tau.setText(f"{self.checked.plan.duration * self.checked.report.time_scale * 1.02:.3f}")
+        self.check()
+
+    def _show_verdict(self, ok: bool, text: str) -> None:
+        self.verdict.setText(text)
+        self.verdict.setStyleSheet(PASS_STYLE if ok else FAIL_STYLE)
+
+    def _start_offset(self, plan: JointPlan) -> float:
+        q = self.engine.status.q
+        if q is None:
+            return float("inf")
+        return float(np.max(np.abs(plan.in_order(self.session.model.joint_names).positions[0] - q)))
+
+    def invalidate(self, why: str) -> None:
+        """Any edit: what was checked is no longer what would run."""
+        if self.checked is not None:
+            self.checked = None
+            self.verdict.setText(f"Check again: {why} since the last check.")
+            self.verdict.setStyleSheet(NEUTRAL_STYLE)
+            self.view.set_markers(None)
+            self.violation_line.hide()
+        self.slower_button.hide()
+        self._update_buttons()
+
+    @property
+    def can_execute(self) -> bool:
+        return self.execute_button.isEnabled()
+
+    def _update_buttons(self) -> None:
+        state = self.engine.status.state
+        idle = state in (EngineState.IDLE, EngineState.FREEDRIVE)
+        self.check_button.setEnabled(self.motion is not None and not self.busy and not self._executing)
+        passed = self.checked is not None and self.checked.report.ok
+        self.execute_button.setEnabled(passed and idle and not self._executing)
+        if passed:
+            offset = self._start_offset(self.checked.plan)
+            self.execute_button.setText("Move to the start, then execute" if offset > START_TOLERANCE else "Execute")
+        else:
+            self.execute_button.setText("Execute")
+        if not passed:
+            self.execute_button.setToolTip("Check the plan first: only a plan that passed the check can run")
+        elif not idle:
+            self.execute_button.setToolTip(f"The robot is {state.value}; it must be idle")
+        else:
+            self.execute_button.setToolTip("")
+
+    # -------------------------------------------------------------- execute
+    @Slot()
+    def execute(self) -> None:
+        """Hand the checked plan to the engine, whose gate validates it again (off the GUI thread)."""
+        if self.checked is None or not self.checked.report.ok or self.busy:
+            return
+        plan, certificate, speed = self.checked.plan, self.checked.report.certificate, self.speed.value()
+        engine = self.engine
+        approach_needed = self._start_offset(plan) > START_TOLERANCE
+        if engine.status.state is EngineState.FREEDRIVE:
+            engine.set_freedrive(False)
+
+        def start() -> str:
+            if approach_needed:
+                approach = engine.move_to_start(plan, then_execute=certificate, speed=speed)
+                return f"Moving to the start ({approach.duration:.1f} s, checked), then executing…"
+            engine.execute(plan, certificate, speed=speed)
+            return "Executing…"
+
+        self._job = Job(start, self)
+        self._job.finished.connect(self._started)
+        self._job.failed.connect(self._refused)
+        self._executing = True
+        self.run_label.setText("Handing the plan to the robot (the engine checks it once more)…")
+        self.run_label.setStyleSheet("")
+        self._runs.add(str(self.motion_combo.currentData()))
+        self.measured.clear()
+        self.commanded.clear()
+        self._job.start()
+        self._update_buttons()
+
+    @Slot(object)
+    def _started(self, text: str) -> None:
+        self.run_label.setText(text)
+
+    @Slot(str)
+    def _refused(self, message: str) -> None:
+        self._executing = False
+        self.run_label.setText(f"Not executed: {message}")
+        self.run_label.setStyleSheet(ERROR_STYLE)
+        self.invalidate("the engine refused the plan")
+
+    @Slot(object)
+    def _on_feed(self, batch: FeedBatch) -> None:
+        status = batch.status
+        if self.checked is not None and not self._executing and status.q is not None and self.checked.q_at_check is not None:
+            if np.max(np.abs(status.q - self.checked.q_at_check)) > START_TOLERANCE:
+                why = "the robot moved"
+                if status.state is EngineState.FREEDRIVE:
+                    why += " (freedrive is on: turn it off in the Record tab so the arm holds still)"
+                self.invalidate(why)
+        if not self.isVisible():
+            return
+        if self._executing and len(batch.t):
+            self.measured.append(batch.t, batch.q)
+            if status.commanded is not None:
+                self.commanded.append(np.array([status.t]), status.commanded[None])
+        # One drawing per poll, in turn (10 Hz each): each event-loop pass stays short.
+        self._frame = (self._frame + 1) % 3
+        if self._frame == 0 and self._executing:
+            self.measured.redraw()
+            self.commanded.redraw()
+        elif self._frame == 1 and status.q is not None and (self._executing or self.checked is None):
+            self.view.set_configuration(status.q)
+        elif self._frame == 2 and self._executing:
+            self.progress.setValue(int(1000 * status.progress))
+            self.run_label.setText(f"{'Executing' if status.progress > 0 else 'Moving to the start'}: "
+                                   f"{100 * status.progress:.0f} %, tracking error {status.tracking_error * 1000:.1f} mrad")
+
+    @Slot(object)
+    def _on_status(self, status) -> None:
+        if status.state is EngineState.FAULT:
+            self._executing = False
+            self.invalidate("the robot reported a fault")
+            self.run_label.setText(f"Stopped by a fault: {status.message}")
+            self.run_label.setStyleSheet(ERROR_STYLE)
+        self._update_buttons()
+
+    @Slot(str, str)
+    def _on_event(self, kind: str, detail: str) -> None:
+        if not self._executing:
+            return
+        if kind == "approach_finished":
+            self.run_label.setText("At the start; executing…")
+        elif kind == "execution_finished":
+            self._finished(True, detail)
+        elif kind == "execution_stopped":
+            self._finished(False, detail)
+
+    def _finished(self, completed: bool, detail: str) -> None:
+        result = self.engine.last_result
+        self._executing = False
+        self.progress.setValue(1000 if completed else self.progress.value())
+        figures = ""
+        if result is not None:
+            figures = (f" Tracking error max {result.max_tracking_error * 1000:.2f} mrad, "
+                       f"RMS {result.rms_tracking_error * 1000:.2f} mrad.")
+        self.run_label.setText(("Last run completed." if completed else f"Last run stopped: {detail}.") + figures)
+        self.run_label.setStyleSheet("" if completed else ERROR_STYLE)
+        self.invalidate("the motion ran" if completed else "the motion was stopped")
+

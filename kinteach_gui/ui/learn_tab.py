@@ -1,0 +1,301 @@
+"""Learn tab (SPEC §2.3): a recording and a formulation in, a previewed and saved motion out."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from PySide6.QtCore import Slot
+from PySide6.QtWidgets import (
+    QCheckBox,
+    QComboBox,
+    QFormLayout,
+    QGroupBox,
+    QLineEdit,
+    QProgressBar,
+    QPushButton,
+    QVBoxLayout,
+    QWidget,
+)
+
+from kinteach_gui.core.errors import InputError
+from kinteach_gui.motion.joint_dmp import ALPHA_X
+from kinteach_gui.storage.demonstration import load_demonstration
+from kinteach_gui.storage.motion_file import MotionFile
+from kinteach_gui.storage.workspace import EntryKind, validate_name
+from kinteach_gui.teaching.learning import FORMULATION_LABELS, PARAMETERS_BY_FORMULATION, LearnParameters, LearnResult, learn
+from kinteach_gui.ui.fields import ERROR_STYLE, CheckedField, number_parser
+from kinteach_gui.ui.plots import make_plot, pen
+from kinteach_gui.ui.scene_view import SceneView
+from kinteach_gui.ui.session import Session
+from kinteach_gui.ui.tab_layout import lay_out_tab, note_label
+from kinteach_gui.ui.worker import Job
+
+OK_STYLE = "color: #1b5e20;"
+STALE_STYLE = "color: #8a5a00;"
+
+
+class LearnTab(QWidget):
+    """Choose a recording and a formulation, set the parameters, learn in the background, preview, save."""
+
+    def __init__(self, session: Session, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.session = session
+        self.result: LearnResult | None = None
+        self.saved_path: Path | None = None
+        self._job: Job | None = None
+        self._build()
+        session.libraryChanged.connect(self.refresh_recordings)
+        session.trimChanged.connect(lambda _: self._invalidate("the trim threshold changed"))
+        self.refresh_recordings()
+        self._formulation_changed()
+
+    def _build(self) -> None:
+        controls = QVBoxLayout()
+        source = QGroupBox("1 · Demonstration and formulation")
+        f = QFormLayout(source)
+        self.recording_combo = QComboBox()
+        self.recording_combo.setObjectName("learnRecording")
+        self.recording_combo.currentIndexChanged.connect(lambda _: self._invalidate("another recording is selected"))
+        f.addRow("Recording", self.recording_combo)
+        self.formulation_combo = QComboBox()
+        for key, label in FORMULATION_LABELS.items():
+            self.formulation_combo.addItem(label, key)
+        self.formulation_combo.currentIndexChanged.connect(self._formulation_changed)
+        f.addRow("Formulation", self.formulation_combo)
+        controls.addWidget(source)
+
+        params = QGroupBox("2 · Parameters")
+        p = QFormLayout(params)
+        self.fields: dict[str, CheckedField] = {
+            "k": CheckedField(number_parser("K", 0.01, 1e5), "100"),
+            "d": CheckedField(number_parser("D", 0.01, 1e4), "20"),
+            "n_bases": CheckedField(number_parser("basis functions", 1, 1000, whole=True), "50"),
+            "width": CheckedField(number_parser("basis width", 0.01, 100), "1"),
+            "alpha_x": CheckedField(number_parser("α_x", 0.01, 100), f"{ALPHA_X:.6f}"),  # ln 100
+            "dt": CheckedField(number_parser("dt", 0.0001, 0.1, blank=None), "", "the recording's period"),
+            "regularization": CheckedField(number_parser("regularisation", 0.0, 1e3), "1e-8"),
+        }
+        labels = {"k": "K (stiffness)", "d": "D (damping)", "n_bases": "Basis functions", "width": "Basis width",
+                  "alpha_x": "α_x (phase decay)", "dt": "dt [s]", "regularization": "Regularisation"}
+        for key, field in self.fields.items():
+            field.setObjectName(f"param_{key}")
+            field.changed.connect(self._parameters_edited)
+            p.addRow(labels[key], field)
+            if key == "d":
+                self.link_d = QCheckBox("linked to K: D = 2√K")
+                self.link_d.setChecked(True)
+                self.link_d.toggled.connect(self._link_toggled)
+                p.addRow("", self.link_d)
+        self.fields["k"].changed.connect(self._sync_d)
+        controls.addWidget(params)
+
+        run = QGroupBox("3 · Learn and preview")
+        r = QVBoxLayout(run)
+        self.learn_button = QPushButton("Learn")
+        self.learn_button.setObjectName("learnButton")
+        self.learn_button.clicked.connect(self.start_learning)
+        r.addWidget(self.learn_button)
+        self.progress = QProgressBar()
+        self.progress.setRange(0, 1)
+        self.progress.setValue(0)
+        self.progress.setTextVisible(False)
+        self.progress.setMaximumHeight(8)
+        r.addWidget(self.progress)
+        self.result_label = note_label("Choose a recording and press Learn.", "")
+        self.result_label.setObjectName("learnResult")
+        r.addWidget(self.result_label)
+        controls.addWidget(run)
+
+        save = QGroupBox("4 · Save to the motion library")
+        s = QFormLayout(save)
+        self.name_edit = QLineEdit()
+        self.name_edit.textChanged.connect(self._check_save)
+        s.addRow("Motion name", self.name_edit)
+        self.save_button = QPushButton("Save motion")
+        self.save_button.setObjectName("saveMotionButton")
+        self.save_button.clicked.connect(self.save_motion)
+        s.addRow(self.save_button)
+        self.save_label = note_label(style="")
+        s.addRow(self.save_label)
+        controls.addWidget(save)
+        controls.addStretch(1)
+
+        self.joint_plot = make_plot("Demonstration (solid) vs reproduction (dashed)", "q", "rad")
+        self.view = SceneView(self.session.model, self.session.scene)
+        lay_out_tab(self, controls, [self.joint_plot, self.view], [330, 380], (340, 440))
+        self._check_save()
+
+    # ------------------------------------------------------------ inputs
+    @Slot()
+    def refresh_recordings(self) -> None:
+        current = self.recording_combo.currentData()
+        self.recording_combo.blockSignals(True)
+        self.recording_combo.clear()
+        for entry in self.session.entries:
+            if entry.kind is EntryKind.RECORDING and entry.damaged is None:
+                self.recording_combo.addItem(entry.name, str(entry.path))
+        index = self.recording_combo.findData(current)
+        self.recording_combo.setCurrentIndex(index if index >= 0 else self.recording_combo.count() - 1)
+        self.recording_combo.blockSignals(False)
+        if self.recording_combo.currentData() != current:
+            self._invalidate("another recording is selected")
+        self._update_learn_button()
+
+    def select_recording(self, path: Path) -> None:
+        index = self.recording_combo.findData(str(path))
+        if index < 0:
+            raise InputError(f"{path.name} is not in the recordings list")
+        self.recording_combo.setCurrentIndex(index)
+
+    @Slot()
+    def _formulation_changed(self) -> None:
+        used = PARAMETERS_BY_FORMULATION[self.formulation_combo.currentData()]
+        for key, field in self.fields.items():
+            field.setEnabled(key in used and not (key == "d" and self.link_d.isChecked()))
+            field.setToolTip("" if key in used else "not used by this formulation")
+        self._invalidate("the formulation changed")
+
+    @Slot(bool)
+    def _link_toggled(self, linked: bool) -> None:
+        self.fields["d"].setEnabled(not linked)
+        self._sync_d()
+
+    @Slot()
+    def _sync_d(self) -> None:
+        if self.link_d.isChecked() and self.fields["k"].valid:
+            self.fields["d"].setText(f"{2 * math.sqrt(self.fields['k'].value()):.4g}")
+
+    @Slot()
+    def _parameters_edited(self) -> None:
+        self._invalidate("the parameters changed")
+
+    def parameters(self) -> LearnParameters:
+        """The parameters as typed; raises `InputError` naming the first invalid field."""
+        used = PARAMETERS_BY_FORMULATION[self.formulation_combo.currentData()]
+        values = {}
+        for key in used:
+            if key == "d" and self.link_d.isChecked():
+                values["d"] = None
+                continue
+            values[key] = self.fields[key].value()
+        if "n_bases" in values:
+            values["n_bases"] = int(values["n_bases"])
+        return LearnParameters(self.formulation_combo.currentData(), **values).check()
+
+    def _update_learn_button(self) -> None:
+        problems = [f.problem() for k, f in self.fields.items() if f.isEnabled() and f.problem()]
+        has_recording = self.recording_combo.count() > 0
+        self.learn_button.setEnabled(has_recording and not problems and not (self._job and self._job.running))
+        if not has_recording:
+            self.learn_button.setToolTip("Record or import a demonstration first (Record tab)")
+        else:
+            self.learn_button.setToolTip(problems[0] if problems else "")
+
+    def _invalidate(self, why: str) -> None:
+        """An input changed: the preview no longer matches it and must not be saved."""
+        if self.result is not None:
+            self.result = None
+            self.result_label.setText(f"The preview is out of date ({why}); press Learn again.")
+            self.result_label.setStyleSheet(STALE_STYLE)
+        self._update_learn_button()
+        self._check_save()
+
+    # ------------------------------------------------------------ learning
+    @Slot()
+    def start_learning(self) -> None:
+        try:
+            parameters = self.parameters()
+        except InputError as exc:
+            self.result_label.setText(str(exc))
+            self.result_label.setStyleSheet(ERROR_STYLE)
+            return
+        path = Path(self.recording_combo.currentData())
+        model, scene, trim = self.session.model, self.session.scene, self.session.trim_threshold
+
+        def work() -> LearnResult:
+            demo = load_demonstration(path, model.joint_names, trim_threshold=trim)
+            return learn(demo, parameters, model, scene, name=path.name)
+
+        self.result = None
+        self._job = Job(work, self)
+        self._job.finished.connect(self._learned)
+        self._job.failed.connect(self._learn_failed)
+        self.progress.setRange(0, 0)  # busy
+        self.result_label.setText(f"Learning from {path.name}…")
+        self.result_label.setStyleSheet("")
+        self._job.start()
+        self._update_learn_button()
+        self._check_save()
+
+    @property
+    def busy(self) -> bool:
+        return self._job is not None and self._job.running
+
+    @Slot(object)
+    def _learned(self, result: LearnResult) -> None:
+        self.progress.setRange(0, 1)
+        self.progress.setValue(1)
+        self.result = result
+        unit = "mm" if result.unit == "m" else "mrad"
+        self.result_label.setText(
+            f"Learned: {FORMULATION_LABELS[result.motion.formulation]}, from {len(result.times)} samples "
+            f"({result.times[-1]:.2f} s) in {result.learn_ms:.1f} ms.\n"
+            f"Reproduction error: RMS {result.rms_error * 1000:.2f} {unit}, max {result.max_error * 1000:.2f} {unit}.")
+        self.result_label.setStyleSheet(OK_STYLE)
+        if not self.name_edit.text().strip():
+            self.name_edit.setText(result.demonstration.source.name)
+        self._plot(result)
+        self._update_learn_button()
+        self._check_save()
+
+    @Slot(str)
+    def _learn_failed(self, message: str) -> None:
+        self.progress.setRange(0, 1)
+        self.progress.setValue(0)
+        self.result_label.setText(f"Not learned: {message}")
+        self.result_label.setStyleSheet(ERROR_STYLE)
+        self._update_learn_button()
+
+    def _plot(self, result: LearnResult) -> None:
+        plot = self.joint_plot
+        plot.clear()
+        plot.setLabel("left", "TCP position" if result.unit == "m" else "q", units=result.unit)
+        for i, name in enumerate(result.value_names[: result.demonstrated.shape[1]]):
+            plot.plot(result.times, result.demonstrated[:, i], pen=pen(i), name=name)
+            plot.plot(result.times, result.reproduced[:, i], pen=pen(i, dashed=True, width=2.2))
+        self.view.set_path("demo", result.demonstrated_tcp)
+        self.view.set_path("reproduction", result.reproduced_tcp)
+        self.view.set_configuration(result.demonstrated[0] if result.unit == "rad" else self.session.model.home)
+
+    # -------------------------------------------------------------- saving
+    @Slot()
+    def _check_save(self) -> None:
+        ok = self.result is not None
+        problem = None
+        if ok:
+            try:
+                validate_name(self.name_edit.text())
+            except InputError as exc:
+                problem, ok = str(exc), False
+        self.save_button.setEnabled(ok)
+        self.save_button.setToolTip(problem or ("" if self.result else "Learn a motion first"))
+
+    @Slot()
+    def save_motion(self) -> Path | None:
+        if self.result is None:
+            return None
+        motion = self.result.motion
+        named = MotionFile(**{**motion.__dict__, "name": self.name_edit.text().strip()})
+        try:
+            path = self.session.workspace.save_motion_version(named)
+        except (InputError, OSError) as exc:
+            self.save_label.setText(f"Not saved: {exc}")
+            self.save_label.setStyleSheet(ERROR_STYLE)
+            return None
+        self.saved_path = path
+        self.save_label.setText(f"Saved {path.parent.name} {path.stem} to the library.")
+        self.save_label.setStyleSheet(OK_STYLE)
+        self.session.refresh_library()
+        return path
+

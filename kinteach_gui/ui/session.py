@@ -1,0 +1,82 @@
+"""What the workflow tabs share for one connected robot: engine, workspace, model, scene, live feed."""
+
+from __future__ import annotations
+
+from PySide6.QtCore import QObject, Signal
+
+from kinteach_gui.engine.connection import ConnectionSettings
+from kinteach_gui.storage.workspace import LibraryEntry, Workspace
+from kinteach_gui.ui.engine_adapter import QtEngineListener
+from kinteach_gui.ui.live_feed import LiveFeed
+from kinteach_gui.ui.worker import Job
+
+DEFAULT_TRIM_RAD = 0.002
+
+
+class Session(QObject):
+    """One connected robot.
+
+    `refresh_library` rescans the workspace in the background (bags are opened to list their
+    topics); ``libraryChanged`` then tells every tab to show `entries`. ``libraryNote(str)``
+    carries what the scan repaired (a recovered recording). ``trimChanged(float)`` is emitted
+    when the Record tab's auto-trim threshold [rad] changes (the Learn tab trims with it).
+    """
+
+    libraryChanged = Signal()
+    trimChanged = Signal(float)
+    libraryNote = Signal(str)
+
+    def __init__(self, engine, connection: ConnectionSettings, parent: QObject | None = None) -> None:
+        super().__init__(parent)
+        self.engine = engine
+        self.connection = connection
+        self.workspace = Workspace(connection.workspace)
+        self.model = engine.model
+        self.scene = engine.scene
+        self.is_simulation = connection.backend == "sim"
+        self.trim_threshold = DEFAULT_TRIM_RAD
+        self.events = QtEngineListener(self)
+        engine.set_listener(self.events)
+        self.feed = LiveFeed(engine, 500.0, self)
+        self.entries: list[LibraryEntry] = []
+        self._scan: Job | None = None
+        self._rescan = False
+
+    def refresh_library(self) -> None:
+        """Rescan the workspace off the GUI thread; ``libraryChanged`` follows."""
+        if self._scan is not None and self._scan.running:
+            self._rescan = True  # one more scan when this one ends, so no change is missed
+            return
+        workspace = self.workspace
+
+        def scan() -> tuple[list[LibraryEntry], list[str]]:
+            entries = workspace.scan()
+            notes = list(workspace.recovered)
+            workspace.recovered.clear()
+            return entries, notes
+
+        self._scan = Job(scan, self)
+        self._scan.finished.connect(self._scanned)
+        self._scan.failed.connect(self.libraryNote)
+        self._scan.start()
+
+    @property
+    def scanning(self) -> bool:
+        return self._scan is not None and self._scan.running
+
+    def _scanned(self, result: tuple[list[LibraryEntry], list[str]]) -> None:
+        self.entries, notes = result
+        for note in notes:
+            self.libraryNote.emit(note)
+        self.libraryChanged.emit()
+        if self._rescan:
+            self._rescan = False
+            self.refresh_library()
+
+    def set_trim_threshold(self, value: float) -> None:
+        self.trim_threshold = float(value)
+        self.trimChanged.emit(self.trim_threshold)
+
+    def close(self) -> None:
+        self.feed.stop()
+        self.engine.set_listener(None)

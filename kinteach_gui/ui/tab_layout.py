@@ -1,0 +1,36 @@
+"""The layout every workflow tab shares: a column of numbered steps left, views and plots right."""
+
+from __future__ import annotations
+
+from PySide6.QtCore import Qt
+from PySide6.QtWidgets import QLabel, QLayout, QSplitter, QVBoxLayout, QWidget
+
+HINT_STYLE = "color: #5a6a75;"
+
+
+def note_label(text: str = "", style: str = HINT_STYLE) -> QLabel:
+    """A word-wrapped label for explanations and results."""
+    label = QLabel(text)
+    label.setWordWrap(True)
+    label.setStyleSheet(style)
+    return label
+
+
+def lay_out_tab(tab: QWidget, controls: QLayout, views: list[QWidget], sizes: list[int], width: tuple[int, int]) -> None:
+    """Put ``controls`` (a column of steps, ``width`` = (min, max) pixels) left of ``views`` stacked
+    in a vertical splitter with heights ``sizes``; the views take the rest of the tab."""
+    left = QWidget()
+    left.setLayout(controls)
+    left.setMinimumWidth(width[0])
+    left.setMaximumWidth(width[1])
+    right = QSplitter(Qt.Orientation.Vertical)
+    for view in views:
+        right.addWidget(view)
+    right.setSizes(sizes)
+    split = QSplitter(Qt.Orientation.Horizontal)
+    split.addWidget(left)
+    split.addWidget(right)
+    split.setStretchFactor(1, 1)
+    outer = QVBoxLayout(tab)
+    outer.setContentsMargins(6, 6, 6, 6)
+    outer.addWidget(split)

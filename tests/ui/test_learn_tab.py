@@ -1,0 +1,105 @@
+"""Learn tab: validated parameters, learning in the background, preview figures, saving versions."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kinteach_gui.storage.demonstration import load_demonstration
+from kinteach_gui.storage.motion_file import load_motion
+from kinteach_gui.teaching.learning import LearnParameters, learn
+from tests.ui.workflow import App
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture
+def recorded(app: App) -> Path:
+    path = app.record_demo("curve", seconds=3.0)
+    app.window.tabs.setCurrentWidget(app.learn)
+    app.wait(lambda: app.learn.recording_combo.findData(str(path)) >= 0)
+    app.learn.select_recording(path)
+    return path
+
+
+def learn_now(app: App) -> None:
+    app.learn.start_learning()
+    app.wait(lambda: not app.learn.busy)
+
+
+def test_the_preview_matches_an_independent_replay_and_saves_with_metadata(app: App, recorded: Path) -> None:
+    tab = app.learn
+    learn_now(app)
+    result = tab.result
+    assert result is not None, tab.result_label.text()
+    demo = load_demonstration(recorded, app.engine.model.joint_names, trim_threshold=app.controller.session.trim_threshold)
+    alpha_x = float(tab.fields["alpha_x"].text())  # ln 100 as the field shows it, to 6 decimals
+    expected = learn(demo, LearnParameters(alpha_x=alpha_x))  # the same defaults, computed here
+    assert result.rms_error == pytest.approx(expected.rms_error, rel=1e-9)
+    assert f"RMS {expected.rms_error * 1000:.2f} mrad" in tab.result_label.text()
+    assert len(tab.joint_plot.getPlotItem().listDataItems()) == 2 * app.engine.model.dof  # demo and replay per joint
+    assert "demonstration" in tab.view.legend.text() and "reproduction" in tab.view.legend.text()
+    tab.name_edit.setText("curve motion")
+    first = tab.save_motion()
+    second = tab.save_motion()
+    assert (first.parent.name, first.name, second.name) == ("curve motion", "v001.yaml", "v002.yaml")
+    motion = load_motion(first)
+    assert motion.formulation == "joint" and motion.robot == "ur5e" and motion.parameters["K"] == 100.0
+    assert motion.source_path == str(recorded) and len(motion.source_sha256) == 64
+    assert motion.parameters["D"] == pytest.approx(20.0)  # linked: 2√K
+
+
+@pytest.mark.parametrize(("field", "text", "problem"), [
+    ("k", "abc", "'abc' is not a number"), ("n_bases", "2.5", "not a whole number"), ("k", "-3", "between"),
+    ("dt", "nan", "finite"),
+])
+def test_a_bad_parameter_is_shown_inline_and_nothing_stale_is_kept(app: App, recorded: Path, field: str, text: str, problem: str) -> None:
+    tab = app.learn
+    learn_now(app)
+    assert tab.save_button.isEnabled()
+    tab.fields[field].setText(text)
+    assert problem in tab.fields[field].error.text() and tab.fields[field].error.isVisibleTo(tab)
+    assert not tab.learn_button.isEnabled() and problem in tab.learn_button.toolTip()
+    assert tab.result is None and not tab.save_button.isEnabled()  # the old preview cannot be saved
+    assert "out of date" in tab.result_label.text()
+
+
+def test_d_follows_k_until_unlinked(app: App, recorded: Path) -> None:
+    tab = app.learn
+    tab.fields["k"].setText("400")
+    assert tab.fields["d"].text() == "40" and not tab.fields["d"].isEnabled()
+    tab.link_d.setChecked(False)
+    tab.fields["d"].setText("25")
+    learn_now(app)
+    assert tab.result.motion.parameters["D"] == 25.0 and tab.result.motion.parameters["K"] == 400.0
+
+
+@pytest.mark.parametrize("formulation", ["cartesian", "rosdmp", "reversible"])
+def test_every_formulation_learns_from_the_tab(app: App, recorded: Path, formulation: str) -> None:
+    tab = app.learn
+    tab.formulation_combo.setCurrentIndex(tab.formulation_combo.findData(formulation))
+    if formulation == "rosdmp":
+        assert not tab.fields["width"].isEnabled()  # not a parameter of that formulation
+    learn_now(app)
+    assert tab.result is not None and tab.result.motion.formulation == formulation, tab.result_label.text()
+    unit = "mm" if formulation == "cartesian" else "mrad"
+    assert f" {unit}" in tab.result_label.text()
+    assert np.isfinite(tab.result.max_error) and tab.result.rms_error < (0.005 if formulation == "cartesian" else 0.02)
+
+
+def test_a_recording_too_short_to_learn_says_why(app: App) -> None:
+    session = app.controller.session
+    from kinteach_gui.storage.demonstration import Demonstration
+    from kinteach_gui.storage.recording import write_recording
+
+    model = app.engine.model
+    still = Demonstration(np.arange(50) * 0.002, np.tile(model.home, (50, 1)), model.joint_names, Path("still"), "")
+    write_recording(still, session.workspace.recordings / "still", model.id)
+    session.refresh_library()
+    app.wait(lambda: app.learn.recording_combo.count() == 1)
+    app.window.tabs.setCurrentWidget(app.learn)
+    learn_now(app)
+    assert app.learn.result is None
+    assert "Not learned" in app.learn.result_label.text() and "nothing is left after trimming" in app.learn.result_label.text()

@@ -1,0 +1,136 @@
+"""The desktop workflow end to end on the simulated robot: record → learn → check → execute."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kinteach_gui.core.errors import ValidationFailed
+from kinteach_gui.engine.engine import START_TOLERANCE, EngineState
+from tests.ui.workflow import App
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture
+def motion(app: App) -> Path:
+    recording = app.record_demo("pick")
+    path = app.learn_motion(recording, "pick")
+    app.hold_still()
+    app.window.tabs.setCurrentWidget(app.execute)
+    app.execute.select_motion(path)
+    return path
+
+
+def test_record_learn_check_execute_reaches_the_goal(app: App, motion: Path) -> None:
+    execute = app.execute
+    goal = execute.goal.joints()
+    goal[0] += 0.3
+    execute.goal.set_joints(goal)
+    execute.speed.setValue(1.0)
+    assert not execute.can_execute  # nothing checked yet
+    app.check()
+    assert execute.checked is not None and execute.checked.report.ok, execute.verdict.text()
+    assert "Safe" in execute.verdict.text() and "Closest approach" in execute.verdict.text()
+    assert execute.can_execute
+    execute.execute_button.click()
+    app.wait(lambda: "Last run" in execute.run_label.text(), timeout_s=90)
+    assert "Last run completed" in execute.run_label.text(), execute.run_label.text()
+    q = app.engine.status.q
+    assert np.max(np.abs(q - goal)) < 0.01  # the robot is at the new goal
+    assert app.engine.last_result.completed and app.engine.last_result.max_tracking_error < 0.02
+    assert not execute.can_execute  # a plan runs once per check
+
+
+def test_a_goal_inside_the_table_fails_the_check_and_is_shown(app: App, motion: Path) -> None:
+    execute = app.execute
+    pose = execute.goal.pose()
+    pose[2] = -0.05  # 5 cm into the table top
+    execute.goal.mode.setCurrentIndex(1)
+    execute.goal.field.setText(", ".join(f"{v:.5f}" for v in pose))
+    app.check()
+    report = execute.checked.report
+    assert not report.ok and report.first_violation.kind.value == "scene_collision"
+    assert "table" in execute.verdict.text() and "Not safe" in execute.verdict.text()
+    assert not execute.can_execute and not execute.execute_button.isEnabled()
+    assert len(execute.view.markers) == 1  # marked in the 3D view ...
+    assert execute.violation_line.isVisible()  # ... and on the plot, at the violation's time
+    assert execute.violation_line.value() == pytest.approx(report.first_violation.time)
+    assert report.certificate is None  # a failing check certifies nothing ...
+    with pytest.raises(ValidationFailed, match="not checked"):  # ... so the engine's gate refuses the plan too
+        app.engine.execute(execute.checked.plan, report.certificate)
+
+
+def test_editing_the_goal_after_a_pass_disables_execute(app: App, motion: Path) -> None:
+    execute = app.execute
+    app.check()
+    assert execute.can_execute, execute.verdict.text()
+    execute.goal.field.setText(execute.goal.field.text().replace(",", ", ", 1) + "1")  # one more digit at the end
+    assert not execute.can_execute and execute.checked is None
+    assert "Check again" in execute.verdict.text()
+
+
+@pytest.mark.parametrize(("text", "problem"), [("abc", "'abc' is not a number"), ("9, 0, 0, 0, 0, 0", "outside its limits")])
+def test_a_bad_goal_shows_an_inline_error_and_keeps_the_plan_invalidated(app: App, motion: Path, text: str, problem: str) -> None:
+    execute = app.execute
+    app.check()
+    assert execute.can_execute, execute.verdict.text()
+    execute.goal.field.setText(text)
+    assert problem in execute.goal.field.error.text() and execute.goal.field.error.isVisibleTo(execute)
+    assert not execute.can_execute and execute.checked is None
+    app.check()  # checking with the bad value says why and still enables nothing
+    assert "Not checked" in execute.verdict.text() and problem in execute.verdict.text()
+    assert not execute.can_execute
+
+
+def test_stop_during_execution_halts_the_robot(app: App, motion: Path) -> None:
+    execute = app.execute
+    goal = execute.goal.joints()
+    goal[0] += 0.6
+    execute.goal.set_joints(goal)
+    execute.speed.setValue(0.3)
+    app.check()
+    execute.execute_button.click()
+    app.wait(lambda: app.engine.status.state is EngineState.EXECUTING and app.engine.status.progress > 0.1, timeout_s=60)
+    app.window.stop_action.trigger()
+    app.wait(lambda: "Last run stopped" in execute.run_label.text())
+    app.wait(lambda: app.engine.status.state is EngineState.IDLE, timeout_s=5)
+    held = app.engine.status.q.copy()
+    app.qtbot.wait(300)
+    assert np.max(np.abs(app.engine.status.q - held)) < 5e-3  # at rest, and holding
+    assert np.max(np.abs(app.engine.status.q - goal)) > 0.05  # it did not carry on to the goal
+    assert not execute.can_execute
+
+
+def test_an_engine_fault_is_shown_and_the_app_recovers_to_a_safe_state(app: App, motion: Path) -> None:
+    execute = app.execute
+    app.check()
+    assert execute.can_execute, execute.verdict.text()
+    app.engine._backend.fault("protective stop: joint 3 torque limit")  # as the robot would report it
+    app.wait(lambda: app.window.fault_banner.isVisible())
+    assert "protective stop: joint 3 torque limit" in app.window.fault_text.text()
+    assert "acknowledge" in app.window.fault_text.text()
+    assert not execute.can_execute and not app.record.record_button.isEnabled()
+    app.window.acknowledge_button.click()
+    app.wait(lambda: app.engine.status.state is EngineState.IDLE and not app.window.fault_banner.isVisible())
+    assert app.record.record_button.isEnabled()
+    assert not execute.can_execute  # the old check does not survive a fault
+    app.check()
+    assert execute.can_execute  # and a new one works
+
+
+def test_the_approach_to_a_distant_start_is_offered_and_checked(app: App, motion: Path) -> None:
+    execute = app.execute
+    start = execute.start.joints()
+    start[0] += 0.25  # the robot stands 0.25 rad away from this start
+    execute.start.set_joints(start)
+    app.check()
+    assert "moves there slowly" in execute.verdict.text()
+    assert execute.execute_button.text() == "Move to the start, then execute"
+    execute.execute_button.click()
+    app.wait(lambda: "Last run" in execute.run_label.text(), timeout_s=120)
+    assert "completed" in execute.run_label.text()
+    assert np.max(np.abs(app.engine.status.q - execute.goal.joints())) < 0.01
+    assert START_TOLERANCE == 0.01

@@ -138,7 +138,10 @@ def test_the_real_engine_connects_to_the_simulation(qtbot, tmp_path: Path) -> No
         screen = controller.connect_screen
         qtbot.waitUntil(screen.start_button.isEnabled, timeout=30000)
         assert screen.status_label.text() == "Connected to UR3 (CB3) · Simulation (MuJoCo); first robot state received."
-        qtbot.mouseClick(screen.start_button, Qt.MouseButton.LeftButton)
+        # --robot and --backend chose everything: the main window opens without Start (SPEC §2.1)
+        qtbot.waitUntil(lambda: controller.main_window is not None and controller.main_window.isVisible(), timeout=5000)
+        assert not screen.isVisible()
+        qtbot.mouseClick(screen.start_button, Qt.MouseButton.LeftButton)  # a late click opens nothing more
         window = controller.main_window
         qtbot.waitUntil(lambda: window.robot_state_label.text().startswith("Robot: idle"), timeout=5000)
         qtbot.keyClick(window, Qt.Key.Key_Escape)  # STOP reaches the engine

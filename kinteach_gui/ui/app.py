@@ -76,6 +76,8 @@ class AppController(QObject):
         self._listener.progress.connect(self.connect_screen.show_progress)
         self._listener.succeeded.connect(self.connect_screen.show_connected)
         self._listener.failed.connect(self.connect_screen.show_failure)
+        self._listener.succeeded.connect(self._connected)
+        self._start_when_connected = False
 
     def _unavailable_reason(self, backend_id: str) -> str | None:
         if self._link is None:
@@ -85,8 +87,8 @@ class AppController(QObject):
     def show_first_screen(self, options: LaunchOptions) -> None:
         """The connect screen with the last choices, overridden by the command line.
 
-        With both ``--robot`` and ``--backend`` given it connects straight away; a failure
-        leaves the user on the connect screen with the reason.
+        With both ``--robot`` and ``--backend`` given it connects straight away and opens the
+        main window once connected; a failure leaves the user on the connect screen with the reason.
         """
         screen = self.connect_screen
         screen.restore(self._settings)
@@ -94,6 +96,7 @@ class AppController(QObject):
         screen.show()
         self._notifier.set_parent_window(screen)
         if options.robot is not None and options.backend is not None:
+            self._start_when_connected = True  # the command line chose everything: on to the main window
             screen.request_connect()
 
     def current_window(self) -> QWidget:
@@ -110,6 +113,12 @@ class AppController(QObject):
             return
         self._link.start_connect(settings, self._listener)
 
+    @Slot(str)
+    def _connected(self, _summary: str) -> None:
+        if self._start_when_connected:
+            self._start_when_connected = False
+            QTimer.singleShot(0, self.connect_screen.start_button.click)  # after the screen shows the success
+
     @Slot()
     def _cancel(self) -> None:
         if self._link is not None:
@@ -118,6 +127,8 @@ class AppController(QObject):
     @Slot(object)
     def open_main_window(self, settings: ConnectionSettings) -> None:
         """The main window with the workflow tabs, for a connected engine (the connect screen hides)."""
+        if self.main_window is not None and self.main_window.isVisible():
+            return  # already open for this connection
         self.connect_screen.save(self._settings)
         window = MainWindow(settings)
         window.restore(self._settings)

@@ -69,6 +69,7 @@ class AppController(QObject):
         self.connect_screen = ConnectScreen(self._unavailable_reason)
         self.main_window: MainWindow | None = None
         self.session: Session | None = None
+        self._status_ticks = 0
 
         self.connect_screen.connectRequested.connect(self._connect)
         self.connect_screen.cancelRequested.connect(self._cancel)
@@ -164,7 +165,7 @@ class AppController(QObject):
         if self.main_window is None:
             return
         status = batch.status
-        self._status_ticks = (getattr(self, "_status_ticks", 0) + 1) % TEXT_EVERY
+        self._status_ticks = (self._status_ticks + 1) % TEXT_EVERY
         if self._status_ticks and bool(status.faults) == self.main_window.fault_banner.isVisible():
             return  # text at a few hertz: every label change repaints the window
         text = f"Robot: {status.state.value}, t = {status.t:.1f} s"

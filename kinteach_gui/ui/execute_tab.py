@@ -36,7 +36,7 @@ from kinteach_gui.ui.live_feed import FeedBatch
 from kinteach_gui.ui.plots import RollingPlot, make_plot, pen
 from kinteach_gui.ui.scene_view import SceneView
 from kinteach_gui.ui.session import Session
-from kinteach_gui.ui.tab_layout import lay_out_tab, note_label
+from kinteach_gui.ui.tab_layout import lay_out_tab, note_label, refill_combo, select_data
 from kinteach_gui.ui.worker import Job
 
 JOINTS, POSE = "joints", "pose"
@@ -249,28 +249,16 @@ class ExecuteTab(QWidget):
     # -------------------------------------------------------------- motions
     @Slot()
     def refresh_motions(self) -> None:
-        current = self.motion_combo.currentData()
-        self.motion_combo.blockSignals(True)
-        self.motion_combo.clear()
-        for entry in self.session.entries:
-            if entry.kind is EntryKind.MOTION and entry.damaged is None:
-                robot = entry.summary.get("robot")
-                if robot not in (None, self.session.model.id):
-                    continue
-                self.motion_combo.addItem(f"{entry.name} · v{entry.summary.get('version', 1)} · {entry.summary.get('formulation')}",
-                                          str(entry.path))
-        index = self.motion_combo.findData(current)
-        self.motion_combo.setCurrentIndex(index if index >= 0 else self.motion_combo.count() - 1)
-        self.motion_combo.blockSignals(False)
-        if self.motion_combo.currentData() != current:
+        robot = self.session.model.id
+        motions = [(f"{e.name} · v{e.summary.get('version', 1)} · {e.summary.get('formulation')}", str(e.path))
+                   for e in self.session.entries
+                   if e.kind is EntryKind.MOTION and e.damaged is None and e.summary.get("robot") in (None, robot)]
+        if refill_combo(self.motion_combo, motions):
             self._motion_changed()
         self._update_buttons()
 
     def select_motion(self, path: Path) -> None:
-        index = self.motion_combo.findData(str(path))
-        if index < 0:
-            raise InputError(f"{path} is not in the motion list")
-        self.motion_combo.setCurrentIndex(index)
+        select_data(self.motion_combo, str(path), f"the motion {path}")
 
     @Slot()
     def _motion_changed(self) -> None:
@@ -319,10 +307,9 @@ class ExecuteTab(QWidget):
             return
         motion, session, engine = self.motion, self.session, self.engine
         q_now = None if engine.status.q is None else engine.status.q.copy()
-        seed = q_now
 
         def work() -> CheckedPlan:
-            plan = plan_motion(motion, request, session.model, session.scene, q_seed=seed)
+            plan = plan_motion(motion, request, session.model, session.scene, q_seed=q_now)
             return CheckedPlan(plan, engine.validate(plan), q_now)
 
         self._job = Job(work, self)

@@ -28,7 +28,7 @@ from kinteach_gui.ui.fields import ERROR_STYLE, CheckedField, number_parser
 from kinteach_gui.ui.plots import make_plot, pen
 from kinteach_gui.ui.scene_view import SceneView
 from kinteach_gui.ui.session import Session
-from kinteach_gui.ui.tab_layout import lay_out_tab, note_label
+from kinteach_gui.ui.tab_layout import lay_out_tab, note_label, refill_combo, select_data
 from kinteach_gui.ui.worker import Job
 
 OK_STYLE = "color: #1b5e20;"
@@ -129,24 +129,14 @@ class LearnTab(QWidget):
     # ------------------------------------------------------------ inputs
     @Slot()
     def refresh_recordings(self) -> None:
-        current = self.recording_combo.currentData()
-        self.recording_combo.blockSignals(True)
-        self.recording_combo.clear()
-        for entry in self.session.entries:
-            if entry.kind is EntryKind.RECORDING and entry.damaged is None:
-                self.recording_combo.addItem(entry.name, str(entry.path))
-        index = self.recording_combo.findData(current)
-        self.recording_combo.setCurrentIndex(index if index >= 0 else self.recording_combo.count() - 1)
-        self.recording_combo.blockSignals(False)
-        if self.recording_combo.currentData() != current:
+        recordings = [(e.name, str(e.path)) for e in self.session.entries
+                      if e.kind is EntryKind.RECORDING and e.damaged is None]
+        if refill_combo(self.recording_combo, recordings):
             self._invalidate("another recording is selected")
         self._update_learn_button()
 
     def select_recording(self, path: Path) -> None:
-        index = self.recording_combo.findData(str(path))
-        if index < 0:
-            raise InputError(f"{path.name} is not in the recordings list")
-        self.recording_combo.setCurrentIndex(index)
+        select_data(self.recording_combo, str(path), f"the recording {path.name}")
 
     @Slot()
     def _formulation_changed(self) -> None:

@@ -47,7 +47,6 @@ class LiveFeed(QObject):
         super().__init__(parent)
         self.engine = engine
         self.period = 1.0 / rate_hz
-        self.n_joints = 0
         self._last_t = -1.0
         self._timer = QTimer(self)
         self._timer.setInterval(POLL_MS)

@@ -319,10 +319,10 @@ class RecordTab(QWidget):
     @Slot(object)
     def _on_feed(self, batch: FeedBatch) -> None:
         status = batch.status
+        self._count(batch)  # counters go on while another tab is in front
         if not self.isVisible() or len(batch.t) == 0:
             return
         if not self.live_plots or (self._showing_recording and status.state is not EngineState.RECORDING):
-            self._count(batch)
             return
         if self._showing_recording:
             self._show_live()
@@ -330,7 +330,6 @@ class RecordTab(QWidget):
         self.wrench_plot.append(batch.t, batch.wrench[:, :3])
         recording = status.state is EngineState.RECORDING
         if recording:
-            self._missing += batch.missing
             self._path.append(batch.tcp[::LIVE_PATH_STRIDE])
         # One drawing per poll, in turn: each event-loop pass stays short (the ui_latency bench).
         self._frame = (self._frame + 1) % 3
@@ -345,11 +344,10 @@ class RecordTab(QWidget):
                 path = np.concatenate(self._path)[-LIVE_PATH_SAMPLES:]
                 self._path = [path]
                 self.view.set_path("live", path)
-        self._count(batch)
 
     def _count(self, batch: FeedBatch) -> None:
         status = batch.status
-        if status.state is EngineState.RECORDING and not self.live_plots:
+        if status.state is EngineState.RECORDING:
             self._missing += batch.missing
         now = time.monotonic()
         self._rate_window = [(t, n) for t, n in self._rate_window if now - t < 1.0] + [(now, len(batch.t))]

@@ -318,8 +318,9 @@ class _ProjectionScene(QWidget):
         table = _transform(shape_mesh(owner.scene.table)[0], owner.scene.table.parent_T_shape)[:, axes]
         base = owner.scene.world_T_base[:3, 3][list(axes)]
         model = owner.model
-        stretched = joint_poses(model, np.zeros(model.dof))[0, :, :3, 3]  # q = 0 stretches UR arms and the Panda
-        flange = attach(joint_poses(model, np.zeros(model.dof)), model.flange_joint, model.joint_T_flange)[0, :3, 3]
+        stretched = joint_poses(model, np.zeros(model.dof))  # q = 0 stretches UR arms and the Panda
+        flange = attach(stretched, model.flange_joint, model.joint_T_flange)[0, :3, 3]
+        stretched = stretched[0, :, :3, 3]
         tool = float(np.linalg.norm(owner.scene.flange_T_tcp[:3, 3]))
         reach = max(float(np.max(np.linalg.norm(stretched, axis=1))), float(np.linalg.norm(flange))) + tool + 0.05
         corners = np.vstack([table, base - reach, base + reach])

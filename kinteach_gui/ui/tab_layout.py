@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 from PySide6.QtCore import Qt
-from PySide6.QtWidgets import QLabel, QLayout, QSplitter, QVBoxLayout, QWidget
+from PySide6.QtWidgets import QComboBox, QLabel, QLayout, QSplitter, QVBoxLayout, QWidget
+
+from kinteach_gui.core.errors import InputError
 
 HINT_STYLE = "color: #5a6a75;"
 
@@ -34,3 +36,28 @@ def lay_out_tab(tab: QWidget, controls: QLayout, views: list[QWidget], sizes: li
     outer = QVBoxLayout(tab)
     outer.setContentsMargins(6, 6, 6, 6)
     outer.addWidget(split)
+
+
+def refill_combo(combo: QComboBox, items: list[tuple[str, str]]) -> bool:
+    """Replace the (label, data) items, keeping the current one if it is still there (else the last).
+
+    No signal fires while refilling; returns True when the current item changed, so the caller
+    reacts once.
+    """
+    current = combo.currentData()
+    combo.blockSignals(True)
+    combo.clear()
+    for label, data in items:
+        combo.addItem(label, data)
+    index = combo.findData(current)
+    combo.setCurrentIndex(index if index >= 0 else combo.count() - 1)
+    combo.blockSignals(False)
+    return combo.currentData() != current
+
+
+def select_data(combo: QComboBox, data: str, what: str) -> None:
+    """Make the item whose data is ``data`` current; raises `InputError` naming ``what`` when it is absent."""
+    index = combo.findData(data)
+    if index < 0:
+        raise InputError(f"{what} is not in the list")
+    combo.setCurrentIndex(index)

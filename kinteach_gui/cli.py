@@ -36,6 +36,8 @@ SUBCOMMANDS: dict[str, tuple[str, Callable[[], Subcommand]]] = {
     "plan": ("plan a joint trajectory (CSV) from a motion for a start, goal and duration", _lazy("kinteach_gui.commands.plan")),
     "record": ("record a scripted demonstration in simulation (unpaced)", _lazy("kinteach_gui.commands.record")),
     "execute": ("check a plan and run it on the simulation (or a robot)", _lazy("kinteach_gui.commands.execute")),
+    "ur-emulator": ("serve a loopback Universal Robots controller (dashboard, script, RTDE) on 127.0.0.1",
+                    _lazy("kinteach_gui.commands.ur_emulator")),
     "check": (
         "check a plan: limits, workspace, self- and scene collision at and between samples",
         _lazy("kinteach_gui.commands.check"),

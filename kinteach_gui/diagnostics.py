@@ -26,6 +26,7 @@ RUNTIME_MODULES: tuple[tuple[str, str, str], ...] = (
     ("PyYAML", "yaml", "PyYAML"),
     ("platformdirs", "platformdirs", "platformdirs"),
     ("PyOpenGL", "OpenGL", "PyOpenGL"),
+    ("ur-rtde", "rtde_control", "ur-rtde"),
 )
 
 

@@ -9,13 +9,14 @@ ROOT = Path(SPECPATH).parent
 # Every KinTeach module, so screens reached only through later imports are never missing.
 hiddenimports = collect_submodules("kinteach_gui")
 # The component self-test (`kinteach --smoke`) imports these by name.
-hiddenimports += ["pyqtgraph", "pyqtgraph.opengl", "pinocchio", "coal", "fcl", "mujoco", "rosbags.rosbag2", "rosbags.rosbag1", "yaml", "OpenGL"]
+hiddenimports += ["pyqtgraph", "pyqtgraph.opengl", "pinocchio", "coal", "fcl", "mujoco", "rosbags.rosbag2", "rosbags.rosbag1", "yaml", "OpenGL",
+                  "rtde_control", "rtde_receive"]
 hiddenimports += collect_submodules("rosbags")
 
 datas = [(str(ROOT / "resources"), "resources")]
 datas += collect_data_files("mujoco")
 for distribution in ("kinteach", "PySide6-Essentials", "pyqtgraph", "numpy", "pin", "coal", "python-fcl",
-                     "mujoco", "rosbags", "PyYAML", "platformdirs", "PyOpenGL"):
+                     "mujoco", "rosbags", "PyYAML", "platformdirs", "PyOpenGL", "ur-rtde"):
     datas += copy_metadata(distribution)
 
 binaries = collect_dynamic_libs("cmeel") + collect_dynamic_libs("mujoco")

@@ -16,17 +16,26 @@ class BackendChoice:
     """A backend as the user picks it.
 
     ``needs_host`` says whether a robot address must be given (real robots do, the simulation
-    does not).
+    does not). ``notice`` is what the user must know before connecting; ``vendor`` limits the
+    robot models it drives (empty: any).
     """
 
     id: str
     label: str
     needs_host: bool
+    notice: str = ""
+    vendor: str = ""
 
 
 BACKENDS: tuple[BackendChoice, ...] = (
     BackendChoice("sim", "Simulation (MuJoCo)", needs_host=False),
-    BackendChoice("ur-rtde", "Universal Robots (RTDE)", needs_host=True),
+    BackendChoice(
+        "ur-rtde", "Universal Robots (RTDE)", needs_host=True, vendor="Universal Robots",
+        notice="Before connecting: connecting stops the program running on the robot and uploads KinTeach's control "
+               "script. Remote control must be on (e-Series: switch the pendant from Local to Remote), the robot "
+               "powered on with its brakes released, and its safety status normal (no protective or emergency "
+               "stop). Keep the emergency stop within reach.",
+    ),
 )
 
 BACKEND_IDS: tuple[str, ...] = tuple(b.id for b in BACKENDS)

@@ -9,6 +9,7 @@ only the engine thread touches a backend.
 from __future__ import annotations
 
 import enum
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -62,6 +63,9 @@ class RobotState:
     wrench : (6,) array: force [N], torque [N m] at the flange, in the world frame
     mode : Mode
     faults : tuple of str
+    speed_scaling : float
+        The controller's own speed scaling in [0, 1] (speed slider × safety reductions): a plan's
+        time advances by dt × this, so a slowdown never makes the reference jump ahead.
     """
 
     t: float
@@ -71,6 +75,21 @@ class RobotState:
     wrench: np.ndarray
     mode: Mode
     faults: tuple[str, ...] = ()
+    speed_scaling: float = 1.0
+
+
+def states_after(buffer: Iterable[RobotState], t: float) -> list[RobotState]:
+    """The states of a time-ordered ``buffer`` (a deque) newer than ``t``, oldest first.
+
+    Walks back from the newest, so the cost is the number of new states, not the buffer's size.
+    """
+    newer = []
+    for state in reversed(buffer):
+        if state.t <= t:
+            break
+        newer.append(state)
+    newer.reverse()
+    return newer
 
 
 @runtime_checkable

@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from kinteach_gui.backends.operator import Hand
-from kinteach_gui.backends.protocol import BackendInfo, Mode, RobotState
+from kinteach_gui.backends.protocol import BackendInfo, Mode, RobotState, states_after
 from kinteach_gui.core.errors import RobotConnectionError
 from kinteach_gui.robot.mjcf import build_mjcf
 from kinteach_gui.robot.model import load_robot
@@ -172,12 +172,7 @@ class SimulationBackend:
         return self._latest
 
     def samples_since(self, t: float) -> list[RobotState]:
-        out = []
-        for state in reversed(self._buffer):
-            if state.t <= t:
-                break
-            out.append(state)
-        return out[::-1]
+        return states_after(self._buffer, t)
 
     # ------------------------------------------------------ commands
     def set_freedrive(self, enabled: bool) -> None:

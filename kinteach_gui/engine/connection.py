@@ -51,8 +51,12 @@ class ConnectionSettings:
 
     def validated(self) -> ConnectionSettings:
         """A normalised copy; raises `InputError` naming the first problem."""
-        robot_choice(self.robot)
-        host = validate_host(self.host) if backend_choice(self.backend).needs_host else ""
+        robot = robot_choice(self.robot)
+        backend = backend_choice(self.backend)
+        if backend.vendor and robot.vendor != backend.vendor:
+            raise InputError(f"{backend.label} drives {backend.vendor} robots only; {robot.label} is a {robot.vendor} "
+                             "robot (choose the Simulation backend for it)")
+        host = validate_host(self.host) if backend.needs_host else ""
         if not (math.isfinite(self.timeout_s) and self.timeout_s > 0):
             raise InputError(f"the connection timeout {self.timeout_s!r} s is not a positive number of seconds")
         return ConnectionSettings(

@@ -29,7 +29,7 @@ import numpy as np
 
 from kinteach_gui.backends.catalog import backend_choice
 from kinteach_gui.backends.operator import ScriptedDemo
-from kinteach_gui.backends.protocol import Mode, RobotBackend, RobotState
+from kinteach_gui.backends.protocol import Mode, RobotBackend, RobotState, states_after
 from kinteach_gui.backends.registry import unavailable_reason as backend_unavailable_reason
 from kinteach_gui.core.errors import InputError, KinTeachError, RobotConnectionError, ValidationFailed
 from kinteach_gui.core.plan import JointPlan
@@ -213,6 +213,14 @@ class Engine:
         return self._model
 
     @property
+    def rate_hz(self) -> float:
+        """The connected robot's control rate [Hz] (500 in simulation, 125 on a CB3 UR, 500 on an e-Series)."""
+        backend = self._backend
+        if backend is None:
+            raise RobotConnectionError("not connected")
+        return backend.info.rate_hz
+
+    @property
     def scene(self) -> Scene:
         """The scene the gate validates against."""
         if self._scene is None:
@@ -309,14 +317,8 @@ class Engine:
 
     def samples_since(self, t: float) -> list[RobotState]:
         """Recent measured states (copies), for plots; safe from any thread."""
-        newer: list[RobotState] = []
-        with self._lock:  # walk back from the newest: the cost is the number of new samples
-            for state in reversed(self._recent):
-                if state.t <= t:
-                    break
-                newer.append(state)
-        newer.reverse()
-        return newer
+        with self._lock:
+            return states_after(self._recent, t)
 
     # ============================================================ helpers
     def _require_state(self) -> RobotState:
@@ -482,7 +484,12 @@ class Engine:
             self._event("refused", f"{command} refused: the robot is in a fault; acknowledge it first")
             return state, execution, demo
         if command == "reset_fault":
-            backend.acknowledge_fault()
+            try:
+                backend.acknowledge_fault()
+            except KinTeachError as exc:  # the cause is still there (a door open, a stop too recent to unlock)
+                self._publish(message=str(exc))
+                self._event("refused", str(exc))
+                return state, execution, demo
             state = EngineState.IDLE
             self._publish(state=state, message="fault acknowledged", faults=())
         elif command == "freedrive":
@@ -497,6 +504,8 @@ class Engine:
             count = self._close_recording()
             state = EngineState.FREEDRIVE if measured.mode is Mode.FREEDRIVE else EngineState.IDLE
             self._publish(state=state, message=f"recorded {count} samples", recorded=count)
+        elif command == "demo" and getattr(backend, "hand", None) is None:
+            self._event("refused", "scripted demonstrations need the simulation: this robot is moved by a real hand")
         elif command == "demo":
             name, seconds, seed, sink = arg
             origin = measured.tcp_pose[:3].copy()
@@ -543,7 +552,7 @@ class Engine:
         if rate < 0.05:
             execution.stalled += 1
         dt = 1.0 / backend.info.rate_hz
-        execution.t_plan = min(times[-1], execution.t_plan + dt * execution.speed * rate)
+        execution.t_plan = min(times[-1], execution.t_plan + dt * execution.speed * rate * measured.speed_scaling)
         target = execution.reference()
         velocity = (target - reference) / dt
         backend.command(target, velocity)

@@ -149,7 +149,7 @@ def robot_dir(robot_id: str) -> Path:
     return resource_path("robots", robot_choice(robot_id).id)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def load_robot(robot_id: str) -> RobotModel:
     """The model of robot ``robot_id`` (cached: models are immutable once loaded)."""
     choice = robot_choice(robot_id)

@@ -60,7 +60,7 @@ class MotionFile:
     parent_version: int | None = None
     source_path: str = ""
     source_sha256: str = ""
-    created: str = field(default_factory=lambda: dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"))
+    created: str = field(default_factory=lambda: dt.datetime.now(dt.UTC).isoformat(timespec="seconds"))
     notes: str = ""
 
     def to_dict(self) -> dict[str, Any]:

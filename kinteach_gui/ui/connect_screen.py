@@ -134,6 +134,12 @@ class ConnectScreen(QWidget):
         self.host_error = _error_label()
         self._host_row = form.rowCount()
         form.addRow(self._buddy("Robot &address", self.host_edit), self._field(self.host_edit, None, self.host_error))
+        self.notice_label = QLabel()
+        self.notice_label.setObjectName("backendNotice")
+        self.notice_label.setWordWrap(True)
+        self.notice_label.setStyleSheet(STATUS_STYLES["warn"])
+        self._notice_row = form.rowCount()
+        form.addRow("", self.notice_label)
 
         self.workspace_edit = QLineEdit()
         self.workspace_browse = QPushButton("Browse…")
@@ -278,6 +284,8 @@ class ConnectScreen(QWidget):
     def _revalidate(self) -> None:
         backend = backend_choice(self.backend_id())
         self._form.setRowVisible(self._host_row, backend.needs_host)
+        self.notice_label.setText(backend.notice)
+        self._form.setRowVisible(self._notice_row, bool(backend.notice))
         fields_ok = all(
             [
                 not backend.needs_host or self._check(self.host_error, lambda: validate_host(self.host_edit.text())),
@@ -286,14 +294,22 @@ class ConnectScreen(QWidget):
             ]
         )
         reason = self._unavailable_reason(backend.id)
+        mismatch = None
+        if fields_ok:
+            try:
+                self.current_settings()
+            except InputError as exc:  # a robot this backend cannot drive
+                mismatch = str(exc)
         if self._state is ConnectState.EDITING:
             if reason is not None:
                 self._set_status("warn", reason)
             elif not fields_ok:
                 self._set_status("info", "Correct the highlighted field to connect.")
+            elif mismatch is not None:
+                self._set_status("warn", mismatch)
             else:
                 self._set_status("info", f"Ready to connect to {self.robot_combo.currentText()} via {backend.label}.")
-        self._update_buttons(can_connect=fields_ok and reason is None)
+        self._update_buttons(can_connect=fields_ok and reason is None and mismatch is None)
 
     def _update_buttons(self, can_connect: bool) -> None:
         editing = self._state is ConnectState.EDITING

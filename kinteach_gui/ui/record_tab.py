@@ -258,7 +258,7 @@ class RecordTab(QWidget):
         model = self.session.model
         scene = self.session.connection.scene
         self._recording_path = path
-        return RecordingWriter(path, RecordingInfo(model.id, model.joint_names, 500.0, scene=str(scene or "default"), notes=notes))
+        return RecordingWriter(path, RecordingInfo(model.id, model.joint_names, self.engine.rate_hz, scene=str(scene or "default"), notes=notes))
 
     def _begin(self, writer: RecordingWriter) -> None:
         self.engine.start_recording(writer)

@@ -37,7 +37,7 @@ class Session(QObject):
         self.trim_threshold = DEFAULT_TRIM_RAD
         self.events = QtEngineListener(self)
         engine.set_listener(self.events)
-        self.feed = LiveFeed(engine, 500.0, self)
+        self.feed = LiveFeed(engine, engine.rate_hz, self)
         self.entries: list[LibraryEntry] = []
         self._scan: Job | None = None
         self._rescan = False

@@ -12,6 +12,7 @@ from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.storage.demonstration import load_demonstration
 from kinteach_gui.storage.joint_csv import write_plan_csv
+from tests.backends.ur_rig import ur_ports
 
 
 def test_record_learn_plan_execute(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -49,8 +50,10 @@ def test_execute_refuses_an_unsafe_plan_and_an_absent_robot(tmp_path: Path, caps
     assert "NOT EXECUTED: forearm_link and table penetrate" in capsys.readouterr().out
     safe = JointPlan(t, np.tile(model.home, (201, 1)), model.joint_names)
     write_plan_csv(safe, tmp_path / "safe.csv")
-    assert cli.main(["execute", str(tmp_path / "safe.csv"), "--robot", "ur5", "--backend", "ur-rtde", "--host", "10.0.0.1"]) == 3
-    assert "Universal Robots (RTDE) is not part of this KinTeach installation yet" in capsys.readouterr().err
+    with ur_ports():  # nothing listens on them: the robot is absent
+        assert cli.main(["execute", str(tmp_path / "safe.csv"), "--robot", "ur5", "--backend", "ur-rtde",
+                         "--host", "127.0.0.1"]) == 3
+    assert "nothing answers on 127.0.0.1:29999 (connection refused)" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(("args", "problem"), [(["--seconds", "0.1"], "--seconds must be between"), (["--demo", "dance"], None)])

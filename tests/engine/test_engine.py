@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import time
 from pathlib import Path
 
 import numpy as np
@@ -190,3 +192,48 @@ def test_a_backend_fault_is_shown_and_not_cleared(engine: Engine) -> None:
     assert engine.status.state is EngineState.FAULT
     engine.reset_fault()
     engine.wait_until(lambda s: s.state is EngineState.IDLE, 10)
+
+
+class _ScaledSimulation:
+    """The simulation, reporting the controller speed scaling a test sets (as a UR's slider would)."""
+
+    def __init__(self, backend) -> None:
+        self._backend = backend
+        self.scaling = 1.0
+
+    def __getattr__(self, name):
+        return getattr(self._backend, name)
+
+    def sync(self):
+        return dataclasses.replace(self._backend.sync(), speed_scaling=self.scaling)
+
+
+def test_the_plan_time_advances_with_the_controllers_speed_scaling(tmp_path: Path) -> None:
+    backends = []
+
+    def factory(settings):
+        backends.append(_ScaledSimulation(create_backend(settings, realtime=False)))
+        return backends[0]
+
+    engine = Engine(factory, require_heartbeat=False)
+    engine.connect(ConnectionSettings("ur5", "sim", workspace=tmp_path))
+    try:
+        backend = backends[0]
+        plan = away_and_back(engine, [0.3, 0, 0, 0, 0, 0], duration=1.0)
+        backend.scaling = 0.5
+        engine.execute(plan, certified(plan))
+        engine.wait_until(lambda s: s.message == "execution finished", 60, heartbeat=False)
+        half = engine.last_result.samples
+        backend.scaling = 0.0  # slider at 0: the plan's time stands still, no reference jumps ahead
+        engine.execute(plan, certified(plan))
+        engine.wait_until(lambda s: s.state is EngineState.EXECUTING, 5, heartbeat=False)
+        time.sleep(0.3)
+        frozen = engine.status
+        assert frozen.progress == 0.0 and np.abs(frozen.q - plan.positions[0]).max() < 2e-3
+        backend.scaling = 1.0
+        engine.wait_until(lambda s: s.message == "execution finished", 60, heartbeat=False)
+        result = engine.last_result
+    finally:
+        engine.shutdown()
+    assert abs(half - 1000) < 60  # 1 s of plan at half the speed: about 1,000 cycles of 2 ms
+    assert result.completed and result.max_tracking_error < 0.01

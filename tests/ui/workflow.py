@@ -79,12 +79,13 @@ class App:
         self.wait(lambda: not self.execute.busy)
 
 
-def open_app(qtbot, workspace: Path, robot: str = "ur5e", realtime: bool = True) -> App:
-    """Connect the engine to the simulation and open the main window with its tabs."""
+def open_app(qtbot, workspace: Path, robot: str = "ur5e", realtime: bool = True, backend: str = "sim",
+             host: str = "") -> App:
+    """Connect the engine to the simulation (or a robot) and open the main window with its tabs."""
     engine = Engine(lambda s: create_backend(s, realtime=realtime), require_heartbeat=True)
     controller = AppController(open_settings(), engine, ErrorNotifier())
     heartbeat = start_heartbeat(engine, controller)
-    settings = ConnectionSettings(robot, "sim", workspace=workspace)
+    settings = ConnectionSettings(robot, backend, host, workspace=workspace)
     engine.connect(settings)
     controller.open_main_window(settings)
     controller.main_window.resize(1360, 860)

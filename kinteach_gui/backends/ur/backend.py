@@ -1,0 +1,255 @@
+"""`URBackend`: a Universal Robots arm as a `RobotBackend`, through the driver process.
+
+The engine thread calls this object as it calls the simulation; nothing here calls ur-rtde.
+`connect` starts `driver.run_driver` in a spawned process and waits for its answer; `sync`
+returns the driver's next measured cycle from shared memory (every cycle, in order, so a
+recording loses none); `command` publishes the joint reference; `stop`, `set_freedrive` and
+`acknowledge_fault` go to the driver at once.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import multiprocessing
+import time
+
+import numpy as np
+
+from kinteach_gui.backends.protocol import BackendInfo, Mode, RobotState, states_after
+from kinteach_gui.backends.ur.driver import DriverConfig, run_driver
+from kinteach_gui.backends.ur.shared_state import Cycle, DriverMode, SharedState
+from kinteach_gui.core.errors import RobotConnectionError
+from kinteach_gui.core.transforms import matrix_to_quaternion
+from kinteach_gui.robot.kinematics import tcp_poses
+from kinteach_gui.robot.model import load_robot
+from kinteach_gui.robot.scene import Scene, default_scene
+
+#: What the controller of each robot id must say it is.
+MODELS = {"ur3": ("UR3", "CB3"), "ur5": ("UR5", "CB3"), "ur10": ("UR10", "CB3"), "ur5e": ("UR5", "e-Series")}
+BUFFER_SECONDS = 60.0
+#: No cycle from the driver for this long is a fault of its own (a hung or dead driver process).
+DRIVER_SILENCE_S = 0.25
+_MODES = {DriverMode.HOLD: Mode.HOLD, DriverMode.FREEDRIVE: Mode.FREEDRIVE, DriverMode.TRACKING: Mode.TRACKING,
+          DriverMode.FAULT: Mode.FAULT}
+
+
+class URBackend:
+    """Parameters
+    ----------
+    robot : str
+        Robot id; must be a UR (`MODELS`).
+    host : str
+        The controller's address.
+    scene : Scene, optional
+        For the TCP: poses are computed from the measured joints with KinTeach's own model and
+        tool, in the world frame, as for the simulation.
+    """
+
+    def __init__(self, robot: str, host: str, scene: Scene | None = None, **driver_options) -> None:
+        if robot not in MODELS:
+            raise RobotConnectionError(f"{robot} is not a Universal Robots arm; the UR backend drives "
+                                       f"{', '.join(sorted(MODELS))}")
+        self.model = load_robot(robot)
+        self.scene = scene or default_scene()
+        model, series = MODELS[robot]
+        self.config = DriverConfig(host, model, series, **driver_options)
+        self._process = None
+        self._shared: SharedState | None = None
+        self._info: BackendInfo | None = None
+        self._latest: RobotState | None = None
+        self._pending: collections.deque[Cycle] = collections.deque()
+        self._buffer: collections.deque[RobotState] = collections.deque()
+        self._fault_text = ""
+        self._driver_lost: str | None = None
+        self._last_cycle_at = 0.0
+        self.lost_cycles = 0
+        self.polyscope = ""
+
+    # ------------------------------------------------------------ connect
+    def connect(self, timeout_s: float = 10.0) -> BackendInfo:
+        context = multiprocessing.get_context("spawn")  # no fork: the app has threads (and maybe Qt)
+        self.config = dataclasses.replace(self.config, timeout_s=min(self.config.timeout_s, timeout_s))
+        self._shared = SharedState(create=True)
+        self._commands = context.Queue()
+        # Replies on a pipe, not a queue: a queue's feeder thread cannot send while ur-rtde's constructor holds
+        # the driver's GIL, and "which step hangs" is exactly what a timeout must report.
+        self._replies, sender = context.Pipe(duplex=False)
+        self._process = context.Process(target=run_driver, name="kinteach-ur-driver", daemon=True,
+                                        args=(self.config, self._shared.name, self._commands, sender))
+        self._process.start()
+        sender.close()
+        deadline = time.monotonic() + timeout_s
+        step = "starting the driver process"
+        while True:
+            reply = self._reply(max(0.01, min(0.2, deadline - time.monotonic())))
+            if reply is None:
+                if not self._process.is_alive():
+                    self._teardown()
+                    raise RobotConnectionError(f"the UR driver process ended while {step}") from None
+                if time.monotonic() > deadline:
+                    self._teardown()
+                    raise RobotConnectionError(f"no answer from the robot at {self.config.host} within {timeout_s:g} s "
+                                               f"while {step}") from None
+                continue
+            kind = reply[0]
+            if kind == "progress":
+                step = reply[1]
+            elif kind == "failed":
+                self._teardown()
+                raise RobotConnectionError(reply[1])
+            elif kind == "connected":
+                details = reply[1]
+                break
+        self.polyscope = details["polyscope"]
+        rate = float(details["rate_hz"])
+        self._buffer = collections.deque(maxlen=int(BUFFER_SECONDS * rate))
+        self._info = BackendInfo(self.model.id, self.model.joint_names, self.model.lower.copy(),
+                                 self.model.upper.copy(), self.model.velocity_limits.copy(), rate,
+                                 frozenset({"freedrive", "ft_sensor"}))
+        self._last_cycle_at = time.monotonic()
+        first = self._next_cycle(timeout_s=max(1.0, 20.0 / rate))
+        if first is None:
+            self._teardown()
+            raise RobotConnectionError(f"the robot at {self.config.host} connected but sent no state")
+        self._latest = self._state(first)
+        self._buffer.append(self._latest)
+        return self._info
+
+    def disconnect(self) -> None:
+        if self._process is None:
+            return
+        try:
+            self._commands.put(("disconnect",))
+            self._process.join(5.0)
+        finally:
+            self._teardown()
+
+    def _teardown(self) -> None:
+        if self._process is not None:
+            if self._process.is_alive():
+                self._process.terminate()
+                self._process.join(2.0)
+            self._process = None
+            self._commands.close()
+            self._commands.join_thread()
+            self._replies.close()
+        if self._shared is not None:
+            self._shared.close()
+            self._shared = None
+        self._info = None
+
+    @property
+    def info(self) -> BackendInfo:
+        if self._info is None:
+            raise RobotConnectionError("the robot is not connected")
+        return self._info
+
+    # -------------------------------------------------------------- cycle
+    def sync(self) -> RobotState:
+        if self._info is None:
+            raise RobotConnectionError("the robot is not connected")
+        cycle = self._next_cycle(DRIVER_SILENCE_S)
+        if cycle is None:
+            self._latest = self._silent_state()
+        else:
+            self._latest = self._state(cycle)
+        self._buffer.append(self._latest)
+        return self._latest
+
+    def _next_cycle(self, timeout_s: float) -> Cycle | None:
+        deadline = time.monotonic() + timeout_s
+        while not self._pending:
+            cycles, lost = self._shared.read_cycles()
+            self.lost_cycles += lost
+            self._pending.extend(cycles)
+            if self._pending:
+                break
+            if time.monotonic() > deadline or not self._process.is_alive():
+                return None
+            time.sleep(0.0002)
+        self._last_cycle_at = time.monotonic()
+        self._driver_lost = None
+        return self._pending.popleft()
+
+    def _silent_state(self) -> RobotState:
+        """A FAULT state when the driver process went quiet: the engine stops on it like on any fault."""
+        if self._driver_lost is None:
+            if self._process.is_alive():
+                self._driver_lost = (f"the UR driver sent nothing for {DRIVER_SILENCE_S * 1000:.0f} ms "
+                                     "(a blocked connection?): motion stopped")
+            else:
+                self._driver_lost = f"the UR driver process ended (exit code {self._process.exitcode})"
+            self._shared.request_stop()
+        last = self._latest
+        return RobotState(last.t, last.q, np.zeros_like(last.qd), last.tcp_pose, last.wrench, Mode.FAULT,
+                          (self._driver_lost,), 0.0)
+
+    def _state(self, cycle: Cycle) -> RobotState:
+        mode = _MODES[cycle.mode]
+        faults: tuple[str, ...] = ()
+        if mode is Mode.FAULT:
+            self._fault_text = self._shared.read_text() or self._fault_text or "the robot reported a fault"
+            faults = (self._fault_text,)
+        world_T_tcp = tcp_poses(self.model, cycle.q[None], self.scene.flange_T_tcp, self.scene.world_T_base)[0]
+        pose = np.empty(7)
+        pose[:3] = world_T_tcp[:3, 3]
+        pose[3:] = matrix_to_quaternion(world_T_tcp[:3, :3])
+        return RobotState(cycle.t, cycle.q.copy(), cycle.qd.copy(), pose, cycle.force.copy(), mode, faults,
+                          cycle.speed_scaling)
+
+    def latest_state(self) -> RobotState:
+        if self._latest is None:
+            raise RobotConnectionError("the robot is not connected")
+        return self._latest
+
+    def samples_since(self, t: float) -> list[RobotState]:
+        return states_after(self._buffer, t)
+
+    # ----------------------------------------------------------- commands
+    def set_freedrive(self, enabled: bool) -> None:
+        self._send(("freedrive", bool(enabled)))
+
+    def command(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
+        if self._shared is None:
+            raise RobotConnectionError("the robot is not connected")
+        self._shared.write_reference(np.asarray(q, dtype=float), np.zeros(6) if qd is None else np.asarray(qd, float))
+
+    def stop(self) -> None:
+        if self._shared is not None:
+            self._shared.request_stop()
+
+    def acknowledge_fault(self, timeout_s: float = 15.0) -> None:
+        """Ask the driver to recover; waits for its answer and raises `RobotConnectionError` saying what still blocks."""
+        self._drain_replies()
+        self._send(("acknowledge",))
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            reply = self._reply(0.1)
+            if reply is None:
+                if not self._process.is_alive():
+                    raise RobotConnectionError("the UR driver process ended during recovery") from None
+                continue
+            if reply[0] == "ack":
+                self._pending.clear()  # cycles from before the recovery: the next sync reads fresh ones
+                self._shared.read_cycles()
+                if not reply[1]:
+                    raise RobotConnectionError(f"the fault is not cleared: {reply[2]}")
+                self._fault_text = ""
+                return
+        raise RobotConnectionError(f"the robot did not finish recovering within {timeout_s:g} s")
+
+    def _reply(self, timeout_s: float) -> tuple | None:
+        try:
+            return self._replies.recv() if self._replies.poll(timeout_s) else None
+        except EOFError:  # the driver process is gone
+            return None
+
+    def _drain_replies(self) -> None:
+        while self._reply(0.0) is not None:
+            pass
+
+    def _send(self, message: tuple) -> None:
+        if self._process is None:
+            raise RobotConnectionError("the robot is not connected")
+        self._commands.put(message)

@@ -1,0 +1,448 @@
+"""The UR driver process: the only code that calls ur-rtde.
+
+Why a process of its own: ur-rtde's constructors hold the GIL while they connect (seconds),
+a dropped connection makes servoJ block for ~4 s while ur-rtde reconnects, and connecting the
+control interface stops whatever program runs on the robot and uploads ur-rtde's script. So
+the app never calls ur-rtde from its GUI or engine thread: it starts this process, sends
+discrete commands on a queue, streams joint references and reads measured cycles through
+`SharedState`.
+
+One loop, locked to the controller: wait for the next RTDE time stamp, read the state, look
+for faults, then send exactly one thing: servoJ toward the latest reference (tracking), or a
+watchdog kick (holding, freedrive). Any False or exception from ur-rtde is a fault; a fault
+stops the program on the robot (dashboard ``stop``) so nothing can resume by itself, and only
+an operator's acknowledge (`_recover`) brings the robot back to holding.
+"""
+
+from __future__ import annotations
+
+import os
+import queue
+import socket
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from kinteach_gui.backends.ur.dashboard import DashboardClient
+from kinteach_gui.backends.ur.shared_state import DriverMode, SharedState
+from kinteach_gui.core.errors import KinTeachError, RobotConnectionError
+
+RTDE_PORT = 30004
+OUTPUTS = ["timestamp", "actual_q", "actual_qd", "target_q", "actual_TCP_pose", "actual_TCP_force", "robot_mode",
+           "safety_mode", "safety_status_bits", "robot_status_bits", "runtime_state", "speed_scaling"]
+SAFETY_NORMAL, SAFETY_REDUCED = 1, 2
+SAFETY_TEXT = {
+    3: "protective stop on the robot (a collision or a joint limit): find the cause on the teach pendant, then "
+       "acknowledge",
+    4: "the robot is in recovery mode (a joint is past its limit): move it back on the teach pendant, then acknowledge",
+    5: "safeguard stop (a door, light curtain or safety input opened): close it, then acknowledge",
+    6: "system emergency stop: release it and power the robot on at the teach pendant, then acknowledge",
+    7: "emergency stop pressed on the robot: release it and power the robot on at the teach pendant, then "
+       "acknowledge",
+    8: "safety violation reported by the robot: see the teach pendant",
+    9: "safety fault reported by the robot: see the teach pendant",
+    12: "safeguard stop in automatic mode (a safety input opened): close it, then acknowledge",
+}
+
+
+@dataclass(frozen=True, slots=True)
+class DriverConfig:
+    """What the driver process needs (it crosses the process boundary: plain values only).
+
+    Attributes
+    ----------
+    host : str
+    model, series : str
+        What the controller must say it is, e.g. ``"UR5"``, ``"e-Series"``.
+    timeout_s : float
+        For each network step of connecting [s].
+    lookahead_s, gain : float
+        servoJ smoothing [s] and proportional gain (UR ranges 0.03–0.2 s, 100–2000).
+    watchdog_hz : float
+        The controller stops the program if no command reaches it for 1 / this [s].
+    stale_after_s : float
+        No new time stamp for this long is a fault (stale data or a lost connection) [s]. Motion
+        does not wait for it: servoJ goes out only after a new time stamp, so the reference
+        stops at once; this only decides when the silence is called a fault.
+    """
+
+    host: str
+    model: str
+    series: str
+    timeout_s: float = 5.0
+    lookahead_s: float = 0.05
+    gain: float = 500.0
+    watchdog_hz: float = 10.0
+    stale_after_s: float = 0.05
+
+
+class _Fault(Exception):
+    """A fault the loop found; its message is what the operator reads."""
+
+
+def check_controller(config: DriverConfig, dashboard: DashboardClient) -> tuple[int, ...]:
+    """The guards before connecting; returns the PolyScope version or raises `RobotConnectionError` with the cause."""
+    dashboard.connect()
+    version = dashboard.polyscope_version()
+    series = "e-Series" if version[0] >= 5 else "CB3"
+    model = dashboard.ask("get robot model").strip()
+    if version[0] >= 5 and version[:2] >= (5, 6):
+        remote = dashboard.remote_control()
+        if remote is False:
+            raise RobotConnectionError(
+                "remote control is off: on the teach pendant switch from Local to Remote control (enable it under "
+                "Settings → System → Remote Control first), then connect again")
+    if model.upper() != config.model.upper() or series != config.series:
+        raise RobotConnectionError(
+            f"wrong robot model: the controller at {config.host} is a {model} ({series}, PolyScope "
+            f"{'.'.join(map(str, version))}) but {config.model} ({config.series}) was chosen; choose the robot that "
+            "is connected (the safety checks use its geometry and limits)")
+    safety = dashboard.value("safetystatus" if version[:2] >= (5, 4) else "safetymode").upper()
+    if "EMERGENCY" in safety:
+        raise RobotConnectionError(f"emergency stop on the robot (safety status {safety}): release it, power on at "
+                                   "the teach pendant, then connect again")
+    if "PROTECTIVE" in safety:
+        raise RobotConnectionError(f"the robot is in a protective stop (safety status {safety}): find the cause, "
+                                   "unlock it on the teach pendant, then connect again")
+    if safety not in ("NORMAL", "REDUCED"):
+        raise RobotConnectionError(f"the robot's safety status is {safety}; it must be NORMAL to connect")
+    robot_mode = dashboard.value("robotmode").upper()
+    if robot_mode != "RUNNING":
+        raise RobotConnectionError(f"the robot is not ready (robot mode {robot_mode}): power it on and release the "
+                                   "brakes on the teach pendant, then connect again")
+    _probe_port(config.host, RTDE_PORT, config.timeout_s)
+    return version
+
+
+def _probe_port(host: str, port: int, timeout_s: float) -> None:
+    try:
+        with socket.create_connection((host, port), timeout=timeout_s):
+            pass
+    except OSError as exc:
+        raise RobotConnectionError(f"the robot's RTDE interface ({host}:{port}) does not answer "
+                                   f"({exc.strerror or exc}): the controller may still be starting") from None
+
+
+def run_driver(config: DriverConfig, shm_name: str, commands, replies) -> None:
+    """The process entry point. Replies: ``("progress", text)``, ``("connected", info)`` or ``("failed", text)``,
+    later ``("ack", ok, text)`` for each acknowledge and ``("closed", text)`` at the end."""
+    os.dup2(2, 1)  # ur-rtde prints to stdout: keep the command line's stdout for results
+    shared = SharedState(shm_name)
+    driver = None
+    try:
+        driver = _Driver(config, shared, commands, replies)
+        driver.connect()
+    except KinTeachError as exc:
+        replies.send(("failed", str(exc)))
+        shared.close()
+        return
+    except Exception as exc:  # ur-rtde raises RuntimeError and friends with its own text
+        replies.send(("failed", f"connecting to {config.host} failed: {exc}"))
+        shared.close()
+        return
+    try:
+        driver.loop()
+        replies.send(("closed", "disconnected"))
+    except Exception as exc:
+        replies.send(("closed", f"the driver stopped: {type(exc).__name__}: {exc}"))
+    finally:
+        driver.close()
+        shared.close()
+
+
+class _Driver:
+    def __init__(self, config: DriverConfig, shared: SharedState, commands, replies) -> None:
+        self.config = config
+        self.shared = shared
+        self.commands = commands
+        self.replies = replies
+        self.dashboard = DashboardClient(config.host, timeout_s=config.timeout_s)
+        self.receive = None
+        self.control = None
+        self.mode = DriverMode.HOLD
+        self.last_t = -1.0
+        self.last_seen = time.monotonic()
+        self.stops_seen = 0
+        self.cancelled_ref = 0
+        self.reference: np.ndarray | None = None
+        self.cause = ""
+        #: The connection itself failed: recovery builds new interfaces rather than trusting ur-rtde's own
+        #: reconnect (which re-uploads its script on its own schedule, racing ours).
+        self.needs_reconnect = False
+
+    # ------------------------------------------------------------ connect
+    def connect(self) -> None:
+        self.replies.send(("progress", f"checking the controller at {self.config.host}"))
+        self.version = check_controller(self.config, self.dashboard)
+        self.rate_hz = 500.0 if self.version[0] >= 5 else 125.0
+        self.period = 1.0 / self.rate_hz
+        self._open_interfaces()
+        self._arm_watchdog()
+        self.replies.send(("connected", {"rate_hz": self.rate_hz, "polyscope": ".".join(map(str, self.version)),
+                                        "model": self.config.model, "series": self.config.series}))
+
+    def _open_interfaces(self) -> None:
+        import rtde_control
+        import rtde_receive
+
+        self.replies.send(("progress", "opening the RTDE data stream (port 30004)"))
+        self.receive = rtde_receive.RTDEReceiveInterface(self.config.host, self.rate_hz, OUTPUTS)
+        self.replies.send(("progress", "uploading the control script (this stops the robot's running program)"))
+        self.control = rtde_control.RTDEControlInterface(self.config.host, self.rate_hz)
+        self.last_t = self.receive.getTimestamp()
+        self.last_seen = time.monotonic()
+
+    def _arm_watchdog(self) -> None:
+        """From here on the loop must reach the robot every 1 / ``watchdog_hz`` s, or the robot stops the program."""
+        if not self.control.setWatchdog(self.config.watchdog_hz):
+            raise RobotConnectionError("the robot refused the RTDE watchdog (setWatchdog returned False)")
+
+    def close(self) -> None:
+        if self.control is not None and self.mode is not DriverMode.FAULT:
+            try:
+                self.control.servoStop()
+                self.control.stopScript()
+            except Exception:  # closing is best effort: the connection may already be gone
+                pass
+        self._drop_interfaces()
+        self.dashboard.close()
+
+    def _drop_interfaces(self) -> None:
+        """Disconnect and destroy both interfaces now. ur-rtde's destructor sleeps 0.5 s holding the GIL: it
+        must run here, not whenever a stray reference dies (say, between arming the watchdog and kicking it)."""
+        control, receive = self.control, self.receive
+        self.control = self.receive = None
+        for interface in (control, receive):
+            if interface is not None:
+                try:
+                    interface.disconnect()
+                except Exception:  # it is going away: a failing close changes nothing
+                    pass
+        del interface, control, receive
+
+    # --------------------------------------------------------------- loop
+    def loop(self) -> None:
+        while True:
+            if not self._wait_cycle():
+                self._fault(self._stale_cause(), reconnect=True)
+            state = self._read_state()
+            if self.mode is not DriverMode.FAULT:
+                try:
+                    self._check(state)
+                except _Fault as fault:
+                    self._fault(str(fault))
+            if not self._commands():
+                return
+            if self.mode is not DriverMode.FAULT:
+                try:
+                    self._act()
+                except _Fault as fault:
+                    self._fault(str(fault))
+            self.shared.write_cycle(state["t"], state["q"], state["qd"], state["target"], state["tcp"],
+                                    state["force"], self.mode, state["robot_mode"], state["safety_mode"],
+                                    state["runtime"], state["speed"], state["program"])
+
+    def _wait_cycle(self) -> bool:
+        """Wait for a new RTDE time stamp; False if none came within ``stale_after_s``."""
+        deadline = self.last_seen + self.config.stale_after_s
+        while True:
+            t = self.receive.getTimestamp()
+            now = time.monotonic()
+            if t != self.last_t:
+                self.last_t = t
+                self.last_seen = now
+                return True
+            if self.mode is DriverMode.FAULT and now > self.last_seen + self.period:
+                self.last_seen = now  # in a fault, go on publishing (stale) states at the robot's rate
+                return True
+            if now > deadline:
+                return False
+            time.sleep(0.0002)
+
+    def _stale_cause(self) -> str:
+        waited = self.config.stale_after_s * 1000
+        if not self.receive.isConnected():
+            return f"connection to the robot lost: no data for {waited:.0f} ms (cable, network or controller)"
+        return (f"the robot's data stopped updating: its time stamp stayed at {self.last_t:.3f} s for "
+                f"{waited:.0f} ms (the controller is overloaded or hung)")
+
+    def _read_state(self) -> dict:
+        r = self.receive
+        status = r.getRobotStatus()
+        return {"t": self.last_t, "q": r.getActualQ(), "qd": r.getActualQd(), "target": r.getTargetQ(),
+                "tcp": r.getActualTCPPose(), "force": r.getActualTCPForce(), "robot_mode": r.getRobotMode(),
+                "safety_mode": r.getSafetyMode(), "runtime": r.getRuntimeState(), "speed": r.getSpeedScaling(),
+                "program": bool(int(status) & 2)}
+
+    def _check(self, state: dict) -> None:
+        safety = state["safety_mode"]
+        if safety not in (SAFETY_NORMAL, SAFETY_REDUCED):
+            raise _Fault(SAFETY_TEXT.get(safety, f"the robot's safety mode is {safety}; see the teach pendant"))
+        if not state["program"]:
+            raise _Fault("the KinTeach control script stopped running on the robot (stopped at the teach pendant, "
+                         "or the RTDE watchdog fired); acknowledge to upload it again")
+        if self.mode is DriverMode.TRACKING and state["speed"] <= 0.0:
+            raise _Fault("the robot's speed scaling dropped to 0 (speed slider at 0 % or a safety reduction): motion "
+                         "stopped; set the slider back, then acknowledge")
+
+    def _commands(self) -> bool:
+        """Apply queued commands; False when asked to disconnect."""
+        count, cancelled = self.shared.read_stop()
+        if count != self.stops_seen:
+            self.stops_seen = count
+            self.cancelled_ref = cancelled
+            if self.mode is not DriverMode.FAULT:
+                self._leave_mode()
+                self.mode = DriverMode.HOLD
+        while True:
+            try:
+                command, *args = self.commands.get_nowait()
+            except queue.Empty:
+                return True
+            if command == "disconnect":
+                return False
+            if command == "freedrive" and self.mode is not DriverMode.FAULT:
+                self._leave_mode()
+                if args[0]:
+                    self._call("teachMode" if self.version < (5, 10) else "freedriveMode")
+                    self.mode = DriverMode.FREEDRIVE
+                else:
+                    self.mode = DriverMode.HOLD
+            elif command == "acknowledge":
+                self._acknowledge()
+
+    def _leave_mode(self) -> None:
+        try:
+            if self.mode is DriverMode.TRACKING:
+                self._call("servoStop")
+            elif self.mode is DriverMode.FREEDRIVE:
+                self._call("endTeachMode" if self.version < (5, 10) else "endFreedriveMode")
+        except _Fault as fault:
+            self._fault(str(fault))
+        self.reference = None
+
+    def _act(self) -> None:
+        reference = self.shared.read_reference()
+        if reference is not None and reference[0] > self.cancelled_ref and self.mode is not DriverMode.FREEDRIVE:
+            seq, q, _ = reference
+            if self.mode is not DriverMode.TRACKING or self.reference is None or seq != self.reference_seq:
+                self.reference = q
+                self.reference_seq = seq
+            self.mode = DriverMode.TRACKING
+        if self.mode is DriverMode.TRACKING:
+            self._call("servoJ", self.reference.tolist(), 0.0, 0.0, self.period, self.config.lookahead_s,
+                       self.config.gain)
+        else:
+            self._call("kickWatchdog")
+
+    def _call(self, name: str, *args):
+        try:
+            if name == "freedriveMode":
+                ok = self.control.freedriveMode([1] * 6, [0.0] * 6)
+            else:
+                ok = getattr(self.control, name)(*args)
+        except Exception as exc:
+            self.needs_reconnect = True
+            raise _Fault(f"{name} failed on the robot: {exc}") from None
+        if ok is False:
+            raise _Fault(self._diagnose(f"the robot refused {name} (ur-rtde returned False: the control script is "
+                                        "not ready or the robot is stopped)"))
+        return ok
+
+    def _diagnose(self, default: str) -> str:
+        """Why a call failed: the control stream often shows a safety stop a cycle before the data stream does."""
+        deadline = time.monotonic() + 3 * self.period
+        while time.monotonic() < deadline:
+            try:
+                self._check({"safety_mode": self.receive.getSafetyMode(), "speed": self.receive.getSpeedScaling(),
+                             "program": bool(int(self.receive.getRobotStatus()) & 2)})
+            except _Fault as fault:
+                return str(fault)
+            time.sleep(0.0005)
+        return default
+
+    # ------------------------------------------------------------- faults
+    def _fault(self, cause: str, reconnect: bool = False) -> None:
+        self.needs_reconnect = self.needs_reconnect or reconnect
+        if self.mode is DriverMode.FAULT:
+            return
+        self.cause = cause
+        self.shared.write_text(cause)
+        self.mode = DriverMode.FAULT
+        self.reference = None
+        try:  # stop the program itself: nothing on the robot may resume when the cause clears
+            self.dashboard.ask("stop")
+        except KinTeachError:
+            pass  # the dashboard is unreachable too; the RTDE watchdog stops the program
+
+    def _acknowledge(self) -> None:
+        if self.mode is not DriverMode.FAULT:
+            self.replies.send(("ack", True, "no fault to acknowledge"))
+            return
+        try:
+            self._recover()
+        except KinTeachError as exc:
+            self.shared.write_text(f"{self.cause} — not cleared: {exc}")
+            self.replies.send(("ack", False, str(exc)))
+            return
+        except Exception as exc:
+            self.replies.send(("ack", False, f"recovery failed: {exc}"))
+            return
+        self.mode = DriverMode.HOLD
+        self.cause = ""
+        self.shared.write_text("")
+        self.cancelled_ref = self.shared.read_reference()[0] if self.shared.read_reference() else self.cancelled_ref
+        self.replies.send(("ack", True, "fault acknowledged; the robot holds"))
+
+    def _recover(self) -> None:
+        """The operator-acknowledged recovery: reconnect if needed, unlock a protective stop, re-upload the script."""
+        if self.needs_reconnect or not self._wait_fresh(0.5) or not self.receive.isConnected():
+            self._drop_interfaces()
+            self.check_reachable()
+            self._open_interfaces()
+            if not self._wait_fresh(1.0):
+                raise RobotConnectionError("the robot's data still does not update after reconnecting")
+            self.needs_reconnect = False
+        safety = self.receive.getSafetyMode()
+        if safety == 3:
+            self.dashboard.ask("close safety popup")
+            answer = self.dashboard.ask("unlock protective stop")
+            if "releasing" not in answer.lower():
+                raise RobotConnectionError(f"the controller did not unlock the protective stop: {answer}")
+            self._wait(lambda: self.receive.getSafetyMode() in (SAFETY_NORMAL, SAFETY_REDUCED), 3.0,
+                       "the protective stop did not clear within 3 s")
+        elif safety not in (SAFETY_NORMAL, SAFETY_REDUCED):
+            raise RobotConnectionError(SAFETY_TEXT.get(safety, f"the robot's safety mode is {safety}"))
+        if self.receive.getSpeedScaling() <= 0.0:
+            raise RobotConnectionError("the speed scaling is still 0: set the speed slider on the teach pendant back")
+        if not self.control.isProgramRunning():
+            if not self.control.reuploadScript():
+                raise RobotConnectionError("the robot did not start the control script again")
+            self._wait(self.control.isProgramRunning, 3.0, "the control script did not start within 3 s")
+        self._arm_watchdog()
+
+    def check_reachable(self) -> None:
+        self.dashboard.close()
+        self.dashboard.connect()
+        _probe_port(self.config.host, RTDE_PORT, self.config.timeout_s)
+
+    def _wait_fresh(self, seconds: float) -> bool:
+        """Whether a new time stamp arrives within ``seconds``."""
+        start = self.receive.getTimestamp()
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            if self.receive.getTimestamp() != start:
+                self.last_t = self.receive.getTimestamp()
+                self.last_seen = time.monotonic()
+                return True
+            time.sleep(0.001)
+        return False
+
+    @staticmethod
+    def _wait(predicate, seconds: float, failure: str) -> None:
+        deadline = time.monotonic() + seconds
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise RobotConnectionError(failure)
+            time.sleep(0.005)

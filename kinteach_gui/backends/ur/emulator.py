@@ -1,0 +1,730 @@
+"""A loopback Universal Robots controller for tests and for users without a robot.
+
+It serves, on 127.0.0.1 only, what ur-rtde talks to:
+
+* the dashboard server (29999): the text commands ur-rtde and KinTeach send;
+* the script port (30003): it takes the program ur-rtde uploads and "runs" it by executing
+  the command-register protocol that program speaks (input_int_register_0 = command,
+  input_double_registers = arguments, output_int_register_0 = 1 ready / 2 done);
+* RTDE (30004), protocol version 2: V, v, O, I, S, P, U and M packages.
+
+The arm is our MuJoCo simulation of the same robot (`SimulationBackend`), stepped at the
+controller's rate: 125 Hz for CB3, 500 Hz for e-Series. Faults can be injected
+(`inject`): a dropped connection, protective stop, safeguard stop, emergency stop, speed
+scaling 0, stale time stamps, a delayed handshake, remote control off.
+
+Run it in its own process (`kinteach-cli ur-emulator` or `emulator_process`): ur-rtde holds
+the GIL while it connects, so an emulator in the same process would deadlock.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import re
+import socket
+import struct
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from kinteach_gui.backends.operator import ScriptedDemo
+from kinteach_gui.backends.simulation import TIMESTEP, SimulationBackend
+from kinteach_gui.backends.ur import rtde_wire as wire
+from kinteach_gui.core.errors import RobotConnectionError, UnknownChoiceError
+from kinteach_gui.core.transforms import quaternion_to_matrix, rotation_log
+
+log = logging.getLogger(__name__)
+
+HOST = "127.0.0.1"
+DASHBOARD_PORT, SCRIPT_PORT, RTDE_PORT = 29999, 30003, 30004
+#: A real controller refuses to unlock a protective stop sooner than this after it happened.
+UNLOCK_DELAY_S = 5.0
+
+# ur-rtde's command numbers (RTDE::RobotCommand::Type) that the emulator carries out.
+CMD_NONE, CMD_MOVEJ, CMD_SERVOJ, CMD_SERVO_STOP = 0, 1, 11, 16
+CMD_TEACH, CMD_END_TEACH, CMD_PROTECTIVE_STOP, CMD_STOPL, CMD_STOPJ = 18, 19, 31, 33, 34
+CMD_SET_WATCHDOG, CMD_FREEDRIVE, CMD_END_FREEDRIVE, CMD_WATCHDOG, CMD_STOP_SCRIPT = 35, 52, 53, 99, 255
+#: Commands the uploaded script processes every cycle and answers "ready" (its realtime list).
+REALTIME = frozenset({24, 11, 9, 10, 6, 25, 26, 27, 38, 58, 66, 67, 68, 69, 70, 71})
+
+# RTDE enumerations (UR's RTDE guide).
+ROBOT_MODE_POWER_OFF, ROBOT_MODE_RUNNING = 3, 7
+SAFETY_NORMAL, SAFETY_PROTECTIVE_STOP, SAFETY_SAFEGUARD_STOP, SAFETY_ROBOT_EMERGENCY_STOP = 1, 3, 5, 7
+SAFETY_NAMES = {1: "NORMAL", 2: "REDUCED", 3: "PROTECTIVE_STOP", 4: "RECOVERY", 5: "SAFEGUARD_STOP",
+                6: "SYSTEM_EMERGENCY_STOP", 7: "ROBOT_EMERGENCY_STOP", 8: "VIOLATION", 9: "FAULT"}
+ROBOT_MODE_NAMES = {3: "POWER_OFF", 4: "POWER_ON", 5: "IDLE", 7: "RUNNING"}
+_SAFETY_BITS = {SAFETY_NORMAL: 1 << 0, SAFETY_PROTECTIVE_STOP: 1 << 2, SAFETY_SAFEGUARD_STOP: 1 << 4,
+                SAFETY_ROBOT_EMERGENCY_STOP: (1 << 6) | (1 << 7)}
+RUNTIME_STOPPED, RUNTIME_PLAYING, RUNTIME_PAUSED = 1, 2, 4
+
+
+class Fault(str, enum.Enum):
+    """What `URControllerEmulator.inject` can do to the controller."""
+
+    DROP = "drop"  # close every RTDE connection mid-stream
+    PROTECTIVE_STOP = "protective-stop"
+    SAFEGUARD_STOP = "safeguard-stop"
+    EMERGENCY_STOP = "emergency-stop"
+    SPEED_ZERO = "speed-zero"  # speed scaling 0 (slider or a safety reduction)
+    STALE = "stale-timestamps"  # RTDE keeps sending, with a frozen time stamp
+    DELAYED_HANDSHAKE = "delayed-handshake"  # answer RTDE handshakes only after ``seconds``
+    REMOTE_OFF = "remote-control-off"
+    CLEAR = "clear"  # the door closes, the button is released, the slider returns: what can clear by itself does
+
+
+@dataclass(frozen=True, slots=True)
+class ControllerProfile:
+    """What the emulated controller says about itself."""
+
+    model: str  # "UR5"
+    series: str  # "CB3" or "e-Series"
+    version: tuple[int, int, int, int]
+    rate_hz: float
+
+    @property
+    def polyscope(self) -> str:
+        return ".".join(str(v) for v in self.version)
+
+
+_CB3 = (3, 15, 7, 106331)
+_ESERIES = (5, 11, 6, 108249)
+
+
+def profile_for(robot: str) -> ControllerProfile:
+    """The controller of a UR robot id (``ur3``, ``ur5``, ``ur10``: CB3 at 125 Hz; ``ur5e``: e-Series at 500 Hz)."""
+    profiles = {
+        "ur3": ControllerProfile("UR3", "CB3", _CB3, 125.0),
+        "ur5": ControllerProfile("UR5", "CB3", _CB3, 125.0),
+        "ur10": ControllerProfile("UR10", "CB3", _CB3, 125.0),
+        "ur5e": ControllerProfile("UR5", "e-Series", _ESERIES, 500.0),
+    }
+    if robot not in profiles:
+        raise UnknownChoiceError("Universal Robots robot", robot, sorted(profiles))
+    return profiles[robot]
+
+
+class _Script:
+    """The program ur-rtde uploads, as the emulator runs it: its command-register state machine."""
+
+    def __init__(self, name: str, int_offset: int, float_offset: int) -> None:
+        self.name = name
+        self.int_offset = int_offset
+        self.float_offset = float_offset
+        self.executing = False  # a regular command was processed; wait for the client's NO_CMD
+        self.servoing = False
+        self.move: tuple[np.ndarray, np.ndarray, float, float] | None = None  # start, goal, t0, duration
+
+
+class URControllerEmulator:
+    """The loopback controller. ``start`` binds the three ports; ``stop`` closes everything.
+
+    Parameters
+    ----------
+    robot : str
+        UR robot id; the controller reports this model and rate.
+    ports : (int, int, int)
+        Dashboard, script and RTDE ports (the real ones by default).
+    unlock_delay_s : float
+        How soon after a protective stop it may be unlocked [s] (5 s on a real controller).
+    """
+
+    def __init__(self, robot: str, ports: tuple[int, int, int] = (DASHBOARD_PORT, SCRIPT_PORT, RTDE_PORT),
+                 unlock_delay_s: float = UNLOCK_DELAY_S) -> None:
+        self.profile = profile_for(robot)
+        self.robot = robot
+        self.ports = ports
+        self.unlock_delay_s = unlock_delay_s
+        self.sim = SimulationBackend(robot, realtime=False)
+        self._lock = threading.RLock()
+        self._running = threading.Event()
+        self._threads: list[threading.Thread] = []
+        self._listeners: list[socket.socket] = []
+        self._sessions: list[_RtdeSession] = []
+        self._clients: list[socket.socket] = []
+        self.cycle = 0
+        self.time = 0.0
+        self.frozen_time: float | None = None
+        self.robot_mode = ROBOT_MODE_RUNNING
+        self.safety_mode = SAFETY_NORMAL
+        self.safety_since = 0.0
+        self.remote_control = True
+        self.speed_zero = False
+        self.handshake_delay_s = 0.0
+        self.script: _Script | None = None
+        self.paused = False
+        self.teach = False
+        self.watchdog_hz = 0.0
+        self.watchdog_last = 0.0
+        self.inputs_int = [0] * wire.REGISTER_COUNT
+        self.inputs_double = [0.0] * wire.REGISTER_COUNT
+        self.outputs_int = [0] * wire.REGISTER_COUNT
+        self.outputs_double = [0.0] * wire.REGISTER_COUNT
+        self.servo_target: np.ndarray | None = None
+        self.servo_time = 0.002
+        self.reference = np.zeros(6)
+        self.last_servo_cycle = -1  # the last cycle whose servoJ moved the target (fault tests)
+        self.fault_cycle = -1
+        self.log: list[str] = []
+        self._demo: tuple[ScriptedDemo, float] | None = None
+
+    # ----------------------------------------------------------------- life
+    def start(self) -> None:
+        """Bind the ports and start serving; raises `RobotConnectionError` naming a busy port."""
+        self.sim.connect()
+        self.reference = self.sim.latest_state().q.copy()
+        servers = (self._serve_dashboard, self._serve_script, self._serve_rtde)
+        for port in self.ports:
+            listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+            listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            try:
+                listener.bind((HOST, port))
+            except OSError as exc:
+                listener.close()
+                self.stop()
+                raise RobotConnectionError(
+                    f"port {port} on {HOST} is busy ({exc.strerror}): another UR emulator or robot driver is "
+                    "running on this machine; stop it first"
+                ) from None
+            listener.listen(8)
+            self._listeners.append(listener)
+        self._running.set()
+        for listener, serve in zip(self._listeners, servers, strict=True):
+            self._spawn(self._accept_loop, listener, serve)
+        self._spawn(self._control_loop)
+
+    def stop(self) -> None:
+        self._running.clear()
+        for sock in [*self._listeners, *self._clients]:
+            _close(sock)
+        for session in list(self._sessions):
+            session.close()
+        for thread in self._threads:
+            if thread is not threading.current_thread():
+                thread.join(2.0)
+        self._threads.clear()
+        self._listeners.clear()
+
+    def _spawn(self, target, *args) -> None:
+        thread = threading.Thread(target=target, args=args, daemon=True, name=f"ur-emulator-{target.__name__}")
+        thread.start()
+        self._threads.append(thread)
+
+    # ------------------------------------------------------------- faults
+    def inject(self, fault: str, seconds: float = 3.0) -> None:
+        """Inject a `Fault` (by value); ``seconds`` is the handshake delay."""
+        try:
+            kind = Fault(fault)
+        except ValueError:
+            raise UnknownChoiceError("fault", fault, [f.value for f in Fault]) from None
+        with self._lock:
+            self.fault_cycle = self.cycle
+            self._note(f"fault injected: {kind.value}")
+            if kind is Fault.DROP:
+                for session in list(self._sessions):
+                    session.close()
+            elif kind is Fault.PROTECTIVE_STOP:
+                self._safety_stop(SAFETY_PROTECTIVE_STOP)
+            elif kind is Fault.SAFEGUARD_STOP:
+                self._safety_stop(SAFETY_SAFEGUARD_STOP)
+            elif kind is Fault.EMERGENCY_STOP:
+                self._safety_stop(SAFETY_ROBOT_EMERGENCY_STOP)
+                self.robot_mode = ROBOT_MODE_POWER_OFF
+            elif kind is Fault.SPEED_ZERO:
+                self.speed_zero = True
+            elif kind is Fault.STALE:
+                self.frozen_time = self.time
+            elif kind is Fault.DELAYED_HANDSHAKE:
+                self.handshake_delay_s = float(seconds)
+            elif kind is Fault.REMOTE_OFF:
+                self.remote_control = False
+            elif kind is Fault.CLEAR:
+                self.speed_zero = False
+                self.frozen_time = None
+                self.handshake_delay_s = 0.0
+                self.remote_control = True
+                if self.safety_mode in (SAFETY_SAFEGUARD_STOP, SAFETY_ROBOT_EMERGENCY_STOP):
+                    self.safety_mode = SAFETY_NORMAL  # door closed / button released; the program stays stopped
+                    self.robot_mode = ROBOT_MODE_RUNNING
+
+    def _safety_stop(self, mode: int) -> None:
+        """The controller stops the arm at once and the program with it."""
+        self.safety_mode = mode
+        self.safety_since = self.time
+        self._end_program("safety stop: " + SAFETY_NAMES[mode])
+
+    def _end_program(self, why: str) -> None:
+        if self.script is not None:
+            self._note(f"program {self.script.name} stopped ({why})")
+        self.script = None
+        self.paused = False
+        self.teach = False
+        self.servo_target = None
+        self.watchdog_hz = 0.0
+        self.outputs_int[0] = 0
+        self.sim.stop()
+        self.reference = self.sim.latest_state().q.copy()
+
+    def start_demo(self, name: str, seconds: float, seed: int = 0) -> None:
+        """Move the simulated hand along a scripted demonstration (the arm follows only in teach mode)."""
+        with self._lock:
+            start = self.sim.latest_state().tcp_pose[:3].copy()
+            self._demo = (ScriptedDemo(name, start, seconds, seed, start=start), self.time)
+            self.sim.hand.active = True
+
+    def status(self) -> dict:
+        """What tests and the command line want to know (plain values: it crosses a process pipe)."""
+        with self._lock:
+            state = self.sim.latest_state()
+            return {"cycle": self.cycle, "time": self.time, "program_running": self.script is not None,
+                    "teach": self.teach, "safety_mode": SAFETY_NAMES.get(self.safety_mode, str(self.safety_mode)),
+                    "q": state.q.tolist(), "qd": state.qd.tolist(), "last_servo_cycle": self.last_servo_cycle,
+                    "fault_cycle": self.fault_cycle, "sessions": len(self._sessions), "watchdog_hz": self.watchdog_hz,
+                    "rate_hz": self.profile.rate_hz, "log": list(self.log[-50:])}
+
+    def _note(self, text: str) -> None:
+        log.info("UR emulator: %s", text)
+        self.log.append(f"{self.time:.3f} {text}")
+
+    # ------------------------------------------------------ control loop
+    def _control_loop(self) -> None:
+        period = 1.0 / self.profile.rate_hz
+        steps = max(1, int(round(period / TIMESTEP)))
+        next_tick = time.monotonic()
+        while self._running.is_set():
+            with self._lock:
+                self._cycle(steps, period)
+                packages = [(session, session.output_package(self)) for session in self._sessions if session.streaming]
+            for session, data in packages:
+                if data is not None:
+                    session.send(data)
+            next_tick += period
+            delay = next_tick - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            elif delay < -0.1:  # fell far behind (a paused process): do not try to catch up
+                next_tick = time.monotonic()
+
+    def _cycle(self, steps: int, period: float) -> None:
+        self.cycle += 1
+        self.time += period
+        if self.script is not None and not self.paused:
+            self._watchdog()
+            if self.script is not None:
+                self._run_script(period)
+        if self._demo is not None:
+            demo, started = self._demo
+            elapsed = self.time - started
+            self.sim.hand.target = demo.targets(np.array([elapsed]))[0]
+            if elapsed >= demo.total_duration:
+                self.sim.hand.active = False
+                self._demo = None
+        moving = self.script is not None and self.safety_mode == SAFETY_NORMAL and not self.teach
+        if moving and self.servo_target is not None:
+            scale = 0.0 if self.speed_zero else 1.0
+            # servoj(q, t): the target is reached in t, slowed by the speed scaling (0 halts it).
+            share = min(1.0, scale * period / max(self.servo_time, period))
+            previous = self.reference.copy()
+            self.reference = self.reference + (self.servo_target - self.reference) * share
+            velocity = (self.reference - previous) / period
+            for _ in range(steps):
+                self.sim.command(self.reference, velocity)
+                self.sim.sync()
+        else:
+            for _ in range(steps):
+                self.sim.sync()
+
+    def _watchdog(self) -> None:
+        if self.watchdog_hz > 0 and self.time - self.watchdog_last > 1.0 / self.watchdog_hz:
+            self._end_program(f"RTDE watchdog: input_int_register_{self.script.int_offset} not updated for "
+                              f"{1.0 / self.watchdog_hz:.3f} s")
+
+    def _run_script(self, period: float) -> None:
+        script = self.script
+        regs = self.inputs_int
+        cmd = regs[script.int_offset]
+        if script.move is not None:
+            self._continue_move(script)
+            return
+        if cmd in REALTIME:
+            self._process(script, cmd)
+            self.outputs_int[script.int_offset] = 1
+        elif cmd == CMD_NONE:
+            script.executing = False
+            self.outputs_int[script.int_offset] = 1
+        elif not script.executing:
+            script.executing = True
+            self._process(script, cmd)
+            if self.script is not None and script.move is None:
+                self.outputs_int[script.int_offset] = 2
+
+    def _floats(self, script: _Script, first: int, count: int) -> np.ndarray:
+        start = script.float_offset + first
+        return np.array(self.inputs_double[start:start + count])
+
+    def _process(self, script: _Script, cmd: int) -> None:
+        if cmd == CMD_SERVOJ:
+            target = self._floats(script, 0, 6)
+            self.servo_time = float(self.inputs_double[script.float_offset + 8]) or 0.002
+            if self.servo_target is None or np.any(target != self.servo_target):
+                self.last_servo_cycle = self.cycle
+            if self.servo_target is None:
+                self.reference = self.sim.latest_state().q.copy()
+            self.servo_target = target
+            script.servoing = True
+        elif cmd in (CMD_SERVO_STOP, CMD_STOPJ, CMD_STOPL):
+            self.servo_target = None
+            script.servoing = False
+            self.sim.stop()
+            self.reference = self.sim.latest_state().q.copy()
+        elif cmd in (CMD_TEACH, CMD_FREEDRIVE):
+            if cmd == CMD_FREEDRIVE and self.profile.version < (5, 10, 0, 0):
+                self._end_program("freedrive_mode() needs PolyScope 5.10 or newer")
+                return
+            self.servo_target = None
+            self.teach = True
+            self.sim.set_freedrive(True)
+        elif cmd in (CMD_END_TEACH, CMD_END_FREEDRIVE):
+            self.teach = False
+            self.sim.set_freedrive(False)
+            self.reference = self.sim.latest_state().q.copy()
+        elif cmd == CMD_SET_WATCHDOG:
+            self.watchdog_hz = float(self.inputs_double[script.float_offset])
+            self.watchdog_last = self.time
+        elif cmd == CMD_PROTECTIVE_STOP:
+            self._safety_stop(SAFETY_PROTECTIVE_STOP)
+        elif cmd == CMD_MOVEJ:
+            goal = self._floats(script, 0, 6)
+            start = self.sim.latest_state().q.copy()
+            speed = max(float(self.inputs_double[script.float_offset + 6]), 0.05)
+            self.servo_target = None
+            script.move = (start, goal, self.time, max(float(np.max(np.abs(goal - start))) / speed * 1.875, 0.1))
+        elif cmd == CMD_STOP_SCRIPT:
+            self._end_program("stop script received")
+        # every other command of the script: accepted and done, without effect on the emulated arm
+
+    def _continue_move(self, script: _Script) -> None:
+        start, goal, t0, duration = script.move
+        f = min(1.0, (self.time - t0) / duration)
+        s = 10 * f**3 - 15 * f**4 + 6 * f**5
+        self.servo_target = start + (goal - start) * s
+        self.servo_time = 1.0 / self.profile.rate_hz
+        if f >= 1.0:
+            script.move = None
+            self.outputs_int[script.int_offset] = 2
+
+    # --------------------------------------------------------- servers
+    def _accept_loop(self, listener: socket.socket, serve) -> None:
+        while self._running.is_set():
+            try:
+                conn, _ = listener.accept()
+            except OSError:
+                return
+            conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            self._clients.append(conn)
+            self._spawn(serve, conn)
+
+    def _serve_dashboard(self, conn: socket.socket) -> None:
+        try:
+            conn.sendall(b"Connected: Universal Robots Dashboard Server\n")
+            reader = conn.makefile("rb")
+            for raw in reader:
+                line = raw.decode(errors="replace").strip()
+                reply = self._dashboard(line)
+                conn.sendall(reply.encode() + b"\n")
+                if line == "quit":
+                    break
+        except OSError:
+            pass
+        finally:
+            _close(conn)
+
+    def _dashboard(self, line: str) -> str:
+        command = line.lower()
+        with self._lock:
+            running = self.script is not None
+            if command == "polyscopeversion":
+                return f"URSoftware {self.profile.polyscope} (Nov 29 2022)"
+            if command == "is in remote control":
+                if self.profile.series == "CB3":
+                    return "could not understand: 'is in remote control'"
+                return "true" if self.remote_control else "false"
+            if command == "get robot model":
+                return self.profile.model
+            if command == "get serial number":
+                return "20235500001" if self.profile.series == "e-Series" else "2018300001"
+            if command == "running":
+                return f"Program running: {'true' if running else 'false'}"
+            if command == "robotmode":
+                return f"Robotmode: {ROBOT_MODE_NAMES.get(self.robot_mode, 'RUNNING')}"
+            if command in ("safetystatus", "safetymode"):
+                return f"{'Safetystatus' if command == 'safetystatus' else 'Safetymode'}: {SAFETY_NAMES[self.safety_mode]}"
+            if command == "programstate":
+                return f"PLAYING {self.script.name}.urp" if running else "STOPPED <unnamed>"
+            if command == "stop":
+                if not running:
+                    return "Failed to execute: stop"
+                self._end_program("dashboard stop")
+                return "Stopped"
+            if command == "pause":
+                self.paused = running
+                return "Pausing program" if running else "Failed to execute: pause"
+            if command == "unlock protective stop":
+                if self.safety_mode != SAFETY_PROTECTIVE_STOP:
+                    return "Cannot unlock protective stop, robot is not protective stopped"
+                if self.time - self.safety_since < self.unlock_delay_s:
+                    return ("Cannot unlock protective stop until 5s after occurrence. "
+                            "Always inspect cause of protective stop before unlocking")
+                self.safety_mode = SAFETY_NORMAL
+                self._note("protective stop unlocked")
+                return "Protective stop releasing"
+            if command == "close safety popup":
+                return "closing safety popup"
+            if command == "close popup":
+                return "closing popup"
+            if command == "power on":
+                if self.safety_mode == SAFETY_ROBOT_EMERGENCY_STOP:
+                    return "Failed to execute: power on (emergency stop is active)"
+                self.robot_mode = ROBOT_MODE_RUNNING
+                return "Powering on"
+            if command == "brake release":
+                return "Brake releasing"
+            if command == "quit":
+                return "Disconnected"
+        return f"could not understand: '{line}'"
+
+    def _serve_script(self, conn: socket.socket) -> None:
+        text = ""
+        try:
+            while self._running.is_set():
+                data = conn.recv(65536)
+                if not data:
+                    return
+                text += data.decode(errors="replace")
+                text = self._take_program(text)
+        except OSError:
+            pass
+        finally:
+            _close(conn)
+
+    def _take_program(self, text: str) -> str:
+        """Start the first complete ``def name(): … end`` program in ``text``; return what is left."""
+        header = re.search(r"^def (\w+)\(\):", text, re.MULTILINE)
+        if header is None:
+            return text
+        end = re.search(r"^end\b.*$", text[header.end():], re.MULTILINE)
+        if end is None:
+            return text
+        body = text[header.start():header.end() + end.end()]
+        rest = text[header.end() + end.end():]
+        with self._lock:
+            if not self.remote_control:
+                self._note("program ignored: the robot is not in remote control")
+                return rest
+            if self.safety_mode != SAFETY_NORMAL or self.robot_mode != ROBOT_MODE_RUNNING:
+                self._note("program ignored: the robot is not ready (safety or power)")
+                return rest
+            int_offset = re.search(r"reg_offset_int\s*=\s*(\d+)", body)
+            float_offset = re.search(r"reg_offset_float\s*=\s*(\d+)", body)
+            self._end_program("a new program was sent")
+            self.script = _Script(header.group(1), int(int_offset.group(1)) if int_offset else 0,
+                                  int(float_offset.group(1)) if float_offset else 0)
+            self.outputs_int[self.script.int_offset] = 1
+            self.watchdog_last = self.time
+            self._note(f"program {self.script.name} started")
+        return rest
+
+    def _serve_rtde(self, conn: socket.socket) -> None:
+        session = _RtdeSession(conn)
+        with self._lock:
+            self._sessions.append(session)
+        try:
+            session.serve(self)
+        finally:
+            with self._lock:
+                if session in self._sessions:
+                    self._sessions.remove(session)
+                session.release(self)
+            session.close()
+
+    # ------------------------------------------------------- RTDE values
+    def output_value(self, name: str):
+        """The current value of an RTDE output variable."""
+        reg = wire.register(name)
+        if reg is not None:
+            _, kind, index = reg
+            if kind == "int":
+                return (self.inputs_int if reg[0] == "input" else self.outputs_int)[index]
+            if kind == "double":
+                return (self.inputs_double if reg[0] == "input" else self.outputs_double)[index]
+            return False
+        state = self.sim.latest_state()
+        if name == "timestamp":
+            return self.time if self.frozen_time is None else self.frozen_time
+        if name == "actual_q":
+            return tuple(state.q)
+        if name == "actual_qd":
+            return tuple(state.qd)
+        if name == "target_q":
+            return tuple(self.reference)
+        if name == "actual_TCP_pose":  # UR writes poses as x, y, z [m] and a rotation vector [rad]
+            return (*state.tcp_pose[:3], *rotation_log(quaternion_to_matrix(state.tcp_pose[3:])))
+        if name == "actual_TCP_force":
+            return tuple(state.wrench)
+        if name == "robot_mode":
+            return self.robot_mode
+        if name == "safety_mode":
+            return self.safety_mode
+        if name == "safety_status_bits":
+            return _SAFETY_BITS[self.safety_mode]
+        if name == "robot_status_bits":
+            return (1 if self.robot_mode == ROBOT_MODE_RUNNING else 0) | (2 if self.script is not None else 0)
+        if name == "runtime_state":
+            if self.script is None:
+                return RUNTIME_STOPPED
+            return RUNTIME_PAUSED if self.paused else RUNTIME_PLAYING
+        if name in ("speed_scaling", "target_speed_fraction"):
+            return 0.0 if self.speed_zero and name == "speed_scaling" else 1.0
+        if name == "joint_mode":
+            return (253,) * 6
+        kind = wire.output_type(name)
+        size = struct.calcsize(">" + wire.FORMATS[kind])
+        zero = struct.unpack(">" + wire.FORMATS[kind], b"\0" * size)
+        return zero if len(zero) > 1 else zero[0]
+
+    def set_input(self, name: str, value) -> None:
+        reg = wire.register(name)
+        if reg is None:
+            return
+        _, kind, index = reg
+        if kind == "int":
+            self.inputs_int[index] = int(value)
+            if self.script is not None and index == self.script.int_offset:
+                self.watchdog_last = self.time
+        elif kind == "double":
+            self.inputs_double[index] = float(value)
+
+
+class _RtdeSession:
+    """One RTDE client connection: handshake, recipes, streaming."""
+
+    def __init__(self, conn: socket.socket) -> None:
+        self.conn = conn
+        self.reader = wire.PackageReader()
+        self.output_names: list[str] = []
+        self.output_struct: struct.Struct | None = None
+        self.output_every = 1
+        self.inputs: dict[int, tuple[list[str], struct.Struct]] = {}
+        self.owned: set[str] = set()
+        self.streaming = False
+        self._counter = 0
+        self._send_lock = threading.Lock()
+        self._closed = False
+
+    def serve(self, emulator: URControllerEmulator) -> None:
+        while not self._closed:
+            try:
+                data = self.conn.recv(65536)
+            except OSError:
+                return
+            if not data:
+                return
+            try:
+                packages = self.reader.feed(data)
+            except ValueError as exc:
+                self.send(wire.text_message(str(exc), level=0))
+                return
+            for kind, payload in packages:
+                self._handle(emulator, kind, payload)
+
+    def _handle(self, emulator: URControllerEmulator, kind: int, payload: bytes) -> None:
+        if kind == wire.REQUEST_PROTOCOL_VERSION:
+            delay = emulator.handshake_delay_s
+            if delay > 0:
+                time.sleep(delay)
+            version = struct.unpack(">H", payload[:2])[0] if len(payload) >= 2 else 0
+            self.send(wire.package(kind, bytes([1 if version in (1, wire.PROTOCOL_VERSION) else 0])))
+        elif kind == wire.GET_URCONTROL_VERSION:
+            self.send(wire.package(kind, struct.pack(">IIII", *emulator.profile.version)))
+        elif kind == wire.SETUP_OUTPUTS:
+            frequency = struct.unpack(">d", payload[:8])[0]
+            names = [n for n in payload[8:].decode().split(",") if n]
+            types = [wire.output_type(n) for n in names]
+            self.output_names = names
+            ok = "NOT_FOUND" not in types
+            self.output_struct = wire.recipe_struct(types) if ok else None
+            rate = emulator.profile.rate_hz
+            self.output_every = max(1, int(round(rate / frequency))) if 0 < frequency < rate else 1
+            self.send(wire.package(kind, bytes([1 if ok else 0]) + ",".join(types).encode()))
+        elif kind == wire.SETUP_INPUTS:
+            names = [n for n in payload.decode().split(",") if n]
+            types = [wire.input_type(n) for n in names]
+            with emulator._lock:
+                taken = {s_name for s in emulator._sessions if s is not self for s_name in s.owned}
+                types = ["IN_USE" if n in taken and t != "NOT_FOUND" else t for n, t in zip(names, types, strict=True)]
+                ok = all(t in wire.FORMATS for t in types)
+                if "IN_USE" in types:
+                    emulator._note(f"input setup refused: {', '.join(n for n, t in zip(names, types, strict=True) if t == 'IN_USE')} "
+                                   "already written by another RTDE client")
+                recipe = len(self.inputs) + 1 if ok else 0
+                if ok:
+                    self.inputs[recipe] = (names, wire.recipe_struct(types))
+                    self.owned.update(names)
+            self.send(wire.package(kind, bytes([recipe]) + ",".join(types).encode()))
+        elif kind == wire.START:
+            self.streaming = self.output_struct is not None or bool(self.inputs)
+            self.send(wire.package(kind, b"\x01"))
+        elif kind == wire.PAUSE:
+            self.streaming = False
+            self.send(wire.package(kind, b"\x01"))
+        elif kind == wire.DATA_PACKAGE and payload:
+            recipe = self.inputs.get(payload[0])
+            if recipe is None:
+                self.send(wire.text_message(f"data package for unknown input recipe {payload[0]}", level=1))
+                return
+            names, layout = recipe
+            body = payload[1:1 + layout.size].ljust(layout.size, b"\0")
+            values = layout.unpack(body)
+            with emulator._lock:
+                for name, value in zip(names, values, strict=True):
+                    emulator.set_input(name, value)
+        elif kind == wire.TEXT_MESSAGE:
+            pass
+
+    def output_package(self, emulator: URControllerEmulator) -> bytes | None:
+        if self.output_struct is None:
+            return None
+        self._counter += 1
+        if self._counter % self.output_every:
+            return None
+        values = []
+        for name in self.output_names:
+            value = emulator.output_value(name)
+            values.extend(value if isinstance(value, tuple) else (value,))
+        return wire.package(wire.DATA_PACKAGE, b"\x01" + self.output_struct.pack(*values))
+
+    def send(self, data: bytes) -> None:
+        with self._send_lock:
+            if self._closed:
+                return
+            try:
+                self.conn.sendall(data)
+            except OSError:
+                self.close()
+
+    def release(self, emulator: URControllerEmulator) -> None:
+        self.owned.clear()
+
+    def close(self) -> None:
+        self._closed = True
+        _close(self.conn)
+
+
+def _close(sock: socket.socket) -> None:
+    try:
+        sock.shutdown(socket.SHUT_RDWR)
+    except OSError:
+        pass
+    sock.close()

@@ -1,0 +1,300 @@
+"""The UR backend against the loopback controller, through the real ur-rtde library over real sockets.
+
+Bounds stated here (what the tests hold the backend to):
+- a safety stop, speed scaling 0 or stale data: the emulated arm receives no new servo target
+  more than 2 controller cycles after the fault; KinTeach reports the cause within 20 cycles
+  (stale data: `stale_after_s` = 50 ms of silence, then the report);
+- a dropped connection: no new servo target can arrive (the sockets are gone); KinTeach
+  reports it within 0.5 s;
+- tracking a validated plan at 125 Hz: max error below 10 mrad (measured 4.1 mrad: ≈ 2 cycles of latency
+  × joint speed; printed).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import socket
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from kinteach_gui.backends.protocol import Mode
+from kinteach_gui.backends.ur.backend import URBackend
+from kinteach_gui.core.errors import RobotConnectionError
+from kinteach_gui.core.plan import JointPlan
+from kinteach_gui.engine.connection import ConnectionSettings
+from kinteach_gui.engine.engine import Engine, EngineState
+from kinteach_gui.storage.demonstration import load_demonstration
+from kinteach_gui.storage.recording import RecordingInfo, RecordingWriter
+from tests.backends.ur_rig import UNLOCK_DELAY_S, running_emulator, ur_ports, wait_for
+
+pytestmark = pytest.mark.slow
+
+
+@contextlib.contextmanager
+def connected_ur(robot: str = "ur5"):
+    """An emulated controller and a `URBackend` connected to it."""
+    with running_emulator(robot) as emulator:
+        backend = URBackend(robot, "127.0.0.1")
+        backend.connect(10.0)
+        try:
+            yield emulator, backend
+        finally:
+            backend.disconnect()
+
+
+def _ramp(backend: URBackend, q0: np.ndarray, start: int, cycles: int, until=None):
+    """Stream a slow ramp on every joint (0.25 rad/s at 125 Hz); returns the last state."""
+    state = backend.latest_state()
+    for i in range(start, start + cycles):
+        backend.command(q0 + 0.002 * i)
+        state = backend.sync()
+        if until is not None and until(state):
+            return state, i
+    return state, start + cycles
+
+
+FAULTS = {
+    "protective-stop": "protective stop",
+    "safeguard-stop": "safeguard stop",
+    "emergency-stop": "emergency stop",
+    "speed-zero": "speed scaling dropped to 0",
+    "stale-timestamps": "data stopped updating",
+    "drop": "connection",
+}
+
+
+@pytest.mark.parametrize("fault", list(FAULTS))
+def test_each_fault_stops_motion_reports_its_cause_and_nothing_resumes(fault) -> None:
+    with connected_ur("ur5") as (emulator, backend):
+        q0 = backend.sync().q
+        state, i = _ramp(backend, q0, 0, 60)
+        assert state.mode is Mode.TRACKING
+        injected_at = time.monotonic()
+        emulator.inject(fault)
+        state, i = _ramp(backend, q0, i, 200, until=lambda s: s.mode is Mode.FAULT)
+        reported_after = time.monotonic() - injected_at
+        assert state.mode is Mode.FAULT, f"{fault} was not reported"
+        assert FAULTS[fault] in state.faults[0], state.faults
+        status = emulator.status()
+        cycles_moving = status["last_servo_cycle"] - status["fault_cycle"]
+        print(f"{fault}: servo targets for {cycles_moving} cycles after the fault, reported after "
+              f"{reported_after * 1000:.0f} ms: {state.faults[0]}")
+        assert cycles_moving <= 2
+        assert reported_after < (0.5 if fault == "drop" else 20 / emulator.rate_hz + 0.05)
+
+        # The cause goes away (door closed, button released, slider back, data flows again); a careless
+        # client keeps streaming; ur-rtde may reconnect on its own. Nothing moves until acknowledged.
+        emulator.inject("clear")
+        state, i = _ramp(backend, q0, i, 30)  # the arm settles where the stop left it
+        q_stopped = np.array(emulator.status()["q"])
+        state, i = _ramp(backend, q0, i, 60)
+        after = emulator.status()
+        assert state.mode is Mode.FAULT
+        assert np.abs(np.array(after["q"]) - q_stopped).max() < 1e-3
+        assert after["last_servo_cycle"] == status["last_servo_cycle"]
+
+
+def test_recovery_after_an_acknowledged_protective_stop() -> None:
+    with connected_ur("ur5") as (emulator, backend):
+        q0 = backend.sync().q
+        _ramp(backend, q0, 0, 40)
+        emulator.inject("protective-stop")
+        wait_for(lambda: backend.sync().mode is Mode.FAULT, 2.0, "the protective stop")
+        with pytest.raises(RobotConnectionError, match="Cannot unlock protective stop until 5s after occurrence"):
+            backend.acknowledge_fault()  # too soon: the controller refuses, the fault stays
+        assert backend.sync().mode is Mode.FAULT
+        time.sleep(UNLOCK_DELAY_S)
+        backend.acknowledge_fault()
+        assert emulator.status()["program_running"] and emulator.status()["safety_mode"] == "NORMAL"
+        state = wait_for(lambda: (s := backend.sync()).mode is Mode.HOLD and s, 1.0, "holding after recovery")
+        q1 = state.q
+        for k in range(1, 101):
+            backend.command(q1 + 0.001 * k)
+            state = backend.sync()
+        for _ in range(30):
+            state = backend.sync()
+        assert state.mode is Mode.TRACKING and np.abs(state.q - (q1 + 0.1)).max() < 5e-3
+
+
+def test_a_safeguard_stop_cannot_be_acknowledged_while_it_is_active() -> None:
+    with connected_ur("ur5") as (emulator, backend):
+        backend.sync()
+        emulator.inject("safeguard-stop")
+        wait_for(lambda: backend.sync().mode is Mode.FAULT, 2.0, "the safeguard stop")
+        with pytest.raises(RobotConnectionError, match="safeguard stop"):
+            backend.acknowledge_fault()
+        emulator.inject("clear")
+        backend.acknowledge_fault()
+        assert wait_for(lambda: backend.sync().mode is Mode.HOLD, 1.0, "holding")
+
+
+def test_a_dropped_connection_is_recovered_only_by_acknowledging() -> None:
+    with connected_ur("ur5") as (emulator, backend):
+        q0 = backend.sync().q
+        _ramp(backend, q0, 0, 30)
+        emulator.inject("drop")
+        wait_for(lambda: backend.sync().mode is Mode.FAULT, 2.0, "the lost connection")
+        time.sleep(1.0)  # ur-rtde reconnects by itself meanwhile
+        assert all(backend.sync().mode is Mode.FAULT for _ in range(20))
+        backend.acknowledge_fault()
+        state = wait_for(lambda: (s := backend.sync()).mode is Mode.HOLD and s, 2.0, "holding")
+        for k in range(1, 60):
+            backend.command(state.q + 0.001 * k)
+            moved = backend.sync()
+        assert moved.mode is Mode.TRACKING
+
+
+def _ur_engine() -> Engine:
+    engine = Engine(lambda s: URBackend(s.robot, s.host), require_heartbeat=False)
+    engine.connect(ConnectionSettings("ur5", "ur-rtde", "127.0.0.1"))
+    return engine
+
+
+def test_record_ten_seconds_in_freedrive(tmp_path) -> None:
+    with running_emulator("ur5") as emulator:
+        engine = _ur_engine()
+        try:
+            engine.set_freedrive(True)
+            engine.wait_until(lambda s: s.state is EngineState.FREEDRIVE, 2.0, heartbeat=False)
+            writer = RecordingWriter(tmp_path / "guided", RecordingInfo("ur5", engine.model.joint_names, 125.0))
+            engine.start_recording(writer)
+            start_tcp = engine.samples_since(-1.0)[-1].tcp_pose[:3]
+            emulator.demo("pick_place", 8.0)  # 1.5 s approach + 8 s path: the arm is guided for the whole 10 s
+            time.sleep(10.0)
+            engine.stop_recording()
+            engine.wait_until(lambda s: s.message.startswith("recorded"), 5.0, heartbeat=False)
+            recorded = engine.status.recorded
+        finally:
+            engine.shutdown()
+    demo = load_demonstration(tmp_path / "guided")
+    steps = np.diff(demo.times)
+    tcp = demo.tcp_pose[:, :3]
+    path = np.linalg.norm(np.diff(tcp, axis=0), axis=1).sum()
+    print(f"recorded {recorded} samples over {demo.duration:.2f} s; TCP path {path:.3f} m; notes {demo.notes}")
+    assert recorded >= 0.97 * 10.0 * 125 and len(demo.times) >= 0.97 * 10.0 * 125
+    assert np.median(steps) == pytest.approx(1 / 125, rel=1e-3) and steps.max() < 0.05
+    assert path > 0.3 and np.abs(tcp - start_tcp).max() > 0.1  # the hand moved the arm along the pick-and-place
+
+
+def test_execute_a_validated_plan_within_the_tracking_bound() -> None:
+    with running_emulator("ur5"):
+        engine = _ur_engine()
+        try:
+            q0 = engine.status.q
+            goal = q0 + np.array([0.4, -0.3, 0.3, 0.2, -0.2, 0.5])
+            t = np.linspace(0.0, 3.0, 301)
+            f = t / t[-1]
+            s = 10 * f**3 - 15 * f**4 + 6 * f**5
+            plan = JointPlan(t, q0 + (goal - q0) * s[:, None], engine.model.joint_names)
+            report = engine.validate(plan)
+            assert report.ok, report.first_violation
+            engine.execute(plan, report.certificate)
+            engine.wait_until(lambda st: st.message == "execution finished" or st.faults, 15.0, heartbeat=False)
+            result = engine.last_result
+            final = engine.status.q
+        finally:
+            engine.shutdown()
+    print(f"UR5 via ur-rtde: {result.samples} cycles, tracking error max {result.max_tracking_error * 1000:.2f} mrad, "
+          f"RMS {result.rms_tracking_error * 1000:.2f} mrad")
+    assert result.completed and np.abs(final - goal).max() < 0.01
+    assert result.max_tracking_error < 0.010
+
+
+def test_an_unvalidated_plan_never_reaches_the_ur_robot() -> None:
+    with running_emulator("ur5") as emulator:
+        engine = _ur_engine()
+        try:
+            q0 = engine.status.q
+            t = np.linspace(0.0, 1.0, 101)
+            plan = JointPlan(t, q0 + np.outer(t, [0.3] * 6), engine.model.joint_names)
+            with pytest.raises(Exception, match="not checked"):
+                engine.execute(plan, None)
+            time.sleep(0.3)
+            assert emulator.status()["last_servo_cycle"] == -1
+        finally:
+            engine.shutdown()
+
+
+# ----------------------------------------------------------------- connecting
+def _fails_fast(match: str, robot: str = "ur5", limit_s: float = 3.0) -> str:
+    started = time.monotonic()
+    with pytest.raises(RobotConnectionError, match=match) as caught:
+        URBackend(robot, "127.0.0.1").connect(10.0)
+    elapsed = time.monotonic() - started
+    assert elapsed < limit_s, f"took {elapsed:.1f} s"
+    return str(caught.value)
+
+
+def test_a_closed_port_fails_fast_with_a_clear_message() -> None:
+    with ur_ports():
+        print(_fails_fast("nothing answers on 127.0.0.1:29999 \\(connection refused\\)"))
+
+
+def test_a_service_that_is_not_a_ur_controller_is_named() -> None:
+    with ur_ports(), socket.create_server(("127.0.0.1", 29999)) as server:
+        def answer():
+            conn, _ = server.accept()
+            conn.sendall(b"SSH-2.0-OpenSSH_9.2p1 Debian\r\n")
+            time.sleep(1.0)
+            conn.close()
+
+        threading.Thread(target=answer, daemon=True).start()
+        message = _fails_fast("is not a Universal Robots controller")
+        assert "SSH-2.0-OpenSSH" in message
+
+
+@pytest.mark.parametrize(("fault", "robot", "match"), [
+    ("remote-control-off", "ur5e", "remote control is off"),
+    ("protective-stop", "ur5", "protective stop"),
+    ("emergency-stop", "ur5", "emergency stop"),
+])
+def test_connection_guards_name_the_cause(fault, robot, match) -> None:
+    with running_emulator(robot) as emulator:
+        emulator.inject(fault)
+        _fails_fast(match, robot)
+        assert not emulator.status()["program_running"]  # refused before anything was uploaded
+
+
+def test_a_wrong_model_is_refused_before_the_program_is_replaced() -> None:
+    with running_emulator("ur10") as emulator:
+        message = _fails_fast("wrong robot model", "ur5")
+        assert "UR10 (CB3" in message and "UR5 (CB3)" in message
+        assert not emulator.status()["program_running"]
+
+
+def test_a_delayed_handshake_times_out_naming_the_step() -> None:
+    with running_emulator("ur5") as emulator:
+        emulator.inject("delayed-handshake", 8.0)
+        started = time.monotonic()
+        with pytest.raises(RobotConnectionError, match="within 2 s while opening the RTDE data stream"):
+            URBackend("ur5", "127.0.0.1").connect(2.0)
+        assert time.monotonic() - started < 3.5
+
+
+def test_e_series_runs_at_500_hz_with_freedrive_mode() -> None:
+    with connected_ur("ur5e") as (emulator, backend):
+        assert backend.info.rate_hz == 500.0 and backend.polyscope.startswith("5.")
+        states = [backend.sync() for _ in range(250)]
+        assert np.median(np.diff([s.t for s in states])) == pytest.approx(0.002)
+        backend.set_freedrive(True)
+        assert wait_for(lambda: backend.sync().mode is Mode.FREEDRIVE, 1.0, "freedrive")
+        assert emulator.status()["teach"]
+
+
+def test_a_killed_driver_is_a_fault_and_the_watchdog_stops_the_robot() -> None:
+    with connected_ur("ur5") as (emulator, backend):
+        q0 = backend.sync().q
+        _ramp(backend, q0, 0, 40)
+        os.kill(backend._process.pid, signal.SIGKILL)  # the driver crashes mid-motion
+        killed_at = emulator.status()["time"]
+        state = wait_for(lambda: (s := backend.sync()).mode is Mode.FAULT and s, 2.0, "the fault")
+        assert "driver process ended" in state.faults[0]
+        stopped = wait_for(lambda: not (s := emulator.status())["program_running"] and s, 2.0, "the watchdog")
+        print(f"watchdog stopped the program {(stopped['time'] - killed_at) * 1000:.0f} ms after the driver died")
+        assert stopped["time"] - killed_at < 0.1 + 3 / emulator.rate_hz
+        assert any("RTDE watchdog" in line for line in stopped["log"])

@@ -1,0 +1,69 @@
+"""The desktop workflow on an emulated UR5 (CB3, 125 Hz) through ur-rtde: guide, record, learn, check, execute, fault."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from kinteach_gui.engine.engine import EngineState
+from kinteach_gui.storage.demonstration import load_demonstration
+from tests.backends.ur_rig import UNLOCK_DELAY_S, running_emulator
+from tests.ui.workflow import close_app, open_app
+
+pytestmark = pytest.mark.slow
+
+
+def test_guide_record_learn_check_execute_and_recover_on_a_ur(qtbot, tmp_path) -> None:
+    with running_emulator("ur5") as emulator:
+        app = open_app(qtbot, tmp_path / "ws", robot="ur5", backend="ur-rtde", host="127.0.0.1")
+        try:
+            record = app.record
+            assert not hasattr(record, "demo_button")  # scripted demos are for the simulation only
+            record.freedrive_button.setChecked(True)
+            try:
+                app.wait(lambda: app.engine.status.state is EngineState.FREEDRIVE and emulator.status()["teach"], 10)
+            except Exception:
+                raise AssertionError(f"no freedrive: {app.engine.status}; {emulator.status()['log']}") from None
+            record.countdown_spin.setValue(0)
+            record.name_edit.setText("guided")
+            record.start_recording()
+            emulator.demo("pick_place", 4.0)  # the hand on the real arm
+            app.qtbot.wait(6000)
+            record.stop_recording()
+            app.wait(lambda: record.selected_path() is not None and record.selected_path().name == "guided", 20)
+            app.idle_library()
+            demo = load_demonstration(record.selected_path())
+            assert demo.period == pytest.approx(1 / 125, rel=1e-3) and demo.duration > 5.5
+            assert np.ptp(demo.tcp_pose[:, 1]) > 0.2  # the pick at +y and the place at −y
+
+            path = app.learn_motion(record.selected_path(), "guided")
+            app.hold_still()
+            execute = app.execute
+            app.window.tabs.setCurrentWidget(execute)
+            execute.select_motion(path)
+            goal = execute.goal.joints()
+            goal[0] += 0.2
+            execute.goal.set_joints(goal)
+            execute.speed.setValue(1.0)
+            app.check()
+            assert execute.can_execute, execute.verdict.text()
+            execute.execute_button.click()
+            app.wait(lambda: "Last run" in execute.run_label.text(), timeout_s=60)
+            assert "Last run completed" in execute.run_label.text(), execute.run_label.text()
+            assert np.max(np.abs(np.array(emulator.status()["q"]) - goal)) < 0.01
+
+            emulator.inject("protective-stop")
+            app.wait(lambda: app.window.fault_banner.isVisible(), 5)
+            assert "protective stop on the robot" in app.window.fault_text.text()
+            assert not record.record_button.isEnabled()
+            app.window.tabs.setCurrentWidget(record)
+            app.qtbot.wait(200)
+            app.window.grab().save(str(tmp_path / "ur-fault.png"))
+            time.sleep(UNLOCK_DELAY_S)
+            app.window.acknowledge_button.click()
+            app.wait(lambda: app.engine.status.state is EngineState.IDLE and not app.window.fault_banner.isVisible(), 10)
+            assert emulator.status()["program_running"] and emulator.status()["safety_mode"] == "NORMAL"
+        finally:
+            close_app(app)

@@ -9,6 +9,7 @@ import sys
 import pytest
 
 from kinteach_gui.bench.__main__ import GROUPS, main
+from tests.backends.ur_rig import ur_ports
 
 
 def run_group(*args: str) -> list[dict]:
@@ -67,3 +68,14 @@ def test_the_ui_latency_group_compares_live_plots_with_none() -> None:
     assert [row["baseline"] for row in rows] == ["plots_off_p50_ms", "plots_off_p99_ms"]
     assert all(row["unit"] == "ms" and row["value"] >= 0 and row["params"]["rate_hz"] == 500 for row in rows)
     assert rows[0]["params"]["ticks"] > 50  # the event loop kept ticking while the robot was recorded
+
+
+@pytest.mark.slow
+def test_the_ur_group_measures_connecting_and_streaming_against_bare_ur_rtde() -> None:
+    with ur_ports():
+        rows = run_group("ur", "--quick")
+    assert [(row["name"], row["baseline"]) for row in rows] == [
+        ("ur_connect_s", "bare_ur_rtde_connect"), ("ur_missed_cycles_pct", "bare_ur_rtde_poll_loop")]
+    connect, missed = rows
+    assert 0 < connect["baseline_value"] < connect["value"] < 10  # a driver process costs more than no process
+    assert 0.01 <= missed["value"] < 50 and missed["unit"] == "%"

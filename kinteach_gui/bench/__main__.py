@@ -6,7 +6,7 @@ import argparse
 import sys
 from collections.abc import Callable, Iterator
 
-from kinteach_gui.bench import motion, sim, startup, storage, ui_latency, validate
+from kinteach_gui.bench import motion, sim, startup, storage, ui_latency, ur, validate
 from kinteach_gui.bench.results import BenchResult
 
 #: group name → runner(repeat, quick) yielding results; every group runs when none is named.
@@ -17,6 +17,7 @@ GROUPS: dict[str, Callable[[int, bool], Iterator[BenchResult]]] = {
     "motion": motion.run,
     "sim": sim.run,
     "ui_latency": ui_latency.run,
+    "ur": ur.run,
 }
 
 

@@ -180,7 +180,7 @@ class RecordTab(QWidget):
         controls.addWidget(library, 1)
 
 
-        self.view = SceneView(self.session.model, self.session.scene)
+        self.view = SceneView(self.session.model, self.session.scene, hand=self.session.is_simulation)
         self.view.handMoved.connect(self._hand_moved)
         joints = make_plot("Joint positions — live", "q", "rad", grid=False)
         self.joint_plot = RollingPlot(joints, self.session.model.joint_names)

@@ -88,10 +88,12 @@ class SceneView(QWidget):
     handMoved = Signal(object)
     handReleased = Signal()
 
-    def __init__(self, model: RobotModel, scene: Scene, parent: QWidget | None = None, use_opengl: bool | None = None) -> None:
+    def __init__(self, model: RobotModel, scene: Scene, parent: QWidget | None = None, use_opengl: bool | None = None,
+                 hand: bool = False) -> None:
         super().__init__(parent)
         self.model = model
         self.scene = scene
+        self.hand_enabled = hand  # the simulated hand; a real robot is guided by a real one
         self.is_3d = opengl_available() if use_opengl is None else use_opengl
         self.hand_target: np.ndarray | None = None
         self.tcp: np.ndarray = np.zeros(3)
@@ -103,8 +105,9 @@ class SceneView(QWidget):
         layout.setContentsMargins(0, 0, 0, 0)
         self._impl = _gl_scene_class()(self) if self.is_3d else _ProjectionScene(self)
         layout.addWidget(self._impl, 1)
-        hint = ("Drag: orbit · wheel: zoom · Ctrl+drag: pull the tool · arrows, PgUp/PgDn: nudge" if self.is_3d else
-                "Top (XY) and side (XZ) views · Ctrl+drag: pull the tool · arrows, PgUp/PgDn: nudge")
+        hint = "Drag: orbit · wheel: zoom" if self.is_3d else "Top (XY) and side (XZ) views"
+        if hand:
+            hint += " · Ctrl+drag: pull the tool · arrows, PgUp/PgDn: nudge"
         self.hint = QLabel(hint)
         self.hint.setStyleSheet("color: #5a6a75; font-size: 9pt;")
         self.legend = QLabel("")
@@ -155,14 +158,16 @@ class SceneView(QWidget):
 
     # --------------------------------------------------------------- input
     def pull_hand(self, target: np.ndarray) -> None:
-        """The user moved the hand to ``target`` (3,) [m]."""
+        """The user moved the hand to ``target`` (3,) [m] (ignored without a simulated hand)."""
+        if not self.hand_enabled:
+            return
         self.set_hand(target)
         self.handMoved.emit(self.hand_target.copy())
 
     def keyPressEvent(self, event: QKeyEvent) -> None:  # noqa: N802 (Qt override)
         steps = {Qt.Key.Key_Left: (-1, 0, 0), Qt.Key.Key_Right: (1, 0, 0), Qt.Key.Key_Up: (0, 1, 0),
                  Qt.Key.Key_Down: (0, -1, 0), Qt.Key.Key_PageUp: (0, 0, 1), Qt.Key.Key_PageDown: (0, 0, -1)}
-        step = steps.get(Qt.Key(event.key()))
+        step = steps.get(Qt.Key(event.key())) if self.hand_enabled else None
         if step is None:
             super().keyPressEvent(event)
             return
@@ -251,7 +256,8 @@ def _gl_scene_class():
 
         # Ctrl+drag pulls the hand in the plane facing the camera; everything else orbits/zooms.
         def mousePressEvent(self, event) -> None:  # noqa: N802
-            if event.modifiers() & Qt.KeyboardModifier.ControlModifier and event.button() == Qt.MouseButton.LeftButton:
+            if (self.owner.hand_enabled and event.modifiers() & Qt.KeyboardModifier.ControlModifier
+                    and event.button() == Qt.MouseButton.LeftButton):
                 owner = self.owner
                 self._drag_from = (event.position(), owner.tcp.copy() if owner.hand_target is None else owner.hand_target.copy())
                 owner.pull_hand(self._drag_from[1])
@@ -377,7 +383,8 @@ class _DragPlot(pg.PlotWidget):
         owner.pull_hand(target)
 
     def mousePressEvent(self, event) -> None:  # noqa: N802
-        if event.modifiers() & Qt.KeyboardModifier.ControlModifier and event.button() == Qt.MouseButton.LeftButton:
+        if (self._scene.owner.hand_enabled and event.modifiers() & Qt.KeyboardModifier.ControlModifier
+                and event.button() == Qt.MouseButton.LeftButton):
             self._dragging = True
             self._pull(event)
             return

@@ -15,7 +15,7 @@ from kinteach_gui.ui.scene_view import NUDGE_M, SceneView, opengl_available, sha
 
 @pytest.fixture
 def view(qtbot) -> SceneView:
-    widget = SceneView(load_robot("ur5e"), default_scene())
+    widget = SceneView(load_robot("ur5e"), default_scene(), hand=True)
     qtbot.addWidget(widget)
     widget.resize(800, 450)
     widget.show()
@@ -116,7 +116,7 @@ def test_under_x_the_view_is_opengl_and_shows_the_robot(qtbot) -> None:
 
 @pytest.mark.xvfb
 def test_under_x_ctrl_drag_moves_the_hand_the_way_the_pointer_goes(qtbot) -> None:
-    view = SceneView(load_robot("ur5e"), default_scene())
+    view = SceneView(load_robot("ur5e"), default_scene(), hand=True)
     qtbot.addWidget(view)
     view.resize(640, 420)
     view.show()
@@ -142,3 +142,18 @@ def _difference(a: QImage, b: QImage) -> float:
         return data.reshape(image.height(), image.bytesPerLine())[:, : image.width() * 3].copy()  # before the image goes
 
     return float(np.mean(np.any(pixels(a).reshape(a.height(), -1, 3) != pixels(b).reshape(b.height(), -1, 3), axis=2)))
+
+
+def test_without_a_simulated_hand_keys_and_ctrl_drag_do_nothing(qtbot) -> None:
+    view = SceneView(load_robot("ur5e"), default_scene())  # a real robot: a real hand guides it
+    qtbot.addWidget(view)
+    view.resize(800, 450)
+    view.show()
+    moves = []
+    view.handMoved.connect(moves.append)
+    qtbot.keyClick(view, Qt.Key.Key_Left)
+    plot = view._impl.views[0][0]
+    qtbot.mousePress(plot.viewport(), Qt.MouseButton.LeftButton, Qt.KeyboardModifier.ControlModifier, QPoint(200, 150))
+    qtbot.mouseRelease(plot.viewport(), Qt.MouseButton.LeftButton, Qt.KeyboardModifier.ControlModifier, QPoint(220, 150))
+    assert moves == [] and view.hand_target is None
+    assert "Ctrl+drag" not in view.hint.text()

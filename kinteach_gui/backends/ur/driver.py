@@ -143,12 +143,15 @@ def run_driver(config: DriverConfig, shm_name: str, commands, replies) -> None:
         return
     try:
         driver.loop()
-        replies.send(("closed", "disconnected"))
+        reason = "disconnected"
     except Exception as exc:
-        replies.send(("closed", f"the driver stopped: {type(exc).__name__}: {exc}"))
-    finally:
-        driver.close()
-        shared.close()
+        reason = f"the driver stopped: {type(exc).__name__}: {exc}"
+    driver.close()
+    shared.close()
+    replies.send(("closed", reason))
+    # ur-rtde's disconnect and destructors sleep 0.5 s each (1.5 s in all) for sockets the OS closes at exit
+    # anyway; the script is stopped already, so end the process now.
+    os._exit(0)
 
 
 class _Driver:
@@ -199,13 +202,13 @@ class _Driver:
             raise RobotConnectionError("the robot refused the RTDE watchdog (setWatchdog returned False)")
 
     def close(self) -> None:
+        """Leave the robot holding with no KinTeach program running (the sockets close with the process)."""
         if self.control is not None and self.mode is not DriverMode.FAULT:
             try:
                 self.control.servoStop()
                 self.control.stopScript()
             except Exception:  # closing is best effort: the connection may already be gone
                 pass
-        self._drop_interfaces()
         self.dashboard.close()
 
     def _drop_interfaces(self) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import os
 import tempfile
 from pathlib import Path
@@ -50,6 +51,24 @@ def _no_leftover_threads(request: pytest.FixtureRequest):
     leftovers = guard.leftovers(grace_s=2.0)
     if leftovers:
         pytest.fail(f"{request.node.nodeid} left threads running: {', '.join(leftovers)}", pytrace=False)
+
+
+@pytest.fixture(autouse=True)
+def _collect_garbage_in_the_gui_thread(request: pytest.FixtureRequest):
+    """In Qt tests, Python's cyclic GC runs only here, in the GUI thread, as the app's GarbageCollector makes it.
+
+    Left automatic, a worker thread (the engine's recorder, say) may collect a Qt wrapper and destroy a QObject
+    off the GUI thread: that deadlocked the suite once (the recorder inside ~QObject waiting for the GIL).
+    """
+    if "qtbot" not in request.fixturenames and "qapp" not in request.fixturenames:
+        yield
+        return
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.collect()
+        gc.enable()
 
 
 def pytest_runtest_setup(item: pytest.Item) -> None:

@@ -113,3 +113,13 @@ def test_make_demo_writes_a_screenshot_of_every_screen(tmp_path: Path) -> None:
     for name in shots:
         _w, _h, colours = image_facts(tmp_path / name)
         assert colours > 20
+
+
+def test_the_app_collects_python_garbage_only_in_the_gui_thread() -> None:
+    """Automatic GC off, a GUI timer collecting: no QObject is ever destroyed by the engine's threads."""
+    probe = ("import gc; from kinteach_gui.ui.app import create_application; app = create_application(); "
+             "print(gc.isenabled(), app.kinteach_gc.timer.isActive(), app.kinteach_gc.timer.interval())")
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60,
+                            env={**os.environ, "QT_QPA_PLATFORM": "offscreen"})
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == ["False", "True", "500"]

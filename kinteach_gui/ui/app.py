@@ -7,7 +7,16 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from PySide6.QtCore import QCoreApplication, QObject, QSettings, Qt, QThreadPool, QTimer, Slot
+from pyqtgraph.util.garbage_collector import GarbageCollector
+from PySide6.QtCore import (
+    QCoreApplication,
+    QObject,
+    QSettings,
+    Qt,
+    QThreadPool,
+    QTimer,
+    Slot,
+)
 from PySide6.QtWidgets import QApplication, QWidget
 
 from kinteach_gui import __version__
@@ -240,6 +249,11 @@ def create_application() -> QApplication:
     app.setApplicationVersion(__version__)
     app.setDesktopFileName("kinteach")
     app.setWindowIcon(app_icon())
+    if getattr(app, "kinteach_gc", None) is None:
+        # Python's cyclic GC runs in whichever thread allocates; collecting a Qt wrapper in the engine's or the
+        # recorder's thread destroys a QObject off the GUI thread, which can deadlock (seen: the recorder thread
+        # waiting for the GIL inside ~QObject while the GUI thread waited for Qt's mutex). Collect on a GUI timer.
+        app.kinteach_gc = GarbageCollector(interval=0.5)
     return app
 
 

@@ -298,3 +298,33 @@ def test_a_killed_driver_is_a_fault_and_the_watchdog_stops_the_robot() -> None:
         print(f"watchdog stopped the program {(stopped['time'] - killed_at) * 1000:.0f} ms after the driver died")
         assert stopped["time"] - killed_at < 0.1 + 3 / emulator.rate_hz
         assert any("RTDE watchdog" in line for line in stopped["log"])
+
+
+@pytest.mark.parametrize(("host", "match"), [
+    ("no-such-robot.invalid", "could not be resolved"),
+    # Nothing routes there: no answer, no route, or (behind a proxy that accepts everything) no greeting.
+    ("10.255.255.1", "unreachable|sent no dashboard greeting"),
+])
+def test_an_unknown_or_unreachable_host_fails_within_the_timeout(host, match) -> None:
+    started = time.monotonic()
+    with pytest.raises(RobotConnectionError, match=match):
+        URBackend("ur5", host).connect(1.5)
+    assert time.monotonic() - started < 4.0
+
+
+def test_connecting_replaces_a_program_left_running_by_another_client() -> None:
+    import rtde_control
+
+    with running_emulator("ur5") as emulator:
+        other = rtde_control.RTDEControlInterface("127.0.0.1", 125.0)  # another tool's script, left running
+        other.disconnect()
+        assert emulator.status()["program_running"]
+        backend = URBackend("ur5", "127.0.0.1")
+        backend.connect(10.0)
+        try:
+            log = emulator.status()["log"]
+            assert any("stop script received" in line for line in log)
+            assert sum("program rtde_control started" in line for line in log) == 2
+            assert backend.sync().mode is Mode.HOLD
+        finally:
+            backend.disconnect()

@@ -67,3 +67,36 @@ def test_guide_record_learn_check_execute_and_recover_on_a_ur(qtbot, tmp_path) -
             assert emulator.status()["program_running"] and emulator.status()["safety_mode"] == "NORMAL"
         finally:
             close_app(app)
+
+
+def test_kinteach_backend_ur_rtde_host_connects_and_opens_the_main_window(qtbot, tmp_path) -> None:
+    """``kinteach --robot ur5 --backend ur-rtde --host 127.0.0.1``, through the real engine and driver."""
+    from PySide6.QtCore import Qt
+
+    from kinteach_gui.ui.app import AppController, LaunchOptions, default_link, start_heartbeat
+    from kinteach_gui.ui.error_notifier import ErrorNotifier
+    from kinteach_gui.ui.settings import open_settings
+
+    with running_emulator("ur5") as emulator:
+        engine = default_link()
+        controller = AppController(open_settings(), engine, ErrorNotifier())
+        qtbot.addWidget(controller.connect_screen)
+        heartbeat = start_heartbeat(engine, controller)
+        try:
+            controller.show_first_screen(LaunchOptions(robot="ur5", backend="ur-rtde", host="127.0.0.1",
+                                                       workspace=tmp_path))
+            screen = controller.connect_screen
+            assert "stops the program running on the robot" in screen.notice_label.text()
+            qtbot.waitUntil(lambda: controller.main_window is not None and controller.main_window.isVisible(),
+                            timeout=20000)
+            window = controller.main_window
+            assert window.windowTitle() == "KinTeach — UR5 (CB3) · Universal Robots (RTDE) at 127.0.0.1"
+            assert emulator.status()["program_running"]
+            qtbot.keyClick(window, Qt.Key.Key_Escape)  # STOP reaches the robot's driver
+            qtbot.waitUntil(lambda: engine.status.message == "stopped", timeout=5000)
+            window.close()
+            window.deleteLater()
+        finally:
+            heartbeat.stop()
+            engine.shutdown()
+        assert not emulator.status()["program_running"]  # disconnecting stopped KinTeach's script

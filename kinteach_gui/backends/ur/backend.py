@@ -69,7 +69,8 @@ class URBackend:
     # ------------------------------------------------------------ connect
     def connect(self, timeout_s: float = 10.0) -> BackendInfo:
         context = multiprocessing.get_context("spawn")  # no fork: the app has threads (and maybe Qt)
-        self.config = dataclasses.replace(self.config, timeout_s=min(self.config.timeout_s, timeout_s))
+        # Each network step gives up well before the whole connect does, so the driver names the step that failed.
+        self.config = dataclasses.replace(self.config, timeout_s=min(self.config.timeout_s, 0.6 * timeout_s))
         self._shared = SharedState(create=True)
         self._commands = context.Queue()
         # Replies on a pipe, not a queue: a queue's feeder thread cannot send while ur-rtde's constructor holds

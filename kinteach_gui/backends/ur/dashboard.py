@@ -47,7 +47,13 @@ class DashboardClient:
         except OSError as exc:
             raise RobotConnectionError(f"{where} is unreachable ({exc.strerror})") from None
         self._file = self._sock.makefile("rb")
-        greeting = self._readline()
+        try:
+            greeting = self._readline()
+        except RobotConnectionError:
+            self.close()
+            raise RobotConnectionError(f"{where} accepted the connection but sent no dashboard greeting within "
+                                       f"{self.timeout_s:g} s: it is not a Universal Robots controller, or it is "
+                                       "still starting") from None
         if not greeting.startswith(GREETING):
             self.close()
             shown = greeting[:60] or "nothing"

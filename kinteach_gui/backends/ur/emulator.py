@@ -463,10 +463,11 @@ class URControllerEmulator:
                 return f"{'Safetystatus' if command == 'safetystatus' else 'Safetymode'}: {SAFETY_NAMES[self.safety_mode]}"
             if command == "programstate":
                 return f"PLAYING {self.script.name}.urp" if running else "STOPPED <unnamed>"
-            if command == "stop":
-                if not running:
+            if command == "stop":  # idempotent, as ur-rtde expects: it stops the script, then asks again
+                if not self.remote_control:
                     return "Failed to execute: stop"
-                self._end_program("dashboard stop")
+                if running:
+                    self._end_program("dashboard stop")
                 return "Stopped"
             if command == "pause":
                 self.paused = running

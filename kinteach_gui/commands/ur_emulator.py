@@ -18,6 +18,7 @@ import threading
 
 from kinteach_gui.backends.operator import DEMOS
 from kinteach_gui.backends.ur.emulator import UNLOCK_DELAY_S, Fault, URControllerEmulator
+from kinteach_gui.backends.ur.priority import raise_priority
 from kinteach_gui.core.errors import InputError
 
 ROBOTS = ("ur3", "ur5", "ur10", "ur5e")
@@ -35,6 +36,7 @@ def run(args: argparse.Namespace) -> int:
     if not (0.0 <= args.unlock_delay <= 60.0):
         raise InputError(f"--unlock-delay must be between 0 and 60 s, got {args.unlock_delay}")
     sys.setswitchinterval(0.0002)  # the control loop must get the GIL back within a cycle
+    raise_priority()
     emulator = URControllerEmulator(args.robot, unlock_delay_s=args.unlock_delay)
     emulator.start()
     done = threading.Event()

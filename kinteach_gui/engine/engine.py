@@ -432,6 +432,8 @@ class Engine:
                     self._pending = []
             if measured.mode is Mode.FAULT and state is not EngineState.FAULT:
                 reason = "; ".join(measured.faults) or "the robot reported a fault"
+                if execution is not None:
+                    self._finish(execution, False, f"robot fault: {reason}")
                 execution, demo = None, None
                 state = EngineState.FAULT
                 self._publish(state=state, message=reason, faults=measured.faults)

@@ -166,6 +166,7 @@ def test_record_ten_seconds_in_freedrive(tmp_path) -> None:
             start_tcp = engine.samples_since(-1.0)[-1].tcp_pose[:3]
             emulator.demo("pick_place", 8.0)  # 1.5 s approach + 8 s path: the arm is guided for the whole 10 s
             time.sleep(10.0)
+            wait_for(lambda: not emulator.status()["demo_running"], 30.0, "the hand to let go")
             engine.stop_recording()
             engine.wait_until(lambda s: s.message.startswith("recorded"), 5.0, heartbeat=False)
             recorded = engine.status.recorded
@@ -269,7 +270,7 @@ def test_a_wrong_model_is_refused_before_the_program_is_replaced() -> None:
 
 def test_a_delayed_handshake_times_out_naming_the_step() -> None:
     with running_emulator("ur5") as emulator:
-        emulator.inject("delayed-handshake", 8.0)
+        emulator.inject("delayed-handshake", 4.0)
         started = time.monotonic()
         with pytest.raises(RobotConnectionError, match="within 2 s while opening the RTDE data stream"):
             URBackend("ur5", "127.0.0.1").connect(2.0)

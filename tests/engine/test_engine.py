@@ -237,3 +237,15 @@ def test_the_plan_time_advances_with_the_controllers_speed_scaling(tmp_path: Pat
         engine.shutdown()
     assert abs(half - 1000) < 60  # 1 s of plan at half the speed: about 1,000 cycles of 2 ms
     assert result.completed and result.max_tracking_error < 0.01
+
+
+def test_a_fault_during_execution_ends_the_run_with_its_cause(engine: Engine) -> None:
+    plan = away_and_back(engine, [0.4, 0, 0, 0, 0, 0], duration=4.0)
+    engine.execute(plan, certified(plan))
+    engine.wait_until(lambda s: s.state is EngineState.EXECUTING and s.progress > 0.1, 30)
+    engine._backend.fault("protective stop: joint 2 torque")
+    engine.wait_until(lambda s: s.state is EngineState.FAULT, 10)
+    result = engine.last_result
+    assert result is not None and not result.completed
+    assert result.reason == "robot fault: protective stop: joint 2 torque"
+    assert ("execution_stopped", result.reason) in engine.events.events  # the screens learn that the run ended

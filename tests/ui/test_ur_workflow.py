@@ -30,9 +30,10 @@ def test_guide_record_learn_check_execute_and_recover_on_a_ur(qtbot, tmp_path) -
             record.name_edit.setText("guided")
             record.start_recording()
             emulator.demo("pick_place", 4.0)  # the hand on the real arm
-            app.qtbot.wait(6000)
+            app.qtbot.wait(1000)
+            app.wait(lambda: not emulator.status()["demo_running"], 60)  # the hand has let go
             record.stop_recording()
-            app.wait(lambda: record.selected_path() is not None and record.selected_path().name == "guided", 20)
+            app.wait(lambda: record.selected_path() is not None and record.selected_path().name == "guided", 60)
             app.idle_library()
             demo = load_demonstration(record.selected_path())
             assert demo.period == pytest.approx(1 / 125, rel=1e-3) and demo.duration > 5.5
@@ -50,7 +51,11 @@ def test_guide_record_learn_check_execute_and_recover_on_a_ur(qtbot, tmp_path) -
             app.check()
             assert execute.can_execute, execute.verdict.text()
             execute.execute_button.click()
-            app.wait(lambda: "Last run" in execute.run_label.text(), timeout_s=60)
+            try:
+                app.wait(lambda: "Last run" in execute.run_label.text(), timeout_s=60)
+            except Exception:
+                raise AssertionError(f"the run did not finish: {app.engine.status}; {app.engine.last_result}; "
+                                     f"{emulator.status()['log']}") from None
             assert "Last run completed" in execute.run_label.text(), execute.run_label.text()
             assert np.max(np.abs(np.array(emulator.status()["q"]) - goal)) < 0.01
 

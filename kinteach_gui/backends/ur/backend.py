@@ -53,7 +53,8 @@ class URBackend:
         self.model = load_robot(robot)
         self.scene = scene or default_scene()
         model, series = MODELS[robot]
-        self.config = DriverConfig(host, model, series, **driver_options)
+        self._requested = DriverConfig(host, model, series, **driver_options)
+        self.config = self._requested
         self._process = None
         self._shared: SharedState | None = None
         self._info: BackendInfo | None = None
@@ -70,7 +71,7 @@ class URBackend:
     def connect(self, timeout_s: float = 10.0) -> BackendInfo:
         context = multiprocessing.get_context("spawn")  # no fork: the app has threads (and maybe Qt)
         # Each network step gives up well before the whole connect does, so the driver names the step that failed.
-        self.config = dataclasses.replace(self.config, timeout_s=min(self.config.timeout_s, 0.6 * timeout_s))
+        self.config = dataclasses.replace(self._requested, timeout_s=min(self._requested.timeout_s, 0.6 * timeout_s))
         self._shared = SharedState(create=True)
         self._commands = context.Queue()
         # Replies on a pipe, not a queue: a queue's feeder thread cannot send while ur-rtde's constructor holds
@@ -180,7 +181,10 @@ class URBackend:
                 self._driver_lost = (f"the UR driver sent nothing for {DRIVER_SILENCE_S * 1000:.0f} ms "
                                      "(a blocked connection?): motion stopped")
             else:
-                self._driver_lost = f"the UR driver process ended (exit code {self._process.exitcode})"
+                code = self._process.exitcode
+                how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
+                self._driver_lost = (f"the UR driver process ended ({how}); the robot's watchdog stops its program; "
+                                     "acknowledge to connect again")
             self._shared.request_stop()
         last = self._latest
         return RobotState(last.t, last.q, np.zeros_like(last.qd), last.tcp_pose, last.wrench, Mode.FAULT,
@@ -222,9 +226,12 @@ class URBackend:
 
     def acknowledge_fault(self, timeout_s: float = 15.0) -> None:
         """Ask the driver to recover; waits for its answer and raises `RobotConnectionError` saying what still blocks."""
+        deadline = time.monotonic() + timeout_s
+        if self._process is not None and not self._process.is_alive():  # the driver died: start a new one
+            self._reconnect(timeout_s)
+            return
         self._drain_replies()
         self._send(("acknowledge",))
-        deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             reply = self._reply(0.1)
             if reply is None:
@@ -232,6 +239,9 @@ class URBackend:
                     raise RobotConnectionError("the UR driver process ended during recovery") from None
                 continue
             if reply[0] == "ack":
+                if reply[1] is None:  # the link failed: a new driver process, with every check of connecting
+                    self._reconnect(max(1.0, deadline - time.monotonic()))
+                    return
                 self._pending.clear()  # cycles from before the recovery: the next sync reads fresh ones
                 self._shared.read_cycles()
                 if not reply[1]:
@@ -239,6 +249,15 @@ class URBackend:
                 self._fault_text = ""
                 return
         raise RobotConnectionError(f"the robot did not finish recovering within {timeout_s:g} s")
+
+    def _reconnect(self, timeout_s: float) -> None:
+        self._teardown()  # SIGTERM: no ur-rtde teardown runs; the OS closes its sockets
+        self._pending.clear()
+        try:
+            self.connect(timeout_s)
+        except RobotConnectionError as exc:
+            raise RobotConnectionError(f"the fault is not cleared: reconnecting failed: {exc}") from None
+        self._fault_text = ""
 
     def _reply(self, timeout_s: float) -> tuple | None:
         try:

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from kinteach_gui.backends.ur.dashboard import DashboardClient
+from kinteach_gui.backends.ur.priority import raise_priority
 from kinteach_gui.backends.ur.shared_state import DriverMode, SharedState
 from kinteach_gui.core.errors import KinTeachError, RobotConnectionError
 
@@ -128,6 +129,7 @@ def run_driver(config: DriverConfig, shm_name: str, commands, replies) -> None:
     """The process entry point. Replies: ``("progress", text)``, ``("connected", info)`` or ``("failed", text)``,
     later ``("ack", ok, text)`` for each acknowledge and ``("closed", text)`` at the end."""
     os.dup2(2, 1)  # ur-rtde prints to stdout: keep the command line's stdout for results
+    raise_priority()
     shared = SharedState(shm_name)
     driver = None
     try:
@@ -170,8 +172,8 @@ class _Driver:
         self.cancelled_ref = 0
         self.reference: np.ndarray | None = None
         self.cause = ""
-        #: The connection itself failed: recovery builds new interfaces rather than trusting ur-rtde's own
-        #: reconnect (which re-uploads its script on its own schedule, racing ours).
+        #: The connection itself failed: recovery needs a new driver, not ur-rtde's own reconnect (which
+        #: re-uploads its script on its own schedule).
         self.needs_reconnect = False
 
     # ------------------------------------------------------------ connect
@@ -211,25 +213,18 @@ class _Driver:
                 pass
         self.dashboard.close()
 
-    def _drop_interfaces(self) -> None:
-        """Disconnect and destroy both interfaces now. ur-rtde's destructor sleeps 0.5 s holding the GIL: it
-        must run here, not whenever a stray reference dies (say, between arming the watchdog and kicking it)."""
-        control, receive = self.control, self.receive
-        self.control = self.receive = None
-        for interface in (control, receive):
-            if interface is not None:
-                try:
-                    interface.disconnect()
-                except Exception:  # it is going away: a failing close changes nothing
-                    pass
-        del interface, control, receive
-
     # --------------------------------------------------------------- loop
     def loop(self) -> None:
+        state = None
         while True:
-            if not self._wait_cycle():
+            if self.needs_reconnect:
+                # ur-rtde replaces its state objects while it reconnects on its own threads; reading them then
+                # crashed this process. Keep publishing the last state, touch nothing, wait for the operator.
+                time.sleep(self.period)
+            elif not self._wait_cycle():
                 self._fault(self._stale_cause(), reconnect=True)
-            state = self._read_state()
+            if state is None or not self.needs_reconnect:
+                state = self._read_state()
             if self.mode is not DriverMode.FAULT:
                 try:
                     self._check(state)
@@ -383,6 +378,11 @@ class _Driver:
         if self.mode is not DriverMode.FAULT:
             self.replies.send(("ack", True, "no fault to acknowledge"))
             return
+        if self.needs_reconnect or not self._wait_fresh(0.5):
+            # The link itself failed. ur-rtde reconnects on its own threads, and tearing its interfaces down
+            # while they reconnect crashed this process (SIGSEGV): the backend starts a new driver instead.
+            self.replies.send(("ack", None, "the connection must be opened again"))
+            return
         try:
             self._recover()
         except KinTeachError as exc:
@@ -399,14 +399,7 @@ class _Driver:
         self.replies.send(("ack", True, "fault acknowledged; the robot holds"))
 
     def _recover(self) -> None:
-        """The operator-acknowledged recovery: reconnect if needed, unlock a protective stop, re-upload the script."""
-        if self.needs_reconnect or not self._wait_fresh(0.5) or not self.receive.isConnected():
-            self._drop_interfaces()
-            self.check_reachable()
-            self._open_interfaces()
-            if not self._wait_fresh(1.0):
-                raise RobotConnectionError("the robot's data still does not update after reconnecting")
-            self.needs_reconnect = False
+        """The operator-acknowledged recovery on a live link: unlock a protective stop, re-upload the script."""
         safety = self.receive.getSafetyMode()
         if safety == 3:
             self.dashboard.ask("close safety popup")
@@ -424,11 +417,6 @@ class _Driver:
                 raise RobotConnectionError("the robot did not start the control script again")
             self._wait(self.control.isProgramRunning, 3.0, "the control script did not start within 3 s")
         self._arm_watchdog()
-
-    def check_reachable(self) -> None:
-        self.dashboard.close()
-        self.dashboard.connect()
-        _probe_port(self.config.host, RTDE_PORT, self.config.timeout_s)
 
     def _wait_fresh(self, seconds: float) -> bool:
         """Whether a new time stamp arrives within ``seconds``."""

@@ -282,6 +282,7 @@ class URControllerEmulator:
                     "teach": self.teach, "safety_mode": SAFETY_NAMES.get(self.safety_mode, str(self.safety_mode)),
                     "q": state.q.tolist(), "qd": state.qd.tolist(), "last_servo_cycle": self.last_servo_cycle,
                     "fault_cycle": self.fault_cycle, "sessions": len(self._sessions), "watchdog_hz": self.watchdog_hz,
+                    "demo_running": self._demo is not None,
                     "rate_hz": self.profile.rate_hz, "log": list(self.log[-50:])}
 
     def _note(self, text: str) -> None:

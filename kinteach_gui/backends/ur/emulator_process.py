@@ -14,8 +14,10 @@ from kinteach_gui.core.errors import RobotConnectionError
 
 def _serve(robot: str, unlock_delay_s: float, pipe) -> None:
     from kinteach_gui.backends.ur.emulator import URControllerEmulator
+    from kinteach_gui.backends.ur.priority import raise_priority
 
     sys.setswitchinterval(0.0002)  # the control loop must get the GIL back within a cycle, not after 5 ms
+    raise_priority()
 
     emulator = URControllerEmulator(robot, unlock_delay_s=unlock_delay_s)
     try:

@@ -36,7 +36,7 @@ def test_guide_record_learn_check_execute_and_recover_on_a_ur(qtbot, tmp_path) -
             app.wait(lambda: record.selected_path() is not None and record.selected_path().name == "guided", 60)
             app.idle_library()
             demo = load_demonstration(record.selected_path())
-            assert demo.period == pytest.approx(1 / 125, rel=1e-3) and demo.duration > 5.5
+            assert demo.period == pytest.approx(1 / 125, rel=1e-3) and demo.duration > 5.0  # 1.5 s approach + 4 s
             assert np.ptp(demo.tcp_pose[:, 1]) > 0.2  # the pick at +y and the place at −y
 
             path = app.learn_motion(record.selected_path(), "guided")

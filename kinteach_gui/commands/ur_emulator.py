@@ -35,7 +35,6 @@ def add_arguments(parser: argparse.ArgumentParser):
 def run(args: argparse.Namespace) -> int:
     if not (0.0 <= args.unlock_delay <= 60.0):
         raise InputError(f"--unlock-delay must be between 0 and 60 s, got {args.unlock_delay}")
-    sys.setswitchinterval(0.0002)  # the control loop must get the GIL back within a cycle
     raise_priority()
     emulator = URControllerEmulator(args.robot, unlock_delay_s=args.unlock_delay)
     emulator.start()

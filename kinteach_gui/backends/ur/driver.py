@@ -323,10 +323,7 @@ class _Driver:
     def _act(self) -> None:
         reference = self.shared.read_reference()
         if reference is not None and reference[0] > self.cancelled_ref and self.mode is not DriverMode.FREEDRIVE:
-            seq, q, _ = reference
-            if self.mode is not DriverMode.TRACKING or self.reference is None or seq != self.reference_seq:
-                self.reference = q
-                self.reference_seq = seq
+            self.reference = reference[1]
             self.mode = DriverMode.TRACKING
         if self.mode is DriverMode.TRACKING:
             self._call("servoJ", self.reference.tolist(), 0.0, 0.0, self.period, self.config.lookahead_s,
@@ -395,7 +392,9 @@ class _Driver:
         self.mode = DriverMode.HOLD
         self.cause = ""
         self.shared.write_text("")
-        self.cancelled_ref = self.shared.read_reference()[0] if self.shared.read_reference() else self.cancelled_ref
+        latest = self.shared.read_reference()
+        if latest is not None:
+            self.cancelled_ref = latest[0]  # a reference from before the fault must not move the robot now
         self.replies.send(("ack", True, "fault acknowledged; the robot holds"))
 
     def _recover(self) -> None:

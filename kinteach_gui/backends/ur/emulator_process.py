@@ -7,7 +7,6 @@ it. Tests and `kinteach-cli ur-emulator` use this class.
 from __future__ import annotations
 
 import multiprocessing
-import sys
 
 from kinteach_gui.core.errors import RobotConnectionError
 
@@ -16,7 +15,6 @@ def _serve(robot: str, unlock_delay_s: float, pipe) -> None:
     from kinteach_gui.backends.ur.emulator import URControllerEmulator
     from kinteach_gui.backends.ur.priority import raise_priority
 
-    sys.setswitchinterval(0.0002)  # the control loop must get the GIL back within a cycle, not after 5 ms
     raise_priority()
 
     emulator = URControllerEmulator(robot, unlock_delay_s=unlock_delay_s)

@@ -1,6 +1,6 @@
 """KinTeach: teach collaborative robots by demonstration.
 
-Layers (SPEC §4), imports pointing downward only::
+Layers (docs/architecture.md), imports pointing downward only::
 
     ui → engine → backends | storage → motion | robot → core
 """

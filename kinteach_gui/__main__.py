@@ -1,4 +1,4 @@
-"""``kinteach``: the desktop application (SPEC §9).
+"""``kinteach``: the desktop application (docs/command-line.md).
 
 Arguments are parsed before Qt is imported so that ``--help``, ``--version`` and a missing
 display are answered in words instead of a Qt abort.

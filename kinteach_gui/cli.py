@@ -1,4 +1,4 @@
-"""``kinteach-cli``: KinTeach for scripts and batch work (SPEC §9).
+"""``kinteach-cli``: KinTeach for scripts and batch work (docs/command-line.md).
 
 Exit codes: 0 ok, 1 a check or validation said no, 2 bad input or usage, 3 robot or
 connection failure. Every `KinTeachError` carries its exit code; anything else is a defect

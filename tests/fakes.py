@@ -36,7 +36,7 @@ class ThreadedFakeLink:
         self.worker_thread_ids.append(threading.get_ident())
         listener.connection_progress("Starting the simulation…")
         if self._cancel.wait(self.delay_s):
-            listener.connection_failed("connecting was cancelled")
+            listener.connection_cancelled()
         elif self.fail_with is not None:
             listener.connection_failed(self.fail_with)
         else:

@@ -9,6 +9,7 @@ import pytest
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QLineEdit
 
+from kinteach_gui.engine.events import EventKind
 from kinteach_gui.ui.app import NO_BACKEND_REASON, AppController, LaunchOptions
 from kinteach_gui.ui.error_notifier import ErrorNotifier
 from kinteach_gui.ui.settings import open_settings
@@ -111,7 +112,46 @@ def test_escape_stops_the_robot_from_anywhere(make_controller, qtbot, tmp_path: 
     qtbot.keyClick(field, Qt.Key.Key_Escape)
     assert link.stops == 1
     assert window.statusBar().currentMessage().startswith("STOP sent at")
-    assert window.stop_action.toolTip() == "Stop all robot motion now (Esc)"
+    assert window.stop_action.toolTip() == "Stop all robot motion now (Esc; Space while the robot moves)"
+
+
+@pytest.mark.parametrize("popup", ["drop-down list", "menu"])
+def test_escape_stops_the_robot_while_a_popup_has_the_keyboard(make_controller, qtbot, tmp_path: Path, popup) -> None:
+    """A shortcut does not fire while a popup grabs the keyboard: Esc only closed the list and the robot kept moving."""
+    from PySide6.QtWidgets import QApplication, QComboBox
+
+    link = ThreadedFakeLink()
+    controller = _start_main_window(make_controller, qtbot, tmp_path, link)
+    window = controller.main_window
+    if popup == "menu":
+        menu = window.menuBar().actions()[0].menu()
+        menu.popup(window.mapToGlobal(window.rect().center()))
+    else:
+        combo = QComboBox()
+        combo.addItems(["a", "b", "c"])
+        window.add_screen(combo, "Execute")
+        window.tabs.setCurrentWidget(combo)
+        combo.showPopup()
+    qtbot.waitUntil(lambda: QApplication.activePopupWidget() is not None)
+    target = QApplication.focusWidget() if popup != "menu" else QApplication.activePopupWidget()
+    qtbot.keyClick(target, Qt.Key.Key_Escape)
+    assert link.stops == 1
+    qtbot.waitUntil(lambda: QApplication.activePopupWidget() is None)  # and the popup still closes
+
+
+def test_space_stops_only_while_the_robot_moves(make_controller, qtbot, tmp_path: Path) -> None:
+    link = ThreadedFakeLink()
+    controller = _start_main_window(make_controller, qtbot, tmp_path, link)
+    window = controller.main_window
+    field = QLineEdit()
+    window.add_screen(field, "Record")
+    field.setFocus()
+    qtbot.waitUntil(field.hasFocus)
+    qtbot.keyClick(field, Qt.Key.Key_Space)
+    assert link.stops == 0 and field.text() == " "  # idle: Space types a space
+    window.set_motion_probe(lambda: True)
+    qtbot.keyClick(field, Qt.Key.Key_Space)
+    assert link.stops == 1 and field.text() == " "  # moving: Space is STOP and nothing else
 
 
 def test_closing_the_main_window_stops_and_remembers_its_geometry(make_controller, qtbot, tmp_path: Path) -> None:
@@ -138,14 +178,15 @@ def test_the_real_engine_connects_to_the_simulation(qtbot, tmp_path: Path) -> No
         screen = controller.connect_screen
         qtbot.waitUntil(screen.start_button.isEnabled, timeout=30000)
         assert screen.status_label.text() == "Connected to UR3 (CB3) · Simulation (MuJoCo); first robot state received."
-        # --robot and --backend chose everything: the main window opens without Start (SPEC §2.1)
+        # --robot and --backend chose everything: the main window opens without Start (docs/screens.md)
         qtbot.waitUntil(lambda: controller.main_window is not None and controller.main_window.isVisible(), timeout=5000)
         assert not screen.isVisible()
         qtbot.mouseClick(screen.start_button, Qt.MouseButton.LeftButton)  # a late click opens nothing more
         window = controller.main_window
         qtbot.waitUntil(lambda: window.robot_state_label.text().startswith("Robot: idle"), timeout=5000)
+        since = engine.event_count
         qtbot.keyClick(window, Qt.Key.Key_Escape)  # STOP reaches the engine
-        qtbot.waitUntil(lambda: engine.status.message == "stopped", timeout=5000)
+        engine.wait_for_event(lambda e: e.kind is EventKind.AT_REST, 5, since=since)
         window.close()
     finally:
         heartbeat.stop()

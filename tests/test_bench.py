@@ -1,4 +1,4 @@
-"""`python -m kinteach_gui.bench` prints one well-formed JSON line per measurement (SPEC §10)."""
+"""`python -m kinteach_gui.bench` prints one well-formed JSON line per measurement (docs/architecture.md, Benchmarks)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``kinteach-cli``: help, version, usage errors and the exit codes of SPEC §9."""
+"""``kinteach-cli``: help, version, usage errors and the exit codes of docs/command-line.md."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The connect screen (SPEC §2.1): defaults, inline validation, availability, persistence."""
+"""The connect screen (docs/screens.md): defaults, inline validation, availability, persistence."""
 
 from __future__ import annotations
 

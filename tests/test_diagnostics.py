@@ -15,7 +15,7 @@ def test_every_runtime_dependency_imports_here() -> None:
     assert [c.name for c in components][2:] == [name for name, _m, _d in diagnostics.RUNTIME_MODULES]
     broken = [f"{c.name}: {c.error}" for c in components if not c.ok]
     assert broken == []
-    assert dict((c.name, c.version) for c in components)["mujoco"] == "4.0.1"  # SPEC §7 pin
+    assert dict((c.name, c.version) for c in components)["mujoco"] == "4.0.1"  # docs/architecture.md pin
 
 
 def test_the_robot_models_check_loads_every_robot() -> None:

@@ -1,4 +1,4 @@
-"""SPEC §4: the import-linter contracts hold, and they catch the violations they exist for."""
+"""docs/architecture.md: the import-linter contracts hold, and they catch the violations they exist for."""
 
 from __future__ import annotations
 
@@ -44,8 +44,8 @@ def package_copy(tmp_path: Path) -> Path:
         ("motion/_probe.py", "import PySide6\n", "Only kinteach_gui.ui (and the GUI entry point) knows Qt"),
         ("robot/_probe.py", "import pyqtgraph\n", "Only kinteach_gui.ui (and the GUI entry point) knows Qt"),
         ("engine/_probe.py", "from PySide6 import QtCore\n", "Only kinteach_gui.ui (and the GUI entry point) knows Qt"),
-        ("robot/_probe.py", "from kinteach_gui.engine import connection\n", "Layers of SPEC"),
-        ("core/_probe.py", "import kinteach_gui.ui.app\n", "Layers of SPEC"),
+        ("robot/_probe.py", "from kinteach_gui.engine import connection\n", "Layers (docs/architecture.md)"),
+        ("core/_probe.py", "import kinteach_gui.ui.app\n", "Layers (docs/architecture.md)"),
         ("backends/_probe.py", "import kinteach_gui.motion\n", "Backends talk to robots"),
         ("motion/_probe.py", "import mujoco\n", "Motion is numpy only"),
     ],

@@ -1,4 +1,4 @@
-"""The robot backends KinTeach knows, by id (SPEC §2.1, §9).
+"""The robot backends KinTeach knows, by id (docs/screens.md, docs/command-line.md).
 
 Whether a backend can be used in this installation is the engine's answer
 (`EngineLink.unavailable_reason`), not this list's.

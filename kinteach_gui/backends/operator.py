@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from kinteach_gui.core.errors import UnknownChoiceError
+from kinteach_gui.core.errors import InputError, UnknownChoiceError
 
 DEMOS = ("pick_place", "curve", "write")
 
@@ -118,3 +118,76 @@ class ScriptedDemo:
     def target(self, t: float) -> np.ndarray:
         """Where the hand pulls at time t [s]."""
         return self.targets(np.array([t]))[0]
+
+
+class HandOperator:
+    """The simulated person of the simulation backend (`SimulatedOperator`): one hand, moved by
+    the GUI (`hold`) or along a scripted demonstration (`play`).
+
+    The backend calls `advance` once per control cycle with the simulation time and the TCP
+    position; a script's hand path is computed once when it starts, so a cycle only looks it up.
+    """
+
+    def __init__(self, scene, rate_hz: float) -> None:
+        self.scene = scene
+        self.rate_hz = float(rate_hz)
+        self.hand = Hand()
+        self._script: ScriptedDemo | None = None
+        self._table: np.ndarray | None = None
+        self._started: float | None = None
+        self._t = 0.0
+        self._tcp = np.zeros(3)
+
+    def hold(self, target: np.ndarray | None, stiffness: float | None = None, on_tool: bool = False) -> None:
+        if target is not None:
+            target = np.array(target, dtype=float)
+            if target.shape != (3,) or not np.all(np.isfinite(target)):
+                raise InputError(f"the hand's target must be 3 finite numbers [m], got {target!r}")
+        self._end_script()
+        self.hand.active = target is not None
+        self.hand.target = target
+        self.hand.on_tool = on_tool
+        if stiffness is not None:
+            if not (np.isfinite(stiffness) and 0 < stiffness <= 1e5):
+                raise InputError(f"the hand's stiffness must be in (0, 1e5] N/m, got {stiffness}")
+            self.hand.stiffness = float(stiffness)
+
+    def play(self, demo: str, seconds: float, seed: int) -> float:
+        if not (np.isfinite(seconds) and 0.5 <= seconds <= 600):
+            raise InputError(f"a demonstration lasts 0.5 to 600 s, got {seconds}")
+        if not (0 <= int(seed) < 2**32):
+            raise InputError(f"the demonstration seed must be in [0, 2^32), got {seed}")
+        origin = self._tcp.copy()
+        if demo == "write":
+            origin[:2] *= 0.75  # over the table
+            origin[2] = self.scene.table.parent_T_shape[2, 3] + self.scene.table.size[2] / 2
+        script = ScriptedDemo(demo, origin, seconds, int(seed), start=self._tcp.copy())
+        self._table = script.targets(np.arange(int(script.total_duration * self.rate_hz) + 2) / self.rate_hz)
+        self._script = script
+        self._started = self._t
+        self.hand.active, self.hand.on_tool, self.hand.target = True, False, self._table[0]
+        return script.total_duration
+
+    @property
+    def playing(self) -> bool:
+        return self._script is not None
+
+    def stop(self) -> None:
+        """Let go, and end a script."""
+        self._end_script()
+        self.hand.active = False
+        self.hand.target = None
+
+    def advance(self, t: float, tcp: np.ndarray) -> None:
+        self._t = t
+        self._tcp[:] = tcp
+        if self._script is None:
+            return
+        elapsed = t - self._started
+        self.hand.target = self._table[min(int(round(elapsed * self.rate_hz)), len(self._table) - 1)]
+        if elapsed >= self._script.total_duration:
+            self.stop()
+
+    def _end_script(self) -> None:
+        self._script = None
+        self._table = None

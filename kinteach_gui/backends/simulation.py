@@ -1,24 +1,51 @@
 """The simulated robot: MuJoCo, headless, built from the robot model and scene of `kinteach_gui.robot`.
 
-2 ms physics step, one control cycle per step (500 Hz). Tracking: joint impedance
-τ = Kp (q_ref − q) + Kd (q̇_ref − q̇) + bias (gravity and Coriolis compensation). Freedrive:
-τ = bias − D_light q̇, so a push moves the arm. Hold: impedance about the position where it
-stopped. The F/T sensor reports what acts on the tool at the flange: the simulated hand's
-force and the contact forces on the tool's geoms, in the world frame. Optional real-time
-pacing (the app); unpaced it runs as fast as it can (tests, the command line).
+2 ms physics step, one control cycle per step (500 Hz). Each cycle uses kinematics, mass
+matrix M(q) and bias forces of the present configuration (`mj_step1` … `mj_step2`), so the
+controllers below see no stale state:
+
+* **Joint position tracking** and **hold**: τ = M(q) (ω² e + 2ω ė) + bias, a critically damped
+  12 Hz loop for every joint at every pose. Gains taken from the diagonal of M alone go
+  unstable where the joints' inertias couple strongly (a straight UR elbow: the loop's
+  spectral radius reaches 1.6), and the arm then flails about its reference.
+* **Cartesian impedance**: τ = Jᵀ(K e + D (v_ref − v)) + bias, K set per axis in a frame of the
+  caller's, D critically damped for the arm's apparent inertia; the joints' own damping damps
+  a redundant arm's null space. The −D v part acts through six damper actuators at the TCP
+  (`mjcf`), so MuJoCo integrates it implicitly, contacts included: a stiff setting near a
+  singular pose stays stable, and no damping force appears where nothing moves.
+* **Force axis**: the same, with one axis of the frame force-controlled: the tool pushes with
+  the commanded force, damped so that unopposed it moves at most at the commanded speed.
+* **Freedrive**: τ = bias − D_light q̇, so a push moves the arm.
+
+Every torque is clamped to the model's effort limits, as a real drive is. The wrench is what
+the environment exerts on the tool (the simulated hand when it grips the tool, and every
+contact on a tool geom), in the world frame, about the TCP. Optional real-time pacing (the
+app); unpaced it runs as fast as it can (tests, the command line).
 """
 
 from __future__ import annotations
 
 import collections
+import threading
 import time
 
 import mujoco
 import numpy as np
 
-from kinteach_gui.backends.operator import Hand
-from kinteach_gui.backends.protocol import BackendInfo, Mode, RobotState, states_after
-from kinteach_gui.core.errors import RobotConnectionError
+from kinteach_gui.backends.operator import HandOperator
+from kinteach_gui.backends.protocol import (
+    BackendInfo,
+    Capability,
+    CartesianTarget,
+    ControlMode,
+    JointTarget,
+    Mode,
+    RobotState,
+    Target,
+    WrenchSource,
+    states_after,
+)
+from kinteach_gui.core.errors import ConnectionCancelled, RobotConnectionError
 from kinteach_gui.robot.mjcf import build_mjcf
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import Scene, default_scene
@@ -27,7 +54,8 @@ TIMESTEP = 0.002
 BUFFER_SECONDS = 120.0
 #: Light joint damping in freedrive, so a push moves the arm but it does not drift on.
 FREEDRIVE_DAMPING = 0.8  # N m s/rad
-
+#: Bandwidth of joint tracking and hold [rad/s] (12 Hz).
+JOINT_OMEGA = 2 * np.pi * 12.0
 
 _ZERO3 = np.zeros(3)
 
@@ -35,6 +63,21 @@ _ZERO3 = np.zeros(3)
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a × b for 3-vectors (np.cross costs ~20 µs of argument handling per call)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _rotation_error(reference: np.ndarray, actual: np.ndarray) -> np.ndarray:
+    """Rotation vector (3,) [rad, world frame] turning quaternion ``actual`` into ``reference`` (w first)."""
+    w0, x0, y0, z0 = reference
+    w1, x1, y1, z1 = actual[0], -actual[1], -actual[2], -actual[3]  # conjugate
+    w = w0 * w1 - x0 * x1 - y0 * y1 - z0 * z1
+    v = np.array([w0 * x1 + x0 * w1 + y0 * z1 - z0 * y1, w0 * y1 - x0 * z1 + y0 * w1 + z0 * x1,
+                  w0 * z1 + x0 * y1 - y0 * x1 + z0 * w1])
+    if w < 0:
+        w, v = -w, -v
+    norm = float(np.sqrt(v @ v))
+    if norm < 1e-12:
+        return 2.0 * v
+    return v * (2.0 * np.arctan2(norm, w) / norm)
 
 
 class SimulationBackend:
@@ -52,49 +95,55 @@ class SimulationBackend:
         Starting configuration (default: the robot's home).
     """
 
+    CONTROL_MODES = frozenset(ControlMode)
+
     def __init__(self, robot: str, scene: Scene | None = None, realtime: bool = False, q0: np.ndarray | None = None) -> None:
         self.model = load_robot(robot)
         self.scene = scene or default_scene()
         self.realtime = realtime
-        self._q0 = self.model.home.copy() if q0 is None else np.asarray(q0, dtype=float)
-        self.hand = Hand()
+        self._q0 = self.model.home.copy() if q0 is None else np.array(q0, dtype=float)
+        self._operator: HandOperator | None = None
         self._mj = None
         self._info: BackendInfo | None = None
 
     # ------------------------------------------------------------ connect
-    def connect(self, timeout_s: float = 10.0) -> BackendInfo:
+    def connect(self, timeout_s: float = 10.0, cancel: threading.Event | None = None) -> BackendInfo:
+        if cancel is not None and cancel.is_set():
+            raise ConnectionCancelled("connecting was cancelled; the simulation was not started")
         try:
             self._mj = mujoco.MjModel.from_xml_string(build_mjcf(self.model, self.scene, TIMESTEP))
         except Exception as exc:  # MuJoCo raises ValueError for a model it cannot compile
             raise RobotConnectionError(f"the simulation could not be built: {exc}") from None
-        self._data = mujoco.MjData(self._mj)
+        mj = self._mj
+        self._data = mujoco.MjData(mj)
         self._data.qpos[:] = self._q0
-        mujoco.mj_forward(self._mj, self._data)
-        self._flange_body = self._mj.body(next(b.link for b in self.model.bodies if b.joint == self.model.flange_joint)).id
-        self._tcp_site = self._mj.site("tcp").id
-        self._tool_geoms = {self._mj.geom(f"tool:{s.name}").id for s in self.scene.tool_shapes}
-        self._kp, self._kd = self._gains()
+        mujoco.mj_forward(mj, self._data)
+        self._flange_body = mj.body(next(b.link for b in self.model.bodies if b.joint == self.model.flange_joint)).id
+        self._tcp_site = mj.site("tcp").id
+        self._tool_geoms = {mj.geom(f"tool:{s.name}").id for s in self.scene.tool_shapes}
+        self._effort = np.where(np.isfinite(self.model.pin_model.effortLimit) & (self.model.pin_model.effortLimit > 0),
+                                self.model.pin_model.effortLimit, np.inf)
+        self._dampers = np.array([mj.actuator(f"tcp_damper_{k}").id for k in range(6)])
+        self._damping_on = False
+        self._jacp = np.zeros((3, mj.nv))
+        self._jacr = np.zeros((3, mj.nv))
+        self._mass = np.zeros((mj.nv, mj.nv))
+        self._accel = np.zeros(mj.nv)
         self._last_tcp = self._data.site_xpos[self._tcp_site].copy()
         self._mode = Mode.HOLD
         self._hold = self._q0.copy()
-        self._q_ref, self._qd_ref = self._q0.copy(), np.zeros(self.model.dof)
+        self._target: Target = JointTarget.of(self._q0)
         self._faults: tuple[str, ...] = ()
         self._buffer: collections.deque[RobotState] = collections.deque(maxlen=int(BUFFER_SECONDS / TIMESTEP))
         self._wall_start = time.monotonic()
+        self._operator = HandOperator(self.scene, 1.0 / TIMESTEP)
         self._info = BackendInfo(self.model.id, self.model.joint_names, self.model.lower.copy(), self.model.upper.copy(),
-                                 self.model.velocity_limits.copy(), 1.0 / TIMESTEP,
-                                 frozenset({"freedrive", "ft_sensor", "impedance"}))
-        self._latest = self._measure(np.zeros(3))
+                                 self.model.velocity_limits.copy(), 1.0 / TIMESTEP, self.CONTROL_MODES,
+                                 frozenset({Capability.FREEDRIVE, Capability.SIMULATED_OPERATOR}), WrenchSource.SENSOR,
+                                 paced=self.realtime)
+        self._latest = self._measure(_ZERO3)
         self._buffer.append(self._latest)
         return self._info
-
-    def _gains(self) -> tuple[np.ndarray, np.ndarray]:
-        """Kp, Kd per joint from the inertia each joint moves (critically damped, ~25 Hz)."""
-        mass = np.zeros((self._mj.nv, self._mj.nv))
-        mujoco.mj_fullM(self._mj, self._data, mass)
-        inertia = np.maximum(np.diag(mass), 0.02)
-        omega = 2 * np.pi * 12.0
-        return inertia * omega**2, 2.0 * inertia * omega
 
     def disconnect(self) -> None:
         self._mj = None
@@ -105,23 +154,37 @@ class SimulationBackend:
             raise RobotConnectionError("the simulation is not connected")
         return self._info
 
+    @property
+    def operator(self) -> HandOperator | None:
+        return self._operator
+
     # --------------------------------------------------------- cycle
     def sync(self) -> RobotState:
         if self._mj is None:
             raise RobotConnectionError("the simulation is not connected")
-        data = self._data
-        q, qd = data.qpos, data.qvel
-        if self._mode is Mode.TRACKING:
-            tau = self._kp * (self._q_ref - q) + self._kd * (self._qd_ref - qd)
+        mj, data = self._mj, self._data
+        # data holds kinematics, M and bias of the present configuration (mj_step1 of the last cycle).
+        cartesian = self._mode is Mode.TRACKING and isinstance(self._target, CartesianTarget)
+        if not cartesian and self._damping_on:
+            mj.actuator_biasprm[self._dampers, 2] = 0.0  # the dampers rest
+            self._damping_on = False
+        if cartesian:
+            tau = self._cartesian(self._target)
+        elif self._mode is Mode.TRACKING:
+            tau = self._joint(self._target.q, self._target.qd)
         elif self._mode is Mode.FREEDRIVE:
-            tau = -FREEDRIVE_DAMPING * qd
+            tau = -FREEDRIVE_DAMPING * data.qvel
         else:  # HOLD and FAULT hold still
-            tau = self._kp * (self._hold - q) - self._kd * qd
-        data.qfrc_applied[:] = tau + data.qfrc_bias
-        hand = self._apply_hand()
-        self._last_tcp = data.site_xpos[self._tcp_site].copy()
-        mujoco.mj_step(self._mj, data)
-        self._latest = self._measure(hand)
+            tau = self._joint(self._hold, None)
+        np.clip(tau + data.qfrc_bias, -self._effort, self._effort, out=data.qfrc_applied)
+        tcp = data.site_xpos[self._tcp_site]
+        self._operator.advance(float(data.time), tcp)
+        hand = self._apply_hand(tcp)
+        self._last_tcp = tcp.copy()
+        mujoco.mj_step2(mj, data)
+        contact = self._contact_wrench()
+        mujoco.mj_step1(mj, data)  # kinematics of the new configuration: measured now, controlled next cycle
+        self._latest = self._measure(hand, contact)
         self._buffer.append(self._latest)
         if self.realtime:
             delay = self._wall_start + data.time - time.monotonic()
@@ -129,32 +192,71 @@ class SimulationBackend:
                 time.sleep(delay)
         return self._latest
 
-    def _apply_hand(self) -> np.ndarray:
+    def _joint(self, q_ref: np.ndarray, qd_ref: np.ndarray | None) -> np.ndarray:
         data = self._data
-        if not self.hand.active:
+        velocity_error = -data.qvel if qd_ref is None else qd_ref - data.qvel
+        wanted = JOINT_OMEGA**2 * (q_ref - data.qpos) + 2.0 * JOINT_OMEGA * velocity_error
+        mujoco.mj_mulM(self._mj, data, self._accel, wanted)
+        return self._accel.copy()
+
+    def _cartesian(self, target: CartesianTarget) -> np.ndarray:
+        mj, data = self._mj, self._data
+        mujoco.mj_jacSite(mj, data, self._jacp, self._jacr, self._tcp_site)
+        jacobian = np.vstack([self._jacp, self._jacr])  # (6, nv), world frame, at the TCP
+        mujoco.mj_fullM(mj, data, self._mass)
+        rotation = target.world_R_frame
+        stiffness = target.stiffness.copy()
+        if target.force_axis is not None:
+            stiffness[target.force_axis] = 0.0
+        k_p = rotation @ np.diag(stiffness[:3]) @ rotation.T
+        k_r = rotation @ np.diag(stiffness[3:]) @ rotation.T
+        measured = np.empty(4)
+        mujoco.mju_mat2Quat(measured, data.site_xmat[self._tcp_site])
+        error_p = target.pose[:3] - data.site_xpos[self._tcp_site]
+        error_r = _rotation_error(target.pose[3:], measured)
+        wrench = np.concatenate([k_p @ error_p, k_r @ error_r])
+        # Critical damping for the apparent inertia Λ = (J M⁻¹ Jᵀ)⁻¹ on each stiff axis: D = 2ζ √(K Λ) (per block).
+        mass_inv_jt = np.linalg.solve(self._mass, jacobian.T)
+        apparent = np.linalg.pinv(jacobian @ mass_inv_jt, rcond=1e-6)
+        damping = np.zeros((6, 6))
+        for block, k in ((slice(0, 3), k_p), (slice(3, 6), k_r)):
+            lam = apparent[block, block]
+            root = _sqrt_psd(_sqrt_psd(k) @ lam @ _sqrt_psd(k))
+            damping[block, block] = 2.0 * target.damping_ratio * root
+        if target.force_axis is not None:
+            axis = rotation[:, target.force_axis]
+            wrench[:3] += target.force * axis
+            # Unopposed, the tool moves at |F| / d ≤ max_speed; at small forces, at least the damping of a 2000 N/m axis.
+            along = max(abs(target.force) / max(target.max_speed, 1e-3),
+                        2.0 * float(np.sqrt(2000.0 * (axis @ apparent[:3, :3] @ axis))))
+            damping[:3, :3] += along * np.outer(axis, axis)
+        # −D v through the dampers: D = V diag(λ) Vᵀ, damper k pushes along V[:, k] with −λ_k times the velocity there.
+        values, vectors = np.linalg.eigh(0.5 * (damping + damping.T))
+        mj.actuator_gear[self._dampers] = vectors.T
+        mj.actuator_biasprm[self._dampers, 2] = -np.maximum(values, 0.0)
+        self._damping_on = True
+        return jacobian.T @ (wrench + damping @ target.twist)
+
+    def _apply_hand(self, tcp: np.ndarray) -> np.ndarray:
+        data = self._data
+        hand = self._operator.hand
+        if not hand.active:
             data.xfrc_applied[self._flange_body] = 0.0
             return _ZERO3
-        position = data.site_xpos[self._tcp_site].copy()
-        velocity = (position - self._last_tcp) / TIMESTEP  # one step old: plenty for a hand's damping
-        force = self.hand.force(position, velocity)
+        velocity = (tcp - self._last_tcp) / TIMESTEP  # one step old: plenty for a hand's damping
+        force = hand.force(tcp, velocity)
         # xfrc_applied acts at the body's centre of mass: add the moment of acting at the TCP.
         data.xfrc_applied[self._flange_body, :3] = force
-        data.xfrc_applied[self._flange_body, 3:] = _cross(position - data.xipos[self._flange_body], force)
+        data.xfrc_applied[self._flange_body, 3:] = _cross(tcp - data.xipos[self._flange_body], force)
         return force
 
-    def _measure(self, hand_force: np.ndarray) -> RobotState:
+    def _contact_wrench(self) -> np.ndarray:
+        """Force and torque [N, N m] the contacts of the last step exert on the tool: world frame, about the TCP."""
         data = self._data
-        flange = data.xpos[self._flange_body]
-        tcp = data.site_xpos[self._tcp_site]
-        pose = np.empty(7)
-        pose[:3] = tcp
-        mujoco.mju_mat2Quat(pose[3:], data.site_xmat[self._tcp_site])
-        if pose[3] < 0:
-            pose[3:] *= -1.0
         wrench = np.zeros(6)
-        if self.hand.on_tool and self.hand.active:
-            wrench[:3] = hand_force
-            wrench[3:] = _cross(tcp - flange, hand_force)
+        if not data.ncon:
+            return wrench
+        tcp = data.site_xpos[self._tcp_site]
         contact_force = np.zeros(6)
         for i in range(data.ncon):
             contact = data.contact[i]
@@ -165,7 +267,20 @@ class SimulationBackend:
                 if contact.geom2 not in self._tool_geoms:
                     world = -world
                 wrench[:3] += world
-                wrench[3:] += _cross(contact.pos - flange, world)
+                wrench[3:] += _cross(contact.pos - tcp, world)
+        return wrench
+
+    def _measure(self, hand_force: np.ndarray, contact: np.ndarray | None = None) -> RobotState:
+        data = self._data
+        pose = np.empty(7)
+        pose[:3] = data.site_xpos[self._tcp_site]
+        mujoco.mju_mat2Quat(pose[3:], data.site_xmat[self._tcp_site])
+        if pose[3] < 0:
+            pose[3:] *= -1.0
+        wrench = np.zeros(6) if contact is None else contact
+        hand = self._operator.hand
+        if hand.on_tool and hand.active:
+            wrench[:3] += hand_force  # the hand grips at the TCP: no torque about it
         return RobotState(float(data.time), data.qpos.copy(), data.qvel.copy(), pose, wrench, self._mode, self._faults)
 
     def latest_state(self) -> RobotState:
@@ -181,11 +296,13 @@ class SimulationBackend:
         self._mode = Mode.FREEDRIVE if enabled else Mode.HOLD
         self._hold = self._data.qpos.copy()
 
-    def command(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
+    def command(self, target: Target) -> None:
+        self.info.accepts(target)
         if self._mode is Mode.FAULT:
             return
-        self._q_ref = np.asarray(q, dtype=float)
-        self._qd_ref = np.zeros(self.model.dof) if qd is None else np.asarray(qd, dtype=float)
+        if isinstance(target, JointTarget) and target.q.shape != (self.model.dof,):
+            raise RobotConnectionError(f"a joint target for {self.model.id} needs {self.model.dof} values, got {target.q.shape}")
+        self._target = target
         self._mode = Mode.TRACKING
 
     def stop(self) -> None:
@@ -204,3 +321,9 @@ class SimulationBackend:
             self._faults = ()
             self._hold = self._data.qpos.copy()
             self._mode = Mode.HOLD
+
+
+def _sqrt_psd(matrix: np.ndarray) -> np.ndarray:
+    """Square root of a symmetric positive semi-definite matrix."""
+    values, vectors = np.linalg.eigh(matrix)
+    return (vectors * np.sqrt(np.maximum(values, 0.0))) @ vectors.T

@@ -1,1 +1,1 @@
-"""Benchmarks (SPEC §10): ``python -m kinteach_gui.bench [GROUP...]`` prints one JSON object per line."""
+"""Benchmarks (docs/architecture.md, Benchmarks): ``python -m kinteach_gui.bench [GROUP...]`` prints one JSON object per line."""

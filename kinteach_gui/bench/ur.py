@@ -16,6 +16,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from kinteach_gui.backends.protocol import JointTarget
 from kinteach_gui.backends.ur.backend import URBackend
 from kinteach_gui.backends.ur.driver import OUTPUTS
 from kinteach_gui.backends.ur.emulator_process import EmulatorProcess
@@ -48,7 +49,7 @@ def _missed_streaming(backend: URBackend, seconds: float) -> float:
     q0 = backend.sync().q
     stamps = []
     for i in range(int(seconds * 500)):
-        backend.command(q0 + 0.05 * np.sin(i / 250.0))
+        backend.command(JointTarget.of(q0 + 0.05 * np.sin(i / 250.0)))
         stamps.append(backend.sync().t)
     steps = np.round(np.diff(stamps) * 500.0)
     return 100.0 * float(np.sum(steps - 1)) / float(np.sum(steps))

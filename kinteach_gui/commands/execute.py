@@ -1,13 +1,17 @@
-"""``kinteach-cli execute PLAN.csv --robot R [--backend sim]``: check a plan, then run it.
+"""``kinteach-cli execute PLAN.csv --robot R [--backend sim] [--json] [--record OUT]``: check a plan, then run it.
 
-The plan goes through the same gate as in the app: validated here, certified, re-validated by
-the engine; when the robot is not at the plan's start, a slow approach is planned, validated
-and run first. Exit 0 when the plan completed, 1 when it is not safe, 3 when the robot failed.
+The plan goes through the engine's gate as in the app: brought into the robot's joint order,
+validated and certified; what runs is exactly what was certified. When the robot is not at
+the plan's start, a slow approach is planned, certified and run first. The command waits on
+the runs' typed results, never on status text. Exit 0 when the plan completed, 1 when it is
+not safe, 3 when the robot did not complete it (stopped, faulted, could not follow).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -17,11 +21,10 @@ from kinteach_gui.backends.registry import create_backend
 from kinteach_gui.core.errors import InputError, RobotConnectionError
 from kinteach_gui.engine.connection import ConnectionSettings
 from kinteach_gui.engine.engine import START_TOLERANCE, Engine
+from kinteach_gui.engine.events import RunResult
 from kinteach_gui.robot.catalog import ROBOT_IDS
-from kinteach_gui.robot.model import load_robot
-from kinteach_gui.robot.scene import default_scene, load_scene
-from kinteach_gui.robot.validation import PlanValidator
 from kinteach_gui.storage.joint_csv import read_plan_csv
+from kinteach_gui.storage.recording import RecordingInfo, RecordingWriter
 
 
 def add_arguments(parser: argparse.ArgumentParser):
@@ -31,36 +34,78 @@ def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--host", default="", help="robot address for real-robot backends")
     parser.add_argument("--scene", type=Path, help="scene file (default: the built-in cell)")
     parser.add_argument("--speed", type=float, default=0.5, metavar="F",
-                        help="speed scale in (0, 1] (default 0.5: a new motion runs slowly first)")
+                        help="speed scale in [0.01, 1] (default 0.5: a new motion runs slowly first)")
+    parser.add_argument("--record", type=Path, metavar="OUT", help="record the run (approach included) into a new bag folder")
+    parser.add_argument("--json", action="store_true",
+                        help="print one JSON object: completed, reason, samples executed, duration_s, "
+                             "final_joint_positions, tracking errors, faults")
     return run
 
 
 def run(args: argparse.Namespace) -> int:
-    if not (0.0 < args.speed <= 1.0):
-        raise InputError(f"--speed must be in (0, 1], got {args.speed}")
+    if not (math.isfinite(args.speed) and 0.01 <= args.speed <= 1.0):
+        raise InputError(f"--speed must be in [0.01, 1], got {args.speed}")
     plan = read_plan_csv(args.plan)
-    model = load_robot(args.robot)
-    scene = load_scene(args.scene) if args.scene else default_scene()
-    report = PlanValidator(model, scene).validate(plan)
-    if not report.ok:
-        print(f"NOT EXECUTED: {report.first_violation.message}")
-        return 1
     settings = ConnectionSettings(args.robot, args.backend, args.host, workspace=Path.cwd(), scene=args.scene)
+    writer = recording = None
     engine = Engine(lambda s: create_backend(s, realtime=False))
     engine.connect(settings)
     try:
-        start = plan.in_order(model.joint_names).positions[0]
-        if np.max(np.abs(engine.status.q - start)) > START_TOLERANCE:
-            approach = engine.move_to_start(plan)
-            print(f"moving to the start ({approach.duration:.1f} s, checked)")
-            engine.wait_until(lambda s: s.message == "execution finished", 60 + 2 * approach.duration)
-        engine.execute(plan, report.certificate, speed=args.speed)
-        engine.wait_until(lambda s: s.message in ("execution finished", "stopped") or s.faults != (), 120 + 4 * plan.duration / args.speed)
-        result = engine.last_result
+        verdict = engine.validate(plan)
+        if not verdict.ok:
+            message = verdict.report.first_violation.message
+            _report(args, {"completed": False, "outcome": "not_safe", "reason": message, "check": verdict.report.to_dict()},
+                    f"NOT EXECUTED: {message}")
+            return 1
+        if args.record is not None:
+            writer = RecordingWriter(args.record, RecordingInfo(args.robot, engine.model.joint_names, engine.rate_hz,
+                                                                scene=str(args.scene or "default"),
+                                                                notes=f"execution of {args.plan.name}"))
+            engine.start_recording(writer)
+        certified = verdict.certified
+        approach = None
+        limit = 120 + 4 * plan.duration / args.speed
+        if np.max(np.abs(engine.status.q - certified.start)) > START_TOLERANCE:
+            ticket = engine.move_to_start(certified, speed=args.speed)
+            if not args.json:
+                print(f"moving to the start ({ticket.approach.duration:.1f} s, checked)", flush=True)
+            approach = engine.wait_for_run(ticket.approach_id, 60 + 2 * ticket.approach.duration)
+            result = engine.wait_for_run(ticket.plan_id, limit)
+        else:
+            result = engine.wait_for_run(engine.execute(certified, speed=args.speed), limit)
+        if writer is not None:
+            since = engine.event_count
+            engine.stop_recording()
+            recording = engine.wait_for_event(lambda e: e.recording is not None, 60, since=since).recording
     finally:
         engine.shutdown()
-    if result is None or not result.completed:
-        raise RobotConnectionError(f"the plan did not complete: {result.reason if result else 'no result'}")
-    print(f"executed {len(plan.times)} samples ({plan.duration:.3f} s at speed {args.speed:g}): tracking error "
-          f"max {result.max_tracking_error * 1000:.2f} mrad, RMS {result.rms_tracking_error * 1000:.2f} mrad")
+    document = {**result.to_dict(), "approach": approach.to_dict() if approach is not None else None,
+                "recording": None if writer is None else {"path": str(args.record), "samples": recording.samples_written if recording else 0,
+                                                         "error": recording.error if recording else "no result"}}
+    _report(args, document, _describe(result, plan.duration, args.speed, approach))
+    if writer is not None and (recording is None or not recording.ok) and not args.json:
+        print(f"recording: {recording.error if recording else 'no result'}")
+    if not result.completed:
+        if args.json:
+            return 3
+        raise RobotConnectionError(f"the plan did not complete: {result.reason}")
     return 0
+
+
+def _report(args: argparse.Namespace, document: dict, text: str) -> None:
+    print(json.dumps(document, indent=2) if args.json else text, flush=True)
+
+
+def _describe(result: RunResult, duration: float, speed: float, approach: RunResult | None) -> str:
+    lines = []
+    if approach is not None:
+        lines.append(f"approach: {approach.outcome.value}, {approach.duration_s:.2f} s")
+    lines.append(f"{result.outcome.value}: {result.samples_executed} of {result.samples_total} samples "
+                 f"({duration:.3f} s at speed {speed:g}) in {result.duration_s:.3f} s; tracking error max "
+                 f"{result.max_tracking_error * 1000:.2f} mrad, RMS {result.rms_tracking_error * 1000:.2f} mrad")
+    offsets = np.abs(result.final_q - result.goal_q)
+    lines.append(f"final joints: largest offset from the goal {offsets.max() * 1000:.2f} mrad "
+                 f"({result.joint_names[int(np.argmax(offsets))]})")
+    if not result.completed:
+        lines.append(f"reason: {result.reason}")
+    return "\n".join(lines)

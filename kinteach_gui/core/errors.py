@@ -1,7 +1,7 @@
 """One exception hierarchy for the whole application.
 
 Every message says what was wrong and what would have been valid. ``exit_code`` is the
-command-line exit status of SPEC §9 for errors of that kind.
+command-line exit status of docs/command-line.md for errors of that kind.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from collections.abc import Iterable
 class KinTeachError(Exception):
     """Base class of every error KinTeach raises on purpose."""
 
-    #: SPEC §9: 2 means bad input or usage.
+    #: docs/command-line.md: 2 means bad input or usage.
     exit_code: int = 2
 
 
@@ -49,3 +49,13 @@ class RobotConnectionError(KinTeachError):
 
 class BackendUnavailable(RobotConnectionError):
     """The chosen robot backend is not part of this installation."""
+
+
+class ConnectionCancelled(RobotConnectionError):
+    """The operator cancelled a connection attempt; nothing was started."""
+
+
+class EngineRefused(KinTeachError):
+    """The engine will not do what was asked in its present state; the message says why and what would work."""
+
+    exit_code = 3

@@ -14,6 +14,9 @@ from kinteach_gui.core.errors import InputError
 class JointPlan:
     """Samples of a joint trajectory, executed by linear interpolation between samples.
 
+    The plan owns read-only copies of its arrays: writing into the arrays it was built from
+    changes nothing here.
+
     Attributes
     ----------
     times : (N,) array [s]
@@ -28,8 +31,9 @@ class JointPlan:
     joint_names: tuple[str, ...]
 
     def __post_init__(self) -> None:
-        times = np.asarray(self.times, dtype=float)
-        positions = np.asarray(self.positions, dtype=float)
+        # Copies, never views: a plan that is checked must not change when the caller's array does.
+        times = np.array(self.times, dtype=float, copy=True)
+        positions = np.array(self.positions, dtype=float, copy=True)
         names = tuple(self.joint_names)
         if times.ndim != 1 or len(times) < 2:
             raise InputError(f"a plan needs at least 2 samples, got {times.size}")
@@ -61,9 +65,14 @@ class JointPlan:
 
     def digest(self) -> str:
         """sha256 of names, times and positions (float64, little endian)."""
-        h = hashlib.sha256("\n".join(self.joint_names).encode())
-        h.update(np.ascontiguousarray(self.times, dtype="<f8").tobytes())
-        h.update(np.ascontiguousarray(self.positions, dtype="<f8").tobytes())
+        return JointPlan.digest_of(self.joint_names, self.times, self.positions)
+
+    @staticmethod
+    def digest_of(joint_names: tuple[str, ...], times: np.ndarray, positions: np.ndarray) -> str:
+        """`digest` of plan arrays that are not (yet) a plan."""
+        h = hashlib.sha256("\n".join(joint_names).encode())
+        h.update(np.ascontiguousarray(times, dtype="<f8").tobytes())
+        h.update(np.ascontiguousarray(positions, dtype="<f8").tobytes())
         return h.hexdigest()
 
     def in_order(self, joint_names: tuple[str, ...]) -> JointPlan:

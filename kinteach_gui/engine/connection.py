@@ -98,6 +98,9 @@ class ConnectionListener(Protocol):
     def connection_failed(self, reason: str) -> None:
         """The attempt ended without a connection; ``reason`` says why and what to do."""
 
+    def connection_cancelled(self) -> None:
+        """The attempt was cancelled (`EngineLink.cancel_connect`) and has ended; nothing is connected."""
+
 
 class EngineLink(Protocol):
     """The part of the engine the connect screen and main window drive."""
@@ -109,7 +112,7 @@ class EngineLink(Protocol):
         """Begin connecting in the background; returns at once."""
 
     def cancel_connect(self) -> None:
-        """Abandon a connection attempt; the listener then gets `connection_failed`."""
+        """Abandon a connection attempt; returns at once. The listener then gets `connection_cancelled`."""
 
     def stop(self) -> None:
-        """Stop all robot motion now (SPEC §5.3)."""
+        """Stop all robot motion now (docs/safety.md, rule 3)."""

@@ -1,43 +1,77 @@
 """The engine: the one place that moves a robot. Its own thread owns the backend.
 
-Every user action is a method that queues a command; the engine thread runs one control cycle
-per backend `sync` (500 Hz in simulation), applies the commands, streams references, feeds
-the recorder, and publishes a frozen `EngineStatus`. Listeners (the GUI's Qt adapter, a test)
-get status changes and events from the engine thread and must not block.
+Every user action is a method. Methods that only ask (`status`, `validate`, `samples_since`)
+answer at once; methods that act put a typed command into a bounded queue (`commands`) and
+the engine thread carries it out at the next control cycle. The thread runs one cycle per
+backend `sync` (500 Hz in simulation): it takes the measured state, feeds the recorder,
+applies STOP and the queued commands through the state machine (`states`), streams the
+running motion (`tracker`), and publishes a frozen `EngineStatus`. Listeners (the GUI's Qt
+adapter, a test) get status changes and typed `EngineEvent`s from the engine thread.
 
-Safety (SPEC §5): `execute` re-validates the plan and accepts it only when the certificate
-it was given is exactly the validator's certificate for this plan, robot model, scene and
-options, and the robot stands within `START_TOLERANCE` of the plan's start. The approach to
-the start is itself planned slowly, validated and executed through the same gate. STOP
-holds the robot from the next cycle on; a missing heartbeat during motion, a lost backend or
-a backend fault stops it; faults stay until `reset_fault`.
+The safety rules (docs/safety.md) this module keeps:
+
+* Only a `CertifiedPlan` of this engine's gate (`gate`) runs, and what runs is the engine's
+  private copy, verified bit for bit against the plan that was checked (rules 1, 5).
+* STOP starts a new epoch: the robot holds from the next cycle on, every command and
+  certificate issued before it is void, nothing moves until a new explicit action (rule 5).
+* Following error, an arm held too long, a goal not reached, a compliant motion leaving its
+  tube: each ends the motion as a fault (rules 6, 7). A missing heartbeat during motion, a
+  lost backend or a backend fault stop it too; faults stay until `reset_fault` (rules 3, 4).
 """
 
 from __future__ import annotations
 
 import collections
-import enum
+import itertools
 import logging
-import queue
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Protocol
+from dataclasses import dataclass
 
 import numpy as np
 
 from kinteach_gui.backends.catalog import backend_choice
-from kinteach_gui.backends.operator import ScriptedDemo
-from kinteach_gui.backends.protocol import Mode, RobotBackend, RobotState, states_after
-from kinteach_gui.backends.registry import unavailable_reason as backend_unavailable_reason
-from kinteach_gui.core.errors import InputError, KinTeachError, RobotConnectionError, ValidationFailed
+from kinteach_gui.backends.protocol import (
+    BackendInfo,
+    Capability,
+    ControlMode,
+    Mode,
+    RobotBackend,
+    RobotState,
+    states_after,
+)
+from kinteach_gui.core.errors import (
+    ConnectionCancelled,
+    EngineRefused,
+    InputError,
+    KinTeachError,
+    RobotConnectionError,
+    ValidationFailed,
+)
 from kinteach_gui.core.plan import JointPlan
+from kinteach_gui.core.transforms import matrices_to_poses
+from kinteach_gui.engine.approach import APPROACH_SPEED, point_to_point
+from kinteach_gui.engine.commands import CommandKind, CommandQueue
 from kinteach_gui.engine.connection import ConnectionListener, ConnectionSettings
+from kinteach_gui.engine.events import (
+    EngineEvent,
+    EngineListener,
+    EngineStatus,
+    EventKind,
+    RunKind,
+    RunOutcome,
+    RunResult,
+)
+from kinteach_gui.engine.gate import CertifiedPlan, CompliantLimits, Gate, Verdict
+from kinteach_gui.engine.recorder import Recorder, Sink
+from kinteach_gui.engine.states import Action, EngineState, next_state
+from kinteach_gui.engine.tracker import CompliantTracker, JointTracker, TrackingLimits
 from kinteach_gui.robot.catalog import robot_choice
+from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import Scene, default_scene, load_scene
-from kinteach_gui.robot.validation import Certificate, PlanValidator, ValidationReport
+from kinteach_gui.robot.validation import PlanValidator
 
 log = logging.getLogger(__name__)
 
@@ -45,87 +79,34 @@ START_TOLERANCE = 0.01  # rad, per joint
 # s. A GUI pass with software OpenGL (Mesa llvmpipe) composing a full window takes up to 0.25 s
 # on a 2-core machine; a frozen GUI still stops the robot within half a second.
 HEARTBEAT_TIMEOUT = 0.5
-APPROACH_SPEED = 0.2  # fraction of the velocity limits for the move to the start
-DEFAULT_ERROR_LIMIT = 0.05  # rad: at this tracking error the plan's time stops
 STOPPED_SPEED = 0.01  # rad/s: below this on every joint the robot counts as stopped
-RECORD_BATCH = 25  # samples handed to the recorder thread at once (50 ms at 500 Hz)
 RECENT_SAMPLES = 5000  # 10 s at 500 Hz: what the screens' live plots can ask for
+RESULTS_KEPT = 64  # finished runs whose results `wait_for_run` can still return
+EVENTS_KEPT = 256
 
-
-class EngineState(str, enum.Enum):
-    DISCONNECTED = "disconnected"
-    CONNECTING = "connecting"
-    IDLE = "idle"
-    FREEDRIVE = "freedrive"
-    RECORDING = "recording"
-    EXECUTING = "executing"
-    STOPPING = "stopping"
-    FAULT = "fault"
+#: Outcomes that leave the robot in a fault (the operator must look before anything moves again).
+_FAULT_OUTCOMES = {RunOutcome.FOLLOWING_ERROR, RunOutcome.HELD_TOO_LONG, RunOutcome.NOT_SETTLED, RunOutcome.TUBE,
+                   RunOutcome.HEARTBEAT_LOST, RunOutcome.NOT_AT_START}
 
 
 @dataclass(frozen=True, slots=True)
-class EngineStatus:
-    """A snapshot for screens: never changes after it is published."""
+class _QueuedRun:
+    """One admitted motion waiting to stream (the engine's private copy of a certified plan)."""
 
-    state: EngineState
-    robot: str | None = None
-    t: float = 0.0
-    q: np.ndarray | None = None
-    progress: float = 0.0  # plan time done / plan duration, while executing
-    tracking_error: float = 0.0  # max |q_ref - q| [rad], while executing
-    commanded: np.ndarray | None = None  # (n_joints,) [rad] the reference sent last, while executing
-    recorded: int = 0  # samples recorded so far
-    message: str = ""
-    faults: tuple[str, ...] = ()
-
-
-class EngineListener(Protocol):
-    """Receives the engine's news, from the engine thread."""
-
-    def engine_status(self, status: EngineStatus) -> None: ...
-
-    def engine_event(self, kind: str, detail: str) -> None:
-        """``kind``: "recording_finished", "approach_finished", "execution_finished", "execution_stopped",
-        "fault", "refused", "demo_finished"."""
-
-
-class Sink(Protocol):
-    """Where recorded samples go (a `RecordingWriter` fits)."""
-
-    def write_sample(self, stamp_ns: int, q, qd=None, effort=None, tcp_pose=None, wrench=None) -> None: ...
-
-    def close(self): ...
-
-
-@dataclass
-class ExecutionResult:
-    """How an execution went."""
-
-    completed: bool
-    reason: str
-    samples: int
-    max_tracking_error: float
-    rms_tracking_error: float
-    stalled_cycles: int  # cycles in which the plan's time (nearly) stood still: the arm was held
-
-
-@dataclass
-class _Execution:
+    run_id: int
+    kind: RunKind
     plan: JointPlan
     speed: float
-    error_limit: float = DEFAULT_ERROR_LIMIT  # rad, every joint
-    t_plan: float = 0.0
-    errors: list[float] = field(default_factory=list)
-    stalled: int = 0
-    then: Callable[[], None] | None = None
-    approach: bool = False  # the checked slow move to a plan's start
+    limits: CompliantLimits | None = None
 
-    def reference(self) -> np.ndarray:
-        """The plan's joint positions at ``t_plan`` (linear between samples), (n_joints,)."""
-        times, positions = self.plan.times, self.plan.positions
-        i = int(np.clip(np.searchsorted(times, self.t_plan, side="right") - 1, 0, len(times) - 2))
-        f = min(max((self.t_plan - times[i]) / (times[i + 1] - times[i]), 0.0), 1.0)
-        return positions[i] + (positions[i + 1] - positions[i]) * f
+
+@dataclass(frozen=True, slots=True)
+class Ticket:
+    """What `move_to_start` queued: the approach, then the plan."""
+
+    approach_id: int
+    plan_id: int
+    approach: JointPlan
 
 
 class Engine:
@@ -137,36 +118,108 @@ class Engine:
         ``ConnectionSettings -> RobotBackend``.
     require_heartbeat : bool
         Stop motion when `heartbeat` is not called for `HEARTBEAT_TIMEOUT` seconds (the GUI
-        calls it from its event loop; a script that cannot may turn this off).
+        calls it from its event loop; `wait_for_run` calls it while it waits).
+    limits : TrackingLimits
+        Following-error, hold and settle bounds of every joint-space motion.
+    availability : callable, optional
+        ``backend_id -> str | None``: why a backend cannot be used in this installation (the
+        connect screen asks); by default every backend is offered.
+
+    The engine knows backends only through the `RobotBackend` protocol and what they declare
+    (`BackendInfo`); which ones exist and how they are built is the factory's business.
     """
 
     def __init__(self, backend_factory: Callable[[ConnectionSettings], RobotBackend], listener: EngineListener | None = None,
-                 require_heartbeat: bool = True) -> None:
+                 require_heartbeat: bool = True, limits: TrackingLimits | None = None,
+                 availability: Callable[[str], str | None] | None = None) -> None:
         self._factory = backend_factory
+        self._availability = availability
         self._listener = listener
         self.require_heartbeat = require_heartbeat
-        self._commands: collections.deque = collections.deque()  # appends and pops are atomic
+        self.limits = limits or TrackingLimits()
+        self._commands = CommandQueue()
         self._thread: threading.Thread | None = None
         self._running = threading.Event()
-        self._stop_flag = threading.Event()
+        self._cancel = threading.Event()
         self._lock = threading.Lock()
         self._status = EngineStatus(EngineState.DISCONNECTED)
-        self._idle = threading.Event()
         self._last_heartbeat = time.monotonic()
         self._backend: RobotBackend | None = None
+        self._info: BackendInfo | None = None
+        self._latest: RobotState | None = None
         self._recent: collections.deque[RobotState] = collections.deque(maxlen=RECENT_SAMPLES)
-        self.last_result: ExecutionResult | None = None
+        self._run_ids = itertools.count(1)
+        self._results: collections.OrderedDict[int, RunResult] = collections.OrderedDict()
+        self._events: collections.deque[tuple[int, EngineEvent]] = collections.deque(maxlen=EVENTS_KEPT)
+        self._event_count = 0
+        self._news = threading.Condition(self._lock)
+        self.last_result: RunResult | None = None
         self.last_error: str | None = None
         self._model = None
         self._scene: Scene | None = None
-        self._validator: PlanValidator | None = None
+        self._gate: Gate | None = None
 
-    # ================================================================ API
+    # ================================================================ asking
     @property
     def status(self) -> EngineStatus:
         with self._lock:
             return self._status
 
+    @property
+    def info(self) -> BackendInfo:
+        """What the connected robot declares: joints, rate, control modes, capabilities, wrench source."""
+        if self._info is None:
+            raise RobotConnectionError("not connected")
+        return self._info
+
+    @property
+    def model(self):
+        """The connected robot's `RobotModel` (the one the gate validates with)."""
+        if self._model is None:
+            raise RobotConnectionError("not connected")
+        return self._model
+
+    @property
+    def rate_hz(self) -> float:
+        """The connected robot's control rate [Hz] (500 in simulation, 125 on a CB3 UR, 500 on an e-Series)."""
+        return self.info.rate_hz
+
+    @property
+    def scene(self) -> Scene:
+        """The scene the gate validates against."""
+        if self._scene is None:
+            raise RobotConnectionError("not connected")
+        return self._scene
+
+    @property
+    def epoch(self) -> int:
+        """The STOP epoch: a plan checked now is void after the next STOP."""
+        return self._commands.epoch
+
+    @property
+    def event_count(self) -> int:
+        """Events published so far (for `wait_for_event`)."""
+        with self._lock:
+            return self._event_count
+
+    def validate(self, plan: JointPlan, limits: CompliantLimits | None = None) -> Verdict:
+        """Check ``plan`` with the gate; a passing verdict's ``certified`` plan is what `execute` runs.
+
+        With ``limits``, the plan is the path of a compliant motion (`execute_compliant`).
+        """
+        gate = self._require_gate()
+        epoch = self._commands.epoch  # before the check: a STOP during it voids the result
+        return gate.check(plan, epoch, RunKind.COMPLIANT if limits is not None else RunKind.PLAN, limits)
+
+    def unavailable_reason(self, backend_id: str) -> str | None:
+        return None if self._availability is None else self._availability(backend_id)
+
+    def samples_since(self, t: float) -> list[RobotState]:
+        """Recent measured states (copies), for plots; safe from any thread."""
+        with self._lock:
+            return states_after(self._recent, t)
+
+    # ============================================================ connecting
     def connect(self, settings: ConnectionSettings, timeout_s: float = 30.0) -> EngineStatus:
         """Connect and start the engine thread; returns once the first state has arrived."""
         done = threading.Event()
@@ -183,6 +236,10 @@ class Engine:
                 outcome[0] = reason
                 done.set()
 
+            def connection_cancelled(self) -> None:
+                outcome[0] = "connecting was cancelled"
+                done.set()
+
         self.start_connect(settings, _Wait())
         if not done.wait(timeout_s):
             self.shutdown()
@@ -192,116 +249,146 @@ class Engine:
         return self.status
 
     def start_connect(self, settings: ConnectionSettings, listener: ConnectionListener) -> None:
-        """EngineLink: connect in the engine thread, report through ``listener``."""
-        if self._thread is not None and self._thread.is_alive():
+        """Connect in the engine thread and report through ``listener``; returns at once.
+
+        An attempt still winding down after `cancel_connect` is waited for in the new thread,
+        never in the caller's.
+        """
+        previous = self._thread
+        if previous is not None and previous.is_alive() and not self._cancel.is_set():
             listener.connection_failed("already connected; disconnect first")
             return
-        self._stop_flag.clear()
+        self._cancel = threading.Event()
         self._running.set()
-        self._thread = threading.Thread(target=self._run, args=(settings, listener), name="kinteach-engine", daemon=True)
+        self._thread = threading.Thread(target=self._run, args=(settings, listener, previous, self._cancel),
+                                        name="kinteach-engine", daemon=True)
         self._thread.start()
+
+    def cancel_connect(self) -> None:
+        """Abandon a connection attempt; returns at once. The listener then gets `connection_cancelled`."""
+        self._cancel.set()
 
     def set_listener(self, listener: EngineListener | None) -> None:
         """Where status changes and events go from now on (one listener; None for none)."""
         self._listener = listener
 
-    @property
-    def model(self):
-        """The connected robot's `RobotModel` (the one the gate validates with)."""
-        if self._model is None:
-            raise RobotConnectionError("not connected")
-        return self._model
-
-    @property
-    def rate_hz(self) -> float:
-        """The connected robot's control rate [Hz] (500 in simulation, 125 on a CB3 UR, 500 on an e-Series)."""
-        backend = self._backend
-        if backend is None:
-            raise RobotConnectionError("not connected")
-        return backend.info.rate_hz
-
-    @property
-    def scene(self) -> Scene:
-        """The scene the gate validates against."""
-        if self._scene is None:
-            raise RobotConnectionError("not connected")
-        return self._scene
-
-    def validate(self, plan: JointPlan) -> ValidationReport:
-        """Check ``plan`` with the gate's own validator; a passing report's certificate lets `execute` run it."""
-        if self._validator is None:
-            raise RobotConnectionError("not connected: connect before checking a plan")
-        return self._validator.validate(plan)
-
-    def unavailable_reason(self, backend_id: str) -> str | None:
-        return backend_unavailable_reason(backend_id)
-
-    def cancel_connect(self) -> None:
-        self.shutdown()
-
     def shutdown(self, timeout_s: float = 5.0) -> None:
         """Stop the robot, disconnect, end the thread."""
-        self._stop_flag.set()
+        self._commands.stop()
+        self._cancel.set()
         self._running.clear()
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout_s)
         self._thread = None
 
+    # ================================================================ acting
     def heartbeat(self) -> None:
         """The client is alive (call at least every 0.1 s while the robot moves)."""
         self._last_heartbeat = time.monotonic()
 
     def stop(self) -> None:
-        """STOP: no more motion from the next control cycle on."""
-        self._stop_flag.set()
+        """STOP: no motion from the next control cycle on; everything issued before now is void."""
+        self._commands.stop()
 
     def set_freedrive(self, enabled: bool) -> None:
-        self._commands.append(("freedrive", enabled))
+        self._commands.put(CommandKind.FREEDRIVE, bool(enabled), moves=bool(enabled))
 
     def start_recording(self, sink: Sink) -> None:
-        self._commands.append(("record", sink))
+        """Record every measured cycle into ``sink`` until `stop_recording` (event RECORDING_ENDED)."""
+        self._commands.put(CommandKind.RECORD, sink)
 
     def stop_recording(self) -> None:
-        self._commands.append(("stop_recording", None))
+        self._commands.put(CommandKind.STOP_RECORDING)
 
     def run_demo(self, demo_name: str, seconds: float, seed: int, sink: Sink | None = None) -> None:
-        """Scripted demonstration by the simulated hand in freedrive (recorded into ``sink``)."""
-        self._commands.append(("demo", (demo_name, seconds, seed, sink)))
+        """A scripted demonstration by the simulated operator, in freedrive (recorded into ``sink``).
 
-    def execute(self, plan: JointPlan, certificate: Certificate | None, speed: float = 1.0,
-                error_limit: float = DEFAULT_ERROR_LIMIT) -> None:
-        """Run a certified plan; refused (with the reason, raised here) unless the gate holds."""
-        if not (0.0 < speed <= 1.0):
-            raise InputError(f"the speed scale must be in (0, 1], got {speed}")
-        self._gate(plan, certificate)
-        self.heartbeat()  # the client is alive now, however long the gate took
-        self._commands.append(("execute", _Execution(plan, speed, error_limit)))
-
-    def move_to_start(self, plan: JointPlan, then_execute: Certificate | None = None, speed: float = 1.0) -> JointPlan:
-        """Plan, validate and run a slow approach to ``plan``'s start (then the plan itself, if certified)."""
-        state = self._require_state()
-        approach = self.approach_plan(state.q, plan.in_order(self._model.joint_names).positions[0])
-        report = self._validator.validate(approach)
-        if not report.ok:
-            raise ValidationFailed(f"the approach to the start is not safe: {report.first_violation.message}")
-        follow_up = None
-        if then_execute is not None:
-            self._gate(plan, then_execute, check_start=False)
-
-            def follow_up() -> None:
-                self._commands.append(("execute", _Execution(plan, speed)))
-
-        self.heartbeat()  # the client is alive now, however long the checks took
-        self._commands.append(("execute", _Execution(approach, 1.0, then=follow_up, approach=True)))
-        return approach
+        Needs `Capability.SIMULATED_OPERATOR`; event DEMO_FINISHED at its end.
+        """
+        self._require_capability(Capability.SIMULATED_OPERATOR, "scripted demonstrations need the simulated operator")
+        self._commands.put(CommandKind.DEMO, (demo_name, seconds, seed, sink), moves=True)
 
     def set_hand(self, target: np.ndarray | None, stiffness: float | None = None, on_tool: bool = False) -> None:
-        """The simulated operator's hand: pull the TCP toward ``target`` [m] (None lets go)."""
-        self._commands.append(("hand", (None if target is None else np.asarray(target, dtype=float), stiffness, on_tool)))
+        """The simulated operator's hand: pull the TCP toward ``target`` (3,) [m] (None lets go)."""
+        self._require_capability(Capability.SIMULATED_OPERATOR, "this robot has no simulated hand")
+        arg = (None if target is None else np.array(target, dtype=float), stiffness, on_tool)
+        self._commands.put(CommandKind.HAND, arg, moves=target is not None)
 
     def reset_fault(self) -> None:
-        """The operator has seen the fault: back to idle."""
-        self._commands.append(("reset_fault", None))
+        """The operator has seen the fault: acknowledge it (the robot then holds, idle)."""
+        self._commands.put(CommandKind.RESET_FAULT)
+
+    def execute(self, certified: CertifiedPlan, speed: float = 1.0) -> int:
+        """Run a certified plan from where the robot stands; returns its run id.
+
+        Refused (raised here, with the reason) unless ``certified`` came from this engine's
+        `validate` since the last STOP, is unchanged, and the robot stands at its start.
+        """
+        plan = self._admit(certified, speed)
+        if certified.kind is RunKind.COMPLIANT:
+            self._require_mode(ControlMode.CARTESIAN_IMPEDANCE)
+        self._check_start(plan)
+        run_id = next(self._run_ids)
+        self._queue_runs([_QueuedRun(run_id, certified.kind, plan, speed, certified.limits)], certified.epoch)
+        return run_id
+
+    def move_to_start(self, certified: CertifiedPlan, speed: float = 1.0,
+                      approach_speed: float = APPROACH_SPEED) -> Ticket:
+        """A slow approach to ``certified``'s start, itself checked by the gate, then the plan."""
+        plan = self._admit(certified, speed)
+        approach, approach_cert = self._checked_move(plan.positions[0], approach_speed, certified.epoch, "the start")
+        ids = next(self._run_ids), next(self._run_ids)
+        self._queue_runs([_QueuedRun(ids[0], RunKind.APPROACH, approach, 1.0),
+                          _QueuedRun(ids[1], certified.kind, plan, speed, certified.limits)], certified.epoch)
+        return Ticket(ids[0], ids[1], approach)
+
+    def move_to(self, q: np.ndarray, speed: float = APPROACH_SPEED) -> int:
+        """Jog or go home: a slow joint move to ``q`` (n_joints,) [rad], checked by the gate; returns its run id."""
+        epoch = self._commands.epoch
+        move, _ = self._checked_move(np.asarray(q, dtype=float), speed, epoch, "the target")
+        run_id = next(self._run_ids)
+        self._queue_runs([_QueuedRun(run_id, RunKind.MOVE, move, 1.0)], epoch)
+        return run_id
+
+    def execute_compliant(self, certified: CertifiedPlan, speed: float = 1.0) -> int:
+        """Hold a certified path compliantly (Cartesian impedance) within its tube and limits; returns the run id."""
+        if isinstance(certified, CertifiedPlan) and certified.kind is not RunKind.COMPLIANT:
+            raise ValidationFailed("this plan was checked as a stiff motion; check it with compliance limits")
+        return self.execute(certified, speed)
+
+    # ================================================================ waiting
+    def wait_for_run(self, run_id: int, timeout_s: float, heartbeat: bool = True) -> RunResult:
+        """Block until run ``run_id`` has ended (beating the heart meanwhile); its result. Raises on timeout."""
+        deadline = time.monotonic() + timeout_s
+        with self._news:
+            while run_id not in self._results:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise RobotConnectionError(f"motion {run_id} did not end within {timeout_s:g} s "
+                                               f"(the engine is {self._status.state.value})")
+                if heartbeat:
+                    self.heartbeat()
+                self._news.wait(min(left, 0.05))
+            return self._results[run_id]
+
+    def wait_for_event(self, predicate: Callable[[EngineEvent], bool], timeout_s: float, since: int = 0,
+                       heartbeat: bool = True) -> EngineEvent:
+        """Block until an event numbered after ``since`` (an `event_count`) satisfies ``predicate``."""
+        deadline = time.monotonic() + timeout_s
+        with self._news:
+            while True:
+                for number, event in self._events:
+                    if number > since:
+                        since = number
+                        if predicate(event):
+                            return event
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise RobotConnectionError(f"the engine did not report the expected event within {timeout_s:g} s "
+                                               f"(it is {self._status.state.value})")
+                if heartbeat:
+                    self.heartbeat()
+                self._news.wait(min(left, 0.05))
 
     def wait_until(self, predicate: Callable[[EngineStatus], bool], timeout_s: float, heartbeat: bool = True) -> EngineStatus:
         """Block until ``predicate(status)`` (beating the heart meanwhile); raises on timeout."""
@@ -315,84 +402,121 @@ class Engine:
             time.sleep(0.005)
         raise RobotConnectionError(f"the engine did not reach the expected state within {timeout_s} s (now {self.status.state.value})")
 
-    def samples_since(self, t: float) -> list[RobotState]:
-        """Recent measured states (copies), for plots; safe from any thread."""
-        with self._lock:
-            return states_after(self._recent, t)
+    # ============================================================ API helpers
+    def _require_gate(self) -> Gate:
+        if self._gate is None:
+            raise RobotConnectionError("not connected: connect before checking a plan")
+        return self._gate
 
-    # ============================================================ helpers
+    def _require_capability(self, capability: Capability, why: str) -> None:
+        if capability not in self.info.capabilities:
+            raise EngineRefused(f"{why}; {self.info.robot} here offers "
+                                f"{', '.join(sorted(c.value for c in self.info.capabilities)) or 'none'}")
+
+    def _require_mode(self, mode: ControlMode) -> None:
+        if mode not in self.info.control_modes:
+            raise EngineRefused(f"this robot does not accept {mode.value} motions; it accepts "
+                                f"{', '.join(sorted(m.value for m in self.info.control_modes))}")
+
     def _require_state(self) -> RobotState:
-        if self._backend is None:
-            raise RobotConnectionError("not connected")
         with self._lock:
-            return self._latest
+            latest = self._latest
+        if self._backend is None or latest is None:
+            raise RobotConnectionError("not connected")
+        return latest
 
-    def approach_plan(self, q_from: np.ndarray, q_to: np.ndarray, dt: float = 0.01) -> JointPlan:
-        """A quintic joint-space move at `APPROACH_SPEED` of the velocity limits."""
-        delta = np.abs(q_to - q_from)
-        duration = max(1.0, float(np.max(1.875 * delta / (APPROACH_SPEED * self._model.velocity_limits))))
-        t = np.arange(0.0, duration + dt / 2, dt)
-        s = t / t[-1]
-        blend = (10 * s**3 - 15 * s**4 + 6 * s**5)[:, None]
-        return JointPlan(t, q_from + (q_to - q_from) * blend, self._model.joint_names)
-
-    def _gate(self, plan: JointPlan, certificate: Certificate | None, check_start: bool = True) -> ValidationReport:
-        if self._backend is None:
-            raise RobotConnectionError("not connected: connect before executing")
+    def _admit(self, certified: CertifiedPlan, speed: float) -> JointPlan:
+        if not (isinstance(speed, (int, float)) and np.isfinite(speed) and 0.01 <= speed <= 1.0):
+            raise InputError(f"the speed scale must be in [0.01, 1], got {speed}")
         status = self.status
         if status.state is EngineState.FAULT:
             raise ValidationFailed(f"the robot is in a fault ({'; '.join(status.faults) or status.message}); "
                                    "acknowledge it before running anything")
-        if certificate is None:
-            raise ValidationFailed("this plan was not checked; run Check and execute the plan it certified")
-        report = self._validator.validate(plan)
-        if not report.ok:
-            raise ValidationFailed(f"the plan is not safe: {report.first_violation.message}")
-        if report.certificate.digest != certificate.digest:
-            if certificate.plan_sha256 != report.certificate.plan_sha256:
-                raise ValidationFailed("the plan changed after it was checked; check it again")
-            raise ValidationFailed("the certificate is for another robot model, scene or set of limits; check the plan again")
-        if check_start:
-            q = self._require_state().q
-            offset = np.abs(plan.in_order(self._model.joint_names).positions[0] - q)
-            if np.max(offset) > START_TOLERANCE:
-                joint = self._model.joint_names[int(np.argmax(offset))]
-                raise ValidationFailed(f"the robot is not at the plan's start ({joint} is {np.max(offset):.3f} rad away, "
-                                       f"tolerance {START_TOLERANCE} rad); move to the start first")
-        return report
+        return self._require_gate().admit(certified, self._commands.epoch)
 
+    def _check_start(self, plan: JointPlan) -> None:
+        offset = np.abs(plan.positions[0] - self._require_state().q)
+        if np.max(offset) > START_TOLERANCE:
+            joint = self._model.joint_names[int(np.argmax(offset))]
+            raise ValidationFailed(f"the robot is not at the plan's start ({joint} is {np.max(offset):.3f} rad away, "
+                                   f"tolerance {START_TOLERANCE} rad); move to the start first")
+
+    def _checked_move(self, q_to: np.ndarray, speed: float, epoch: int, what: str) -> tuple[JointPlan, CertifiedPlan]:
+        gate = self._require_gate()
+        move = point_to_point(self._model, self._require_state().q, q_to, speed)
+        verdict = gate.check(move, epoch, RunKind.APPROACH)
+        if not verdict.ok:
+            raise ValidationFailed(f"the move to {what} is not safe: {verdict.report.first_violation.message}")
+        return gate.admit(verdict.certified, epoch), verdict.certified
+
+    def _queue_runs(self, runs: list[_QueuedRun], epoch: int) -> None:
+        self.heartbeat()  # the client is alive now, however long the checks took
+        self._commands.put(CommandKind.RUN, runs, moves=True, epoch=epoch)
+
+    # ============================================================ publishing
     def _publish(self, **changes) -> None:
         with self._lock:
             previous = self._status
             self._status = EngineStatus(**{**{f: getattr(previous, f) for f in EngineStatus.__slots__}, **changes})
             status = self._status
-        if self._listener is not None and (previous.state != status.state or changes.get("message")):
+        if self._listener is not None and (previous.state != status.state or "message" in changes
+                                           or previous.recording != status.recording):
             self._listener.engine_status(status)
 
-    def _event(self, kind: str, detail: str) -> None:
+    def _event(self, kind: EventKind, detail: str = "", **extra) -> None:
+        event = EngineEvent(kind, detail, **extra)
+        with self._news:
+            self._event_count += 1
+            self._events.append((self._event_count, event))
+            if event.result is not None:
+                self._results[event.result.run_id] = event.result
+                while len(self._results) > RESULTS_KEPT:
+                    self._results.popitem(last=False)
+            self._news.notify_all()
         if self._listener is not None:
-            self._listener.engine_event(kind, detail)
+            self._listener.engine_event(event)
 
     # ========================================================== the thread
-    def _run(self, settings: ConnectionSettings, listener: ConnectionListener) -> None:
-        self._publish(state=EngineState.CONNECTING, robot=settings.robot, message="connecting")
+    def _run(self, settings: ConnectionSettings, listener: ConnectionListener, previous: threading.Thread | None,
+             cancel: threading.Event) -> None:
+        if previous is not None:
+            listener.connection_progress("Waiting for the cancelled attempt to end…")
+            previous.join()
+        self._state = EngineState.DISCONNECTED
+        self._go(Action.CONNECT, robot=settings.robot, message="connecting")
+        backend = None
         try:
             listener.connection_progress(f"Starting {settings.backend} for {settings.robot}…")
             self._model = load_robot(settings.robot)
             self._scene = load_scene(settings.scene) if settings.scene else default_scene()
-            self._validator = PlanValidator(self._model, self._scene)
+            self._gate = Gate(self._model, self._scene)
+            self._monitor = PlanValidator(self._model, self._scene)  # the engine thread's own (compliant motions)
+            if cancel.is_set():
+                raise ConnectionCancelled("cancelled")
             backend = self._factory(settings)
-            backend.connect(settings.timeout_s)
+            info = backend.connect(settings.timeout_s, cancel)
+            if info.joint_names != self._model.joint_names:
+                raise RobotConnectionError(f"the robot reports joints {', '.join(info.joint_names)}; the {settings.robot} "
+                                           f"model has {', '.join(self._model.joint_names)}")
             first = backend.sync()
+            if cancel.is_set():
+                raise ConnectionCancelled("cancelled")
+        except ConnectionCancelled:
+            self._disconnect_quietly(backend)
+            self._go(Action.CONNECT_FAILED, message="connecting cancelled")
+            listener.connection_cancelled()
+            return
         except KinTeachError as exc:
-            self._publish(state=EngineState.DISCONNECTED, message=str(exc))
+            self._disconnect_quietly(backend)
+            self._go(Action.CONNECT_FAILED, message=str(exc))
             listener.connection_failed(str(exc))
             return
-        self._backend = backend
-        self._latest = first
-        self._recent.clear()
-        self._recent.append(first)
-        self._publish(state=EngineState.IDLE, t=first.t, q=first.q, message="connected")
+        self._backend, self._info = backend, info
+        with self._lock:
+            self._latest = first
+            self._recent.clear()
+            self._recent.append(first)
+        self._go(Action.CONNECTED, t=first.t, q=first.q, message="connected")
         label = f"{robot_choice(settings.robot).label} · {backend_choice(settings.backend).label}"
         listener.connection_succeeded(f"Connected to {label}; first robot state received.")
         try:
@@ -401,8 +525,9 @@ class Engine:
             log.exception("engine loop failed")
             self.last_error = f"{type(exc).__name__}: {exc}"
             backend.stop()
-            self._publish(state=EngineState.FAULT, message=self.last_error, faults=(self.last_error,))
-            self._event("fault", self.last_error)
+            self._end_run(RunOutcome.FAULT, f"engine error: {self.last_error}")
+            self._go(Action.FAULT, message=self.last_error, faults=(self.last_error,))
+            self._event(EventKind.FAULT, self.last_error)
         finally:
             try:
                 backend.stop()
@@ -410,208 +535,256 @@ class Engine:
             finally:
                 self._backend = None
                 self._close_recording()
-                self._publish(state=EngineState.DISCONNECTED, message="disconnected")
+                self._report_recordings(wait_s=30.0)
+                self._go(Action.DISCONNECT, message="disconnected")
+
+    @staticmethod
+    def _disconnect_quietly(backend: RobotBackend | None) -> None:
+        if backend is not None:
+            try:
+                backend.disconnect()
+            except KinTeachError:
+                log.exception("disconnecting after a failed connect")
+
+    def _go(self, action: Action, **changes) -> None:
+        """Take a transition (raises `EngineRefused` if the table has none) and publish the new state."""
+        self._state = next_state(self._state, action)
+        self._publish(state=self._state, **changes)
 
     def _loop(self, backend: RobotBackend) -> None:
-        self._sink_queue: queue.Queue | None = None
-        self._sink_thread: threading.Thread | None = None
-        self._recorded = 0
-        execution: _Execution | None = None
-        demo: tuple[ScriptedDemo, float, np.ndarray] | None = None
-        state = EngineState.IDLE
+        info = backend.info
+        self._operator = backend.operator if Capability.SIMULATED_OPERATOR in info.capabilities else None
+        self._epoch_seen = self._commands.epoch
+        self._tracker: JointTracker | CompliantTracker | None = None
+        self._next_runs: collections.deque[_QueuedRun] = collections.deque()
+        self._demo_recording = False
+        self._demo = False
+        self._recorder: Recorder | None = None
+        self._closing: list[Recorder] = []
         while self._running.is_set():
             measured = backend.sync()
             with self._lock:
                 self._latest = measured
                 self._recent.append(measured)
-            if self._sink_queue is not None:
-                self._pending.append(measured)
-                self._recorded += 1
-                if len(self._pending) >= RECORD_BATCH:  # hand over in batches: one thread switch per batch
-                    self._sink_queue.put(self._pending)
-                    self._pending = []
-            if measured.mode is Mode.FAULT and state is not EngineState.FAULT:
+            if self._recorder is not None:
+                self._recorder.add(measured)
+                if self._recorder.problem is not None:
+                    self._close_recording()
+            if self._closing:
+                self._report_recordings()
+            if measured.mode is Mode.FAULT and self._state is not EngineState.FAULT:
                 reason = "; ".join(measured.faults) or "the robot reported a fault"
-                if execution is not None:
-                    self._finish(execution, False, f"robot fault: {reason}")
-                execution, demo = None, None
-                state = EngineState.FAULT
-                self._publish(state=state, message=reason, faults=measured.faults)
-                self._event("fault", reason)
-            if self._stop_flag.is_set():
-                self._stop_flag.clear()
-                backend.stop()
-                if execution is not None:
-                    self._finish(execution, False, "stopped by STOP")
-                    execution = None
-                if demo is not None:
-                    backend.hand.active = False
-                    demo = None
-                if state is not EngineState.FAULT:
-                    state = EngineState.STOPPING
-                    self._publish(state=state, message="stopping")
-            if state is EngineState.STOPPING and float(np.max(np.abs(measured.qd))) < STOPPED_SPEED:
-                state = EngineState.RECORDING if self._sink_queue is not None else EngineState.IDLE
-                self._publish(state=state, message="stopped")
-            while self._commands:
-                command, arg = self._commands.popleft()
-                state, execution, demo = self._apply(backend, command, arg, state, execution, demo, measured)
-            if demo is not None:
-                script, started, table = demo
-                elapsed = measured.t - started
-                backend.hand.target = table[min(int(round(elapsed * backend.info.rate_hz)), len(table) - 1)]
-                if elapsed >= script.total_duration:
-                    backend.hand.active = False
-                    demo = None
-                    if self._sink_queue is not None:
-                        self._close_recording()
-                    state = EngineState.FREEDRIVE
-                    self._publish(state=state, message="demonstration finished", recorded=self._recorded)
-                    self._event("demo_finished", script.name)
-            if execution is not None:
-                if self.require_heartbeat and time.monotonic() - self._last_heartbeat > HEARTBEAT_TIMEOUT:
-                    backend.stop()
-                    self._finish(execution, False, "heartbeat lost: the client stopped answering")
-                    execution = None
-                    state = EngineState.FAULT
-                    self._publish(state=state, message="heartbeat lost; motion stopped", faults=("heartbeat lost",))
-                    self._event("fault", "heartbeat lost")
-                else:
-                    execution, state = self._track(backend, execution, measured, state)
+                self._fault(reason, RunOutcome.FAULT, measured.faults)
+            epoch = self._commands.epoch
+            if epoch != self._epoch_seen:
+                self._epoch_seen = epoch
+                self._on_stop(backend)
+            if self._state is EngineState.STOPPING and float(np.max(np.abs(measured.qd))) < STOPPED_SPEED:
+                self._go(Action.AT_REST, message="stopped")
+                self._event(EventKind.AT_REST, "the robot is at rest")
+            live, void = self._commands.take()
+            for command in void:
+                self._refuse(command.kind, command.arg, "it was issued before STOP")
+            for command in live:
+                try:
+                    self._apply(backend, command.kind, command.arg, measured)
+                except KinTeachError as exc:
+                    self._refuse(command.kind, command.arg, str(exc))
+            if self._demo and not self._operator.playing:
+                self._demo = False
+                if self._demo_recording:
+                    self._close_recording()
+                self._publish(message="demonstration finished")
+                self._event(EventKind.DEMO_FINISHED, "the scripted demonstration ended")
+            if self._tracker is None and self._next_runs and self._state is EngineState.EXECUTING:
+                self._start_next(measured)
+            if self._tracker is not None:
+                self._stream(backend, measured)
             if measured.t - self._status.t > 0.02:
-                self._publish(t=measured.t, q=measured.q, recorded=self._recorded)
+                self._publish(t=measured.t, q=measured.q, recorded=self._recorder.recorded if self._recorder else self._status.recorded)
 
-    def _apply(self, backend, command, arg, state, execution, demo, measured):
-        if state is EngineState.FAULT and command != "reset_fault":
-            self._event("refused", f"{command} refused: the robot is in a fault; acknowledge it first")
-            return state, execution, demo
-        if command == "reset_fault":
-            try:
-                backend.acknowledge_fault()
-            except KinTeachError as exc:  # the cause is still there (a door open, a stop too recent to unlock)
-                self._publish(message=str(exc))
-                self._event("refused", str(exc))
-                return state, execution, demo
-            state = EngineState.IDLE
-            self._publish(state=state, message="fault acknowledged", faults=())
-        elif command == "freedrive":
+    # --------------------------------------------------------------- STOP
+    def _on_stop(self, backend: RobotBackend) -> None:
+        backend.stop()
+        if self._operator is not None:
+            self._operator.stop()
+        self._demo = False
+        if self._demo_recording:
+            self._close_recording()
+        self._end_run(RunOutcome.STOPPED, "stopped by STOP")
+        if self._state is not EngineState.FAULT:
+            self._go(Action.STOP, message="stopping")
+
+    # ----------------------------------------------------------- commands
+    def _refuse(self, kind: CommandKind, arg, why: str) -> None:
+        if kind is CommandKind.RUN:
+            for queued in arg:
+                self._record_result(queued, RunOutcome.CANCELLED, f"not run: {why}")
+        if kind in (CommandKind.RECORD, CommandKind.DEMO):
+            sink = arg if kind is CommandKind.RECORD else arg[3]
+            if sink is not None:
+                self._close_sink(sink)
+        self._event(EventKind.REFUSED, f"{kind.value} refused: {why}")
+
+    def _apply(self, backend: RobotBackend, kind: CommandKind, arg, measured: RobotState) -> None:
+        if kind is CommandKind.RESET_FAULT:
+            if self._state is not EngineState.FAULT:
+                return
+            backend.acknowledge_fault()  # raises while the cause is still there (a door open, a stop too recent)
+            self._go(Action.ACKNOWLEDGE, message="fault acknowledged", faults=())
+            self._event(EventKind.FAULT_CLEARED, "fault acknowledged")
+        elif kind is CommandKind.FREEDRIVE:
+            self._go(Action.FREEDRIVE_ON if arg else Action.FREEDRIVE_OFF, message="freedrive on" if arg else "freedrive off")
             backend.set_freedrive(bool(arg))
-            state = EngineState.FREEDRIVE if arg else EngineState.IDLE
-            self._publish(state=state, message="freedrive on" if arg else "freedrive off")
-        elif command == "record":
+        elif kind is CommandKind.RECORD:
+            if self._recorder is not None:
+                raise EngineRefused("a recording is already running; stop it first")
+            if self._state in (EngineState.FAULT, EngineState.STOPPING, EngineState.DISCONNECTED):
+                raise EngineRefused(f"the robot is {self._state.value}")
             self._open_recording(arg)
-            state = EngineState.RECORDING
-            self._publish(state=state, message="recording")
-        elif command == "stop_recording":
-            count = self._close_recording()
-            state = EngineState.FREEDRIVE if measured.mode is Mode.FREEDRIVE else EngineState.IDLE
-            self._publish(state=state, message=f"recorded {count} samples", recorded=count)
-        elif command == "demo" and getattr(backend, "hand", None) is None:
-            self._event("refused", "scripted demonstrations need the simulation: this robot is moved by a real hand")
-        elif command == "demo":
+        elif kind is CommandKind.STOP_RECORDING:
+            self._demo_recording = False
+            self._close_recording()
+        elif kind is CommandKind.DEMO:
             name, seconds, seed, sink = arg
-            origin = measured.tcp_pose[:3].copy()
-            if name == "write":
-                origin[:2] *= 0.75  # over the table
-                origin[2] = self._scene.table.parent_T_shape[2, 3] + self._scene.table.size[2] / 2
-            script = ScriptedDemo(name, origin, seconds, seed, start=measured.tcp_pose[:3].copy())
+            if self._recorder is not None and sink is not None:
+                raise EngineRefused("a recording is already running; stop it first")
+            self._go(Action.FREEDRIVE_ON, message=f"demonstration {name}")
             backend.set_freedrive(True)
-            backend.hand.active = True
-            # The hand's path for every control cycle, computed once: the loop only looks it up.
-            table = script.targets(np.arange(int(script.total_duration * backend.info.rate_hz) + 2) / backend.info.rate_hz)
-            backend.hand.target = table[0]
+            self._operator.play(name, seconds, seed)
+            self._demo = True
             if sink is not None:
                 self._open_recording(sink)
-            demo = (script, measured.t, table)
-            state = EngineState.RECORDING if sink is not None else EngineState.FREEDRIVE
-            self._publish(state=state, message=f"demonstration {name}")
-        elif command == "hand":
+                self._demo_recording = True
+        elif kind is CommandKind.HAND:
             target, stiffness, on_tool = arg
-            hand = getattr(backend, "hand", None)
-            if hand is None:
-                self._event("refused", "this robot has no simulated hand")
-            else:
-                hand.active = target is not None
-                hand.target = target
-                hand.on_tool = on_tool
-                if stiffness is not None:
-                    hand.stiffness = float(stiffness)
-        elif command == "execute":
-            if execution is not None:
-                self._event("refused", "a plan is already running")
-            else:
-                execution = arg
-                state = EngineState.EXECUTING
-                self._publish(state=state, message="executing", progress=0.0, tracking_error=0.0)
-        return state, execution, demo
+            if target is not None and self._state in (EngineState.FAULT, EngineState.STOPPING):
+                raise EngineRefused(f"the robot is {self._state.value}")
+            if self._demo:
+                raise EngineRefused("a scripted demonstration is moving the hand; wait for its end or press STOP")
+            self._operator.hold(target, stiffness, on_tool)
+        elif kind is CommandKind.RUN:
+            self._go(Action.RUN, message="executing", progress=0.0, tracking_error=0.0)
+            self._next_runs.extend(arg)
+            self._start_next(measured)
 
-    def _track(self, backend, execution: _Execution, measured: RobotState, state):
-        times, positions = execution.plan.times, execution.plan.positions
-        reference = execution.reference()
-        error = reference - measured.q
-        rate = 1.0 - min(1.0, float(np.max(np.abs(error))) / execution.error_limit)  # seed 003: a held arm waits
-        execution.errors.append(float(np.max(np.abs(error))))
-        if rate < 0.05:
-            execution.stalled += 1
-        dt = 1.0 / backend.info.rate_hz
-        execution.t_plan = min(times[-1], execution.t_plan + dt * execution.speed * rate * measured.speed_scaling)
-        target = execution.reference()
-        velocity = (target - reference) / dt
-        backend.command(target, velocity)
-        duration = times[-1] - times[0]
-        progress = (execution.t_plan - times[0]) / duration if duration > 0 else 1.0
-        if len(execution.errors) % 10 == 0:
-            self._publish(progress=progress, tracking_error=execution.errors[-1], commanded=target)
-        if execution.t_plan >= times[-1] and np.max(np.abs(positions[-1] - measured.q)) < 0.01:
-            backend.stop()
-            self._finish(execution, True, "completed")
-            then = execution.then
-            state = EngineState.IDLE
-            self._publish(state=state, progress=1.0, message="execution finished")
-            if then is not None:
-                then()
-            return None, state
-        return execution, state
-
-    def _finish(self, execution: _Execution, completed: bool, reason: str) -> None:
-        errors = np.array(execution.errors) if execution.errors else np.zeros(1)
-        self.last_result = ExecutionResult(completed, reason, len(execution.errors), float(errors.max()),
-                                           float(np.sqrt(np.mean(errors**2))), execution.stalled)
-        if not completed:
-            self._event("execution_stopped", reason)
+    def _start_next(self, measured: RobotState) -> None:
+        queued = self._next_runs.popleft()
+        offset = np.abs(queued.plan.positions[0] - measured.q)
+        if np.max(offset) > START_TOLERANCE:
+            joint = self._model.joint_names[int(np.argmax(offset))]
+            reason = (f"the robot is not at the start of the motion ({joint} is {np.max(offset):.3f} rad away, "
+                      f"tolerance {START_TOLERANCE} rad)")
+            self._record_result(queued, RunOutcome.NOT_AT_START, reason)
+            self._fault(reason, None)
+            return
+        rate = self._info.rate_hz
+        if queued.kind is RunKind.COMPLIANT:
+            world_T_tcp = tcp_poses(self._model, queued.plan.positions, self._scene.flange_T_tcp, self._scene.world_T_base)
+            validator = self._monitor
+            self._tracker = CompliantTracker(queued.run_id, queued.plan, matrices_to_poses(world_T_tcp), queued.limits,
+                                             queued.speed, rate, validator.clearance_at, validator.options.clearance_m,
+                                             self.limits.settle_timeout)
         else:
-            self._event("approach_finished" if execution.approach else "execution_finished", reason)
+            self._tracker = JointTracker(queued.run_id, queued.kind, queued.plan, queued.speed, rate, self.limits)
+        self._publish(run_id=queued.run_id, run_kind=queued.kind, progress=0.0, tracking_error=0.0,
+                      message="moving to the start" if queued.kind is RunKind.APPROACH else "executing")
+        self._event(EventKind.RUN_STARTED, queued.kind.value, run_id=queued.run_id)
+
+    def _stream(self, backend: RobotBackend, measured: RobotState) -> None:
+        tracker = self._tracker
+        if self.require_heartbeat and time.monotonic() - self._last_heartbeat > HEARTBEAT_TIMEOUT:
+            backend.stop()
+            self._fault("heartbeat lost: the client stopped answering; motion stopped", RunOutcome.HEARTBEAT_LOST,
+                        ("heartbeat lost",))
+            return
+        target = tracker.step(measured)
+        if target is not None:
+            backend.command(target)
+            if tracker.cycles % 10 == 0:
+                self._publish(progress=tracker.progress, tracking_error=tracker.tracking_error, commanded=tracker.commanded)
+            return
+        backend.stop()
+        outcome = tracker.outcome
+        self._tracker = None
+        self._finish(tracker, () if outcome is RunOutcome.COMPLETED else (tracker.reason,))
+        if outcome is RunOutcome.COMPLETED:
+            if self._next_runs:
+                return  # the next motion of the sequence starts in the next cycle, from this state
+            self._go(Action.RUN_ENDED, progress=1.0, message="execution finished", run_id=None, run_kind=None)
+        else:
+            self._fault(tracker.reason, None)
+
+    def _finish(self, tracker, faults: tuple[str, ...] = ()) -> None:
+        result = tracker.result(faults)
+        self.last_result = result
+        self._event(EventKind.RUN_ENDED, result.reason, run_id=result.run_id, result=result)
+
+    def _end_run(self, outcome: RunOutcome, reason: str, faults: tuple[str, ...] = ()) -> None:
+        """End the streaming motion (and cancel the rest of its sequence) with ``outcome``."""
+        if self._tracker is not None:
+            tracker, self._tracker = self._tracker, None
+            tracker.end(outcome, reason, self._latest)
+            self._finish(tracker, faults)
+        while self._next_runs:
+            self._record_result(self._next_runs.popleft(), RunOutcome.CANCELLED, f"not run: {reason}")
+
+    def _record_result(self, queued: _QueuedRun, outcome: RunOutcome, reason: str) -> None:
+        q = self._latest.q if self._latest is not None else queued.plan.positions[0]
+        result = RunResult(queued.run_id, queued.kind, outcome, reason, 0, len(queued.plan.times), 0, 0.0,
+                           queued.plan.joint_names, np.array(q, copy=True), np.array(queued.plan.positions[-1], copy=True),
+                           0.0, 0.0, 0, ())
+        self.last_result = result
+        self._event(EventKind.RUN_ENDED, reason, run_id=queued.run_id, result=result)
+
+    def _fault(self, reason: str, outcome: RunOutcome | None, faults: tuple[str, ...] | None = None) -> None:
+        """Stop everything and enter FAULT with ``reason`` (the running motion ends with ``outcome``)."""
+        faults = faults or (reason,)
+        backend = self._backend
+        if backend is not None:
+            backend.stop()
+        if self._operator is not None and self._demo:
+            self._operator.stop()
+            self._demo = False
+        self._end_run(outcome or RunOutcome.FAULT, reason, faults)
+        if self._state is not EngineState.FAULT:
+            self._go(Action.FAULT, message=reason, faults=faults, run_id=None, run_kind=None)
+            self._event(EventKind.FAULT, reason)
 
     # ----------------------------------------------------------- recorder
     def _open_recording(self, sink: Sink) -> None:
-        self._close_recording()
-        self._recorded = 0
-        self._pending: list[RobotState] = []
-        self._sink_queue = queue.Queue()
-        self._sink_thread = threading.Thread(target=_drain, args=(self._sink_queue, sink), name="kinteach-recorder", daemon=True)
-        self._sink_thread.start()
+        self._recorder = Recorder(sink, self._info.rate_hz, wait_for_writer=not self._info.paced)
+        self._publish(recording=True, recorded=0, message="recording")
+        self._event(EventKind.RECORDING_STARTED, "recording")
 
-    def _close_recording(self) -> int:
-        if getattr(self, "_sink_queue", None) is None:
-            return 0
-        self._sink_queue.put(self._pending)
-        self._pending = []
-        self._sink_queue.put(None)
-        self._sink_thread.join(30)
-        self._sink_queue = None
-        self._sink_thread = None
-        self._event("recording_finished", f"{self._recorded} samples")
-        return self._recorded
+    def _close_recording(self) -> None:
+        """End the recording: the writer finishes on its own thread; RECORDING_ENDED follows when it has."""
+        recorder = getattr(self, "_recorder", None)
+        if recorder is None:
+            return
+        self._recorder = None
+        self._demo_recording = False
+        recorder.finish()
+        self._closing.append(recorder)
+        self._publish(recording=False, recorded=recorder.recorded, message="finishing the recording")
 
+    def _report_recordings(self, wait_s: float = 0.0) -> None:
+        """RECORDING_ENDED for every recording whose writer has finished (waiting up to ``wait_s`` for each)."""
+        for recorder in list(getattr(self, "_closing", ())):
+            if not recorder.done and wait_s <= 0:
+                continue
+            self._closing.remove(recorder)
+            result = recorder.result(wait_s)
+            if result.ok:
+                text = f"recorded {result.samples_written} samples"
+            else:
+                text = f"recording failed: {result.error}; {result.samples_written} samples were written and kept"
+            self._publish(recorded=result.samples_written, message=text)
+            self._event(EventKind.RECORDING_ENDED, text, recording=result)
 
-def _drain(samples: queue.Queue, sink: Sink) -> None:
-    """The recorder thread: writes samples as they come, so the control loop never waits for the disk."""
-    try:
-        while True:
-            batch = samples.get()
-            if batch is None:
-                break
-            for state in batch:
-                sink.write_sample(int(round(state.t * 1e9)), state.q, state.qd, None, state.tcp_pose, state.wrench)
-    finally:
-        sink.close()
+    @staticmethod
+    def _close_sink(sink: Sink) -> None:
+        try:
+            sink.close()
+        except Exception:  # a sink never opened may have nothing to close
+            log.exception("closing a refused recording")

@@ -1,4 +1,4 @@
-"""The robot models KinTeach knows, by id (SPEC §2.1, §9), and what the URDFs do not say.
+"""The robot models KinTeach knows, by id (docs/screens.md, docs/command-line.md), and what the URDFs do not say.
 
 Kinematics, position limits and collision meshes come from ``resources/robots/<id>/<id>.urdf``.
 This table adds the flange frame, a home pose and the limits the URDFs lack: acceleration

@@ -2,7 +2,8 @@
 
 Body frames are the joint frames of `RobotModel`, geoms are the same convex hulls, tool
 shapes and scene shapes; allowed-collision pairs become ``<exclude>`` entries, so MuJoCo and
-the validator agree on what may touch. Nothing here imports MuJoCo: the simulation backend
+the validator agree on what may touch. Six idle damper actuators at the TCP let a Cartesian
+controller have its damping integrated implicitly. Nothing here imports MuJoCo: the simulation backend
 compiles the text.
 """
 
@@ -90,6 +91,14 @@ def build_mjcf(model: RobotModel, scene: Scene, timestep: float = 0.002) -> str:
     _place(tcp, model.joint_T_flange @ scene.flange_T_tcp)
     for shape, obj in zip(scene.tool_shapes, world.tool, strict=True):
         _shape_geom(flange_body, asset, shape, obj.name, obj.frame_T_object, "0.3 0.3 0.3 1")
+
+    # Six dampers acting at the TCP in world directions (their directions and gains set each cycle by a Cartesian
+    # controller, zero otherwise): MuJoCo's implicit integrator then integrates Cartesian damping implicitly.
+    ET.SubElement(worldbody, "site", name="world_frame", pos="0 0 0", size="0.001")
+    actuators = ET.SubElement(root, "actuator")
+    for k in range(6):
+        ET.SubElement(actuators, "general", name=f"tcp_damper_{k}", site="tcp", refsite="world_frame",
+                      gear=_fmt(np.eye(6)[k]), gaintype="fixed", gainprm="0", biastype="affine", biasprm="0 0 0")
 
     contact = ET.SubElement(root, "contact")
     names = {j: next((b.link for b in model.bodies if b.joint == j), model.joint_names[j]) for j in range(model.dof)}

@@ -47,6 +47,9 @@ class ValidationOptions:
         Keep this far inside the position limits [rad].
     clearance_m : float
         Objects that must not touch keep at least this gap [m] (robot model error, tracking error).
+    tool_clearance_m : float or None
+        The gap between the tool and the scene, when it must be larger than ``clearance_m``
+        (a compliant motion's tube around the TCP path) [m]; None: ``clearance_m``.
     resolution_m : float
         Gaps within this much of ``clearance_m`` count as a violation rather than being refined
         forever [m].
@@ -58,6 +61,12 @@ class ValidationOptions:
     clearance_m: float = 0.005
     resolution_m: float = 1e-4
     find_all: bool = False
+    tool_clearance_m: float | None = None
+
+    def clearance_for(self, pair: CollisionPair) -> float:
+        """The gap ``pair`` must keep [m]."""
+        tool_to_scene = pair.a.kind == "tool" and pair.b.kind == "scene"
+        return self.tool_clearance_m if tool_to_scene and self.tool_clearance_m is not None else self.clearance_m
 
 
 @dataclass(frozen=True)
@@ -255,6 +264,19 @@ class PlanValidator:
             position[j, :, 0] = pose[:3, 3]
         return rotation, position
 
+    def clearance_at(self, q: np.ndarray) -> tuple[float, tuple[str, str] | None]:
+        """The smallest gap [m] (negative: penetration) between any pair that must keep apart, at one
+        configuration ``q`` (n_joints,) in the model's order, and that pair."""
+        rotation, position = self._frames_at(np.asarray(q, dtype=float))
+        best, best_pair = np.inf, None
+        world = self.world
+        for pair_distance in self._distances:
+            pair = pair_distance.pair
+            d, _ = pair_distance(world.object_pose(pair.a, rotation, position, 0), world.object_pose(pair.b, rotation, position, 0))
+            if d < best:
+                best, best_pair = d, pair.names
+        return best, best_pair
+
     # -------------------------------------------------------- workspace
     def _tcp_points(self, rotation: np.ndarray, position: np.ndarray) -> np.ndarray:
         j = self.model.flange_joint
@@ -291,7 +313,7 @@ class PlanValidator:
     def _pair(self, pair_distance: _PairDistance, t, q, rotation, position, abs_dq, stats, clearance) -> Violation | None:
         pair = pair_distance.pair
         world = self.world
-        need = self.options.clearance_m
+        need = self.options.clearance_for(pair)
         bound = abs_dq @ pair.weights
         travelled = np.concatenate([[0.0], np.cumsum(bound)])
         last = len(t) - 1
@@ -332,7 +354,7 @@ class PlanValidator:
 
     def _collision(self, pair: CollisionPair, sample: int, when: float, d: float, point, between: bool) -> Violation:
         kind = ViolationKind.SELF_COLLISION if pair.is_self else ViolationKind.SCENE_COLLISION
-        need = self.options.clearance_m
+        need = self.options.clearance_for(pair)
         required = (need + self.options.resolution_m) * 1000
         what = (f"penetrate by {-d * 1000:.1f} mm" if d < 0
                 else f"come within {d * 1000:.2f} mm of each other (more than {required:.1f} mm required)")

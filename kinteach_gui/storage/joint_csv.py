@@ -1,4 +1,4 @@
-"""Joint trajectory CSV (SPEC §9): header ``t,<joint names>``, seconds and radians, one row per sample.
+"""Joint trajectory CSV (docs/command-line.md): header ``t,<joint names>``, seconds and radians, one row per sample.
 
 Plans and recordings share the format; `read_joint_csv` checks every cell once for both.
 """

@@ -63,3 +63,51 @@ def wrench_vector(message: object) -> np.ndarray:
     """(6,) fx, fy, fz, tx, ty, tz of a WrenchStamped."""
     f, t = message.wrench.force, message.wrench.torque
     return np.array([f.x, f.y, f.z, t.x, t.y, t.z])
+
+
+class _BlockLayout:
+    """CDR bytes of many messages of one fixed layout at once (a recording's JointState, PoseStamped,
+    WrenchStamped): a template serialised once by rosbags, with the byte offsets of its numbers.
+
+    Messages of one recording differ only in their numbers, never in their layout (the joint
+    names and frame ids are fixed), so a block of M messages is the template repeated M times
+    with the stamps and values written column-wise: microseconds per message instead of the
+    ~10 µs each that building and serialising message objects costs.
+    """
+
+    _SEC, _NANOSEC = 0x5EC5EC5E, 0x0A5EC0DE
+
+    def __init__(self, build, n_values: int) -> None:
+        sentinels = (np.arange(n_values) + 1.0) * 1.2345678901234567e-123
+        template = bytearray(build(self._SEC * 1_000_000_000 + self._NANOSEC, sentinels))
+        self.template = np.frombuffer(bytes(template), dtype=np.uint8)
+        self.stamp_at = self._find(template, np.array([self._SEC, self._NANOSEC], dtype="<u4").tobytes())
+        self.values_at = [self._find(template, np.array([v], dtype="<f8").tobytes()) for v in sentinels]
+
+    @staticmethod
+    def _find(template: bytearray, needle: bytes) -> int:
+        at = template.find(needle)
+        if at < 0 or template.find(needle, at + 1) >= 0:
+            raise AssertionError("a message template's field is not unique")
+        return at
+
+    def encode(self, stamps_ns: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """(M, L) uint8: row i is the CDR message of ``stamps_ns[i]`` [ns] and ``values[i]`` (n_values,)."""
+        stamps = np.asarray(stamps_ns, dtype=np.int64)
+        out = np.tile(self.template, (len(stamps), 1))
+        sec, nanosec = np.divmod(stamps, 1_000_000_000)
+        out[:, self.stamp_at:self.stamp_at + 8] = np.column_stack([sec, nanosec]).astype("<u4").view(np.uint8)
+        packed = np.ascontiguousarray(values, dtype="<f8").view(np.uint8).reshape(len(stamps), -1, 8)
+        for k, at in enumerate(self.values_at):
+            out[:, at:at + 8] = packed[:, k]
+        return out
+
+
+class RecordingEncoder:
+    """Encodes blocks of recorded cycles as the three messages KinTeach records."""
+
+    def __init__(self, joint_names: tuple[str, ...]) -> None:
+        n = len(joint_names)
+        self.joints = _BlockLayout(lambda stamp, v: joint_state(stamp, joint_names, v[:n], v[n:2 * n], v[2 * n:]), 3 * n)
+        self.pose = _BlockLayout(pose_stamped, 7)
+        self.wrench = _BlockLayout(wrench_stamped, 6)

@@ -72,7 +72,7 @@ class RecordingInfo:
 class RecordingWriter:
     """Writes one demonstration into a new bag folder ``path``.
 
-    Call `write_sample` for every control cycle and `close` at the end, both from one thread
+    Call `write_block` (or `write_sample`) as cycles arrive and `close` at the end, all from one thread
     (the bag is created on the first sample). The data is committed every `COMMIT_INTERVAL_S`
     of recorded time; `close` finishes the bag (metadata.yaml).
     """
@@ -87,7 +87,7 @@ class RecordingWriter:
         self._writer: Writer | None = None
         self._last_commit_ns: int | None = None
         self.samples = 0
-        self._zeros = np.zeros(len(info.joint_names))
+        self._encoder = messages.RecordingEncoder(tuple(info.joint_names))
 
     def _open(self) -> None:
         """Create the bag. Happens on the first sample, in the thread that writes (sqlite's rule)."""
@@ -116,22 +116,39 @@ class RecordingWriter:
         wrench: np.ndarray | None = None,
     ) -> None:
         """One sample: q, qd, effort (n_joints,) [rad, rad/s, N m]; tcp_pose (7,) [m, quaternion w-first]; wrench (6,) [N, N m]."""
+        one = (lambda v: None if v is None else np.asarray(v, dtype=float)[None])
+        self.write_block(np.array([int(stamp_ns)]), one(q), one(qd), one(tcp_pose), one(wrench), one(effort))
+
+    def write_block(self, stamps_ns: np.ndarray, q: np.ndarray, qd: np.ndarray | None = None,
+                    tcp_pose: np.ndarray | None = None, wrench: np.ndarray | None = None,
+                    effort: np.ndarray | None = None) -> None:
+        """M samples at once: stamps (M,) [ns]; q, qd, effort (M, n_joints); tcp_pose (M, 7); wrench (M, 6).
+
+        ``None`` for qd or effort records zeros; ``None`` for tcp_pose or wrench records no such message.
+        """
+        stamps = np.asarray(stamps_ns, dtype=np.int64)
+        if len(stamps) and (stamps.min() < 0 or stamps.max() >= 2**31 * 1_000_000_000):
+            raise InputError(f"recording stamps must lie in [0, 2^31) s; got {stamps.min()} … {stamps.max()} ns")
         if self._writer is None:
             self._open()
-        stamp_ns = int(stamp_ns)
-        zeros = self._zeros
-        self._writer.write(self._joints, stamp_ns, messages.joint_state(
-            stamp_ns, self.info.joint_names, q, zeros if qd is None else qd, zeros if effort is None else effort))
+        n = len(self.info.joint_names)
+        zeros = np.zeros((len(stamps), n))
+        joints = np.hstack([q, zeros if qd is None else qd, zeros if effort is None else effort])
+        blocks = [(self._joints, self._encoder.joints.encode(stamps, joints))]
         if tcp_pose is not None:
-            self._writer.write(self._pose, stamp_ns, messages.pose_stamped(stamp_ns, tcp_pose))
+            blocks.append((self._pose, self._encoder.pose.encode(stamps, tcp_pose)))
         if wrench is not None:
-            self._writer.write(self._wrench, stamp_ns, messages.wrench_stamped(stamp_ns, wrench))
-        self.samples += 1
-        if self._last_commit_ns is None:
-            self._last_commit_ns = stamp_ns
-        elif stamp_ns - self._last_commit_ns >= COMMIT_INTERVAL_S * 1e9:
-            self._conn.commit()
-            self._last_commit_ns = stamp_ns
+            blocks.append((self._wrench, self._encoder.wrench.encode(stamps, wrench)))
+        write = self._writer.write
+        for i, stamp in enumerate(stamps.tolist()):
+            for connection, encoded in blocks:
+                write(connection, stamp, encoded[i].tobytes())
+            if self._last_commit_ns is None:
+                self._last_commit_ns = stamp
+            elif stamp - self._last_commit_ns >= COMMIT_INTERVAL_S * 1e9:
+                self._conn.commit()
+                self._last_commit_ns = stamp
+        self.samples += len(stamps)
 
     def close(self) -> Path:
         """Finish the bag; returns its folder. A writer that got no sample writes nothing."""
@@ -202,9 +219,11 @@ def recover(folder: Path, trash: Path) -> RecoveryReport:
 def write_recording(demo: Demonstration, path: Path, robot: str, notes: str = "") -> Path:
     """Store a demonstration as a KinTeach recording bag at ``path`` (which must not exist)."""
     rate = 1.0 / demo.period
+    stamps = np.round(np.asarray(demo.times) * 1e9).astype(np.int64)
     with RecordingWriter(path, RecordingInfo(robot, demo.joint_names, rate, notes=notes)) as writer:
-        for i, t in enumerate(demo.times):
-            writer.write_sample(int(round(t * 1e9)), demo.positions[i],
-                                tcp_pose=None if demo.tcp_pose is None else demo.tcp_pose[i],
-                                wrench=None if demo.wrench is None else demo.wrench[i])
+        for block in range(0, len(stamps), 1000):
+            part = slice(block, block + 1000)
+            writer.write_block(stamps[part], demo.positions[part],
+                               tcp_pose=None if demo.tcp_pose is None else demo.tcp_pose[part],
+                               wrench=None if demo.wrench is None else demo.wrench[part])
     return path

@@ -40,7 +40,7 @@ FORMULATION_LABELS = {
 
 @dataclass(frozen=True)
 class LearnParameters:
-    """Hyperparameters (SPEC §2.3 defaults).
+    """Hyperparameters (docs/screens.md defaults).
 
     Attributes
     ----------

@@ -20,11 +20,12 @@ from PySide6.QtCore import (
 from PySide6.QtWidgets import QApplication, QWidget
 
 from kinteach_gui import __version__
-from kinteach_gui.backends.registry import create_backend
+from kinteach_gui.backends.registry import create_backend, unavailable_reason
 from kinteach_gui.core.logs import configure_logging
 from kinteach_gui.diagnostics import check_stack, format_stack
 from kinteach_gui.engine.connection import ConnectionSettings, EngineLink
 from kinteach_gui.engine.engine import Engine
+from kinteach_gui.engine.states import EngineState
 from kinteach_gui.storage.locations import log_dir
 from kinteach_gui.ui.connect_screen import ConnectScreen
 from kinteach_gui.ui.engine_adapter import QtConnectionListener
@@ -79,6 +80,7 @@ class AppController(QObject):
         self.main_window: MainWindow | None = None
         self.session: Session | None = None
         self._status_ticks = 0
+        self._shown_state = None
 
         self.connect_screen.connectRequested.connect(self._connect)
         self.connect_screen.cancelRequested.connect(self._cancel)
@@ -86,6 +88,7 @@ class AppController(QObject):
         self._listener.progress.connect(self.connect_screen.show_progress)
         self._listener.succeeded.connect(self.connect_screen.show_connected)
         self._listener.failed.connect(self.connect_screen.show_failure)
+        self._listener.cancelled.connect(self.connect_screen.show_cancelled)
         self._listener.succeeded.connect(self._connected)
         self._start_when_connected = False
 
@@ -154,6 +157,7 @@ class AppController(QObject):
     def _open_session(self, window: MainWindow, settings: ConnectionSettings) -> None:
         session = Session(self._link, settings, window)
         self.session = session
+        window.set_motion_probe(lambda: self._link.status.state is EngineState.EXECUTING)
         self.record_tab = RecordTab(session)
         self.learn_tab = LearnTab(session)
         self.execute_tab = ExecuteTab(session)
@@ -175,8 +179,10 @@ class AppController(QObject):
             return
         status = batch.status
         self._status_ticks = (self._status_ticks + 1) % TEXT_EVERY
-        if self._status_ticks and bool(status.faults) == self.main_window.fault_banner.isVisible():
-            return  # text at a few hertz: every label change repaints the window
+        changed = status.state is not self._shown_state
+        if self._status_ticks and not changed and bool(status.faults) == self.main_window.fault_banner.isVisible():
+            return  # text at a few hertz (every label change repaints the window), a new state at once
+        self._shown_state = status.state
         text = f"Robot: {status.state.value}, t = {status.t:.1f} s"
         if status.faults:
             text += f" — FAULT: {'; '.join(status.faults)}"
@@ -218,7 +224,7 @@ TEXT_EVERY = 6  # feed polls per status-bar update (30 Hz / 6 = 5 Hz)
 
 
 def start_heartbeat(engine: object, parent: QObject) -> QTimer:
-    """Tell the engine every 50 ms that the GUI is alive; a frozen GUI then stops the robot (SPEC §5.3)."""
+    """Tell the engine every 50 ms that the GUI is alive; a frozen GUI then stops the robot (docs/safety.md, rule 3)."""
     timer = QTimer(parent)
     beat = getattr(engine, "heartbeat", None)
     if beat is not None:
@@ -267,7 +273,8 @@ def take_screenshot(widget: QWidget, path: Path) -> None:
 
 def default_link() -> Engine:
     """The engine the application drives: real-time simulation or a real robot."""
-    return Engine(lambda settings: create_backend(settings, realtime=True), require_heartbeat=True)
+    return Engine(lambda settings: create_backend(settings, realtime=True), require_heartbeat=True,
+                  availability=unavailable_reason)
 
 
 def run(options: LaunchOptions, link: EngineLink | None = None) -> int:

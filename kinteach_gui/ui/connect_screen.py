@@ -1,4 +1,4 @@
-"""The connect screen (SPEC §2.1): robot model, backend, address, workspace, scene; Connect, Start.
+"""The connect screen (docs/screens.md): robot model, backend, address, workspace, scene; Connect, Start.
 
 The screen validates every field as it is edited and shows the problem under the field. It
 never claims a connection: Start is enabled only after the engine link reports one.
@@ -196,7 +196,7 @@ class ConnectScreen(QWidget):
         self.workspace_browse.clicked.connect(self._browse_workspace)
         self.scene_browse.clicked.connect(self._browse_scene)
         self.connect_button.clicked.connect(self.request_connect)
-        self.cancel_button.clicked.connect(self.cancelRequested)
+        self.cancel_button.clicked.connect(self._request_cancel)
         self.start_button.clicked.connect(self._request_start)
 
     @staticmethod
@@ -371,11 +371,30 @@ class ConnectScreen(QWidget):
         self._revalidate()
         self.start_button.setFocus()
 
+    @Slot()
+    def _request_cancel(self) -> None:
+        """Cancel returns at once; the attempt reports when it has ended (`show_cancelled`)."""
+        if self._state is not ConnectState.CONNECTING:
+            return
+        self._set_status("info", "Cancelling: the attempt ends within a moment…")
+        self.cancel_button.setEnabled(False)
+        self.cancelRequested.emit()
+
+    @Slot()
+    def show_cancelled(self) -> None:
+        """The cancelled attempt has ended: every choice is as it was, nothing is connected."""
+        self._state = ConnectState.EDITING
+        self._connected_settings = None
+        self.cancel_button.setEnabled(True)
+        self._revalidate()
+        self._set_status("info", "Connecting was cancelled; nothing was started. Connect again when ready.")
+
     @Slot(str)
     def show_failure(self, reason: str) -> None:
         """The attempt failed: say why and leave every choice as it was."""
         self._state = ConnectState.EDITING
         self._connected_settings = None
+        self.cancel_button.setEnabled(True)
         self._revalidate()
         self._set_status("error", f"Not connected: {reason}")
 

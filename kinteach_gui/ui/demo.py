@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
 def _run(args: argparse.Namespace) -> int:
     import shutil
 
-    from kinteach_gui.engine.engine import EngineState
+    from kinteach_gui.engine.states import EngineState
     from kinteach_gui.ui.app import (
         AppController,
         LaunchOptions,
@@ -97,7 +97,7 @@ def _run(args: argparse.Namespace) -> int:
         window.tabs.setCurrentWidget(record)
         record.name_edit.setText("pick and place")
         record.record_demo()
-        settle(lambda: engine.status.state is EngineState.RECORDING, what="recording")
+        settle(lambda: engine.status.recording, what="recording")
         settle(lambda: engine.status.recorded > 500 * args.seconds * 0.5, timeout=60, what="half the demonstration")
         shoot(window, "04-record-live.png")
         settle(lambda: record.selected_path() is not None and record.selected_path().name == "pick and place",
@@ -156,7 +156,7 @@ def _run(args: argparse.Namespace) -> int:
         if execute.can_execute or execute.checked is None or execute.checked.report.ok:
             raise DemoFailed(f"a goal inside the table was not refused: {execute.verdict.text()}")
         shoot(window, "10-execute-check-failed.png")
-        print(f"workflow: {engine.last_result.samples} cycles executed, tracking error max "
+        print(f"workflow: {engine.last_result.cycles} cycles executed, tracking error max "
               f"{engine.last_result.max_tracking_error * 1000:.2f} mrad; goal inside the table refused: "
               f"{execute.checked.report.first_violation.message}", flush=True)
         window.close()

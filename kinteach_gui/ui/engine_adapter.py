@@ -16,6 +16,7 @@ class QtConnectionListener(QObject):
     progress = Signal(str)
     succeeded = Signal(str)
     failed = Signal(str)
+    cancelled = Signal()
 
     def connection_progress(self, text: str) -> None:
         self.progress.emit(text)
@@ -26,19 +27,22 @@ class QtConnectionListener(QObject):
     def connection_failed(self, reason: str) -> None:
         self.failed.emit(reason)
 
+    def connection_cancelled(self) -> None:
+        self.cancelled.emit()
+
 
 class QtEngineListener(QObject):
     """Implements `kinteach_gui.engine.engine.EngineListener` with signals.
 
     ``status`` carries a frozen `EngineStatus` (on state changes and messages only: high-rate
-    data is polled, never signalled); ``event`` carries (kind, detail).
+    data is polled, never signalled); ``event`` carries a frozen `EngineEvent`.
     """
 
     status = Signal(object)
-    event = Signal(str, str)
+    event = Signal(object)
 
     def engine_status(self, status) -> None:
         self.status.emit(status)
 
-    def engine_event(self, kind: str, detail: str) -> None:
-        self.event.emit(kind, detail)
+    def engine_event(self, event) -> None:
+        self.event.emit(event)

@@ -1,4 +1,4 @@
-"""Execute tab (SPEC §2.4): plan a motion for a start and goal, check it, and run exactly what was checked."""
+"""Execute tab: plan a motion for a start and goal, check it, and run exactly what was checked."""
 
 from __future__ import annotations
 
@@ -24,7 +24,10 @@ from PySide6.QtWidgets import (
 from kinteach_gui.core.errors import InputError, KinTeachError
 from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.core.transforms import matrices_to_poses
-from kinteach_gui.engine.engine import START_TOLERANCE, EngineState
+from kinteach_gui.engine.engine import START_TOLERANCE
+from kinteach_gui.engine.events import EngineEvent, EventKind, RunKind, RunResult
+from kinteach_gui.engine.gate import Verdict
+from kinteach_gui.engine.states import EngineState
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.validation import ValidationReport
 from kinteach_gui.storage.motion_file import MotionFile, load_motion
@@ -48,11 +51,15 @@ FIRST_RUN_SPEED = 0.5
 
 @dataclass(frozen=True, eq=False)
 class CheckedPlan:
-    """A plan, its passing or failing report and the robot joints [rad] when it was checked."""
+    """A plan, the gate's verdict on it and the robot joints [rad] when it was checked."""
 
     plan: JointPlan
-    report: ValidationReport
+    verdict: Verdict
     q_at_check: np.ndarray
+
+    @property
+    def report(self) -> ValidationReport:
+        return self.verdict.report
 
 
 class TargetField(QWidget):
@@ -150,6 +157,7 @@ class ExecuteTab(QWidget):
         self.checked: CheckedPlan | None = None
         self._job: Job | None = None
         self._executing = False
+        self._runs_in_flight: set[int] = set()  # run ids of the motion handed to the engine (approach, plan)
         self._frame = 0
         self._runs: set[str] = set()  # motions run at least once this session (later runs may go faster)
         self._build()
@@ -310,7 +318,7 @@ class ExecuteTab(QWidget):
 
         def work() -> CheckedPlan:
             plan = plan_motion(motion, request, session.model, session.scene, q_seed=q_now)
-            return CheckedPlan(plan, engine.validate(plan), q_now)
+            return CheckedPlan(plan, engine.validate(plan), q_now)  # the gate brings it into the robot's order
 
         self._job = Job(work, self)
         self._job.finished.connect(self._checked)
@@ -404,7 +412,10 @@ class ExecuteTab(QWidget):
         state = self.engine.status.state
         idle = state in (EngineState.IDLE, EngineState.FREEDRIVE)
         self.check_button.setEnabled(self.motion is not None and not self.busy and not self._executing)
-        passed = self.checked is not None and self.checked.report.ok
+        passed = self.checked is not None and self.checked.verdict.ok
+        if passed and self.checked.verdict.certified.epoch != self.engine.epoch:
+            self.invalidate("STOP was pressed")
+            return
         self.execute_button.setEnabled(passed and idle and not self._executing)
         if passed:
             offset = self._start_offset(self.checked.plan)
@@ -422,20 +433,20 @@ class ExecuteTab(QWidget):
     @Slot()
     def execute(self) -> None:
         """Hand the checked plan to the engine, whose gate validates it again (off the GUI thread)."""
-        if self.checked is None or not self.checked.report.ok or self.busy:
+        if self.checked is None or not self.checked.verdict.ok or self.busy:
             return
-        plan, certificate, speed = self.checked.plan, self.checked.report.certificate, self.speed.value()
+        plan, certified, speed = self.checked.plan, self.checked.verdict.certified, self.speed.value()
         engine = self.engine
         approach_needed = self._start_offset(plan) > START_TOLERANCE
         if engine.status.state is EngineState.FREEDRIVE:
             engine.set_freedrive(False)
 
-        def start() -> str:
+        def start() -> tuple[str, set[int]]:
             if approach_needed:
-                approach = engine.move_to_start(plan, then_execute=certificate, speed=speed)
-                return f"Moving to the start ({approach.duration:.1f} s, checked), then executing…"
-            engine.execute(plan, certificate, speed=speed)
-            return "Executing…"
+                ticket = engine.move_to_start(certified, speed=speed)
+                return (f"Moving to the start ({ticket.approach.duration:.1f} s, checked), then executing…",
+                        {ticket.approach_id, ticket.plan_id})
+            return "Executing…", {engine.execute(certified, speed=speed)}
 
         self._job = Job(start, self)
         self._job.finished.connect(self._started)
@@ -450,7 +461,9 @@ class ExecuteTab(QWidget):
         self._update_buttons()
 
     @Slot(object)
-    def _started(self, text: str) -> None:
+    def _started(self, started: tuple[str, set[int]]) -> None:
+        text, runs = started
+        self._runs_in_flight |= runs
         self.run_label.setText(text)
 
     @Slot(str)
@@ -489,33 +502,37 @@ class ExecuteTab(QWidget):
 
     @Slot(object)
     def _on_status(self, status) -> None:
-        if status.state is EngineState.FAULT:
+        if status.state is EngineState.FAULT and self._executing:
             self._executing = False
-            self.invalidate("the robot reported a fault")
             self.run_label.setText(f"Stopped by a fault: {status.message}")
             self.run_label.setStyleSheet(ERROR_STYLE)
+        if status.state is EngineState.FAULT:
+            self.invalidate("the robot reported a fault")
+        elif status.state is EngineState.STOPPING:
+            self.invalidate("STOP was pressed")
         self._update_buttons()
 
-    @Slot(str, str)
-    def _on_event(self, kind: str, detail: str) -> None:
-        if not self._executing:
+    @Slot(object)
+    def _on_event(self, event: EngineEvent) -> None:
+        if event.kind is not EventKind.RUN_ENDED or event.run_id not in self._runs_in_flight:
             return
-        if kind == "approach_finished":
+        self._runs_in_flight.discard(event.run_id)
+        result = event.result
+        if result.kind is RunKind.APPROACH and result.completed:
             self.run_label.setText("At the start; executing…")
-        elif kind == "execution_finished":
-            self._finished(True, detail)
-        elif kind == "execution_stopped":
-            self._finished(False, detail)
+            return
+        self._runs_in_flight.clear()
+        self._finished(result)
 
-    def _finished(self, completed: bool, detail: str) -> None:
-        result = self.engine.last_result
+    def _finished(self, result: RunResult) -> None:
         self._executing = False
+        completed = result.completed
         self.progress.setValue(1000 if completed else self.progress.value())
-        figures = ""
-        if result is not None:
-            figures = (f" Tracking error max {result.max_tracking_error * 1000:.2f} mrad, "
-                       f"RMS {result.rms_tracking_error * 1000:.2f} mrad.")
-        self.run_label.setText(("Last run completed." if completed else f"Last run stopped: {detail}.") + figures)
+        figures = (f" Tracking error max {result.max_tracking_error * 1000:.2f} mrad, "
+                   f"RMS {result.rms_tracking_error * 1000:.2f} mrad.") if result.cycles else ""
+        what = "the approach to the start" if result.kind is RunKind.APPROACH else "the motion"
+        self.run_label.setText(("Last run completed." if completed else f"Last run stopped ({what}): {result.reason}.")
+                               + figures)
         self.run_label.setStyleSheet("" if completed else ERROR_STYLE)
         self.invalidate("the motion ran" if completed else "the motion was stopped")
 

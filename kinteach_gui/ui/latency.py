@@ -19,7 +19,6 @@ import numpy as np
 from PySide6.QtCore import Qt, QTimer
 
 from kinteach_gui.engine.connection import ConnectionSettings
-from kinteach_gui.engine.engine import EngineState
 from kinteach_gui.ui.app import AppController, create_application, default_link, start_heartbeat
 from kinteach_gui.ui.error_notifier import ErrorNotifier
 from kinteach_gui.ui.settings import SETTINGS_ENV, open_settings
@@ -50,7 +49,7 @@ def measure(seconds: float, live_plots: bool, workspace: Path) -> np.ndarray:
         timer.setTimerType(Qt.TimerType.PreciseTimer)
         timer.timeout.connect(lambda: ticks.append(time.perf_counter()))
         deadline = time.monotonic() + 30
-        while engine.status.state is not EngineState.RECORDING and time.monotonic() < deadline:
+        while not engine.status.recording and time.monotonic() < deadline:
             app.processEvents()
         timer.start(int(TICK_S * 1000))
         end = time.monotonic() + seconds

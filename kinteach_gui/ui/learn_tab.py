@@ -1,4 +1,4 @@
-"""Learn tab (SPEC §2.3): a recording and a formulation in, a previewed and saved motion out."""
+"""Learn tab (docs/screens.md): a recording and a formulation in, a previewed and saved motion out."""
 
 from __future__ import annotations
 

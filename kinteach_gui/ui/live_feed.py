@@ -1,6 +1,6 @@
 """One ~30 Hz poll of the engine for every screen: status snapshot plus the new measured samples.
 
-The engine thread never signals per sample (SPEC §4): the GUI copies what arrived since the
+The engine thread never signals per sample (docs/architecture.md): the GUI copies what arrived since the
 last poll out of the engine's ring buffer and hands it to the screens as arrays.
 """
 

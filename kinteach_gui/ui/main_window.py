@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import time
 
-from PySide6.QtCore import QSettings, Qt, Signal, Slot
-from PySide6.QtGui import QAction, QCloseEvent, QKeySequence
+from collections.abc import Callable
+
+from PySide6.QtCore import QEvent, QObject, QSettings, Qt, Signal, Slot
+from PySide6.QtGui import QAction, QCloseEvent, QKeyEvent, QKeySequence
 from PySide6.QtWidgets import (
+    QApplication,
     QHBoxLayout,
     QLabel,
     QMainWindow,
@@ -30,6 +33,36 @@ STOP_STYLE = (
     " border-radius: 6px; padding: 6px 28px; }"
     "QToolButton#stopButton:pressed { background: #8e0000; }"
 )
+
+
+class StopKeys(QObject):
+    """Esc stops the robot from anywhere in the application, and Space does while it moves.
+
+    An application-wide event filter, not a shortcut: a shortcut does not fire while a
+    drop-down list, a menu or another popup has the keyboard (Esc would only close the popup,
+    and the robot would keep moving). The key still closes the popup after STOP is sent.
+    """
+
+    def __init__(self, stop: Callable[[], None], moving: Callable[[], bool], parent: QObject | None = None) -> None:
+        super().__init__(parent)
+        self._stop = stop
+        self._moving = moving
+
+    def eventFilter(self, watched: QObject, event: QEvent) -> bool:  # noqa: N802 (Qt override)
+        # Spontaneous: the first delivery of a key press; its propagation to parent widgets is not (one STOP per press).
+        if event.type() is not QEvent.Type.KeyPress or not event.spontaneous() or not isinstance(event, QKeyEvent):
+            return False
+        if event.isAutoRepeat():
+            return False
+        if event.modifiers() & ~Qt.KeyboardModifier.KeypadModifier:
+            return False
+        if event.key() == Qt.Key.Key_Escape:
+            self._stop()
+            return False  # a popup still closes, a dialog still cancels
+        if event.key() == Qt.Key.Key_Space and self._moving():
+            self._stop()
+            return True  # while the robot moves, Space presses nothing else
+        return False
 
 
 class MainWindow(QMainWindow):
@@ -78,11 +111,12 @@ class MainWindow(QMainWindow):
 
         self.stop_action = QAction("STOP", self)
         self.stop_action.setObjectName("stopAction")
-        self.stop_action.setShortcuts([QKeySequence(Qt.Key.Key_Escape)])
-        # Esc must stop the robot whichever widget has focus, dialogs of this window included.
-        self.stop_action.setShortcutContext(Qt.ShortcutContext.ApplicationShortcut)
-        self.stop_action.setToolTip("Stop all robot motion now (Esc)")
+        self.stop_action.setToolTip("Stop all robot motion now (Esc; Space while the robot moves)")
         self.stop_action.triggered.connect(self._on_stop)
+        # Esc from any widget, dialog or open popup of the application (see StopKeys).
+        self._moving: Callable[[], bool] = lambda: False
+        self.stop_keys = StopKeys(self.stop_action.trigger, lambda: self._moving(), self)
+        QApplication.instance().installEventFilter(self.stop_keys)
 
         toolbar = QToolBar("Safety")
         toolbar.setObjectName("safetyToolbar")
@@ -106,6 +140,10 @@ class MainWindow(QMainWindow):
             label.setStyleSheet("padding: 0 10px; border-left: 1px solid #b8c4cc;")
             self.statusBar().addPermanentWidget(label)
         self.statusBar().showMessage("Connected.", 5000)
+
+    def set_motion_probe(self, moving: Callable[[], bool]) -> None:
+        """``moving()`` says whether the robot moves now (Space is STOP then)."""
+        self._moving = moving
 
     def show_fault(self, message: str | None) -> None:
         """Show the robot's fault (it stays until the operator acknowledges it), or hide the banner."""
@@ -154,5 +192,6 @@ class MainWindow(QMainWindow):
         settings.setValue("main/tab", self.tabs.currentIndex())
 
     def closeEvent(self, event: QCloseEvent) -> None:  # noqa: N802 (Qt override)
+        QApplication.instance().removeEventFilter(self.stop_keys)
         self.closing.emit()
         super().closeEvent(event)

@@ -1,4 +1,4 @@
-"""Record tab (SPEC §2.2): guide the arm by hand and record it, with live plots and the recordings list."""
+"""Record tab (docs/screens.md): guide the arm by hand and record it, with live plots and the recordings list."""
 
 from __future__ import annotations
 
@@ -28,7 +28,8 @@ from PySide6.QtWidgets import (
 
 from kinteach_gui.backends.operator import DEMOS
 from kinteach_gui.core.errors import InputError
-from kinteach_gui.engine.engine import EngineState
+from kinteach_gui.engine.events import EngineEvent, EventKind
+from kinteach_gui.engine.states import EngineState
 from kinteach_gui.storage.demonstration import load_demonstration, trim, write_demonstration_csv
 from kinteach_gui.storage.recording import RecordingInfo, RecordingWriter, write_recording
 from kinteach_gui.storage.workspace import EntryKind
@@ -79,7 +80,7 @@ class RecordTab(QWidget):
         session.libraryChanged.connect(self.refresh_library)
         session.libraryNote.connect(self.library_message.setText)
         self.refresh_library()
-        self._update_controls(self.engine.status.state)
+        self._update_controls(self.engine.status)
 
     # ------------------------------------------------------------- layout
     def _build(self) -> None:
@@ -92,7 +93,7 @@ class RecordTab(QWidget):
         self.freedrive_button.setObjectName("freedriveButton")
         self.freedrive_button.toggled.connect(self._toggle_freedrive)
         g.addWidget(self.freedrive_button)
-        if self.session.is_simulation:
+        if self.session.simulated_operator:
             hint = note_label("Simulated operator: Ctrl+drag the tool in the 3D view, or click the view and use the arrow "
                           "keys and Page Up/Down (1 cm steps). The hand keeps holding where you leave it until you let go.")
             g.addWidget(hint)
@@ -138,7 +139,7 @@ class RecordTab(QWidget):
         form.addRow(self.trim_label)
         controls.addWidget(record)
 
-        if self.session.is_simulation:
+        if self.session.simulated_operator:
             demo = QGroupBox("Try it: a scripted demonstration")
             d = QFormLayout(demo)
             self.demo_combo = QComboBox()
@@ -180,7 +181,7 @@ class RecordTab(QWidget):
         controls.addWidget(library, 1)
 
 
-        self.view = SceneView(self.session.model, self.session.scene, hand=self.session.is_simulation)
+        self.view = SceneView(self.session.model, self.session.scene, hand=self.session.simulated_operator)
         self.view.handMoved.connect(self._hand_moved)
         joints = make_plot("Joint positions — live", "q", "rad", grid=False)
         self.joint_plot = RollingPlot(joints, self.session.model.joint_names)
@@ -226,8 +227,7 @@ class RecordTab(QWidget):
 
     @Slot()
     def toggle_recording(self) -> None:
-        state = self.engine.status.state
-        if state is EngineState.RECORDING or self._countdown_timer.isActive():
+        if self.engine.status.recording or self._countdown_timer.isActive():
             self.stop_recording()
         else:
             self.start_recording()
@@ -277,7 +277,7 @@ class RecordTab(QWidget):
         if self._countdown_timer.isActive():
             self._countdown_timer.stop()
             self.record_state.setText("Countdown cancelled; nothing recorded.")
-            self._update_controls(self.engine.status.state)
+            self._update_controls(self.engine.status)
             return
         self.engine.stop_recording()
 
@@ -299,7 +299,7 @@ class RecordTab(QWidget):
 
     @Slot(object)
     def _hand_moved(self, target: np.ndarray) -> None:
-        if self.engine.status.state not in (EngineState.FREEDRIVE, EngineState.RECORDING):
+        if self.engine.status.state is not EngineState.FREEDRIVE:
             self.record_state.setText("Turn freedrive on first: the arm only follows the hand in freedrive.")
             self.view.set_hand(None)
             return
@@ -322,13 +322,13 @@ class RecordTab(QWidget):
         self._count(batch)  # counters go on while another tab is in front
         if not self.isVisible() or len(batch.t) == 0:
             return
-        if not self.live_plots or (self._showing_recording and status.state is not EngineState.RECORDING):
+        if not self.live_plots or (self._showing_recording and not status.recording):
             return
         if self._showing_recording:
             self._show_live()
         self.joint_plot.append(batch.t, batch.q)
         self.wrench_plot.append(batch.t, batch.wrench[:, :3])
-        recording = status.state is EngineState.RECORDING
+        recording = status.recording
         if recording:
             self._path.append(batch.tcp[::LIVE_PATH_STRIDE])
         # One drawing per poll, in turn: each event-loop pass stays short (the ui_latency bench).
@@ -347,7 +347,7 @@ class RecordTab(QWidget):
 
     def _count(self, batch: FeedBatch) -> None:
         status = batch.status
-        if status.state is EngineState.RECORDING:
+        if status.recording:
             self._missing += batch.missing
         now = time.monotonic()
         self._rate_window = [(t, n) for t, n in self._rate_window if now - t < 1.0] + [(now, len(batch.t))]
@@ -361,34 +361,43 @@ class RecordTab(QWidget):
 
     @Slot(object)
     def _on_status(self, status) -> None:
-        self._update_controls(status.state)
+        self._update_controls(status)
 
-    def _update_controls(self, state: EngineState) -> None:
-        recording = state is EngineState.RECORDING
+    def _update_controls(self, status) -> None:
+        state, recording = status.state, status.recording
         counting = self._countdown_timer.isActive()
-        usable = state in (EngineState.IDLE, EngineState.FREEDRIVE, EngineState.RECORDING)
-        self.record_button.setEnabled(usable or counting)
+        still = state in (EngineState.IDLE, EngineState.FREEDRIVE)
+        self.record_button.setEnabled(still or recording or counting)
         self.record_button.setText(f"■ Stop recording ({RECORD_HOTKEY})" if recording or counting
                                    else f"● Start recording ({RECORD_HOTKEY})")
-        self.freedrive_button.setEnabled(state in (EngineState.IDLE, EngineState.FREEDRIVE))
-        if state in (EngineState.IDLE, EngineState.FREEDRIVE):  # while recording the button keeps its state
+        self.freedrive_button.setEnabled(still and not recording)
+        if still and not recording:  # while recording the button keeps its state
             self.freedrive_button.blockSignals(True)
             self.freedrive_button.setChecked(state is EngineState.FREEDRIVE)
             self.freedrive_button.blockSignals(False)
             self._toggle_label(state is EngineState.FREEDRIVE)
         if hasattr(self, "demo_button"):
-            self.demo_button.setEnabled(state in (EngineState.IDLE, EngineState.FREEDRIVE))
+            self.demo_button.setEnabled(still and not recording)
         if state is EngineState.FAULT:
             self.record_state.setText("The robot is in a fault: acknowledge it at the top of the window.")
 
-    @Slot(str, str)
-    def _on_event(self, kind: str, detail: str) -> None:
-        if kind in ("recording_finished",) and self._recording_path is not None:
-            path = self._recording_path
+    @Slot(object)
+    def _on_event(self, event: EngineEvent) -> None:
+        if event.kind is EventKind.RECORDING_ENDED and self._recording_path is not None:
+            path, result = self._recording_path, event.recording
             self._recording_path = None
-            self.record_state.setText(f"Saved {path.name} ({detail}).")
+            if result.ok:
+                self.record_state.setText(f"Saved {path.name} ({result.samples_written} samples).")
+                self.record_state.setStyleSheet("")
+            else:
+                self.record_state.setText(f"Recording failed: {result.error}. {result.samples_written} samples were "
+                                          f"written to {path.name} and are kept.")
+                self.record_state.setStyleSheet(ERROR_STYLE)
             self.name_edit.setText(self._suggest_name())
             self._refresh_then_select(path)
+        elif event.kind is EventKind.REFUSED and self._recording_path is not None and "record" in event.detail:
+            self.record_state.setText(f"Not recorded: {event.detail}")
+            self._recording_path = None
 
     # ------------------------------------------------------------ library
     @Slot()
@@ -428,7 +437,7 @@ class RecordTab(QWidget):
     @Slot(object)
     def _show_selected(self, item: QListWidgetItem | None, *_: object) -> None:
         """Plot the chosen recording and say what auto-trim cuts from it (loaded in the background)."""
-        if item is None or self.engine.status.state is EngineState.RECORDING:
+        if item is None or self.engine.status.recording:
             return
         path = Path(item.data(Qt.ItemDataRole.UserRole))
         joints, threshold = self.session.model.joint_names, self.session.trim_threshold
@@ -450,7 +459,7 @@ class RecordTab(QWidget):
         return self._preview is not None and self._preview.running
 
     def _show_recording(self, path: Path, demo, trimmed, problem: str | None) -> None:
-        if self.selected_path() != path or self.engine.status.state is EngineState.RECORDING:
+        if self.selected_path() != path or self.engine.status.recording:
             return  # another recording was selected meanwhile, or a new one is being recorded
         self._showing_recording = True
         self.live_button.show()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from PySide6.QtCore import QObject, Signal
 
+from kinteach_gui.backends.protocol import Capability
 from kinteach_gui.engine.connection import ConnectionSettings
 from kinteach_gui.storage.workspace import LibraryEntry, Workspace
 from kinteach_gui.ui.engine_adapter import QtEngineListener
@@ -33,7 +34,9 @@ class Session(QObject):
         self.workspace = Workspace(connection.workspace)
         self.model = engine.model
         self.scene = engine.scene
-        self.is_simulation = connection.backend == "sim"
+        #: The robot has a simulated hand (scripted demonstrations, Ctrl+drag in the 3D view): what it declares,
+        #: not which backend it is.
+        self.simulated_operator = Capability.SIMULATED_OPERATOR in engine.info.capabilities
         self.trim_threshold = DEFAULT_TRIM_RAD
         self.events = QtEngineListener(self)
         engine.set_listener(self.events)

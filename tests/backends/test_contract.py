@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 
-from kinteach_gui.backends.protocol import Mode, RobotBackend
+from kinteach_gui.backends.protocol import Capability, ControlMode, JointTarget, Mode, RobotBackend, WrenchSource
 from kinteach_gui.backends.simulation import SimulationBackend
 from kinteach_gui.backends.ur.backend import URBackend
 from kinteach_gui.core.errors import RobotConnectionError
@@ -77,7 +77,8 @@ def test_nothing_works_before_connect(backend) -> None:
 def test_connect_describes_the_robot(backend) -> None:
     info = backend.connect(5.0)
     assert info.dof == 6 and info.joint_names[0] == "shoulder_pan_joint"
-    assert info.rate_hz > 0 and {"freedrive"} <= info.capabilities
+    assert info.rate_hz > 0 and Capability.FREEDRIVE in info.capabilities
+    assert ControlMode.JOINT_POSITION in info.control_modes and info.wrench_source in WrenchSource
     assert np.all(info.lower < info.upper)
     state = backend.latest_state()
     assert state.q.shape == (6,) and state.tcp_pose.shape == (7,) and state.wrench.shape == (6,)
@@ -107,7 +108,7 @@ def test_holding_keeps_still_and_tracking_follows(backend) -> None:
     target = q0 + np.array([0.1, -0.1, 0.1, 0.1, 0.1, 0.1])
     for i in range(1, 501):
         f = min(1.0, i / 300)
-        backend.command(q0 + (target - q0) * (10 * f**3 - 15 * f**4 + 6 * f**5))
+        backend.command(JointTarget.of(q0 + (target - q0) * (10 * f**3 - 15 * f**4 + 6 * f**5)))
         state = backend.sync()
     assert state.mode is Mode.TRACKING and np.abs(state.q - target).max() < 2e-3
 
@@ -116,7 +117,7 @@ def test_stop_holds_from_the_next_cycle(backend) -> None:
     backend.connect(5.0)
     q0 = backend.sync().q
     for i in range(100):
-        backend.command(q0 + 0.002 * i)
+        backend.command(JointTarget.of(q0 + 0.002 * i))
         backend.sync()
     backend.stop()
     state = [backend.sync() for _ in range(2)][-1]  # the driver of a real robot applies it within one cycle
@@ -143,7 +144,7 @@ def test_freedrive_and_faults(backend, rig) -> None:
     assert _within(backend, 5, Mode.HOLD).mode is Mode.HOLD
     rig.protective_stop()
     q = backend.latest_state().q
-    backend.command(q + 0.1)  # ignored in a fault
+    backend.command(JointTarget.of(q + 0.1))  # ignored in a fault
     state = _within(backend, 10, Mode.FAULT)
     assert state.mode is Mode.FAULT and len(state.faults) == 1 and "protective stop" in state.faults[0]
     for _ in range(10):

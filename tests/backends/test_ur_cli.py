@@ -59,5 +59,5 @@ def test_execute_on_the_emulated_ur_from_the_command_line(tmp_path: Path, capsys
                 emulator.kill()
     out = capsys.readouterr().out
     assert code == 0, out
-    assert "moving to the start" in out and "executed 201 samples" in out
+    assert "moving to the start" in out and "completed: 201 of 201 samples" in out
     assert np.abs(np.array(status["q"]) - plan.positions[-1]).max() < 0.01  # the emulated arm is at the goal

@@ -22,12 +22,14 @@ import time
 import numpy as np
 import pytest
 
-from kinteach_gui.backends.protocol import Mode
+from kinteach_gui.backends.protocol import ControlMode, JointTarget, Mode, WrenchSource
 from kinteach_gui.backends.ur.backend import URBackend
-from kinteach_gui.core.errors import RobotConnectionError
+from kinteach_gui.core.errors import RobotConnectionError, ValidationFailed
 from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.engine.connection import ConnectionSettings
-from kinteach_gui.engine.engine import Engine, EngineState
+from kinteach_gui.engine.engine import Engine
+from kinteach_gui.engine.events import EventKind
+from kinteach_gui.engine.states import EngineState
 from kinteach_gui.storage.demonstration import load_demonstration
 from kinteach_gui.storage.recording import RecordingInfo, RecordingWriter
 from tests.backends.ur_rig import UNLOCK_DELAY_S, running_emulator, ur_ports, wait_for
@@ -51,7 +53,7 @@ def _ramp(backend: URBackend, q0: np.ndarray, start: int, cycles: int, until=Non
     """Stream a slow ramp on every joint (0.25 rad/s at 125 Hz); returns the last state."""
     state = backend.latest_state()
     for i in range(start, start + cycles):
-        backend.command(q0 + 0.002 * i)
+        backend.command(JointTarget.of(q0 + 0.002 * i))
         state = backend.sync()
         if until is not None and until(state):
             return state, i
@@ -101,6 +103,8 @@ def test_each_fault_stops_motion_reports_its_cause_and_nothing_resumes(fault) ->
 
 def test_recovery_after_an_acknowledged_protective_stop() -> None:
     with connected_ur("ur5") as (emulator, backend):
+        assert backend.info.wrench_source is WrenchSource.ESTIMATED  # a CB3 has no sensor: currents only
+        assert backend.info.control_modes == frozenset({ControlMode.JOINT_POSITION}) and backend.operator is None
         q0 = backend.sync().q
         _ramp(backend, q0, 0, 40)
         emulator.inject("protective-stop")
@@ -114,7 +118,7 @@ def test_recovery_after_an_acknowledged_protective_stop() -> None:
         state = wait_for(lambda: (s := backend.sync()).mode is Mode.HOLD and s, 1.0, "holding after recovery")
         q1 = state.q
         for k in range(1, 101):
-            backend.command(q1 + 0.001 * k)
+            backend.command(JointTarget.of(q1 + 0.001 * k))
             state = backend.sync()
         for _ in range(30):
             state = backend.sync()
@@ -144,9 +148,53 @@ def test_a_dropped_connection_is_recovered_only_by_acknowledging() -> None:
         backend.acknowledge_fault()
         state = wait_for(lambda: (s := backend.sync()).mode is Mode.HOLD and s, 2.0, "holding")
         for k in range(1, 60):
-            backend.command(state.q + 0.001 * k)
+            backend.command(JointTarget.of(state.q + 0.001 * k))
             moved = backend.sync()
         assert moved.mode is Mode.TRACKING
+
+
+def _program_starts(log: list[str]) -> int:
+    return sum("program rtde_control started" in line for line in log)
+
+
+def test_a_dropped_connection_restarts_no_program_until_acknowledged() -> None:
+    """ur-rtde reconnects by itself; with its script upload on, that reconnect started the program, unasked."""
+    with connected_ur("ur5") as (emulator, backend):
+        q0 = backend.sync().q
+        _ramp(backend, q0, 0, 30)
+        started = _program_starts(emulator.status()["log"])
+        emulator.inject("drop")
+        wait_for(lambda: backend.sync().mode is Mode.FAULT, 2.0, "the lost connection")
+        deadline = time.monotonic() + 2.0
+        while time.monotonic() < deadline:  # ur-rtde reconnects meanwhile
+            status = emulator.status()
+            assert not status["program_running"], status["log"][-5:]
+            backend.sync()
+            time.sleep(0.02)
+        assert _program_starts(emulator.status()["log"]) == started
+        backend.acknowledge_fault()
+        assert wait_for(lambda: backend.sync().mode is Mode.HOLD, 2.0, "holding")
+        status = emulator.status()
+        assert status["program_running"] and _program_starts(status["log"]) == started + 1
+
+
+def test_acknowledging_a_protective_stop_mid_move_moves_nothing() -> None:
+    """A re-uploaded script would run the servoJ target left in its registers from before the stop."""
+    with connected_ur("ur5") as (emulator, backend):
+        q0 = backend.sync().q
+        _ramp(backend, q0, 0, 60)  # moving at 0.25 rad/s when the stop comes
+        emulator.inject("protective-stop")
+        wait_for(lambda: backend.sync().mode is Mode.FAULT, 2.0, "the protective stop")
+        time.sleep(UNLOCK_DELAY_S)
+        backend.acknowledge_fault()
+        wait_for(lambda: backend.sync().mode is Mode.HOLD, 2.0, "holding")
+        before = emulator.status()
+        for _ in range(80):  # 0.64 s at 125 Hz, and no new reference
+            backend.sync()
+        after = emulator.status()
+    moved = np.abs(np.array(after["q"]) - np.array(before["q"])).max()
+    print(f"after the acknowledge the arm moved {moved * 1000:.3f} mrad with no new command")
+    assert moved < 1e-4 and after["last_servo_cycle"] == before["last_servo_cycle"]
 
 
 def _ur_engine() -> Engine:
@@ -167,9 +215,11 @@ def test_record_ten_seconds_in_freedrive(tmp_path) -> None:
             emulator.demo("pick_place", 8.0)  # 1.5 s approach + 8 s path: the arm is guided for the whole 10 s
             time.sleep(10.0)
             wait_for(lambda: not emulator.status()["demo_running"], 30.0, "the hand to let go")
+            since = engine.event_count
             engine.stop_recording()
-            engine.wait_until(lambda s: s.message.startswith("recorded"), 5.0, heartbeat=False)
-            recorded = engine.status.recorded
+            ended = engine.wait_for_event(lambda e: e.kind is EventKind.RECORDING_ENDED, 5.0, since=since,
+                                          heartbeat=False)
+            recorded = ended.recording.samples_written
         finally:
             engine.shutdown()
     demo = load_demonstration(tmp_path / "guided")
@@ -192,15 +242,13 @@ def test_execute_a_validated_plan_within_the_tracking_bound() -> None:
             f = t / t[-1]
             s = 10 * f**3 - 15 * f**4 + 6 * f**5
             plan = JointPlan(t, q0 + (goal - q0) * s[:, None], engine.model.joint_names)
-            report = engine.validate(plan)
-            assert report.ok, report.first_violation
-            engine.execute(plan, report.certificate)
-            engine.wait_until(lambda st: st.message == "execution finished" or st.faults, 15.0, heartbeat=False)
-            result = engine.last_result
+            verdict = engine.validate(plan)
+            assert verdict.ok, verdict.report.first_violation
+            result = engine.wait_for_run(engine.execute(verdict.certified), 15.0, heartbeat=False)
             final = engine.status.q
         finally:
             engine.shutdown()
-    print(f"UR5 via ur-rtde: {result.samples} cycles, tracking error max {result.max_tracking_error * 1000:.2f} mrad, "
+    print(f"UR5 via ur-rtde: {result.cycles} cycles, tracking error max {result.max_tracking_error * 1000:.2f} mrad, "
           f"RMS {result.rms_tracking_error * 1000:.2f} mrad")
     assert result.completed and np.abs(final - goal).max() < 0.01
     assert result.max_tracking_error < 0.010
@@ -213,8 +261,8 @@ def test_an_unvalidated_plan_never_reaches_the_ur_robot() -> None:
             q0 = engine.status.q
             t = np.linspace(0.0, 1.0, 101)
             plan = JointPlan(t, q0 + np.outer(t, [0.3] * 6), engine.model.joint_names)
-            with pytest.raises(Exception, match="not checked"):
-                engine.execute(plan, None)
+            with pytest.raises(ValidationFailed, match="not checked"):
+                engine.execute(plan)
             time.sleep(0.3)
             assert emulator.status()["last_servo_cycle"] == -1
         finally:
@@ -280,6 +328,7 @@ def test_a_delayed_handshake_times_out_naming_the_step() -> None:
 def test_e_series_runs_at_500_hz_with_freedrive_mode() -> None:
     with connected_ur("ur5e") as (emulator, backend):
         assert backend.info.rate_hz == 500.0 and backend.polyscope.startswith("5.")
+        assert backend.info.wrench_source is WrenchSource.SENSOR  # the e-Series' flange sensor
         states = [backend.sync() for _ in range(250)]
         assert np.median(np.diff([s.t for s in states])) == pytest.approx(0.002)
         backend.set_freedrive(True)

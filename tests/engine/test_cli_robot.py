@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -11,8 +12,11 @@ from kinteach_gui import cli
 from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.storage.demonstration import load_demonstration
-from kinteach_gui.storage.joint_csv import write_plan_csv
+from kinteach_gui.storage.joint_csv import read_plan_csv, write_plan_csv
 from tests.backends.ur_rig import ur_ports
+from tests.conftest import shared_fixture
+
+THESIS_BAGS = ("Pick_and_place_1.bag", "polyscope_smooth_pick_place.bag")
 
 
 def test_record_learn_plan_execute(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -27,7 +31,7 @@ def test_record_learn_plan_execute(tmp_path: Path, capsys: pytest.CaptureFixture
     assert cli.main(["execute", str(tmp_path / "p.csv"), "--robot", "ur3", "--speed", "1"]) == 0
     out = capsys.readouterr().out
     assert "moving to the start" not in out  # the plan starts where the simulated robot is
-    assert "executed 3001 samples" in out and "tracking error max" in out
+    assert "completed: 3001 of 3001 samples" in out and "tracking error max" in out
 
 
 def test_execute_moves_to_the_start_first(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -67,3 +71,48 @@ def test_record_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str], ar
         assert cli.main(argv) == 2
         assert problem in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("bag", THESIS_BAGS)
+@pytest.mark.parametrize("robot_option", [["--robot", "ur3"], []], ids=["model-order", "bag-order"])
+def test_a_thesis_demonstration_runs_end_to_end_on_the_simulated_ur3(tmp_path: Path, capsys, bag: str,
+                                                                    robot_option: list[str]) -> None:
+    """learn → plan → check → execute --json; without --robot the plan keeps the bag's alphabetical columns."""
+    source = shared_fixture(f"roy_dmp/{bag}")
+    motion, plan_csv = tmp_path / "m.yaml", tmp_path / "p.csv"
+    assert cli.main(["learn", str(source), "--out", str(motion), *robot_option]) == 0
+    assert cli.main(["plan", str(motion), "--out", str(plan_csv), "--tau", "20", *robot_option]) == 0
+    assert cli.main(["check", str(plan_csv), "--robot", "ur3"]) == 0
+    capsys.readouterr()
+    assert cli.main(["execute", str(plan_csv), "--robot", "ur3", "--speed", "1", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    plan = read_plan_csv(plan_csv)
+    if not robot_option:
+        assert plan.joint_names[0] == "elbow_joint"  # the bag's order, which the gate must bring into the robot's
+    goal = dict(zip(plan.joint_names, plan.positions[-1], strict=True))
+    final = report["final_joint_positions"]
+    assert report["completed"] and report["samples_executed"] == len(plan.times) and set(final) == set(goal)
+    assert max(abs(final[name] - goal[name]) for name in goal) < 0.01
+    assert report["approach"]["completed"]  # the simulated arm starts at home, away from the demonstration
+    assert report["max_tracking_error_rad"] < 0.05 and report["faults"] == []
+    assert report["duration_s"] >= 20.0
+
+
+def test_execute_json_reports_a_failed_run(tmp_path: Path, capsys, monkeypatch) -> None:
+    import functools
+
+    from kinteach_gui.commands import execute
+    from kinteach_gui.engine.tracker import TrackingLimits
+
+    # An arm that must follow within 0.1 mrad cannot: the run ends as a following-error fault.
+    tight = TrackingLimits(following_error=1e-4, following_time=0.0)
+    monkeypatch.setattr(execute, "Engine", functools.partial(execute.Engine, limits=tight))
+    model = load_robot("ur5")
+    t = np.linspace(0, 1, 101)
+    plan = JointPlan(t, model.home + np.outer(np.sin(np.pi * t / 2) ** 2, [0.5, 0, 0, 0, 0, 0]), model.joint_names)
+    write_plan_csv(plan, tmp_path / "p.csv")
+    assert cli.main(["execute", str(tmp_path / "p.csv"), "--robot", "ur5", "--speed", "1", "--json"]) == 3
+    report = json.loads(capsys.readouterr().out)
+    assert not report["completed"] and report["outcome"] == "following_error"
+    assert "following error" in report["reason"] and report["faults"] == [report["reason"]]

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PySide6.QtCore import Qt
 
-from kinteach_gui.engine.engine import EngineState
+from kinteach_gui.engine.states import EngineState
 from kinteach_gui.storage.demonstration import load_demonstration
 from tests.ui.workflow import App
 
@@ -30,7 +30,7 @@ def test_freedrive_and_the_keys_guide_the_arm_into_a_recording(app: App, qtbot) 
     record.name_edit.setFocus()
     qtbot.waitUntil(record.name_edit.hasFocus)
     qtbot.keyClick(record.name_edit, Qt.Key.Key_F9)  # the hotkey starts ...
-    app.wait(lambda: app.engine.status.state is EngineState.RECORDING)
+    app.wait(lambda: app.engine.status.recording)
     start = app.engine.status.q.copy()
     tcp0 = record.view.tcp.copy()
     for _ in range(8):  # 8 cm along +x, pushed with the arrow key
@@ -61,11 +61,11 @@ def test_a_countdown_delays_the_start_and_can_be_cancelled(app: App, qtbot) -> N
     record.name_edit.setText("counted")
     record.record_button.click()
     assert "starts in 2 s" in record.record_state.text()
-    assert app.engine.status.state is not EngineState.RECORDING
+    assert not app.engine.status.recording
     record.record_button.click()  # cancel
     assert "cancelled" in record.record_state.text()
     qtbot.wait(2500)
-    assert app.engine.status.state is not EngineState.RECORDING and not (app.engine.status.recorded)
+    assert not app.engine.status.recording and not (app.engine.status.recorded)
 
 
 def test_a_taken_or_bad_name_is_refused_inline(app: App) -> None:
@@ -74,7 +74,7 @@ def test_a_taken_or_bad_name_is_refused_inline(app: App) -> None:
     record.name_edit.setText("same")
     assert "already exists" in record.name_error.text() and record.name_error.isVisibleTo(record)
     record.record_button.click()
-    assert app.engine.status.state is not EngineState.RECORDING
+    assert not app.engine.status.recording
     record.name_edit.setText("a/b")
     assert "cannot be used as a name" in record.name_error.text()
     assert first.exists()

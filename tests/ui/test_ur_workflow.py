@@ -7,7 +7,8 @@ import time
 import numpy as np
 import pytest
 
-from kinteach_gui.engine.engine import EngineState
+from kinteach_gui.engine.events import EventKind
+from kinteach_gui.engine.states import EngineState
 from kinteach_gui.storage.demonstration import load_demonstration
 from tests.backends.ur_rig import UNLOCK_DELAY_S, running_emulator
 from tests.ui.workflow import close_app, open_app
@@ -97,8 +98,9 @@ def test_kinteach_backend_ur_rtde_host_connects_and_opens_the_main_window(qtbot,
             window = controller.main_window
             assert window.windowTitle() == "KinTeach — UR5 (CB3) · Universal Robots (RTDE) at 127.0.0.1"
             assert emulator.status()["program_running"]
+            since = engine.event_count
             qtbot.keyClick(window, Qt.Key.Key_Escape)  # STOP reaches the robot's driver
-            qtbot.waitUntil(lambda: engine.status.message == "stopped", timeout=5000)
+            engine.wait_for_event(lambda e: e.kind is EventKind.AT_REST, 5, since=since)
             window.close()
             window.deleteLater()
         finally:

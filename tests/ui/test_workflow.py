@@ -6,9 +6,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from PySide6.QtCore import Qt
 
-from kinteach_gui.core.errors import ValidationFailed
-from kinteach_gui.engine.engine import START_TOLERANCE, EngineState
+from kinteach_gui.core.errors import EngineRefused, ValidationFailed
+from kinteach_gui.engine.engine import START_TOLERANCE
+from kinteach_gui.engine.states import EngineState
 from tests.ui.workflow import App
 
 pytestmark = pytest.mark.slow
@@ -58,9 +60,9 @@ def test_a_goal_inside_the_table_fails_the_check_and_is_shown(app: App, motion: 
     assert len(execute.view.markers) == 1  # marked in the 3D view ...
     assert execute.violation_line.isVisible()  # ... and on the plot, at the violation's time
     assert execute.violation_line.value() == pytest.approx(report.first_violation.time)
-    assert report.certificate is None  # a failing check certifies nothing ...
+    assert report.certificate is None and execute.checked.verdict.certified is None  # a failing check certifies nothing
     with pytest.raises(ValidationFailed, match="not checked"):  # ... so the engine's gate refuses the plan too
-        app.engine.execute(execute.checked.plan, report.certificate)
+        app.engine.execute(execute.checked.plan)
 
 
 def test_editing_the_goal_after_a_pass_disables_execute(app: App, motion: Path) -> None:
@@ -102,6 +104,21 @@ def test_stop_during_execution_halts_the_robot(app: App, motion: Path) -> None:
     assert np.max(np.abs(app.engine.status.q - held)) < 5e-3  # at rest, and holding
     assert np.max(np.abs(app.engine.status.q - goal)) > 0.05  # it did not carry on to the goal
     assert not execute.can_execute
+
+
+def test_stop_while_idle_voids_a_passed_check(app: App, motion: Path) -> None:
+    """STOP voids every certificate issued before it: the green check must be run again."""
+    execute = app.execute
+    app.check()
+    assert execute.can_execute, execute.verdict.text()
+    certified = execute.checked.verdict.certified
+    app.qtbot.keyClick(execute.check_button, Qt.Key.Key_Escape)
+    app.wait(lambda: not execute.can_execute)
+    assert "Check again: STOP was pressed" in execute.verdict.text()
+    with pytest.raises(EngineRefused, match="STOP was pressed after this plan was checked"):
+        app.engine.execute(certified)
+    app.check()
+    assert execute.can_execute  # a new check is the explicit action that allows a run again
 
 
 def test_an_engine_fault_is_shown_and_the_app_recovers_to_a_safe_state(app: App, motion: Path) -> None:

@@ -10,7 +10,8 @@ from PySide6.QtCore import QCoreApplication, QEvent, QThreadPool
 
 from kinteach_gui.backends.registry import create_backend
 from kinteach_gui.engine.connection import ConnectionSettings
-from kinteach_gui.engine.engine import Engine, EngineState
+from kinteach_gui.engine.engine import Engine
+from kinteach_gui.engine.states import EngineState
 from kinteach_gui.ui.app import AppController, start_heartbeat
 from kinteach_gui.ui.error_notifier import ErrorNotifier
 from kinteach_gui.ui.settings import open_settings

@@ -12,14 +12,24 @@ from __future__ import annotations
 import collections
 import dataclasses
 import multiprocessing
+import threading
 import time
 
 import numpy as np
 
-from kinteach_gui.backends.protocol import BackendInfo, Mode, RobotState, states_after
+from kinteach_gui.backends.protocol import (
+    BackendInfo,
+    Capability,
+    ControlMode,
+    Mode,
+    RobotState,
+    Target,
+    WrenchSource,
+    states_after,
+)
 from kinteach_gui.backends.ur.driver import DriverConfig, run_driver
 from kinteach_gui.backends.ur.shared_state import Cycle, DriverMode, SharedState
-from kinteach_gui.core.errors import RobotConnectionError
+from kinteach_gui.core.errors import ConnectionCancelled, RobotConnectionError
 from kinteach_gui.core.transforms import matrix_to_quaternion
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.model import load_robot
@@ -44,7 +54,16 @@ class URBackend:
     scene : Scene, optional
         For the TCP: poses are computed from the measured joints with KinTeach's own model and
         tool, in the world frame, as for the simulation.
+
+    What it declares: joint position tracking (servoJ) and freedrive (teach mode). The
+    controller's ``actual_TCP_force`` is the wrench: measured by the flange's force/torque
+    sensor on an e-Series (`WrenchSource.SENSOR`), estimated from joint currents on a CB3
+    (`WrenchSource.ESTIMATED`); it is rotated from the robot's base into the world frame.
+    ur-rtde also offers servoL, forceMode and speedL; they are not used yet, so they are not
+    declared.
     """
+
+    CONTROL_MODES = frozenset({ControlMode.JOINT_POSITION})
 
     def __init__(self, robot: str, host: str, scene: Scene | None = None, **driver_options) -> None:
         if robot not in MODELS:
@@ -68,11 +87,15 @@ class URBackend:
         self.polyscope = ""
 
     # ------------------------------------------------------------ connect
-    def connect(self, timeout_s: float = 10.0) -> BackendInfo:
+    @property
+    def operator(self) -> None:
+        return None  # a real robot is moved by a real person
+
+    def connect(self, timeout_s: float = 10.0, cancel: threading.Event | None = None) -> BackendInfo:
         context = multiprocessing.get_context("spawn")  # no fork: the app has threads (and maybe Qt)
         # Each network step gives up well before the whole connect does, so the driver names the step that failed.
         self.config = dataclasses.replace(self._requested, timeout_s=min(self._requested.timeout_s, 0.6 * timeout_s))
-        self._shared = SharedState(create=True)
+        self._shared = SharedState(create=True, n_joints=self.model.dof)
         self._commands = context.Queue()
         # Replies on a pipe, not a queue: a queue's feeder thread cannot send while ur-rtde's constructor holds
         # the driver's GIL, and "which step hangs" is exactly what a timeout must report.
@@ -85,6 +108,10 @@ class URBackend:
         step = "starting the driver process"
         while True:
             reply = self._reply(max(0.01, min(0.2, deadline - time.monotonic())))
+            if cancel is not None and cancel.is_set():
+                self._teardown()
+                raise ConnectionCancelled(f"connecting to {self.config.host} was cancelled while {step}; "
+                                          "nothing was started on the robot") from None
             if reply is None:
                 if not self._process.is_alive():
                     self._teardown()
@@ -106,9 +133,10 @@ class URBackend:
         self.polyscope = details["polyscope"]
         rate = float(details["rate_hz"])
         self._buffer = collections.deque(maxlen=int(BUFFER_SECONDS * rate))
+        sensor = WrenchSource.SENSOR if self.config.series == "e-Series" else WrenchSource.ESTIMATED
         self._info = BackendInfo(self.model.id, self.model.joint_names, self.model.lower.copy(),
                                  self.model.upper.copy(), self.model.velocity_limits.copy(), rate,
-                                 frozenset({"freedrive", "ft_sensor"}))
+                                 self.CONTROL_MODES, frozenset({Capability.FREEDRIVE}), sensor)
         self._last_cycle_at = time.monotonic()
         first = self._next_cycle(timeout_s=max(1.0, 20.0 / rate))
         if first is None:
@@ -180,6 +208,8 @@ class URBackend:
             if self._process.is_alive():
                 self._driver_lost = (f"the UR driver sent nothing for {DRIVER_SILENCE_S * 1000:.0f} ms "
                                      "(a blocked connection?): motion stopped")
+            elif self._process.exitcode == 0 and self._fault_text:
+                self._driver_lost = self._fault_text  # the driver ended itself after a lost link, and said why
             else:
                 code = self._process.exitcode
                 how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
@@ -200,8 +230,9 @@ class URBackend:
         pose = np.empty(7)
         pose[:3] = world_T_tcp[:3, 3]
         pose[3:] = matrix_to_quaternion(world_T_tcp[:3, :3])
-        return RobotState(cycle.t, cycle.q.copy(), cycle.qd.copy(), pose, cycle.force.copy(), mode, faults,
-                          cycle.speed_scaling)
+        world_R_base = self.scene.world_T_base[:3, :3]
+        wrench = np.concatenate([world_R_base @ cycle.force[:3], world_R_base @ cycle.force[3:]])
+        return RobotState(cycle.t, cycle.q.copy(), cycle.qd.copy(), pose, wrench, mode, faults, cycle.speed_scaling)
 
     def latest_state(self) -> RobotState:
         if self._latest is None:
@@ -215,10 +246,9 @@ class URBackend:
     def set_freedrive(self, enabled: bool) -> None:
         self._send(("freedrive", bool(enabled)))
 
-    def command(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
-        if self._shared is None:
-            raise RobotConnectionError("the robot is not connected")
-        self._shared.write_reference(np.asarray(q, dtype=float), np.zeros(6) if qd is None else np.asarray(qd, float))
+    def command(self, target: Target) -> None:
+        self.info.accepts(target)
+        self._shared.write_reference(target.q, target.qd)
 
     def stop(self) -> None:
         if self._shared is not None:
@@ -239,14 +269,11 @@ class URBackend:
                     raise RobotConnectionError("the UR driver process ended during recovery") from None
                 continue
             if reply[0] == "ack":
-                if reply[1] is None:  # the link failed: a new driver process, with every check of connecting
+                if reply[1] is None:  # recovered on the robot: a new driver, with every check of connecting
                     self._reconnect(max(1.0, deadline - time.monotonic()))
                     return
-                self._pending.clear()  # cycles from before the recovery: the next sync reads fresh ones
-                self._shared.read_cycles()
                 if not reply[1]:
                     raise RobotConnectionError(f"the fault is not cleared: {reply[2]}")
-                self._fault_text = ""
                 return
         raise RobotConnectionError(f"the robot did not finish recovering within {timeout_s:g} s")
 

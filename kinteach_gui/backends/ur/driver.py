@@ -10,8 +10,23 @@ discrete commands on a queue, streams joint references and reads measured cycles
 One loop, locked to the controller: wait for the next RTDE time stamp, read the state, look
 for faults, then send exactly one thing: servoJ toward the latest reference (tracking), or a
 watchdog kick (holding, freedrive). Any False or exception from ur-rtde is a fault; a fault
-stops the program on the robot (dashboard ``stop``) so nothing can resume by itself, and only
-an operator's acknowledge (`_recover`) brings the robot back to holding.
+stops the program on the robot (dashboard ``stop``) so nothing can resume by itself.
+
+Nothing restarts a robot program but an operator's acknowledge (docs/safety.md, rule 4):
+
+* ur-rtde's control interface is opened without its own script upload (``FLAG_NO_WAIT``
+  without ``FLAG_UPLOAD_SCRIPT``) and the driver uploads the script itself, once, on connect.
+  ur-rtde reconnects by itself after a lost link, and with the upload flag set that reconnect
+  started the script again, unasked.
+* A lost link (no data, a refused socket, an exception from ur-rtde) ends this process at once,
+  right after the cause is published: ur-rtde's reconnect runs on its own threads, replaces its
+  state objects while it does, and crashed this process (SIGSEGV) within milliseconds when it
+  reconnected quickly; a dead driver cannot be restarted by anyone but the backend.
+* After any fault the script's command registers may still hold the last servoJ target; a
+  re-uploaded script would run it (the arm moved 5.5 mrad with no new command). So every
+  recovery ends this driver: the acknowledge here only clears the robot's own stop
+  (`_unlock`), and the backend starts a new driver, whose ur-rtde clears the registers before
+  its script starts and which runs every connect check again.
 """
 
 from __future__ import annotations
@@ -144,11 +159,12 @@ def run_driver(config: DriverConfig, shm_name: str, commands, replies) -> None:
         shared.close()
         return
     try:
-        driver.loop()
-        reason = "disconnected"
+        link_lost = driver.loop()
+        reason = driver.cause if link_lost else "disconnected"
     except Exception as exc:
-        reason = f"the driver stopped: {type(exc).__name__}: {exc}"
-    driver.close()
+        link_lost, reason = True, f"the driver stopped: {type(exc).__name__}: {exc}"
+    if not link_lost:
+        driver.close()
     shared.close()
     replies.send(("closed", reason))
     # ur-rtde's disconnect and destructors sleep 0.5 s each (1.5 s in all) for sockets the OS closes at exit
@@ -194,7 +210,12 @@ class _Driver:
         self.replies.send(("progress", "opening the RTDE data stream (port 30004)"))
         self.receive = rtde_receive.RTDEReceiveInterface(self.config.host, self.rate_hz, OUTPUTS)
         self.replies.send(("progress", "uploading the control script (this stops the robot's running program)"))
-        self.control = rtde_control.RTDEControlInterface(self.config.host, self.rate_hz)
+        interface = rtde_control.RTDEControlInterface
+        # No FLAG_UPLOAD_SCRIPT: ur-rtde's own reconnect must never start a program (the module's docstring).
+        self.control = interface(self.config.host, self.rate_hz, int(interface.FLAG_NO_WAIT))
+        if not self.control.reuploadScript():
+            raise RobotConnectionError("the robot did not accept KinTeach's control script (port 30003)")
+        self._wait(self.control.isProgramRunning, 5.0, "the control script did not start within 5 s")
         self.last_t = self.receive.getTimestamp()
         self.last_seen = time.monotonic()
 
@@ -214,14 +235,13 @@ class _Driver:
         self.dashboard.close()
 
     # --------------------------------------------------------------- loop
-    def loop(self) -> None:
+    def loop(self) -> bool:
+        """Run until asked to disconnect (returns False) or the link is lost (True, after publishing the cause)."""
         state = None
         while True:
             if self.needs_reconnect:
-                # ur-rtde replaces its state objects while it reconnects on its own threads; reading them then
-                # crashed this process. Keep publishing the last state, touch nothing, wait for the operator.
-                time.sleep(self.period)
-            elif not self._wait_cycle():
+                return True  # the last cycle, published as FAULT with the cause, was the driver's last word
+            if not self._wait_cycle():
                 self._fault(self._stale_cause(), reconnect=True)
             if state is None or not self.needs_reconnect:
                 state = self._read_state()
@@ -242,9 +262,11 @@ class _Driver:
                                     state["runtime"], state["speed"], state["program"])
 
     def _wait_cycle(self) -> bool:
-        """Wait for a new RTDE time stamp; False if none came within ``stale_after_s``."""
+        """Wait for a new RTDE time stamp; False if none came within ``stale_after_s`` or a link closed."""
         deadline = self.last_seen + self.config.stale_after_s
         while True:
+            if not (self.receive.isConnected() and self.control.isConnected()):
+                return False  # a closed socket is seen at once, before ur-rtde's own reconnect gets far
             t = self.receive.getTimestamp()
             now = time.monotonic()
             if t != self.last_t:
@@ -260,8 +282,8 @@ class _Driver:
 
     def _stale_cause(self) -> str:
         waited = self.config.stale_after_s * 1000
-        if not self.receive.isConnected():
-            return f"connection to the robot lost: no data for {waited:.0f} ms (cable, network or controller)"
+        if not (self.receive.isConnected() and self.control.isConnected()):
+            return "connection to the robot lost: the controller closed the link (cable, network or controller)"
         return (f"the robot's data stopped updating: its time stamp stayed at {self.last_t:.3f} s for "
                 f"{waited:.0f} ms (the controller is overloaded or hung)")
 
@@ -366,22 +388,26 @@ class _Driver:
         self.shared.write_text(cause)
         self.mode = DriverMode.FAULT
         self.reference = None
+        if self.needs_reconnect:  # quickly, or not at all: the process must end before ur-rtde reconnects
+            self.dashboard.timeout_s = min(self.dashboard.timeout_s, 0.2)
+            self.dashboard.close()
         try:  # stop the program itself: nothing on the robot may resume when the cause clears
             self.dashboard.ask("stop")
         except KinTeachError:
             pass  # the dashboard is unreachable too; the RTDE watchdog stops the program
 
     def _acknowledge(self) -> None:
+        """Clear the robot's own stop, then hand over to a new driver (the module's docstring says why)."""
         if self.mode is not DriverMode.FAULT:
             self.replies.send(("ack", True, "no fault to acknowledge"))
             return
         if self.needs_reconnect or not self._wait_fresh(0.5):
             # The link itself failed. ur-rtde reconnects on its own threads, and tearing its interfaces down
-            # while they reconnect crashed this process (SIGSEGV): the backend starts a new driver instead.
+            # while they reconnect crashed this process (SIGSEGV): the new driver connects from scratch.
             self.replies.send(("ack", None, "the connection must be opened again"))
             return
         try:
-            self._recover()
+            self._unlock()
         except KinTeachError as exc:
             self.shared.write_text(f"{self.cause} — not cleared: {exc}")
             self.replies.send(("ack", False, str(exc)))
@@ -389,16 +415,10 @@ class _Driver:
         except Exception as exc:
             self.replies.send(("ack", False, f"recovery failed: {exc}"))
             return
-        self.mode = DriverMode.HOLD
-        self.cause = ""
-        self.shared.write_text("")
-        latest = self.shared.read_reference()
-        if latest is not None:
-            self.cancelled_ref = latest[0]  # a reference from before the fault must not move the robot now
-        self.replies.send(("ack", True, "fault acknowledged; the robot holds"))
+        self.replies.send(("ack", None, "the robot's stop is cleared; the control script starts afresh"))
 
-    def _recover(self) -> None:
-        """The operator-acknowledged recovery on a live link: unlock a protective stop, re-upload the script."""
+    def _unlock(self) -> None:
+        """The operator-acknowledged part on the robot: unlock a protective stop, and say what still blocks."""
         safety = self.receive.getSafetyMode()
         if safety == 3:
             self.dashboard.ask("close safety popup")
@@ -411,11 +431,6 @@ class _Driver:
             raise RobotConnectionError(SAFETY_TEXT.get(safety, f"the robot's safety mode is {safety}"))
         if self.receive.getSpeedScaling() <= 0.0:
             raise RobotConnectionError("the speed scaling is still 0: set the speed slider on the teach pendant back")
-        if not self.control.isProgramRunning():
-            if not self.control.reuploadScript():
-                raise RobotConnectionError("the robot did not start the control script again")
-            self._wait(self.control.isProgramRunning, 3.0, "the control script did not start within 3 s")
-        self._arm_watchdog()
 
     def _wait_fresh(self, seconds: float) -> bool:
         """Whether a new time stamp arrives within ``seconds``."""

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinteach_gui.backends.operator import ScriptedDemo
+from kinteach_gui.backends.protocol import JointTarget
 from kinteach_gui.backends.simulation import TIMESTEP, SimulationBackend
 from kinteach_gui.backends.ur import rtde_wire as wire
 from kinteach_gui.core.errors import RobotConnectionError, UnknownChoiceError
@@ -168,7 +168,6 @@ class URControllerEmulator:
         self.last_servo_cycle = -1  # the last cycle whose servoJ moved the target (fault tests)
         self.fault_cycle = -1
         self.log: list[str] = []
-        self._demo: tuple[ScriptedDemo, float] | None = None
 
     # ----------------------------------------------------------------- life
     def start(self) -> None:
@@ -270,9 +269,7 @@ class URControllerEmulator:
     def start_demo(self, name: str, seconds: float, seed: int = 0) -> None:
         """Move the simulated hand along a scripted demonstration (the arm follows only in teach mode)."""
         with self._lock:
-            start = self.sim.latest_state().tcp_pose[:3].copy()
-            self._demo = (ScriptedDemo(name, start, seconds, seed, start=start), self.time)
-            self.sim.hand.active = True
+            self.sim.operator.play(name, seconds, seed)
 
     def status(self) -> dict:
         """What tests and the command line want to know (plain values: it crosses a process pipe)."""
@@ -282,7 +279,7 @@ class URControllerEmulator:
                     "teach": self.teach, "safety_mode": SAFETY_NAMES.get(self.safety_mode, str(self.safety_mode)),
                     "q": state.q.tolist(), "qd": state.qd.tolist(), "last_servo_cycle": self.last_servo_cycle,
                     "fault_cycle": self.fault_cycle, "sessions": len(self._sessions), "watchdog_hz": self.watchdog_hz,
-                    "demo_running": self._demo is not None,
+                    "demo_running": self.sim.operator.playing,
                     "rate_hz": self.profile.rate_hz, "log": list(self.log[-50:])}
 
     def _note(self, text: str) -> None:
@@ -315,13 +312,6 @@ class URControllerEmulator:
             self._watchdog()
             if self.script is not None:
                 self._run_script(period)
-        if self._demo is not None:
-            demo, started = self._demo
-            elapsed = self.time - started
-            self.sim.hand.target = demo.targets(np.array([elapsed]))[0]
-            if elapsed >= demo.total_duration:
-                self.sim.hand.active = False
-                self._demo = None
         moving = self.script is not None and self.safety_mode == SAFETY_NORMAL and not self.teach
         if moving and self.servo_target is not None:
             scale = 0.0 if self.speed_zero else 1.0
@@ -331,7 +321,7 @@ class URControllerEmulator:
             self.reference = self.reference + (self.servo_target - self.reference) * share
             velocity = (self.reference - previous) / period
             for _ in range(steps):
-                self.sim.command(self.reference, velocity)
+                self.sim.command(JointTarget(self.reference, velocity))
                 self.sim.sync()
         else:
             for _ in range(steps):

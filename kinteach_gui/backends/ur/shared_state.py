@@ -15,7 +15,6 @@ from multiprocessing import shared_memory
 import numpy as np
 
 RING = 8192  # cycles kept: 16 s at 500 Hz, 65 s at 125 Hz
-N_JOINTS = 6
 TEXT_BYTES = 512
 
 
@@ -26,17 +25,32 @@ class DriverMode(enum.IntEnum):
     FAULT = 3
 
 
-# header words
-_WRITTEN, _REF_SEQ, _REF_Q, _REF_QD = 0, 1, 2, 8
-_STOP_COUNT, _STOP_REF, _TEXT_SEQ, _TEXT_LEN = 14, 15, 16, 17
-_HEADER = 24
 _TEXT_WORDS = TEXT_BYTES // 8
 
-# record fields (offsets inside one record)
-F_SEQ, F_T, F_Q, F_QD, F_TARGET, F_TCP, F_FORCE = 0, 1, 2, 8, 14, 20, 26
-F_MODE, F_ROBOT_MODE, F_SAFETY_MODE, F_RUNTIME, F_SPEED, F_PROGRAM = 32, 33, 34, 35, 36, 37
-F_END = 38
-RECORD = 39
+
+class _Layout:
+    """Word offsets of the header and of one cycle record, for ``n`` joints."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        # header: cycles written, reference (seq, q, qd), stop (count, last cancelled reference), fault text (seq, length)
+        self.written, self.ref_seq, self.ref_q = 0, 1, 2
+        self.ref_qd = self.ref_q + n
+        self.stop_count = self.ref_qd + n
+        self.stop_ref, self.text_seq, self.text_len = self.stop_count + 1, self.stop_count + 2, self.stop_count + 3
+        self.header = self.text_len + 1
+        # record: seq, t, q, qd, target q, TCP (6), force (6), modes..., end seq
+        self.seq, self.t, self.q = 0, 1, 2
+        self.qd, self.target = self.q + n, self.q + 2 * n
+        self.tcp = self.q + 3 * n
+        self.force = self.tcp + 6
+        self.mode = self.force + 6
+        self.robot_mode, self.safety_mode, self.runtime, self.speed, self.program = (self.mode + k for k in range(1, 6))
+        self.end = self.program + 1
+        self.record = self.end + 1
+
+    def words(self) -> int:
+        return 1 + self.header + _TEXT_WORDS + RING * self.record
 
 
 @dataclass(frozen=True, slots=True)
@@ -47,7 +61,7 @@ class Cycle:
     ----------
     index : int, the cycle counter since connect
     t : float [s], the controller's time stamp
-    q, qd, target : (6,) arrays [rad, rad/s, rad]
+    q, qd, target : (n_joints,) arrays [rad, rad/s, rad]
     tcp : (6,) array, the controller's TCP pose x, y, z [m], rx, ry, rz [rad] in the base frame
     force : (6,) array [N, N m]
     """
@@ -68,18 +82,26 @@ class Cycle:
 
 
 class SharedState:
-    """The block, created by the app (``create=True``) and opened by name in the driver."""
+    """The block, created by the app (``create=True``, with ``n_joints``) and opened by name in the
+    driver, which learns the number of joints from the block's first word."""
 
-    def __init__(self, name: str | None = None, create: bool = False) -> None:
-        size = (_HEADER + _TEXT_WORDS + RING * RECORD) * 8
-        self._shm = shared_memory.SharedMemory(name=name, create=create, size=size if create else 0)
+    def __init__(self, name: str | None = None, create: bool = False, n_joints: int = 6) -> None:
+        if create:
+            layout = _Layout(n_joints)
+            self._shm = shared_memory.SharedMemory(create=True, size=layout.words() * 8)
+        else:
+            self._shm = shared_memory.SharedMemory(name=name)
+            layout = _Layout(int(np.ndarray((1,), dtype=np.float64, buffer=self._shm.buf)[0]))
         self.name = self._shm.name
-        words = np.ndarray(((_HEADER + _TEXT_WORDS + RING * RECORD),), dtype=np.float64, buffer=self._shm.buf)
+        self.n_joints = layout.n
+        self._l = layout
+        words = np.ndarray((layout.words(),), dtype=np.float64, buffer=self._shm.buf)
         if create:
             words[:] = 0.0
-        self._header = words[:_HEADER]
-        self._text = words[_HEADER:_HEADER + _TEXT_WORDS]
-        self._ring = words[_HEADER + _TEXT_WORDS:].reshape(RING, RECORD)
+            words[0] = n_joints
+        self._header = words[1:1 + layout.header]
+        self._text = words[1 + layout.header:1 + layout.header + _TEXT_WORDS]
+        self._ring = words[1 + layout.header + _TEXT_WORDS:].reshape(RING, layout.record)
         self._owner = create
         self._read = 0
 
@@ -95,75 +117,76 @@ class SharedState:
     # ------------------------------------------------------- app → driver
     def write_reference(self, q: np.ndarray, qd: np.ndarray) -> int:
         """Publish the next joint reference [rad, rad/s]; returns its sequence number."""
-        seq = int(self._header[_REF_SEQ]) + 1
-        self._header[_REF_SEQ] = -1.0  # being written
-        self._header[_REF_Q:_REF_Q + N_JOINTS] = q
-        self._header[_REF_QD:_REF_QD + N_JOINTS] = qd
-        self._header[_REF_SEQ] = seq
+        seq = int(self._header[self._l.ref_seq]) + 1
+        self._header[self._l.ref_seq] = -1.0  # being written
+        self._header[self._l.ref_q:self._l.ref_q + self.n_joints] = q
+        self._header[self._l.ref_qd:self._l.ref_qd + self.n_joints] = qd
+        self._header[self._l.ref_seq] = seq
         return seq
 
     def request_stop(self) -> None:
         """Stop now: the driver holds and ignores every reference published before this call."""
-        self._header[_STOP_REF] = self._header[_REF_SEQ]
-        self._header[_STOP_COUNT] += 1
+        self._header[self._l.stop_ref] = self._header[self._l.ref_seq]
+        self._header[self._l.stop_count] += 1
 
     def read_stop(self) -> tuple[int, int]:
         """(stop requests so far, the last reference they cancel)."""
-        return int(self._header[_STOP_COUNT]), int(self._header[_STOP_REF])
+        return int(self._header[self._l.stop_count]), int(self._header[self._l.stop_ref])
 
     def read_reference(self) -> tuple[int, np.ndarray, np.ndarray] | None:
         """(seq, q, qd) of the latest reference, or None while it is being written."""
-        seq = self._header[_REF_SEQ]
-        q = self._header[_REF_Q:_REF_Q + N_JOINTS].copy()
-        qd = self._header[_REF_QD:_REF_QD + N_JOINTS].copy()
-        if seq < 0 or self._header[_REF_SEQ] != seq:
+        seq = self._header[self._l.ref_seq]
+        q = self._header[self._l.ref_q:self._l.ref_q + self.n_joints].copy()
+        qd = self._header[self._l.ref_qd:self._l.ref_qd + self.n_joints].copy()
+        if seq < 0 or self._header[self._l.ref_seq] != seq:
             return None
         return int(seq), q, qd
 
     # ------------------------------------------------------- driver → app
     def write_cycle(self, t: float, q, qd, target, tcp, force, mode: DriverMode, robot_mode: int, safety_mode: int,
                     runtime_state: int, speed_scaling: float, program_running: bool) -> None:
-        index = int(self._header[_WRITTEN])
+        lay = self._l
+        index = int(self._header[lay.written])
         record = self._ring[index % RING]
-        record[F_SEQ] = -1.0
-        record[F_T] = t
-        record[F_Q:F_Q + N_JOINTS] = q
-        record[F_QD:F_QD + N_JOINTS] = qd
-        record[F_TARGET:F_TARGET + N_JOINTS] = target
-        record[F_TCP:F_TCP + 6] = tcp
-        record[F_FORCE:F_FORCE + 6] = force
-        record[F_MODE] = int(mode)
-        record[F_ROBOT_MODE] = robot_mode
-        record[F_SAFETY_MODE] = safety_mode
-        record[F_RUNTIME] = runtime_state
-        record[F_SPEED] = speed_scaling
-        record[F_PROGRAM] = 1.0 if program_running else 0.0
-        record[F_END] = index
-        record[F_SEQ] = index
-        self._header[_WRITTEN] = index + 1
+        record[lay.seq] = -1.0
+        record[lay.t] = t
+        record[lay.q:lay.q + lay.n] = q
+        record[lay.qd:lay.qd + lay.n] = qd
+        record[lay.target:lay.target + lay.n] = target
+        record[lay.tcp:lay.tcp + 6] = tcp
+        record[lay.force:lay.force + 6] = force
+        record[lay.mode] = int(mode)
+        record[lay.robot_mode] = robot_mode
+        record[lay.safety_mode] = safety_mode
+        record[lay.runtime] = runtime_state
+        record[lay.speed] = speed_scaling
+        record[lay.program] = 1.0 if program_running else 0.0
+        record[lay.end] = index
+        record[lay.seq] = index
+        self._header[self._l.written] = index + 1
 
     def write_text(self, text: str) -> None:
         """The current fault's explanation (read when a cycle reports FAULT)."""
         data = text.encode()[:TEXT_BYTES]
-        seq = self._header[_TEXT_SEQ] + 1
-        self._header[_TEXT_SEQ] = -1.0
+        seq = self._header[self._l.text_seq] + 1
+        self._header[self._l.text_seq] = -1.0
         raw = np.zeros(TEXT_BYTES, dtype=np.uint8)
         raw[:len(data)] = np.frombuffer(data, dtype=np.uint8)
         self._text[:] = raw.view(np.float64)
-        self._header[_TEXT_LEN] = len(data)
-        self._header[_TEXT_SEQ] = seq
+        self._header[self._l.text_len] = len(data)
+        self._header[self._l.text_seq] = seq
 
     def read_text(self) -> str:
         for _ in range(3):
-            seq = self._header[_TEXT_SEQ]
-            raw = self._text.copy().view(np.uint8)[:int(self._header[_TEXT_LEN])]
-            if seq >= 0 and self._header[_TEXT_SEQ] == seq:
+            seq = self._header[self._l.text_seq]
+            raw = self._text.copy().view(np.uint8)[:int(self._header[self._l.text_len])]
+            if seq >= 0 and self._header[self._l.text_seq] == seq:
                 return raw.tobytes().decode(errors="replace")
         return ""
 
     @property
     def written(self) -> int:
-        return int(self._header[_WRITTEN])
+        return int(self._header[self._l.written])
 
     def read_cycles(self, limit: int = RING) -> tuple[list[Cycle], int]:
         """Cycles written since the last call (oldest first) and how many were lost to the ring."""
@@ -174,18 +197,19 @@ class SharedState:
             lost = skip_to - self._read
             self._read = skip_to
         out = []
+        lay = self._l
         while self._read < written:
             record = self._ring[self._read % RING].copy()
-            if record[F_SEQ] != self._read or record[F_END] != self._read:
+            if record[lay.seq] != self._read or record[lay.end] != self._read:
                 lost += 1  # overwritten while we copied it
             else:
-                out.append(_cycle(record))
+                out.append(_cycle(record, lay))
             self._read += 1
         return out, lost
 
 
-def _cycle(record: np.ndarray) -> Cycle:
-    return Cycle(int(record[F_SEQ]), float(record[F_T]), record[F_Q:F_Q + N_JOINTS], record[F_QD:F_QD + N_JOINTS],
-                 record[F_TARGET:F_TARGET + N_JOINTS], record[F_TCP:F_TCP + 6], record[F_FORCE:F_FORCE + 6],
-                 DriverMode(int(record[F_MODE])), int(record[F_ROBOT_MODE]), int(record[F_SAFETY_MODE]),
-                 int(record[F_RUNTIME]), float(record[F_SPEED]), bool(record[F_PROGRAM]))
+def _cycle(record: np.ndarray, lay: _Layout) -> Cycle:
+    return Cycle(int(record[lay.seq]), float(record[lay.t]), record[lay.q:lay.q + lay.n], record[lay.qd:lay.qd + lay.n],
+                 record[lay.target:lay.target + lay.n], record[lay.tcp:lay.tcp + 6], record[lay.force:lay.force + 6],
+                 DriverMode(int(record[lay.mode])), int(record[lay.robot_mode]), int(record[lay.safety_mode]),
+                 int(record[lay.runtime]), float(record[lay.speed]), bool(record[lay.program]))

@@ -1,0 +1,158 @@
+"""What the engine tells its listeners: typed events, run and recording results, the status snapshot.
+
+Control flow waits on these types (an `EventKind`, a `RunOutcome`, a state), never on the
+human-readable ``message`` or ``detail`` text, which is for people only.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from kinteach_gui.engine.states import EngineState
+
+
+class EventKind(str, enum.Enum):
+    RUN_STARTED = "run_started"  # a motion began streaming (``run_id``, ``result`` None)
+    RUN_ENDED = "run_ended"  # a motion ended, completed or not (``result``)
+    RECORDING_STARTED = "recording_started"
+    RECORDING_ENDED = "recording_ended"  # ``recording``: saved, or failed with what was kept
+    DEMO_FINISHED = "demo_finished"  # a scripted demonstration reached its end
+    FAULT = "fault"
+    FAULT_CLEARED = "fault_cleared"
+    AT_REST = "at_rest"  # after STOP, the arm has come to rest
+    REFUSED = "refused"  # a command was not carried out (``detail`` says why)
+
+
+class RunKind(str, enum.Enum):
+    PLAN = "plan"  # a certified plan
+    APPROACH = "approach"  # the checked slow move to a plan's start
+    MOVE = "move"  # a checked slow move to a joint target (jog, home)
+    COMPLIANT = "compliant"  # a certified path held by Cartesian impedance within its tube
+
+
+class RunOutcome(str, enum.Enum):
+    COMPLETED = "completed"
+    STOPPED = "stopped"  # STOP
+    FOLLOWING_ERROR = "following_error"  # the arm could not follow its reference
+    HELD_TOO_LONG = "held_too_long"  # the arm was held longer than allowed
+    NOT_SETTLED = "not_settled"  # the arm did not reach the goal after the plan's end
+    TUBE = "tube"  # a compliant motion left its tube, or exceeded its force or speed limit
+    FAULT = "fault"  # the robot faulted
+    HEARTBEAT_LOST = "heartbeat_lost"
+    NOT_AT_START = "not_at_start"  # the plan after an approach found the arm elsewhere
+    CANCELLED = "cancelled"  # never started (a STOP came first)
+
+
+@dataclass(frozen=True, slots=True)
+class RunResult:
+    """How one motion went.
+
+    Attributes
+    ----------
+    run_id : int
+    kind : RunKind
+    outcome : RunOutcome
+    reason : str
+        In words, for people.
+    samples_executed : int
+        Plan samples whose time the run has passed (all of them when completed).
+    samples_total : int
+    cycles : int
+        Control cycles streamed.
+    duration_s : float
+        From the first streamed cycle to the end [s].
+    joint_names : tuple of str
+    final_q : (n_joints,) array [rad]
+    goal_q : (n_joints,) array [rad], the plan's last sample
+    max_tracking_error, rms_tracking_error : float [rad]
+        Over every joint and cycle.
+    stalled_cycles : int
+        Cycles in which the plan's time (nearly) stood still: the arm was held.
+    faults : tuple of str
+    """
+
+    run_id: int
+    kind: RunKind
+    outcome: RunOutcome
+    reason: str
+    samples_executed: int
+    samples_total: int
+    cycles: int
+    duration_s: float
+    joint_names: tuple[str, ...]
+    final_q: np.ndarray
+    goal_q: np.ndarray
+    max_tracking_error: float
+    rms_tracking_error: float
+    stalled_cycles: int
+    faults: tuple[str, ...] = ()
+
+    @property
+    def completed(self) -> bool:
+        return self.outcome is RunOutcome.COMPLETED
+
+    def to_dict(self) -> dict:
+        """The ``kinteach-cli execute --json`` object."""
+        return {
+            "completed": self.completed, "outcome": self.outcome.value, "reason": self.reason, "kind": self.kind.value,
+            "samples_executed": self.samples_executed, "samples_total": self.samples_total, "cycles": self.cycles,
+            "duration_s": round(self.duration_s, 6),
+            "final_joint_positions": {n: round(float(v), 6) for n, v in zip(self.joint_names, self.final_q, strict=True)},
+            "goal_joint_positions": {n: round(float(v), 6) for n, v in zip(self.joint_names, self.goal_q, strict=True)},
+            "max_tracking_error_rad": round(self.max_tracking_error, 6),
+            "rms_tracking_error_rad": round(self.rms_tracking_error, 6),
+            "stalled_cycles": self.stalled_cycles, "faults": list(self.faults),
+        }
+
+
+@dataclass(frozen=True, slots=True)
+class RecordingResult:
+    """How a recording ended: ``error`` is None when everything was written."""
+
+    samples_recorded: int  # cycles handed to the recorder
+    samples_written: int  # cycles the sink took without error
+    error: str | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+
+@dataclass(frozen=True, slots=True)
+class EngineEvent:
+    kind: EventKind
+    detail: str = ""
+    run_id: int | None = None
+    result: RunResult | None = None
+    recording: RecordingResult | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class EngineStatus:
+    """A snapshot for screens: never changes after it is published."""
+
+    state: EngineState
+    robot: str | None = None
+    t: float = 0.0
+    q: np.ndarray | None = None
+    progress: float = 0.0  # plan time done / plan duration, while executing
+    tracking_error: float = 0.0  # max |q_ref - q| [rad], while executing
+    commanded: np.ndarray | None = None  # (n_joints,) [rad] the reference sent last, while executing
+    run_id: int | None = None  # the motion running, while executing
+    run_kind: RunKind | None = None
+    recording: bool = False
+    recorded: int = 0  # samples recorded so far
+    message: str = ""  # for people
+    faults: tuple[str, ...] = ()
+
+
+class EngineListener(Protocol):
+    """Receives the engine's news, from the engine thread; must not block."""
+
+    def engine_status(self, status: EngineStatus) -> None: ...
+
+    def engine_event(self, event: EngineEvent) -> None: ...

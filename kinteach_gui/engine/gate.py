@@ -1,0 +1,169 @@
+"""The validation gate: the only way a plan becomes something the engine will stream.
+
+`Gate.check` brings a plan into the robot model's joint order once, validates that, and on a
+pass issues a `CertifiedPlan`: an immutable object owning read-only copies of the checked
+samples, sealed (HMAC with a secret of this gate) over the samples, the robot model, the scene,
+the validation options, the kind of motion, its compliance limits and the STOP epoch of the
+check. `Gate.admit` takes a copy of the samples for the engine's private use and verifies the
+seal on that copy: what runs is bit for bit what was checked, by this gate, since the last
+STOP. A forged object, a plan changed after the check (even through ``setflags``), a
+certificate of another gate or an older epoch are refused.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import hmac
+import os
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+
+from kinteach_gui.core.errors import EngineRefused, InputError, ValidationFailed
+from kinteach_gui.core.plan import JointPlan
+from kinteach_gui.engine.events import RunKind
+from kinteach_gui.robot.model import RobotModel
+from kinteach_gui.robot.scene import Scene
+from kinteach_gui.robot.validation import Certificate, PlanValidator, ValidationOptions, ValidationReport
+
+#: Rule 7: the largest tube a compliant motion may be certified with [m].
+MAX_TUBE_M = 0.1
+#: Rule 7: TCP speed limit while a person may be in contact [m/s].
+MAX_CONTACT_SPEED = 0.25
+
+
+@dataclass(frozen=True, slots=True)
+class CompliantLimits:
+    """What bounds a compliant motion (rule 7 of docs/safety.md).
+
+    Attributes
+    ----------
+    tube_m : float [m]
+        The TCP stays within this distance of the certified path (≤ `MAX_TUBE_M`).
+    max_force_n, max_torque_nm : float [N, N m]
+        Limits of the measured wrench on the tool.
+    max_speed_mps : float [m/s]
+        TCP speed limit (≤ `MAX_CONTACT_SPEED`).
+    stiffness : (6,) tuple
+        Cartesian stiffness [N/m ×3, N m/rad ×3] in the world frame.
+    """
+
+    tube_m: float = 0.05
+    max_force_n: float = 60.0
+    max_torque_nm: float = 10.0
+    max_speed_mps: float = MAX_CONTACT_SPEED
+    stiffness: tuple[float, ...] = (1000.0, 1000.0, 1000.0, 100.0, 100.0, 100.0)
+
+    def __post_init__(self) -> None:
+        checks = (("tube_m", self.tube_m, MAX_TUBE_M), ("max_speed_mps", self.max_speed_mps, MAX_CONTACT_SPEED),
+                  ("max_force_n", self.max_force_n, 200.0), ("max_torque_nm", self.max_torque_nm, 15.0))
+        for name, value, top in checks:
+            if not (np.isfinite(value) and 0 < value <= top):
+                raise InputError(f"{name} must be in (0, {top}], got {value}")
+        stiffness = tuple(float(v) for v in self.stiffness)
+        if len(stiffness) != 6 or not all(np.isfinite(v) and 0 < v <= 1e4 for v in stiffness):
+            raise InputError(f"the stiffness needs 6 values in (0, 1e4] (N/m ×3, N m/rad ×3), got {self.stiffness}")
+        object.__setattr__(self, "stiffness", stiffness)
+
+
+@dataclass(frozen=True, eq=False, slots=True)
+class CertifiedPlan:
+    """A plan that passed the gate. Only `Gate.check` makes one that `Gate.admit` accepts.
+
+    Attributes
+    ----------
+    plan : JointPlan
+        In the robot model's joint order: exactly what the engine streams.
+    certificate : Certificate
+    kind : RunKind
+    epoch : int
+        The STOP epoch of the check; a later STOP voids it.
+    limits : CompliantLimits or None
+        Set for a compliant motion (`RunKind.COMPLIANT`).
+    seal : str
+    """
+
+    plan: JointPlan
+    certificate: Certificate
+    kind: RunKind
+    epoch: int
+    limits: CompliantLimits | None
+    seal: str
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.plan.positions[0]
+
+
+@dataclass(frozen=True, slots=True)
+class Verdict:
+    """The gate's answer: the validator's report, and the certified plan when it passed."""
+
+    report: ValidationReport
+    certified: CertifiedPlan | None
+
+    @property
+    def ok(self) -> bool:
+        return self.certified is not None
+
+
+class Gate:
+    """Certifies plans for one robot model in one scene; safe to call from any thread (one check at a time:
+    a validator's kinematics and collision solvers keep state)."""
+
+    def __init__(self, model: RobotModel, scene: Scene, options: ValidationOptions | None = None) -> None:
+        self.model = model
+        self.scene = scene
+        self.validator = PlanValidator(model, scene, options)
+        self._secret = os.urandom(32)
+        self._lock = threading.Lock()
+
+    def check(self, plan: JointPlan, epoch: int, kind: RunKind = RunKind.PLAN,
+              limits: CompliantLimits | None = None) -> Verdict:
+        """Validate ``plan`` (joints in any order, matched by name); certify it on a pass.
+
+        A compliant motion (``limits`` given) keeps its tool clear of the scene by its tube radius
+        on top of the usual clearance, so an excursion within the tube cannot reach the scene;
+        its links are watched while it runs (`CompliantTracker`).
+        """
+        if (kind is RunKind.COMPLIANT) != (limits is not None):
+            raise InputError("a compliant motion needs its limits, and only a compliant motion has them")
+        ordered = plan.in_order(self.model.joint_names)
+        if limits is not None:
+            options = self.validator.options
+            validator = PlanValidator(self.model, self.scene, dataclasses.replace(
+                options, tool_clearance_m=options.clearance_m + limits.tube_m))
+            report = validator.validate(ordered)
+        else:
+            with self._lock:
+                report = self.validator.validate(ordered)
+        if not report.ok:
+            return Verdict(report, None)
+        seal = self._seal(report.certificate, kind, epoch, limits)
+        return Verdict(report, CertifiedPlan(ordered, report.certificate, kind, epoch, limits, seal))
+
+    def admit(self, certified: CertifiedPlan, epoch: int) -> JointPlan:
+        """The engine's private copy of ``certified``'s samples, verified against its seal."""
+        if not isinstance(certified, CertifiedPlan):
+            raise ValidationFailed("this plan was not checked; run Check and execute the plan it certified")
+        if certified.epoch != epoch:
+            raise EngineRefused("STOP was pressed after this plan was checked; check it again before running it")
+        plan = certified.plan
+        times, positions = np.array(plan.times, copy=True), np.array(plan.positions, copy=True)
+        if plan.joint_names != self.model.joint_names:
+            raise ValidationFailed("the plan's joints are not in the robot's order; check it again")
+        certificate = certified.certificate
+        if certificate.robot_sha256 != self.model.digest or certificate.scene_sha256 != self.scene.digest:
+            raise ValidationFailed("the certificate is for another robot model, scene or set of limits; check the plan again")
+        if JointPlan.digest_of(plan.joint_names, times, positions) != certificate.plan_sha256:
+            raise ValidationFailed("the plan changed after it was checked; check it again")
+        expected = self._seal(certificate, certified.kind, certified.epoch, certified.limits)
+        if not hmac.compare_digest(expected, certified.seal):
+            raise ValidationFailed("this plan was not certified by this robot's gate; check it again")
+        return JointPlan(times, positions, self.model.joint_names)
+
+    def _seal(self, certificate: Certificate, kind: RunKind, epoch: int, limits: CompliantLimits | None) -> str:
+        text = f"{certificate.digest}|{kind.value}|{epoch}|{limits!r}"
+        return hmac.new(self._secret, text.encode(), hashlib.sha256).hexdigest()

@@ -71,6 +71,10 @@ def main(argv: list[str] | None = None) -> int:
         names = ", ".join(SUBCOMMANDS) or "none yet"
         sys.stderr.write(f"kinteach-cli: a command is required (available: {names}); see kinteach-cli --help\n")
         return 2
+    from kinteach_gui.core.logs import configure_logging
+    from kinteach_gui.storage.locations import log_dir
+
+    configure_logging(log_dir(), console=False)  # stderr is for the one-line messages; details go to the log
     try:
         return int(args.run(args))
     except KinTeachError as exc:

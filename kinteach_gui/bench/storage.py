@@ -1,8 +1,9 @@
 """Bench group ``storage``.
 
 * ``write_60s_500hz_s``: a 60 s, 500 Hz demonstration (joint states, TCP pose, wrench: 90,000
-  messages) through `RecordingWriter` (crash-safe commits every 0.25 s), against rosbags'
-  plain `Writer` writing the same messages in one transaction.
+  messages) through `RecordingWriter` in blocks of 25 cycles as the engine's recorder hands
+  them over (crash-safe commits every 0.25 s), against rosbags' plain `Writer` serialising and
+  writing the same messages in one transaction.
 * ``read_100000_messages_s``: `load_demonstration` of a 100,000-message joint-state bag
   (name mapping, checks), against iterating and deserialising it with rosbags' AnyReader.
 """
@@ -18,6 +19,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from kinteach_gui.bench.results import BenchResult, best_seconds
+from kinteach_gui.engine.recorder import BLOCK
 from kinteach_gui.storage import messages
 from kinteach_gui.storage.demonstration import load_demonstration
 from kinteach_gui.storage.recording import RecordingInfo, RecordingWriter
@@ -36,8 +38,9 @@ def _signals(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
 def _ours(folder: Path, n: int) -> None:
     t, q, pose, wrench = _signals(n)
     with RecordingWriter(folder, RecordingInfo("ur5", JOINTS, 500.0)) as writer:
-        for i in range(n):
-            writer.write_sample(int(t[i]), q[i], q[i], q[i], pose[i], wrench[i])
+        for i in range(0, n, BLOCK):
+            part = slice(i, i + BLOCK)
+            writer.write_block(t[part], q[part], q[part], pose[part], wrench[part], q[part])
 
 
 def _plain(folder: Path, n: int) -> None:

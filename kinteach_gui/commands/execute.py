@@ -16,13 +16,14 @@ from pathlib import Path
 
 import numpy as np
 
-from kinteach_gui.backends.catalog import BACKEND_IDS
+from kinteach_gui.backends.catalog import BACKEND_IDS, backend_choice
 from kinteach_gui.backends.registry import create_backend
 from kinteach_gui.core.errors import InputError, RobotConnectionError
 from kinteach_gui.engine.connection import ConnectionSettings
 from kinteach_gui.engine.engine import START_TOLERANCE, Engine
 from kinteach_gui.engine.events import RunResult
 from kinteach_gui.robot.catalog import ROBOT_IDS
+from kinteach_gui.robot.scene import load_scene
 from kinteach_gui.storage.joint_csv import read_plan_csv
 from kinteach_gui.storage.recording import RecordingInfo, RecordingWriter
 
@@ -45,18 +46,29 @@ def add_arguments(parser: argparse.ArgumentParser):
 def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.speed) and 0.01 <= args.speed <= 1.0):
         raise InputError(f"--speed must be in [0.01, 1], got {args.speed}")
+    if backend_choice(args.backend).needs_host and not args.host.strip():
+        raise InputError(f"--host is required with --backend {args.backend}: the robot's address, e.g. 192.168.1.10")
     plan = read_plan_csv(args.plan)
-    settings = ConnectionSettings(args.robot, args.backend, args.host, workspace=Path.cwd(), scene=args.scene)
+    settings = ConnectionSettings(args.robot, args.backend, args.host, workspace=Path.cwd(), scene=args.scene).validated()
+    if settings.scene is not None:
+        load_scene(settings.scene)  # a bad scene is bad input, said before anything connects
     writer = recording = None
     engine = Engine(lambda s: create_backend(s, realtime=False))
-    engine.connect(settings)
+    try:
+        engine.connect(settings)
+    except RobotConnectionError as exc:
+        if args.json:
+            _report(args, _failure("connection_failed", str(exc)), "")
+            return 3
+        raise
     try:
         verdict = engine.validate(plan)
         if not verdict.ok:
             message = verdict.report.first_violation.message
-            _report(args, {"completed": False, "outcome": "not_safe", "reason": message, "check": verdict.report.to_dict()},
+            _report(args, {**_failure("not_safe", message, len(plan.times)), "check": verdict.report.to_dict()},
                     f"NOT EXECUTED: {message}")
             return 1
+        since = engine.event_count
         if args.record is not None:
             writer = RecordingWriter(args.record, RecordingInfo(args.robot, engine.model.joint_names, engine.rate_hz,
                                                                 scene=str(args.scene or "default"),
@@ -73,8 +85,7 @@ def run(args: argparse.Namespace) -> int:
             result = engine.wait_for_run(ticket.plan_id, limit)
         else:
             result = engine.wait_for_run(engine.execute(certified, speed=args.speed), limit)
-        if writer is not None:
-            since = engine.event_count
+        if writer is not None:  # the recording may have ended already (a failed disk): wait for its end since it began
             engine.stop_recording()
             recording = engine.wait_for_event(lambda e: e.recording is not None, 60, since=since).recording
     finally:
@@ -90,6 +101,14 @@ def run(args: argparse.Namespace) -> int:
             return 3
         raise RobotConnectionError(f"the plan did not complete: {result.reason}")
     return 0
+
+
+def _failure(outcome: str, reason: str, samples_total: int | None = None) -> dict:
+    """The ``--json`` object of a plan that never ran: every key, empty where there is nothing to say."""
+    return {"completed": False, "outcome": outcome, "reason": reason, "kind": "plan", "samples_executed": 0,
+            "samples_total": samples_total, "cycles": 0, "duration_s": 0.0, "final_joint_positions": None,
+            "goal_joint_positions": None, "max_tracking_error_rad": None, "rms_tracking_error_rad": None,
+            "stalled_cycles": 0, "faults": [], "approach": None, "recording": None}
 
 
 def _report(args: argparse.Namespace, document: dict, text: str) -> None:

@@ -14,11 +14,12 @@ from kinteach_gui.backends.operator import DEMOS
 from kinteach_gui.backends.registry import create_backend
 from kinteach_gui.core.errors import InputError, RobotConnectionError
 from kinteach_gui.core.resources import resource_path
-from kinteach_gui.engine.connection import ConnectionSettings
+from kinteach_gui.engine.connection import ConnectionSettings, check_scene
 from kinteach_gui.engine.engine import Engine
 from kinteach_gui.engine.events import EventKind
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.model import load_robot
+from kinteach_gui.robot.scene import load_scene
 from kinteach_gui.storage.recording import RecordingInfo, RecordingWriter
 
 
@@ -38,6 +39,8 @@ def run(args: argparse.Namespace) -> int:
     if not (0 <= args.seed < 2**32):
         raise InputError(f"--seed must be between 0 and 2^32-1, got {args.seed}")
     scene = args.scene or (resource_path("scenes", "pen.yaml") if args.demo == "write" else None)
+    if scene is not None:
+        load_scene(check_scene(scene))  # a bad scene is bad input, said before anything starts
     model = load_robot(args.robot)
     writer = RecordingWriter(args.out, RecordingInfo(args.robot, model.joint_names, 500.0,
                                                      scene=str(scene or "default"), notes=f"scripted demo {args.demo}, seed {args.seed}"))

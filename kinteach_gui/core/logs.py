@@ -10,24 +10,26 @@ LOG_FORMAT = "%(asctime)s %(levelname)-7s %(threadName)s %(name)s: %(message)s"
 LOG_FILE = "kinteach.log"
 
 _configured = False
+_folder: Path | None = None
 
 
-def configure_logging(folder: Path | None, level: int = logging.INFO) -> Path | None:
-    """Log ``kinteach_gui.*`` to stderr and to ``folder/kinteach.log`` (1 MB × 4 files).
+def configure_logging(folder: Path | None, level: int = logging.INFO, console: bool = True) -> Path | None:
+    """Log ``kinteach_gui.*`` to stderr (unless ``console`` is False: the command line, whose
+    stderr carries one-line messages) and to ``folder/kinteach.log`` (1 MB × 4 files).
 
     Returns the log file, or ``None`` when there is none: no folder given, or one that cannot
-    be written (read-only home, full disk), which leaves stderr logging only. Calling it again
-    does nothing.
+    be written (read-only home, full disk). Calling it again does nothing.
     """
-    global _configured
+    global _configured, _folder
     if _configured:
         return None
     _configured = True
     root = logging.getLogger("kinteach_gui")
     root.setLevel(level)
-    console = logging.StreamHandler()
-    console.setFormatter(logging.Formatter(LOG_FORMAT))
-    root.addHandler(console)
+    if console:
+        stream = logging.StreamHandler()
+        stream.setFormatter(logging.Formatter(LOG_FORMAT))
+        root.addHandler(stream)
     if folder is None:
         return None
     path = folder / LOG_FILE
@@ -39,4 +41,10 @@ def configure_logging(folder: Path | None, level: int = logging.INFO) -> Path | 
         return None
     handler.setFormatter(logging.Formatter(LOG_FORMAT))
     root.addHandler(handler)
+    _folder = folder
     return path
+
+
+def log_folder() -> Path | None:
+    """The folder `configure_logging` logs into, if any (other processes of KinTeach log beside it)."""
+    return _folder

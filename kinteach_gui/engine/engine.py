@@ -81,6 +81,8 @@ START_TOLERANCE = 0.01  # rad, per joint
 HEARTBEAT_TIMEOUT = 0.5
 STOPPED_SPEED = 0.01  # rad/s: below this on every joint the robot counts as stopped
 RECENT_SAMPLES = 5000  # 10 s at 500 Hz: what the screens' live plots can ask for
+RECORDING_CLOSE_S = 5.0  # at disconnect, recordings get this long to finish their bags
+MIN_MOVE_SPEED = 0.01  # the slowest jog or approach, as a fraction of the velocity limits
 RESULTS_KEPT = 64  # finished runs whose results `wait_for_run` can still return
 EVENTS_KEPT = 256
 
@@ -158,6 +160,7 @@ class Engine:
         self._model = None
         self._scene: Scene | None = None
         self._gate: Gate | None = None
+        self._fault_count = 0
 
     # ================================================================ asking
     @property
@@ -259,8 +262,10 @@ class Engine:
             listener.connection_failed("already connected; disconnect first")
             return
         self._cancel = threading.Event()
+        self._running = threading.Event()  # this session's own: an older thread still ending keeps its cleared one
         self._running.set()
-        self._thread = threading.Thread(target=self._run, args=(settings, listener, previous, self._cancel),
+        self._void_commands("a new connection began")  # nothing asked of an earlier session (or of none) carries over
+        self._thread = threading.Thread(target=self._run, args=(settings, listener, previous, self._cancel, self._running),
                                         name="kinteach-engine", daemon=True)
         self._thread.start()
 
@@ -272,13 +277,17 @@ class Engine:
         """Where status changes and events go from now on (one listener; None for none)."""
         self._listener = listener
 
-    def shutdown(self, timeout_s: float = 5.0) -> None:
+    def shutdown(self, timeout_s: float = 10.0) -> None:
         """Stop the robot, disconnect, end the thread."""
         self._commands.stop()
         self._cancel.set()
         self._running.clear()
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join(timeout_s)
+        thread = self._thread
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(timeout_s)
+            if thread.is_alive():  # still finishing a recording: a new connect waits for it, never runs beside it
+                log.warning("the engine thread is still ending after %.1f s", timeout_s)
+                return
         self._thread = None
 
     # ================================================================ acting
@@ -315,8 +324,14 @@ class Engine:
         self._commands.put(CommandKind.HAND, arg, moves=target is not None)
 
     def reset_fault(self) -> None:
-        """The operator has seen the fault: acknowledge it (the robot then holds, idle)."""
-        self._commands.put(CommandKind.RESET_FAULT)
+        """The operator has seen the fault shown now: acknowledge it (the robot then holds, idle).
+
+        The acknowledge names that fault: one that came after it, or a fault already cleared, is
+        not cleared by it. Without a fault this does nothing.
+        """
+        status = self.status
+        if status.state is EngineState.FAULT:
+            self._commands.put(CommandKind.RESET_FAULT, status.fault_id)
 
     def execute(self, certified: CertifiedPlan, speed: float = 1.0) -> int:
         """Run a certified plan from where the robot stands; returns its run id.
@@ -324,28 +339,30 @@ class Engine:
         Refused (raised here, with the reason) unless ``certified`` came from this engine's
         `validate` since the last STOP, is unchanged, and the robot stands at its start.
         """
-        plan = self._admit(certified, speed)
+        plan, limits = self._admit(certified, speed)
         if certified.kind is RunKind.COMPLIANT:
             self._require_mode(ControlMode.CARTESIAN_IMPEDANCE)
         self._check_start(plan)
         run_id = next(self._run_ids)
-        self._queue_runs([_QueuedRun(run_id, certified.kind, plan, speed, certified.limits)], certified.epoch)
+        self._queue_runs([_QueuedRun(run_id, certified.kind, plan, speed, limits)], certified.epoch)
         return run_id
 
     def move_to_start(self, certified: CertifiedPlan, speed: float = 1.0,
                       approach_speed: float = APPROACH_SPEED) -> Ticket:
         """A slow approach to ``certified``'s start, itself checked by the gate, then the plan."""
-        plan = self._admit(certified, speed)
-        approach, approach_cert = self._checked_move(plan.positions[0], approach_speed, certified.epoch, "the start")
+        plan, limits = self._admit(certified, speed)
+        if certified.kind is RunKind.COMPLIANT:
+            self._require_mode(ControlMode.CARTESIAN_IMPEDANCE)
+        approach = self._checked_move(plan.positions[0], approach_speed, certified.epoch, "the start")
         ids = next(self._run_ids), next(self._run_ids)
         self._queue_runs([_QueuedRun(ids[0], RunKind.APPROACH, approach, 1.0),
-                          _QueuedRun(ids[1], certified.kind, plan, speed, certified.limits)], certified.epoch)
+                          _QueuedRun(ids[1], certified.kind, plan, speed, limits)], certified.epoch)
         return Ticket(ids[0], ids[1], approach)
 
     def move_to(self, q: np.ndarray, speed: float = APPROACH_SPEED) -> int:
         """Jog or go home: a slow joint move to ``q`` (n_joints,) [rad], checked by the gate; returns its run id."""
         epoch = self._commands.epoch
-        move, _ = self._checked_move(np.asarray(q, dtype=float), speed, epoch, "the target")
+        move = self._checked_move(np.asarray(q, dtype=float), speed, epoch, "the target")
         run_id = next(self._run_ids)
         self._queue_runs([_QueuedRun(run_id, RunKind.MOVE, move, 1.0)], epoch)
         return run_id
@@ -425,7 +442,7 @@ class Engine:
             raise RobotConnectionError("not connected")
         return latest
 
-    def _admit(self, certified: CertifiedPlan, speed: float) -> JointPlan:
+    def _admit(self, certified: CertifiedPlan, speed: float) -> tuple[JointPlan, CompliantLimits | None]:
         if not (isinstance(speed, (int, float)) and np.isfinite(speed) and 0.01 <= speed <= 1.0):
             raise InputError(f"the speed scale must be in [0.01, 1], got {speed}")
         status = self.status
@@ -441,13 +458,16 @@ class Engine:
             raise ValidationFailed(f"the robot is not at the plan's start ({joint} is {np.max(offset):.3f} rad away, "
                                    f"tolerance {START_TOLERANCE} rad); move to the start first")
 
-    def _checked_move(self, q_to: np.ndarray, speed: float, epoch: int, what: str) -> tuple[JointPlan, CertifiedPlan]:
+    def _checked_move(self, q_to: np.ndarray, speed: float, epoch: int, what: str) -> JointPlan:
+        if not (isinstance(speed, (int, float)) and MIN_MOVE_SPEED <= speed <= APPROACH_SPEED):
+            raise InputError(f"a move to {what} runs at {MIN_MOVE_SPEED:g} to {APPROACH_SPEED:g} of the velocity limits "
+                             f"(slow, as the safety rules require), got {speed}")
         gate = self._require_gate()
         move = point_to_point(self._model, self._require_state().q, q_to, speed)
         verdict = gate.check(move, epoch, RunKind.APPROACH)
         if not verdict.ok:
             raise ValidationFailed(f"the move to {what} is not safe: {verdict.report.first_violation.message}")
-        return gate.admit(verdict.certified, epoch), verdict.certified
+        return gate.admit(verdict.certified, epoch)[0]
 
     def _queue_runs(self, runs: list[_QueuedRun], epoch: int) -> None:
         self.heartbeat()  # the client is alive now, however long the checks took
@@ -478,7 +498,7 @@ class Engine:
 
     # ========================================================== the thread
     def _run(self, settings: ConnectionSettings, listener: ConnectionListener, previous: threading.Thread | None,
-             cancel: threading.Event) -> None:
+             cancel: threading.Event, running: threading.Event) -> None:
         if previous is not None:
             listener.connection_progress("Waiting for the cancelled attempt to end…")
             previous.join()
@@ -506,10 +526,13 @@ class Engine:
             self._go(Action.CONNECT_FAILED, message="connecting cancelled")
             listener.connection_cancelled()
             return
-        except KinTeachError as exc:
+        except Exception as exc:  # a KinTeachError says what to do; anything else is a defect, still reported
+            if not isinstance(exc, KinTeachError):
+                log.exception("connecting failed")
+            reason = str(exc) if isinstance(exc, KinTeachError) else f"connecting failed: {type(exc).__name__}: {exc}"
             self._disconnect_quietly(backend)
-            self._go(Action.CONNECT_FAILED, message=str(exc))
-            listener.connection_failed(str(exc))
+            self._go(Action.CONNECT_FAILED, message=reason)
+            listener.connection_failed(reason)
             return
         self._backend, self._info = backend, info
         with self._lock:
@@ -520,13 +543,14 @@ class Engine:
         label = f"{robot_choice(settings.robot).label} · {backend_choice(settings.backend).label}"
         listener.connection_succeeded(f"Connected to {label}; first robot state received.")
         try:
-            self._loop(backend)
+            self._loop(backend, running)
         except Exception as exc:  # an engine defect must still leave the robot stopped
             log.exception("engine loop failed")
             self.last_error = f"{type(exc).__name__}: {exc}"
             backend.stop()
             self._end_run(RunOutcome.FAULT, f"engine error: {self.last_error}")
-            self._go(Action.FAULT, message=self.last_error, faults=(self.last_error,))
+            self._fault_count += 1
+            self._go(Action.FAULT, message=self.last_error, faults=(self.last_error,), fault_id=self._fault_count)
             self._event(EventKind.FAULT, self.last_error)
         finally:
             try:
@@ -534,8 +558,9 @@ class Engine:
                 backend.disconnect()
             finally:
                 self._backend = None
+                self._void_commands("the connection ended")
                 self._close_recording()
-                self._report_recordings(wait_s=30.0)
+                self._report_recordings(wait_s=RECORDING_CLOSE_S)
                 self._go(Action.DISCONNECT, message="disconnected")
 
     @staticmethod
@@ -543,7 +568,7 @@ class Engine:
         if backend is not None:
             try:
                 backend.disconnect()
-            except KinTeachError:
+            except Exception:  # the connection failed already; say so in the log, not again to the user
                 log.exception("disconnecting after a failed connect")
 
     def _go(self, action: Action, **changes) -> None:
@@ -551,7 +576,7 @@ class Engine:
         self._state = next_state(self._state, action)
         self._publish(state=self._state, **changes)
 
-    def _loop(self, backend: RobotBackend) -> None:
+    def _loop(self, backend: RobotBackend, running: threading.Event) -> None:
         info = backend.info
         self._operator = backend.operator if Capability.SIMULATED_OPERATOR in info.capabilities else None
         self._epoch_seen = self._commands.epoch
@@ -561,7 +586,7 @@ class Engine:
         self._demo = False
         self._recorder: Recorder | None = None
         self._closing: list[Recorder] = []
-        while self._running.is_set():
+        while running.is_set():
             measured = backend.sync()
             with self._lock:
                 self._latest = measured
@@ -616,6 +641,13 @@ class Engine:
             self._go(Action.STOP, message="stopping")
 
     # ----------------------------------------------------------- commands
+    def _void_commands(self, why: str) -> None:
+        """A new STOP epoch, and every queued command refused: nothing issued before survives."""
+        self._commands.stop()
+        live, void = self._commands.take()
+        for command in live + void:
+            self._refuse(command.kind, command.arg, why)
+
     def _refuse(self, kind: CommandKind, arg, why: str) -> None:
         if kind is CommandKind.RUN:
             for queued in arg:
@@ -628,8 +660,9 @@ class Engine:
 
     def _apply(self, backend: RobotBackend, kind: CommandKind, arg, measured: RobotState) -> None:
         if kind is CommandKind.RESET_FAULT:
-            if self._state is not EngineState.FAULT:
-                return
+            if self._state is not EngineState.FAULT or arg != self._fault_count:
+                raise EngineRefused("that fault is no longer the robot's fault (it was cleared, or a new one came); "
+                                    "look at the robot and acknowledge what is shown now")
             backend.acknowledge_fault()  # raises while the cause is still there (a door open, a stop too recent)
             self._go(Action.ACKNOWLEDGE, message="fault acknowledged", faults=())
             self._event(EventKind.FAULT_CLEARED, "fault acknowledged")
@@ -684,7 +717,7 @@ class Engine:
             validator = self._monitor
             self._tracker = CompliantTracker(queued.run_id, queued.plan, matrices_to_poses(world_T_tcp), queued.limits,
                                              queued.speed, rate, validator.clearance_at, validator.options.clearance_m,
-                                             self.limits.settle_timeout)
+                                             self.limits.settle_timeout, self.limits.hold_timeout)
         else:
             self._tracker = JointTracker(queued.run_id, queued.kind, queued.plan, queued.speed, rate, self.limits)
         self._publish(run_id=queued.run_id, run_kind=queued.kind, progress=0.0, tracking_error=0.0,
@@ -748,7 +781,8 @@ class Engine:
             self._demo = False
         self._end_run(outcome or RunOutcome.FAULT, reason, faults)
         if self._state is not EngineState.FAULT:
-            self._go(Action.FAULT, message=reason, faults=faults, run_id=None, run_kind=None)
+            self._fault_count += 1
+            self._go(Action.FAULT, message=reason, faults=faults, fault_id=self._fault_count, run_id=None, run_kind=None)
             self._event(EventKind.FAULT, reason)
 
     # ----------------------------------------------------------- recorder
@@ -769,12 +803,13 @@ class Engine:
         self._publish(recording=False, recorded=recorder.recorded, message="finishing the recording")
 
     def _report_recordings(self, wait_s: float = 0.0) -> None:
-        """RECORDING_ENDED for every recording whose writer has finished (waiting up to ``wait_s`` for each)."""
+        """RECORDING_ENDED for every recording whose writer has finished (waiting up to ``wait_s`` in all)."""
+        deadline = time.monotonic() + wait_s
         for recorder in list(getattr(self, "_closing", ())):
             if not recorder.done and wait_s <= 0:
                 continue
             self._closing.remove(recorder)
-            result = recorder.result(wait_s)
+            result = recorder.result(max(0.0, deadline - time.monotonic()))
             if result.ok:
                 text = f"recorded {result.samples_written} samples"
             else:

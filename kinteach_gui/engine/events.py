@@ -148,6 +148,7 @@ class EngineStatus:
     recorded: int = 0  # samples recorded so far
     message: str = ""  # for people
     faults: tuple[str, ...] = ()
+    fault_id: int = 0  # which fault `faults` describe (counts up); an acknowledge names the one it saw
 
 
 class EngineListener(Protocol):

@@ -131,11 +131,9 @@ class Gate:
         if (kind is RunKind.COMPLIANT) != (limits is not None):
             raise InputError("a compliant motion needs its limits, and only a compliant motion has them")
         ordered = plan.in_order(self.model.joint_names)
+        options = self._options(limits)
         if limits is not None:
-            options = self.validator.options
-            validator = PlanValidator(self.model, self.scene, dataclasses.replace(
-                options, tool_clearance_m=options.clearance_m + limits.tube_m))
-            report = validator.validate(ordered)
+            report = PlanValidator(self.model, self.scene, options).validate(ordered)
         else:
             with self._lock:
                 report = self.validator.validate(ordered)
@@ -144,26 +142,50 @@ class Gate:
         seal = self._seal(report.certificate, kind, epoch, limits)
         return Verdict(report, CertifiedPlan(ordered, report.certificate, kind, epoch, limits, seal))
 
-    def admit(self, certified: CertifiedPlan, epoch: int) -> JointPlan:
-        """The engine's private copy of ``certified``'s samples, verified against its seal."""
-        if not isinstance(certified, CertifiedPlan):
+    def admit(self, certified: CertifiedPlan, epoch: int) -> tuple[JointPlan, CompliantLimits | None]:
+        """The engine's private copies of ``certified``'s samples and limits, verified against its seal.
+
+        Everything that is sealed is rebuilt here from plain numbers and checked: the samples
+        (converted to float64 once; that very copy is digested and streamed), the limits, and
+        the certificate itself (recomputed from this gate's robot model, scene and options). An
+        object that only looks like a certified plan cannot pass.
+        """
+        if type(certified) is not CertifiedPlan or type(certified.plan) is not JointPlan:
             raise ValidationFailed("this plan was not checked; run Check and execute the plan it certified")
-        if certified.epoch != epoch:
+        if type(certified.kind) is not RunKind or type(certified.epoch) is not int or certified.epoch != epoch:
             raise EngineRefused("STOP was pressed after this plan was checked; check it again before running it")
         plan = certified.plan
-        times, positions = np.array(plan.times, copy=True), np.array(plan.positions, copy=True)
-        if plan.joint_names != self.model.joint_names:
+        names = tuple(str(n) for n in plan.joint_names)
+        if names != self.model.joint_names:
             raise ValidationFailed("the plan's joints are not in the robot's order; check it again")
-        certificate = certified.certificate
-        if certificate.robot_sha256 != self.model.digest or certificate.scene_sha256 != self.scene.digest:
+        times = np.array(plan.times, dtype=np.float64, copy=True)
+        positions = np.array(plan.positions, dtype=np.float64, copy=True)
+        try:
+            limits = None if certified.limits is None else _rebuilt(certified.limits)
+        except (InputError, TypeError, ValueError, AttributeError) as exc:
+            raise ValidationFailed(f"the compliance limits changed after the check ({exc}); check it again") from None
+        if certified.certificate.robot_sha256 != self.model.digest or certified.certificate.scene_sha256 != self.scene.digest:
             raise ValidationFailed("the certificate is for another robot model, scene or set of limits; check the plan again")
-        if JointPlan.digest_of(plan.joint_names, times, positions) != certificate.plan_sha256:
+        digest = JointPlan.digest_of(names, times, positions)
+        if digest != certified.certificate.plan_sha256:
             raise ValidationFailed("the plan changed after it was checked; check it again")
-        expected = self._seal(certificate, certified.kind, certified.epoch, certified.limits)
-        if not hmac.compare_digest(expected, certified.seal):
+        expected = Certificate(digest, self.model.id, self.model.digest, self.scene.digest, self._options(limits))
+        if not hmac.compare_digest(self._seal(expected, certified.kind, epoch, limits), str(certified.seal)):
             raise ValidationFailed("this plan was not certified by this robot's gate; check it again")
-        return JointPlan(times, positions, self.model.joint_names)
+        return JointPlan(times, positions, names), limits
+
+    def _options(self, limits: CompliantLimits | None) -> ValidationOptions:
+        options = self.validator.options
+        if limits is None:
+            return options
+        return dataclasses.replace(options, tool_clearance_m=options.clearance_m + limits.tube_m)
 
     def _seal(self, certificate: Certificate, kind: RunKind, epoch: int, limits: CompliantLimits | None) -> str:
         text = f"{certificate.digest}|{kind.value}|{epoch}|{limits!r}"
         return hmac.new(self._secret, text.encode(), hashlib.sha256).hexdigest()
+
+
+def _rebuilt(limits: CompliantLimits) -> CompliantLimits:
+    """A private `CompliantLimits` from the plain numbers of ``limits`` (read once each)."""
+    return CompliantLimits(float(limits.tube_m), float(limits.max_force_n), float(limits.max_torque_nm),
+                           float(limits.max_speed_mps), tuple(float(v) for v in limits.stiffness))

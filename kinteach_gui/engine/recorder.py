@@ -29,10 +29,14 @@ log = logging.getLogger(__name__)
 BLOCK = 25
 #: The writer may fall this far behind before the recording is ended [s of recorded data].
 MAX_BACKLOG_S = 10.0
+#: An unpaced simulation waits at most this long [s] for a full queue before the recording is ended.
+WRITER_WAIT_S = 5.0
 
 
 class Sink(Protocol):
-    """Where recorded cycles go (a `RecordingWriter` fits)."""
+    """Where recorded cycles go (a `RecordingWriter` fits). A sink may count the samples it has
+    stored for good in ``samples_kept`` (a bag commits every 0.25 s): after a failure, that is
+    what the recording reports as kept."""
 
     def write_block(self, stamps_ns: np.ndarray, q: np.ndarray, qd: np.ndarray, tcp_pose: np.ndarray,
                     wrench: np.ndarray) -> None:
@@ -78,7 +82,7 @@ class Recorder:
 
     def _hand_over(self) -> None:
         block, self._pending = self._pending, []
-        deadline = time.monotonic() + (60.0 if self._wait else 0.0)
+        deadline = time.monotonic() + (WRITER_WAIT_S if self._wait else 0.0)
         while True:
             try:
                 self._blocks.put(block, timeout=0.1) if self._wait else self._blocks.put_nowait(block)
@@ -108,7 +112,8 @@ class Recorder:
         error = self._error
         if self._thread.is_alive():
             error = error or f"the writer did not finish within {timeout_s:g} s"
-        return RecordingResult(self.recorded, self._written, error)
+        kept = self._written if error is None else min(self._written, getattr(self._sink, "samples_kept", self._written))
+        return RecordingResult(self.recorded, kept, error)
 
     def _write(self) -> None:
         try:
@@ -123,13 +128,13 @@ class Recorder:
                     self._sink.write_block(*_arrays(block))
                     self._written += len(block)
         except Exception as exc:  # a full disk, a vanished folder: the recording ends, the robot does not notice
-            log.exception("recording failed")
-            self._error = f"writing the recording failed after {self._written} samples: {_describe(exc)}"
+            log.warning("recording failed", exc_info=True)
+            self._error = f"writing the recording failed: {_describe(exc)}"
         finally:
             try:
                 self._sink.close()
             except Exception as exc:
-                log.exception("closing the recording failed")
+                log.warning("closing the recording failed", exc_info=True)
                 self._error = self._error or f"finishing the recording failed: {_describe(exc)}"
 
 

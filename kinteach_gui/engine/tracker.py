@@ -5,10 +5,10 @@ advances by dt × speed × rate × the controller's speed scaling, where the rat
 the tracking error reaches ``phase_stop_error`` (seed 003: an arm held by a person waits and
 resumes when released). Every wait is bounded (docs/safety.md, rule 6):
 
-* a tracking error above ``following_error`` for longer than ``following_time`` is a
-  following-error fault, named by joint, error and time;
-* a plan time that stands still for longer than ``hold_timeout`` (the arm held or blocked)
-  is a fault;
+* a tracking error above ``following_error`` for longer than ``following_time``, or above
+  ``following_trip`` at all, is a following-error fault, named by joint, error and time;
+* a plan time that stands still for longer than ``hold_timeout`` (the arm held or blocked, or
+  the controller's speed scaling near 0) is a fault;
 * an arm that has not reached the goal ``settle_timeout`` after the plan's end is a fault.
 
 `CompliantTracker` streams a certified path as Cartesian impedance references and ends the
@@ -44,6 +44,8 @@ class TrackingLimits:
         A tracking error above this ...
     following_time : float [s]
         ... for longer than this is a following-error fault.
+    following_trip : float [rad]
+        A tracking error above this is a following-error fault at once (an arm that runs away).
     hold_timeout : float [s]
         The plan's time may stand still (the arm held or blocked) this long, then it is a fault.
     settle_tolerance : float [rad]
@@ -55,6 +57,7 @@ class TrackingLimits:
     phase_stop_error: float = 0.05
     following_error: float = 0.12
     following_time: float = 0.1
+    following_trip: float = 0.25
     hold_timeout: float = 10.0
     settle_tolerance: float = 0.01
     settle_timeout: float = 2.0
@@ -158,24 +161,29 @@ class JointTracker(_Run):
         now = measured.t
         if worst > limits.following_error:
             self._over_since = now if self._over_since is None else self._over_since
-            if now - self._over_since >= limits.following_time:
+            if now - self._over_since >= limits.following_time or worst > limits.following_trip:
                 joint = int(np.argmax(np.abs(error)))
+                bound = (f"above {limits.following_trip} rad" if worst > limits.following_trip else
+                         f"above {limits.following_error} rad for {now - self._over_since:.2f} s")
                 self.end(RunOutcome.FOLLOWING_ERROR,
                          f"following error: {self.plan.joint_names[joint]} is {abs(error[joint]):.3f} rad from its "
-                         f"reference (limit {limits.following_error} rad) for {now - self._over_since:.2f} s, at plan "
-                         f"time {self.t_plan - self.plan.times[0]:.2f} s", measured)
+                         f"reference ({bound}), at plan time {self.t_plan - self.plan.times[0]:.2f} s", measured)
                 return None
         else:
             self._over_since = None
         rate = 1.0 - min(1.0, worst / limits.phase_stop_error)
         end = float(self.plan.times[-1])
-        if rate < STALLED_RATE and self.t_plan < end:
+        if rate * measured.speed_scaling < STALLED_RATE and self.t_plan < end:
             self.stalled += 1
             self._held_since = now if self._held_since is None else self._held_since
             if now - self._held_since >= limits.hold_timeout:
-                self.end(RunOutcome.HELD_TOO_LONG,
-                         f"the arm was held for {limits.hold_timeout:g} s (tracking error {worst:.3f} rad at plan time "
-                         f"{self.t_plan - self.plan.times[0]:.2f} s); release it and run the motion again", measured)
+                at = f"at plan time {self.t_plan - self.plan.times[0]:.2f} s"
+                if rate < STALLED_RATE:
+                    why = f"the arm was held for {limits.hold_timeout:g} s (tracking error {worst:.3f} rad {at}); release it"
+                else:
+                    why = (f"the motion stood still for {limits.hold_timeout:g} s: the controller's speed scaling is "
+                           f"{measured.speed_scaling * 100:.2g} % ({at}); raise the speed slider")
+                self.end(RunOutcome.HELD_TOO_LONG, f"{why} and run the motion again", measured)
                 return None
         else:
             self._held_since = None
@@ -213,9 +221,12 @@ class CompliantTracker(_Run):
     """
 
     def __init__(self, run_id: int, plan: JointPlan, tcp_path: np.ndarray, limits: CompliantLimits, speed: float,
-                 rate_hz: float, clearance_at, clearance_m: float, settle_timeout: float = 2.0) -> None:
+                 rate_hz: float, clearance_at, clearance_m: float, settle_timeout: float = 2.0,
+                 hold_timeout: float = 10.0) -> None:
         super().__init__(run_id, RunKind.COMPLIANT, plan, speed, rate_hz)
         self.limits = limits
+        self.hold_timeout = hold_timeout
+        self._still_since: float | None = None
         self._clearance_at = clearance_at
         self._clearance_m = clearance_m
         self.tcp_path = tcp_path
@@ -276,6 +287,15 @@ class CompliantTracker(_Run):
             self.end(RunOutcome.TUBE, f"{breach} at plan time {self.t_plan - self.plan.times[0]:.2f} s", measured)
             return None
         end = float(self.plan.times[-1])
+        if measured.speed_scaling < STALLED_RATE and self.t_plan < end:
+            self.stalled += 1
+            self._still_since = measured.t if self._still_since is None else self._still_since
+            if measured.t - self._still_since >= self.hold_timeout:
+                self.end(RunOutcome.HELD_TOO_LONG, f"the motion stood still for {self.hold_timeout:g} s: the "
+                         f"controller's speed scaling is {measured.speed_scaling * 100:.2g} %", measured)
+                return None
+        else:
+            self._still_since = None
         self.t_plan = min(end, self.t_plan + self.dt * self.speed * measured.speed_scaling)
         pose = self._pose(self.t_plan)
         twist = np.zeros(6)

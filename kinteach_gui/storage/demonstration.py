@@ -41,7 +41,8 @@ class Demonstration:
     tcp_pose : (N, 7) array or None
         x, y, z [m], qw, qx, qy, qz, sampled at ``times`` (nearest earlier message).
     wrench : (N, 6) array or None
-        Force [N] and torque [N m] at the flange.
+        Force [N] and torque [N m] on the tool as recorded (KinTeach's recordings: world frame, torque
+        about the TCP; docs/architecture.md, "The wrench contract").
     source : Path
     sha256 : str
         Of the source file (or of every file of a bag folder, in name order).

@@ -74,7 +74,8 @@ class RecordingWriter:
 
     Call `write_block` (or `write_sample`) as cycles arrive and `close` at the end, all from one thread
     (the bag is created on the first sample). The data is committed every `COMMIT_INTERVAL_S`
-    of recorded time; `close` finishes the bag (metadata.yaml).
+    of recorded time; `close` finishes the bag (metadata.yaml). ``samples_kept`` counts the
+    samples committed so far: what survives a crash or a full disk.
     """
 
     def __init__(self, path: Path, info: RecordingInfo) -> None:
@@ -83,16 +84,28 @@ class RecordingWriter:
             raise InputError(f"a recording named {self.path.name!r} already exists in {self.path.parent}; choose another name")
         if not self.path.parent.is_dir():
             raise InputError(f"the folder {self.path.parent} for the recording does not exist")
+        try:  # a read-only or vanished place fails here, with a message, not later in the writer thread
+            self.path.mkdir()
+            self.path.rmdir()
+        except OSError as exc:
+            raise InputError(f"cannot create the recording {self.path}: {exc.strerror or exc}; choose a folder you "
+                             "can write to") from None
         self.info = info
         self._writer: Writer | None = None
         self._last_commit_ns: int | None = None
         self.samples = 0
+        self.samples_kept = 0
         self._encoder = messages.RecordingEncoder(tuple(info.joint_names))
 
     def _open(self) -> None:
         """Create the bag. Happens on the first sample, in the thread that writes (sqlite's rule)."""
-        self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.SQLITE3)
-        self._writer.open()
+        writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.SQLITE3)
+        try:
+            writer.open()
+        except Exception:
+            shutil.rmtree(self.path, ignore_errors=True)  # nothing was recorded: leave nothing behind
+            raise
+        self._writer = writer
         # rosbags keeps one transaction open until close; commit it ourselves, durably for a crash.
         self._conn: sqlite3.Connection = self._writer.storage.conn
         self._conn.commit()
@@ -143,18 +156,20 @@ class RecordingWriter:
         for i, stamp in enumerate(stamps.tolist()):
             for connection, encoded in blocks:
                 write(connection, stamp, encoded[i].tobytes())
+            self.samples += 1
             if self._last_commit_ns is None:
                 self._last_commit_ns = stamp
             elif stamp - self._last_commit_ns >= COMMIT_INTERVAL_S * 1e9:
                 self._conn.commit()
                 self._last_commit_ns = stamp
-        self.samples += len(stamps)
+                self.samples_kept = self.samples
 
     def close(self) -> Path:
         """Finish the bag; returns its folder. A writer that got no sample writes nothing."""
         if self._writer is not None:
-            self._writer.close()
-            self._writer = None
+            writer, self._writer = self._writer, None
+            writer.close()
+            self.samples_kept = self.samples
         return self.path
 
     def __enter__(self) -> RecordingWriter:

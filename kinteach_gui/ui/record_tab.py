@@ -185,7 +185,7 @@ class RecordTab(QWidget):
         self.view.handMoved.connect(self._hand_moved)
         joints = make_plot("Joint positions — live", "q", "rad", grid=False)
         self.joint_plot = RollingPlot(joints, self.session.model.joint_names)
-        forces = make_plot("Wrench at the flange — live", "force", "N", grid=False)
+        forces = make_plot("Force on the tool — live", "force", "N", grid=False)
         self.wrench_plot = RollingPlot(forces, tuple(f"F{a}" for a in AXIS_NAMES))
         self.live_button = QPushButton("Show the live robot")
         self.live_button.clicked.connect(self._show_live)
@@ -464,7 +464,7 @@ class RecordTab(QWidget):
         self._showing_recording = True
         self.live_button.show()
         self.joint_plot.plot.setTitle(f"Joint positions — recording “{path.name}”", color="#34434d", size="10pt")
-        self.wrench_plot.plot.setTitle(f"Wrench at the flange — recording “{path.name}”", color="#34434d", size="10pt")
+        self.wrench_plot.plot.setTitle(f"Force on the tool — recording “{path.name}”", color="#34434d", size="10pt")
         for plot, values in ((self.joint_plot, demo.positions), (self.wrench_plot, demo.wrench)):
             plot.clear()
             if values is not None:
@@ -485,7 +485,7 @@ class RecordTab(QWidget):
         self._showing_recording = False
         self.live_button.hide()
         self.joint_plot.plot.setTitle("Joint positions — live", color="#34434d", size="10pt")
-        self.wrench_plot.plot.setTitle("Wrench at the flange — live", color="#34434d", size="10pt")
+        self.wrench_plot.plot.setTitle("Force on the tool — live", color="#34434d", size="10pt")
         for plot in (self.joint_plot, self.wrench_plot):
             plot.clear()
             plot.set_window(LIVE_WINDOW_S)

@@ -116,3 +116,65 @@ def test_execute_json_reports_a_failed_run(tmp_path: Path, capsys, monkeypatch) 
     report = json.loads(capsys.readouterr().out)
     assert not report["completed"] and report["outcome"] == "following_error"
     assert "following error" in report["reason"] and report["faults"] == [report["reason"]]
+
+
+def _home_plan(tmp_path: Path, robot: str = "ur5") -> Path:
+    model = load_robot(robot)
+    t = np.linspace(0, 1, 101)
+    plan = JointPlan(t, model.home + np.outer(np.sin(np.pi * t / 2) ** 2, [0.2] + [0.0] * (model.dof - 1)),
+                     model.joint_names)
+    write_plan_csv(plan, tmp_path / "p.csv")
+    return tmp_path / "p.csv"
+
+
+@pytest.mark.parametrize(("extra", "problem"), [
+    (["--backend", "ur-rtde"], "--host is required with --backend ur-rtde"),
+    (["--robot", "panda", "--backend", "ur-rtde", "--host", "127.0.0.1"], "drives Universal Robots robots only"),
+    (["--scene", "missing.yaml"], "does not exist"),
+    (["--record", "/proc/kinteach-recording"], "cannot create the recording /proc/kinteach-recording"),
+])
+def test_execute_refuses_bad_options_before_connecting(tmp_path: Path, capsys, extra, problem) -> None:
+    argv = ["execute", str(_home_plan(tmp_path)), "--robot", "ur5", *extra]
+    if "--robot" in extra:
+        argv = ["execute", str(_home_plan(tmp_path)), *extra]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert problem in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_record_refuses_a_missing_scene(tmp_path: Path, capsys) -> None:
+    code = cli.main(["record", "--robot", "ur5", "--demo", "curve", "--out", str(tmp_path / "r"), "--scene", "nope.yaml"])
+    assert code == 2 and "does not exist" in capsys.readouterr().err and not (tmp_path / "r").exists()
+
+
+def test_execute_json_reports_a_connection_failure(tmp_path: Path, capsys) -> None:
+    with ur_ports():  # nothing listens on them
+        code = cli.main(["execute", str(_home_plan(tmp_path)), "--robot", "ur5", "--backend", "ur-rtde",
+                         "--host", "127.0.0.1", "--json"])
+    report = json.loads(capsys.readouterr().out)
+    assert code == 3 and report["outcome"] == "connection_failed" and "connection refused" in report["reason"]
+    assert set(report) >= {"completed", "samples_total", "final_joint_positions", "faults", "approach", "recording"}
+
+
+def test_execute_reports_a_recording_that_failed_during_the_run(tmp_path: Path, capsys, monkeypatch) -> None:
+    import errno
+
+    from kinteach_gui.storage.recording import RecordingWriter
+
+    original = RecordingWriter.write_block
+    calls = {"n": 0}
+
+    def fills_up(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] > 20:
+            raise OSError(errno.ENOSPC, "No space left on device", str(self.path))
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(RecordingWriter, "write_block", fills_up)
+    out = tmp_path / "run"
+    code = cli.main(["execute", str(_home_plan(tmp_path)), "--robot", "ur5", "--speed", "1", "--record", str(out),
+                     "--json"])
+    report = json.loads(capsys.readouterr().out)
+    assert code == 0 and report["completed"]  # the motion is not the recording's business
+    assert "No space left on device" in report["recording"]["error"]
+    assert 0 < report["recording"]["samples"] <= 20 * 25  # what the bag committed, not what was handed over

@@ -415,7 +415,8 @@ def test_a_diverging_robot_is_a_following_error_fault_within_half_a_second(tmp_p
         engine.shutdown()
     limit = engine.limits.following_error
     assert result.outcome is RunOutcome.FOLLOWING_ERROR
-    assert "following error" in status.faults[0] and ("shoulder_lift_joint" in result.reason or "elbow_joint" in result.reason)
+    assert status.faults[0].startswith("following error: ") and "rad from its reference (above" in result.reason
+    assert any(f"following error: {name} is" in result.reason for name in UR5.joint_names)
     log = backends[0].log
     first_over = next(t for (t, reference, q), (t_next, _, q_next) in zip(log, log[1:], strict=False)
                       if np.max(np.abs(reference - q_next)) > limit)

@@ -30,6 +30,7 @@ from kinteach_gui.backends.protocol import (
 from kinteach_gui.backends.ur.driver import DriverConfig, run_driver
 from kinteach_gui.backends.ur.shared_state import Cycle, DriverMode, SharedState
 from kinteach_gui.core.errors import ConnectionCancelled, RobotConnectionError
+from kinteach_gui.core.logs import log_folder
 from kinteach_gui.core.transforms import matrix_to_quaternion
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.model import load_robot
@@ -72,6 +73,9 @@ class URBackend:
         self.model = load_robot(robot)
         self.scene = scene or default_scene()
         model, series = MODELS[robot]
+        folder = log_folder()
+        if folder is not None and "log_path" not in driver_options:
+            driver_options["log_path"] = str(folder / "ur-driver.log")
         self._requested = DriverConfig(host, model, series, **driver_options)
         self.config = self._requested
         self._process = None

@@ -81,6 +81,8 @@ class DriverConfig:
         No new time stamp for this long is a fault (stale data or a lost connection) [s]. Motion
         does not wait for it: servoJ goes out only after a new time stamp, so the reference
         stops at once; this only decides when the silence is called a fault.
+    log_path : str
+        Where ur-rtde's own printing goes (it writes to stdout and stderr); empty: stderr.
     """
 
     host: str
@@ -91,6 +93,7 @@ class DriverConfig:
     gain: float = 500.0
     watchdog_hz: float = 10.0
     stale_after_s: float = 0.05
+    log_path: str = ""
 
 
 class _Fault(Exception):
@@ -143,7 +146,15 @@ def _probe_port(host: str, port: int, timeout_s: float) -> None:
 def run_driver(config: DriverConfig, shm_name: str, commands, replies) -> None:
     """The process entry point. Replies: ``("progress", text)``, ``("connected", info)`` or ``("failed", text)``,
     later ``("ack", ok, text)`` for each acknowledge and ``("closed", text)`` at the end."""
-    os.dup2(2, 1)  # ur-rtde prints to stdout: keep the command line's stdout for results
+    if config.log_path:  # ur-rtde prints to stdout and stderr: keep the command line's for results and messages
+        try:
+            log = os.open(config.log_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+            os.dup2(log, 1)
+            os.dup2(log, 2)
+        except OSError:
+            os.dup2(2, 1)
+    else:
+        os.dup2(2, 1)
     raise_priority()
     shared = SharedState(shm_name)
     driver = None

@@ -124,9 +124,10 @@ class Recorder:
                     if self._finishing.is_set():
                         break
                     continue
-                if self._error is None:
-                    self._sink.write_block(*_arrays(block))
-                    self._written += len(block)
+                # Written even after the backlog was exceeded: what was handed over is kept; only the sink's own
+                # failure (below) ends the writing.
+                self._sink.write_block(*_arrays(block))
+                self._written += len(block)
         except Exception as exc:  # a full disk, a vanished folder: the recording ends, the robot does not notice
             log.warning("recording failed", exc_info=True)
             self._error = f"writing the recording failed: {_describe(exc)}"

@@ -11,10 +11,17 @@ expects) and ``kinteach.yaml`` (robot, rate, scene, notes; written atomically wh
 starts, so a bag that lost its ``metadata.yaml`` in a crash still says what it is).
 `open_recording` recovers such a bag by copying every committed message into a new bag; the
 original moves to the workspace's trash, never deleted.
+
+A recording in progress is owned by its writer: ``.<name>.writing`` beside the bag folder
+holds the writer's process id under an exclusive lock for as long as the writer is open
+(`recording_in_progress`). A scan leaves such a bag alone; a lock nobody holds any more (the
+writer's process died) is stale, and the bag is recovered as any unclosed one.
 """
 
 from __future__ import annotations
 
+import fcntl
+import os
 import shutil
 import sqlite3
 import time
@@ -90,6 +97,7 @@ class RecordingWriter:
         except OSError as exc:
             raise InputError(f"cannot create the recording {self.path}: {exc.strerror or exc}; choose a folder you "
                              "can write to") from None
+        self._lock = _own(self.path)
         self.info = info
         self._writer: Writer | None = None
         self._last_commit_ns: int | None = None
@@ -165,12 +173,23 @@ class RecordingWriter:
                 self.samples_kept = self.samples
 
     def close(self) -> Path:
-        """Finish the bag; returns its folder. A writer that got no sample writes nothing."""
-        if self._writer is not None:
-            writer, self._writer = self._writer, None
-            writer.close()
-            self.samples_kept = self.samples
+        """Finish the bag and give up its ownership; returns its folder. A writer that got no sample writes nothing."""
+        try:
+            if self._writer is not None:
+                writer, self._writer = self._writer, None
+                writer.close()
+                self.samples_kept = self.samples
+        finally:
+            self._release()
         return self.path
+
+    def _release(self) -> None:
+        if self._lock is not None:
+            fd, self._lock = self._lock, None
+            try:
+                _lock_path(self.path).unlink(missing_ok=True)
+            finally:
+                os.close(fd)  # closing the descriptor releases the lock
 
     def __enter__(self) -> RecordingWriter:
         return self
@@ -188,9 +207,51 @@ class RecoveryReport:
     original_moved_to: Path
 
 
+def _lock_path(folder: Path) -> Path:
+    return folder.parent / f".{folder.name}.writing"
+
+
+def _own(folder: Path) -> int:
+    """Take the writer's lock of the recording ``folder``; its descriptor (kept open while writing)."""
+    path = _lock_path(folder)
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as exc:
+        raise InputError(f"cannot create the recording {folder}: {exc.strerror or exc}; choose a folder you can "
+                         "write to") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise InputError(f"the recording {folder.name!r} is being written by another program; choose another name") from None
+    os.ftruncate(fd, 0)
+    os.write(fd, f"{os.getpid()}\n".encode())
+    return fd
+
+
+def recording_in_progress(folder: Path) -> bool:
+    """Whether a live writer owns the recording ``folder`` (its lock is held). A stale lock is removed."""
+    path = _lock_path(Path(folder))
+    try:
+        fd = os.open(path, os.O_RDWR)
+    except FileNotFoundError:
+        return False
+    except OSError:
+        return True  # cannot look: leave it alone
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    finally:
+        os.close(fd)
+    path.unlink(missing_ok=True)  # its writer is gone
+    return False
+
+
 def needs_recovery(folder: Path) -> bool:
-    """A bag folder with a database but no metadata.yaml: the recording did not close."""
-    return folder.is_dir() and not (folder / "metadata.yaml").exists() and any(folder.glob("*.db3"))
+    """A bag folder with a database but no metadata.yaml whose writer is gone: the recording did not close."""
+    return (folder.is_dir() and not (folder / "metadata.yaml").exists() and any(folder.glob("*.db3"))
+            and not recording_in_progress(folder))
 
 
 def recover(folder: Path, trash: Path) -> RecoveryReport:

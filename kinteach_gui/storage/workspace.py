@@ -23,7 +23,7 @@ from kinteach_gui.storage.atomic import atomic_write_text
 from kinteach_gui.storage.demonstration import BAG_SUFFIXES, list_topics
 from kinteach_gui.storage.locations import default_workspace
 from kinteach_gui.storage.motion_file import MotionFile, load_motion, save_motion
-from kinteach_gui.storage.recording import JOINT_TOPIC, RecordingInfo, needs_recovery, recover
+from kinteach_gui.storage.recording import JOINT_TOPIC, RecordingInfo, needs_recovery, recording_in_progress, recover
 
 FOLDERS = ("recordings", "motions", "scenes", "trash")
 _BAD_NAME = re.compile(r"[/\\\x00-\x1f]")
@@ -100,8 +100,8 @@ class Workspace:
         """Every recording, motion version and scene, damaged ones included."""
         entries: list[LibraryEntry] = []
         for path in sorted(self.recordings.iterdir()):
-            if path.name.startswith("."):
-                continue
+            if path.name.startswith(".") or recording_in_progress(path):
+                continue  # hidden files, and recordings their writers still own: they are listed once finished
             entries.append(self._recording_entry(path))
         for path in sorted(self.motions.rglob("*.yaml")):
             if not any(part.startswith(".") for part in path.relative_to(self.motions).parts):

@@ -495,7 +495,11 @@ def test_the_plan_time_advances_with_the_controllers_speed_scaling(tmp_path: Pat
         backends.append(_ScaledSimulation(create_backend(settings, realtime=False)))
         return backends[0]
 
-    engine = Engine(factory, require_heartbeat=False)
+    from kinteach_gui.engine.tracker import TrackingLimits
+
+    # A speed scaling of 0 for longer than the hold limit is a fault (tests/engine/test_adversarial.py); here the
+    # unpaced simulation runs minutes of robot time during the test's 0.3 s of waiting.
+    engine = Engine(factory, require_heartbeat=False, limits=TrackingLimits(hold_timeout=3600.0))
     engine.connect(ConnectionSettings("ur5", "sim", workspace=tmp_path))
     try:
         backend = backends[0]

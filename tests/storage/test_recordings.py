@@ -84,6 +84,8 @@ def test_sigkill_while_recording_loses_at_most_a_second(tmp_path: Path) -> None:
         child = subprocess.Popen([sys.executable, "-c", CHILD, str(path), ",".join(UR)], stdout=subprocess.PIPE, env=env, text=True)
         started_at = int(child.stdout.readline())
         time.sleep(float(rng.uniform(0.2, 1.5)))
+        live = {e.name for e in workspace.scan()}  # a scan while the writer lives leaves its bag alone
+        assert f"killed {trial}" not in live and path.is_dir() and not (path / "metadata.yaml").exists()
         killed_at = time.time_ns()
         child.send_signal(signal.SIGKILL)
         child.wait(10)
@@ -104,3 +106,31 @@ def test_sigkill_while_recording_loses_at_most_a_second(tmp_path: Path) -> None:
     assert len(workspace.trash_items()) == 0  # originals of recovered bags are kept, but are not "deleted items"
     assert len([p for p in workspace.trash.iterdir() if "unclosed" in p.name]) == 10
     assert len(load_demonstration(keeper).times) == 2
+
+
+def test_a_scan_leaves_a_recording_in_progress_alone(tmp_path: Path) -> None:
+    workspace = Workspace(tmp_path / "ws")
+    path = workspace.new_recording_path("live")
+    writer = RecordingWriter(path, INFO)
+    try:
+        for i in range(300):  # 0.6 s at 500 Hz, committed along the way, the bag not closed yet
+            writer.write_sample(i * 2_000_000, np.full(6, i * 1e-3))
+        assert path.is_dir() and not (path / "metadata.yaml").exists()
+        assert "live" not in {e.name for e in workspace.scan()}
+        assert path.is_dir() and not any(workspace.trash.iterdir())  # not "recovered" into the trash
+        with pytest.raises(InputError, match="already exists"):
+            RecordingWriter(path.parent / "live", INFO)  # nor taken over by a second writer
+        waiting = RecordingWriter(path.parent / "next", INFO)  # owned before its first sample creates the bag
+        with pytest.raises(InputError, match="'next' is being written by another program"):
+            RecordingWriter(path.parent / "next", INFO)
+        waiting.close()
+    finally:
+        writer.close()
+    entries = {e.name: e for e in workspace.scan()}
+    assert entries["live"].damaged is None and len(load_demonstration(path).times) == 300
+    assert not any(p.name.startswith(".") for p in workspace.recordings.iterdir())  # the lock is gone
+
+
+def test_a_recording_that_cannot_be_created_says_so_and_leaves_nothing(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="cannot create the recording /proc/kinteach-test"):
+        RecordingWriter(Path("/proc/kinteach-test"), INFO)

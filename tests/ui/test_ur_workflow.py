@@ -35,6 +35,7 @@ def test_guide_record_learn_check_execute_and_recover_on_a_ur(qtbot, tmp_path) -
             app.wait(lambda: not emulator.status()["demo_running"], 60)  # the hand has let go
             record.stop_recording()
             app.wait(lambda: record.selected_path() is not None and record.selected_path().name == "guided", 60)
+            assert record.record_state.text().startswith("Saved guided"), record.record_state.text()
             app.idle_library()
             demo = load_demonstration(record.selected_path())
             assert demo.period == pytest.approx(1 / 125, rel=1e-3) and demo.duration > 5.0  # 1.5 s approach + 4 s

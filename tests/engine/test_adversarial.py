@@ -219,16 +219,28 @@ def test_jogs_and_approaches_are_slow(tmp_path: Path, speed: float) -> None:
         engine.shutdown()
 
 
-def test_a_recorder_stuck_at_disconnect_delays_shutdown_boundedly_and_no_second_engine_runs_beside_it(tmp_path: Path) -> None:
+class _StuckWriter(RecordingWriter):
+    """A bag on a disk that hangs until ``release`` is set."""
+
     release = threading.Event()
 
-    class _Stuck(RecordingWriter):
-        def write_block(self, *args, **kwargs) -> None:
-            release.wait(60)
+    def write_block(self, *args, **kwargs) -> None:
+        self.release.wait(60)
 
+
+@pytest.fixture
+def stuck_writer():
+    _StuckWriter.release = threading.Event()
+    yield _StuckWriter
+    _StuckWriter.release.set()
+
+
+def test_a_recorder_stuck_at_disconnect_delays_shutdown_boundedly_and_no_second_engine_runs_beside_it(
+        tmp_path: Path, stuck_writer) -> None:
+    release = stuck_writer.release
     engine, made = _engine(tmp_path)
     try:
-        engine.start_recording(_Stuck(tmp_path / "stuck", RecordingInfo("ur5", engine.model.joint_names, 500.0)))
+        engine.start_recording(stuck_writer(tmp_path / "stuck", RecordingInfo("ur5", engine.model.joint_names, 500.0)))
         engine.wait_until(lambda s: s.recording, 10, heartbeat=False)
         time.sleep(0.2)
         engine.shutdown(timeout_s=1.0)  # the old thread may still be finishing its recording
@@ -254,18 +266,13 @@ def test_a_speed_scaling_just_above_zero_is_a_fault_after_the_hold_limit(tmp_pat
     assert result.outcome is RunOutcome.HELD_TOO_LONG and "speed scaling is 0.01 %" in status.message
 
 
-def test_an_unpaced_recording_whose_disk_hangs_is_ended_within_seconds(tmp_path: Path) -> None:
+def test_an_unpaced_recording_whose_disk_hangs_is_ended_within_seconds(tmp_path: Path, stuck_writer) -> None:
     """An unpaced simulation waits for its writer, but not for ever: STOP and the loop go on."""
-    release = threading.Event()
-
-    class _Stuck(RecordingWriter):
-        def write_block(self, *args, **kwargs) -> None:
-            release.wait(60)
-
+    release = stuck_writer.release
     engine, made = _engine(tmp_path)
     try:
         since = engine.event_count
-        engine.start_recording(_Stuck(tmp_path / "stuck", RecordingInfo("ur5", engine.model.joint_names, 500.0)))
+        engine.start_recording(stuck_writer(tmp_path / "stuck", RecordingInfo("ur5", engine.model.joint_names, 500.0)))
         engine.wait_until(lambda s: s.recording, 10, heartbeat=False)
         engine.wait_until(lambda s: not s.recording, 30, heartbeat=False)  # the queue filled; the wait gave up
         t = engine.status.t

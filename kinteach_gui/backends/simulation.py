@@ -17,7 +17,8 @@ controllers below see no stale state:
   the commanded force, damped so that unopposed it moves at most at the commanded speed.
 * **Freedrive**: τ = bias − D_light q̇, so a push moves the arm.
 
-Every torque is clamped to the model's effort limits, as a real drive is. The wrench is what
+Every torque the controllers apply is clamped to the model's effort limits, as a real drive
+is (the dampers' implicit Cartesian damping excepted: it is what keeps a stiff setting stable). The wrench is what
 the environment exerts on the tool (the simulated hand when it grips the tool, and every
 contact on a tool geom), in the world frame, about the TCP. Optional real-time pacing (the
 app); unpaced it runs as fast as it can (tests, the command line).
@@ -235,6 +236,9 @@ class SimulationBackend:
         mj.actuator_gear[self._dampers] = vectors.T
         mj.actuator_biasprm[self._dampers, 2] = -np.maximum(values, 0.0)
         self._damping_on = True
+        # mj_step1 computed the dampers' moments and velocities from the old directions: again, for the new ones.
+        mujoco.mj_transmission(mj, data)
+        mujoco.mj_fwdVelocity(mj, data)
         return jacobian.T @ (wrench + damping @ target.twist)
 
     def _apply_hand(self, tcp: np.ndarray) -> np.ndarray:

@@ -22,6 +22,7 @@ The safety rules (docs/safety.md) this module keeps:
 from __future__ import annotations
 
 import collections
+import dataclasses
 import itertools
 import logging
 import threading
@@ -67,6 +68,7 @@ from kinteach_gui.engine.gate import CertifiedPlan, CompliantLimits, Gate, Verdi
 from kinteach_gui.engine.recorder import Recorder, Sink
 from kinteach_gui.engine.states import Action, EngineState, next_state
 from kinteach_gui.engine.tracker import CompliantTracker, JointTracker, TrackingLimits
+from kinteach_gui.motion.quaternions import continuous
 from kinteach_gui.robot.catalog import robot_choice
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.model import load_robot
@@ -84,11 +86,8 @@ RECENT_SAMPLES = 5000  # 10 s at 500 Hz: what the screens' live plots can ask fo
 RECORDING_CLOSE_S = 5.0  # at disconnect, recordings get this long to finish their bags
 MIN_MOVE_SPEED = 0.01  # the slowest jog or approach, as a fraction of the velocity limits
 RESULTS_KEPT = 64  # finished runs whose results `wait_for_run` can still return
-EVENTS_KEPT = 256
+EVENTS_KEPT = 1024
 
-#: Outcomes that leave the robot in a fault (the operator must look before anything moves again).
-_FAULT_OUTCOMES = {RunOutcome.FOLLOWING_ERROR, RunOutcome.HELD_TOO_LONG, RunOutcome.NOT_SETTLED, RunOutcome.TUBE,
-                   RunOutcome.HEARTBEAT_LOST, RunOutcome.NOT_AT_START}
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,6 +99,7 @@ class _QueuedRun:
     plan: JointPlan
     speed: float
     limits: CompliantLimits | None = None
+    tcp_path: np.ndarray | None = None  # (N, 7) of a compliant motion, computed before it is queued
 
 
 @dataclass(frozen=True, slots=True)
@@ -155,7 +155,6 @@ class Engine:
         self._events: collections.deque[tuple[int, EngineEvent]] = collections.deque(maxlen=EVENTS_KEPT)
         self._event_count = 0
         self._news = threading.Condition(self._lock)
-        self.last_result: RunResult | None = None
         self.last_error: str | None = None
         self._model = None
         self._scene: Scene | None = None
@@ -167,6 +166,16 @@ class Engine:
     def status(self) -> EngineStatus:
         with self._lock:
             return self._status
+
+    @property
+    def last_result(self) -> RunResult | None:
+        """The result of the run that ended last (`wait_for_run` gives a given run's)."""
+        with self._lock:
+            return next(reversed(self._results.values()), None)
+
+    @property
+    def _state(self) -> EngineState:
+        return self._status.state
 
     @property
     def info(self) -> BackendInfo:
@@ -258,7 +267,7 @@ class Engine:
         never in the caller's.
         """
         previous = self._thread
-        if previous is not None and previous.is_alive() and not self._cancel.is_set():
+        if previous is not None and previous.is_alive() and self._running.is_set():
             listener.connection_failed("already connected; disconnect first")
             return
         self._cancel = threading.Event()
@@ -270,8 +279,13 @@ class Engine:
         self._thread.start()
 
     def cancel_connect(self) -> None:
-        """Abandon a connection attempt; returns at once. The listener then gets `connection_cancelled`."""
-        self._cancel.set()
+        """Abandon a connection attempt; returns at once. The listener then gets `connection_cancelled`.
+
+        Only an attempt is cancelled: once connected, this does nothing (disconnect with `shutdown`).
+        """
+        if self.status.state is EngineState.CONNECTING:
+            self._cancel.set()
+            self._running.clear()  # should the attempt succeed in the meantime, its session ends at once
 
     def set_listener(self, listener: EngineListener | None) -> None:
         """Where status changes and events go from now on (one listener; None for none)."""
@@ -292,7 +306,8 @@ class Engine:
 
     # ================================================================ acting
     def heartbeat(self) -> None:
-        """The client is alive (call at least every 0.1 s while the robot moves)."""
+        """The client is alive. Call it often (the GUI: every 50 ms): after `HEARTBEAT_TIMEOUT` (0.5 s) without
+        one during motion, the engine stops the robot."""
         self._last_heartbeat = time.monotonic()
 
     def stop(self) -> None:
@@ -339,36 +354,33 @@ class Engine:
         Refused (raised here, with the reason) unless ``certified`` came from this engine's
         `validate` since the last STOP, is unchanged, and the robot stands at its start.
         """
-        plan, limits = self._admit(certified, speed)
-        if certified.kind is RunKind.COMPLIANT:
-            self._require_mode(ControlMode.CARTESIAN_IMPEDANCE)
-        self._check_start(plan)
+        queued = self._admit(certified, speed)
+        self._check_start(queued.plan)
         run_id = next(self._run_ids)
-        self._queue_runs([_QueuedRun(run_id, certified.kind, plan, speed, limits)], certified.epoch)
+        self._queue_runs([dataclasses.replace(queued, run_id=run_id)], certified.epoch)
         return run_id
 
     def move_to_start(self, certified: CertifiedPlan, speed: float = 1.0,
                       approach_speed: float = APPROACH_SPEED) -> Ticket:
         """A slow approach to ``certified``'s start, itself checked by the gate, then the plan."""
-        plan, limits = self._admit(certified, speed)
-        if certified.kind is RunKind.COMPLIANT:
-            self._require_mode(ControlMode.CARTESIAN_IMPEDANCE)
-        approach = self._checked_move(plan.positions[0], approach_speed, certified.epoch, "the start")
+        queued = self._admit(certified, speed)
+        approach = self._checked_move(queued.plan.positions[0], approach_speed, certified.epoch, "the start",
+                                      RunKind.APPROACH)
         ids = next(self._run_ids), next(self._run_ids)
         self._queue_runs([_QueuedRun(ids[0], RunKind.APPROACH, approach, 1.0),
-                          _QueuedRun(ids[1], certified.kind, plan, speed, limits)], certified.epoch)
+                          dataclasses.replace(queued, run_id=ids[1])], certified.epoch)
         return Ticket(ids[0], ids[1], approach)
 
     def move_to(self, q: np.ndarray, speed: float = APPROACH_SPEED) -> int:
         """Jog or go home: a slow joint move to ``q`` (n_joints,) [rad], checked by the gate; returns its run id."""
         epoch = self._commands.epoch
-        move = self._checked_move(np.asarray(q, dtype=float), speed, epoch, "the target")
+        move = self._checked_move(np.asarray(q, dtype=float), speed, epoch, "the target", RunKind.MOVE)
         run_id = next(self._run_ids)
         self._queue_runs([_QueuedRun(run_id, RunKind.MOVE, move, 1.0)], epoch)
         return run_id
 
     def execute_compliant(self, certified: CertifiedPlan, speed: float = 1.0) -> int:
-        """Hold a certified path compliantly (Cartesian impedance) within its tube and limits; returns the run id."""
+        """`execute`, for a plan that must be held compliantly: refuses one that was checked as a stiff motion."""
         if isinstance(certified, CertifiedPlan) and certified.kind is not RunKind.COMPLIANT:
             raise ValidationFailed("this plan was checked as a stiff motion; check it with compliance limits")
         return self.execute(certified, speed)
@@ -392,20 +404,22 @@ class Engine:
                        heartbeat: bool = True) -> EngineEvent:
         """Block until an event numbered after ``since`` (an `event_count`) satisfies ``predicate``."""
         deadline = time.monotonic() + timeout_s
-        with self._news:
-            while True:
-                for number, event in self._events:
-                    if number > since:
-                        since = number
-                        if predicate(event):
-                            return event
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    raise RobotConnectionError(f"the engine did not report the expected event within {timeout_s:g} s "
-                                               f"(it is {self._status.state.value})")
-                if heartbeat:
-                    self.heartbeat()
-                self._news.wait(min(left, 0.05))
+        while True:
+            with self._news:
+                fresh = [(number, event) for number, event in self._events if number > since]
+            for number, event in fresh:  # the caller's predicate runs outside the engine's lock
+                since = number
+                if predicate(event):
+                    return event
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise RobotConnectionError(f"the engine did not report the expected event within {timeout_s:g} s "
+                                           f"(it is {self.status.state.value})")
+            if heartbeat:
+                self.heartbeat()
+            with self._news:
+                if self._event_count <= since:
+                    self._news.wait(min(left, 0.05))
 
     def wait_until(self, predicate: Callable[[EngineStatus], bool], timeout_s: float, heartbeat: bool = True) -> EngineStatus:
         """Block until ``predicate(status)`` (beating the heart meanwhile); raises on timeout."""
@@ -442,29 +456,46 @@ class Engine:
             raise RobotConnectionError("not connected")
         return latest
 
-    def _admit(self, certified: CertifiedPlan, speed: float) -> tuple[JointPlan, CompliantLimits | None]:
+    def _admit(self, certified: CertifiedPlan, speed: float) -> _QueuedRun:
+        """The queued form of a certified plan (run id 0, to be set): the gate's verified private copies."""
         if not (isinstance(speed, (int, float)) and np.isfinite(speed) and 0.01 <= speed <= 1.0):
             raise InputError(f"the speed scale must be in [0.01, 1], got {speed}")
         status = self.status
         if status.state is EngineState.FAULT:
             raise ValidationFailed(f"the robot is in a fault ({'; '.join(status.faults) or status.message}); "
                                    "acknowledge it before running anything")
-        return self._require_gate().admit(certified, self._commands.epoch)
+        plan, limits = self._require_gate().admit(certified, self._commands.epoch)
+        tcp_path = None
+        if limits is not None:
+            self._require_mode(ControlMode.CARTESIAN_IMPEDANCE)
+            scene = self._scene
+            # Once, here, not in the control loop; quaternions made continuous so that neighbours blend.
+            tcp_path = matrices_to_poses(tcp_poses(self._model, plan.positions, scene.flange_T_tcp, scene.world_T_base))
+            tcp_path[:, 3:] = continuous(tcp_path[:, 3:])
+            tcp_path.setflags(write=False)
+        return _QueuedRun(0, certified.kind, plan, float(speed), limits, tcp_path)
 
     def _check_start(self, plan: JointPlan) -> None:
-        offset = np.abs(plan.positions[0] - self._require_state().q)
-        if np.max(offset) > START_TOLERANCE:
-            joint = self._model.joint_names[int(np.argmax(offset))]
-            raise ValidationFailed(f"the robot is not at the plan's start ({joint} is {np.max(offset):.3f} rad away, "
-                                   f"tolerance {START_TOLERANCE} rad); move to the start first")
+        away = self._away_from_start(plan, self._require_state().q)
+        if away is not None:
+            raise ValidationFailed(f"{away}; move to the start first")
 
-    def _checked_move(self, q_to: np.ndarray, speed: float, epoch: int, what: str) -> JointPlan:
+    def _away_from_start(self, plan: JointPlan, q: np.ndarray) -> str | None:
+        """Why the robot at ``q`` cannot start ``plan``, or None when it stands at the start."""
+        offset = np.abs(plan.positions[0] - q)
+        if np.max(offset) <= START_TOLERANCE:
+            return None
+        joint = self._model.joint_names[int(np.argmax(offset))]
+        return (f"the robot is not at the plan's start ({joint} is {np.max(offset):.3f} rad away, "
+                f"tolerance {START_TOLERANCE} rad)")
+
+    def _checked_move(self, q_to: np.ndarray, speed: float, epoch: int, what: str, kind: RunKind) -> JointPlan:
         if not (isinstance(speed, (int, float)) and MIN_MOVE_SPEED <= speed <= APPROACH_SPEED):
             raise InputError(f"a move to {what} runs at {MIN_MOVE_SPEED:g} to {APPROACH_SPEED:g} of the velocity limits "
                              f"(slow, as the safety rules require), got {speed}")
         gate = self._require_gate()
         move = point_to_point(self._model, self._require_state().q, q_to, speed)
-        verdict = gate.check(move, epoch, RunKind.APPROACH)
+        verdict = gate.check(move, epoch, kind)
         if not verdict.ok:
             raise ValidationFailed(f"the move to {what} is not safe: {verdict.report.first_violation.message}")
         return gate.admit(verdict.certified, epoch)[0]
@@ -502,7 +533,6 @@ class Engine:
         if previous is not None:
             listener.connection_progress("Waiting for the cancelled attempt to end…")
             previous.join()
-        self._state = EngineState.DISCONNECTED
         self._go(Action.CONNECT, robot=settings.robot, message="connecting")
         backend = None
         try:
@@ -519,7 +549,7 @@ class Engine:
                 raise RobotConnectionError(f"the robot reports joints {', '.join(info.joint_names)}; the {settings.robot} "
                                            f"model has {', '.join(self._model.joint_names)}")
             first = backend.sync()
-            if cancel.is_set():
+            if cancel.is_set() or not running.is_set():
                 raise ConnectionCancelled("cancelled")
         except ConnectionCancelled:
             self._disconnect_quietly(backend)
@@ -547,17 +577,14 @@ class Engine:
         except Exception as exc:  # an engine defect must still leave the robot stopped
             log.exception("engine loop failed")
             self.last_error = f"{type(exc).__name__}: {exc}"
-            backend.stop()
-            self._end_run(RunOutcome.FAULT, f"engine error: {self.last_error}")
-            self._fault_count += 1
-            self._go(Action.FAULT, message=self.last_error, faults=(self.last_error,), fault_id=self._fault_count)
-            self._event(EventKind.FAULT, self.last_error)
+            self._fault(f"engine error: {self.last_error}", RunOutcome.FAULT)
         finally:
             try:
                 backend.stop()
                 backend.disconnect()
             finally:
                 self._backend = None
+                self._end_run(RunOutcome.DISCONNECTED, "the connection ended while it ran")
                 self._void_commands("the connection ended")
                 self._close_recording()
                 self._report_recordings(wait_s=RECORDING_CLOSE_S)
@@ -573,8 +600,7 @@ class Engine:
 
     def _go(self, action: Action, **changes) -> None:
         """Take a transition (raises `EngineRefused` if the table has none) and publish the new state."""
-        self._state = next_state(self._state, action)
-        self._publish(state=self._state, **changes)
+        self._publish(state=next_state(self._state, action), **changes)
 
     def _loop(self, backend: RobotBackend, running: threading.Event) -> None:
         info = backend.info
@@ -656,7 +682,7 @@ class Engine:
             sink = arg if kind is CommandKind.RECORD else arg[3]
             if sink is not None:
                 self._close_sink(sink)
-        self._event(EventKind.REFUSED, f"{kind.value} refused: {why}")
+        self._event(EventKind.REFUSED, f"{kind.value} refused: {why}", command=kind.value)
 
     def _apply(self, backend: RobotBackend, kind: CommandKind, arg, measured: RobotState) -> None:
         if kind is CommandKind.RESET_FAULT:
@@ -703,19 +729,15 @@ class Engine:
 
     def _start_next(self, measured: RobotState) -> None:
         queued = self._next_runs.popleft()
-        offset = np.abs(queued.plan.positions[0] - measured.q)
-        if np.max(offset) > START_TOLERANCE:
-            joint = self._model.joint_names[int(np.argmax(offset))]
-            reason = (f"the robot is not at the start of the motion ({joint} is {np.max(offset):.3f} rad away, "
-                      f"tolerance {START_TOLERANCE} rad)")
+        reason = self._away_from_start(queued.plan, measured.q)
+        if reason is not None:
             self._record_result(queued, RunOutcome.NOT_AT_START, reason)
             self._fault(reason, None)
             return
         rate = self._info.rate_hz
         if queued.kind is RunKind.COMPLIANT:
-            world_T_tcp = tcp_poses(self._model, queued.plan.positions, self._scene.flange_T_tcp, self._scene.world_T_base)
             validator = self._monitor
-            self._tracker = CompliantTracker(queued.run_id, queued.plan, matrices_to_poses(world_T_tcp), queued.limits,
+            self._tracker = CompliantTracker(queued.run_id, queued.plan, queued.tcp_path, queued.limits,
                                              queued.speed, rate, validator.clearance_at, validator.options.clearance_m,
                                              self.limits.settle_timeout, self.limits.hold_timeout)
         else:
@@ -750,16 +772,15 @@ class Engine:
 
     def _finish(self, tracker, faults: tuple[str, ...] = ()) -> None:
         result = tracker.result(faults)
-        self.last_result = result
         self._event(EventKind.RUN_ENDED, result.reason, run_id=result.run_id, result=result)
 
     def _end_run(self, outcome: RunOutcome, reason: str, faults: tuple[str, ...] = ()) -> None:
         """End the streaming motion (and cancel the rest of its sequence) with ``outcome``."""
-        if self._tracker is not None:
+        if getattr(self, "_tracker", None) is not None:
             tracker, self._tracker = self._tracker, None
             tracker.end(outcome, reason, self._latest)
             self._finish(tracker, faults)
-        while self._next_runs:
+        while getattr(self, "_next_runs", None):
             self._record_result(self._next_runs.popleft(), RunOutcome.CANCELLED, f"not run: {reason}")
 
     def _record_result(self, queued: _QueuedRun, outcome: RunOutcome, reason: str) -> None:
@@ -767,7 +788,6 @@ class Engine:
         result = RunResult(queued.run_id, queued.kind, outcome, reason, 0, len(queued.plan.times), 0, 0.0,
                            queued.plan.joint_names, np.array(q, copy=True), np.array(queued.plan.positions[-1], copy=True),
                            0.0, 0.0, 0, ())
-        self.last_result = result
         self._event(EventKind.RUN_ENDED, reason, run_id=queued.run_id, result=result)
 
     def _fault(self, reason: str, outcome: RunOutcome | None, faults: tuple[str, ...] | None = None) -> None:

@@ -44,7 +44,8 @@ class RunOutcome(str, enum.Enum):
     FAULT = "fault"  # the robot faulted
     HEARTBEAT_LOST = "heartbeat_lost"
     NOT_AT_START = "not_at_start"  # the plan after an approach found the arm elsewhere
-    CANCELLED = "cancelled"  # never started (a STOP came first)
+    DISCONNECTED = "disconnected"  # the connection ended while it ran
+    CANCELLED = "cancelled"  # never started (a STOP came first, or the session ended)
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,8 +69,8 @@ class RunResult:
     joint_names : tuple of str
     final_q : (n_joints,) array [rad]
     goal_q : (n_joints,) array [rad], the plan's last sample
-    max_tracking_error, rms_tracking_error : float [rad]
-        Over every joint and cycle.
+    max_tracking_error, rms_tracking_error : float [rad; m for a compliant motion]
+        Over every joint (every axis of the TCP position) and cycle.
     stalled_cycles : int
         Cycles in which the plan's time (nearly) stood still: the arm was held.
     faults : tuple of str
@@ -124,11 +125,14 @@ class RecordingResult:
 
 @dataclass(frozen=True, slots=True)
 class EngineEvent:
+    """``command`` names the command a REFUSED event is about (a `CommandKind` value)."""
+
     kind: EventKind
     detail: str = ""
     run_id: int | None = None
     result: RunResult | None = None
     recording: RecordingResult | None = None
+    command: str | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -140,7 +144,7 @@ class EngineStatus:
     t: float = 0.0
     q: np.ndarray | None = None
     progress: float = 0.0  # plan time done / plan duration, while executing
-    tracking_error: float = 0.0  # max |q_ref - q| [rad], while executing
+    tracking_error: float = 0.0  # max |q_ref - q| [rad] (TCP position error [m] of a compliant motion), while executing
     commanded: np.ndarray | None = None  # (n_joints,) [rad] the reference sent last, while executing
     run_id: int | None = None  # the motion running, while executing
     run_kind: RunKind | None = None

@@ -111,7 +111,7 @@ class RecordingWriter:
         try:
             writer.open()
         except Exception:
-            shutil.rmtree(self.path, ignore_errors=True)  # nothing was recorded: leave nothing behind
+            _remove_empty_bag(self.path)  # nothing was recorded: leave nothing behind
             raise
         self._writer = writer
         # rosbags keeps one transaction open until close; commit it ourselves, durably for a crash.
@@ -207,23 +207,48 @@ class RecoveryReport:
     original_moved_to: Path
 
 
+def _remove_empty_bag(folder: Path) -> None:
+    """Remove what a bag that never got a message consists of (and the folder, if nothing else is in it)."""
+    for name in (f"{folder.name}.db3", f"{folder.name}.db3-wal", f"{folder.name}.db3-shm", SIDECAR):
+        (folder / name).unlink(missing_ok=True)
+    try:
+        folder.rmdir()
+    except OSError:
+        pass  # something else is in it: not ours to delete
+
+
 def _lock_path(folder: Path) -> Path:
     return folder.parent / f".{folder.name}.writing"
+
+
+def _owner(path: Path) -> str:
+    try:
+        return f"process {int(path.read_text().strip())}"
+    except (OSError, ValueError):
+        return "another program"
 
 
 def _own(folder: Path) -> int:
     """Take the writer's lock of the recording ``folder``; its descriptor (kept open while writing)."""
     path = _lock_path(folder)
-    try:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-    except OSError as exc:
-        raise InputError(f"cannot create the recording {folder}: {exc.strerror or exc}; choose a folder you can "
-                         "write to") from None
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        os.close(fd)
-        raise InputError(f"the recording {folder.name!r} is being written by another program; choose another name") from None
+    while True:
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise InputError(f"cannot create the recording {folder}: {exc.strerror or exc}; choose a folder you can "
+                             "write to") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise InputError(f"the recording {folder.name!r} is being written by {_owner(path)}; choose another "
+                             "name") from None
+        try:
+            if os.fstat(fd).st_ino == os.stat(path).st_ino:
+                break
+        except FileNotFoundError:
+            pass
+        os.close(fd)  # a scan removed this stale lock file while we opened it: take a fresh one
     os.ftruncate(fd, 0)
     os.write(fd, f"{os.getpid()}\n".encode())
     return fd
@@ -241,10 +266,12 @@ def recording_in_progress(folder: Path) -> bool:
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
+        os.close(fd)
         return True
+    try:
+        path.unlink(missing_ok=True)  # its writer is gone; removed while we hold the lock (see `_own`)
     finally:
         os.close(fd)
-    path.unlink(missing_ok=True)  # its writer is gone
     return False
 
 
@@ -255,8 +282,22 @@ def needs_recovery(folder: Path) -> bool:
 
 
 def recover(folder: Path, trash: Path) -> RecoveryReport:
-    """Rebuild an unclosed bag from its committed messages; the original moves into ``trash``."""
+    """Rebuild an unclosed bag from its committed messages; the original moves into ``trash``.
+
+    The recovery owns the recording as its writer would: a second scan (another process) leaves it alone.
+    """
     folder = Path(folder)
+    lock = _own(folder)
+    try:
+        return _recover(folder, trash)
+    finally:
+        try:
+            _lock_path(folder).unlink(missing_ok=True)
+        finally:
+            os.close(lock)
+
+
+def _recover(folder: Path, trash: Path) -> RecoveryReport:
     (db,) = list(folder.glob("*.db3"))[:1] or [None]
     if db is None:
         raise InputError(f"{folder} has no .db3 database to recover")

@@ -395,7 +395,7 @@ class RecordTab(QWidget):
                 self.record_state.setStyleSheet(ERROR_STYLE)
             self.name_edit.setText(self._suggest_name())
             self._refresh_then_select(path)
-        elif event.kind is EventKind.REFUSED and self._recording_path is not None and "record" in event.detail:
+        elif event.kind is EventKind.REFUSED and self._recording_path is not None and event.command in ("record", "demo"):
             self.record_state.setText(f"Not recorded: {event.detail}")
             self._recording_path = None
 

@@ -378,3 +378,15 @@ def test_connecting_replaces_a_program_left_running_by_another_client() -> None:
             assert backend.sync().mode is Mode.HOLD
         finally:
             backend.disconnect()
+
+
+def test_a_freedrive_overtaken_by_stop_does_not_switch_on() -> None:
+    """STOP travels through shared memory, freedrive through a queue: the driver must not apply it after STOP."""
+    with connected_ur("ur5") as (emulator, backend):
+        backend.sync()
+        for _ in range(5):
+            backend.set_freedrive(True)
+            backend.stop()
+            states = [backend.sync() for _ in range(20)]
+            assert states[-1].mode is Mode.HOLD, [s.mode for s in states]
+            assert not emulator.status()["teach"]

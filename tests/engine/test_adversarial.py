@@ -283,3 +283,27 @@ def test_an_unpaced_recording_whose_disk_hangs_is_ended_within_seconds(tmp_path:
         release.set()
         engine.shutdown()
     assert "did not keep up" in ended.recording.error
+
+
+def test_a_compliant_paths_orientation_never_flips_between_samples(tmp_path: Path, monkeypatch) -> None:
+    """A tool pointing down has w ≈ 0: forward kinematics returns q or −q from one sample to the next."""
+    from kinteach_gui.engine import engine as engine_module
+
+    exact = engine_module.matrices_to_poses
+
+    def flipping(transforms):
+        poses = exact(transforms)
+        poses[1::2, 3:] *= -1.0  # the same rotations, every other one written as −q
+        return poses
+
+    monkeypatch.setattr(engine_module, "matrices_to_poses", flipping)
+    engine, made = _engine(tmp_path)
+    try:
+        certified = _certify(engine, _out(engine, [0.3, 0, 0, 0, 0, 0]), CompliantLimits(tube_m=0.05))
+        queued = engine._admit(certified, 1.0)
+        path = queued.tcp_path[:, 3:]
+        assert np.einsum("ij,ij->i", path[1:], path[:-1]).min() > 0.99
+        result = engine.wait_for_run(engine.execute_compliant(certified), 60, heartbeat=False)
+    finally:
+        engine.shutdown()
+    assert result.completed, result.reason

@@ -121,7 +121,7 @@ def test_a_scan_leaves_a_recording_in_progress_alone(tmp_path: Path) -> None:
         with pytest.raises(InputError, match="already exists"):
             RecordingWriter(path.parent / "live", INFO)  # nor taken over by a second writer
         waiting = RecordingWriter(path.parent / "next", INFO)  # owned before its first sample creates the bag
-        with pytest.raises(InputError, match="'next' is being written by another program"):
+        with pytest.raises(InputError, match=f"'next' is being written by process {os.getpid()}"):
             RecordingWriter(path.parent / "next", INFO)
         waiting.close()
     finally:

@@ -248,7 +248,9 @@ class URBackend:
 
     # ----------------------------------------------------------- commands
     def set_freedrive(self, enabled: bool) -> None:
-        self._send(("freedrive", bool(enabled)))
+        # Tagged with the STOPs so far: STOP travels through shared memory, faster than this queue, and the driver
+        # drops a freedrive that a later STOP overtook.
+        self._send(("freedrive", bool(enabled), self._shared.read_stop()[0]))
 
     def command(self, target: Target) -> None:
         self.info.accepts(target)

@@ -333,6 +333,8 @@ class _Driver:
                 return True
             if command == "disconnect":
                 return False
+            if command == "freedrive" and args[1] < self.stops_seen:
+                continue  # asked before a STOP that has reached us first: STOP wins
             if command == "freedrive" and self.mode is not DriverMode.FAULT:
                 self._leave_mode()
                 if args[0]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Callable
 
@@ -76,7 +77,13 @@ def main(argv: list[str] | None = None) -> int:
 
     configure_logging(log_dir(), console=False)  # stderr is for the one-line messages; details go to the log
     try:
-        return int(args.run(args))
+        code = int(args.run(args))
+        sys.stdout.flush()
+        return code
+    except BrokenPipeError:  # the reader went away (`kinteach-cli info X | head -1`): nothing more to say
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except KinTeachError as exc:
         sys.stderr.write(f"kinteach-cli {args.command}: {exc}\n")
         return exc.exit_code

@@ -40,7 +40,10 @@ def run(args: argparse.Namespace) -> int:
     model = load_robot(args.robot)
     scene = load_scene(args.scene) if args.scene else default_scene()
     options = ValidationOptions(clearance_m=args.clearance, joint_margin_rad=args.joint_margin, find_all=args.all)
-    report = PlanValidator(model, scene, options).validate(plan)
+    try:
+        report = PlanValidator(model, scene, options).validate(plan)
+    except InputError as exc:  # joints that do not match the robot
+        raise InputError(f"{args.plan}: {exc}") from None
     print(json.dumps(report.to_dict(), indent=2) if args.json else describe(report, plan.duration))
     return 0 if report.ok else 1
 
@@ -58,7 +61,10 @@ def describe(report: ValidationReport, duration: float) -> str:
             lines.append(f"  also: {violation.message}")
     if report.min_clearance_pair is not None:
         a, b = report.min_clearance_pair
-        lines.append(f"Smallest clearance measured: {report.min_clearance_m * 1000:.1f} mm ({a} – {b}, t = {report.min_clearance_time:.3f} s).")
+        measured = stats.get("min_clearance_measured_m")
+        seen = f"; the smallest measured {measured * 1000:.1f} mm" if measured is not None else ""
+        lines.append(f"Smallest clearance: at least {report.min_clearance_m * 1000:.1f} mm, proven between samples too "
+                     f"({a} – {b}, near t = {report.min_clearance_time:.3f} s){seen}.")
     if report.time_scale > 1:
         lines.append(f"Velocity/acceleration: slow the plan down by {report.time_scale:.2f}× to meet the limits.")
     if report.certificate is not None:

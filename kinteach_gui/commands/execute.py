@@ -19,6 +19,7 @@ import numpy as np
 from kinteach_gui.backends.catalog import BACKEND_IDS, backend_choice
 from kinteach_gui.backends.registry import create_backend
 from kinteach_gui.core.errors import InputError, RobotConnectionError
+from kinteach_gui.core.files import check_output_path
 from kinteach_gui.engine.connection import ConnectionSettings
 from kinteach_gui.engine.engine import START_TOLERANCE, Engine
 from kinteach_gui.engine.events import RunResult
@@ -70,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
             return 1
         since = engine.event_count
         if args.record is not None:
+            check_output_path(args.record, "recording")
             writer = RecordingWriter(args.record, RecordingInfo(args.robot, engine.model.joint_names, engine.rate_hz,
                                                                 scene=str(args.scene or "default"),
                                                                 notes=f"execution of {args.plan.name}"))

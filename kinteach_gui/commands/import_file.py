@@ -11,6 +11,7 @@ import argparse
 from pathlib import Path
 
 from kinteach_gui.core.errors import InputError
+from kinteach_gui.core.files import check_name, check_output_path
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.storage.demonstration import load_demonstration, write_demonstration_csv
@@ -37,7 +38,11 @@ def run(args: argparse.Namespace) -> int:
     source: Path = args.file
     if not source.exists():
         raise InputError(f"{source} does not exist")
+    if args.name is not None:
+        check_name(args.name, "--name")
     name = args.name or source.name.removesuffix(".yaml").removesuffix(".bag").removesuffix(source.suffix) or source.stem
+    if args.out is not None:
+        check_output_path(args.out, "import")
     if source.suffix.lower() in (".yaml", ".yml"):
         motion = load_thesis_motion(source)
         if args.robot:
@@ -48,8 +53,6 @@ def run(args: argparse.Namespace) -> int:
     joints = load_robot(args.robot).joint_names if args.robot else None
     demo = load_demonstration(source, joints, joint_topic=args.joint_topic, resample_period=args.resample, trim_threshold=args.trim)
     if args.out is not None and args.out.suffix.lower() == ".csv":
-        if args.out.exists():
-            raise InputError(f"{args.out} exists; choose a new file name")
         write_demonstration_csv(demo, args.out)
         target = args.out
     else:
@@ -63,8 +66,6 @@ def run(args: argparse.Namespace) -> int:
 
 def _motion_target(args: argparse.Namespace, motion: MotionFile, name: str) -> Path:
     if args.out is not None:
-        if args.out.exists():
-            raise InputError(f"{args.out} exists; choose a new file name")
-        return save_motion(motion, args.out)
+        return save_motion(motion, args.out, exclusive=True)
     return Workspace(args.workspace).save_motion_version(MotionFile(**{**motion.__dict__, "name": name}))
 

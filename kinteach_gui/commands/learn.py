@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from kinteach_gui.core.errors import InputError
+from kinteach_gui.core.files import check_name, check_output_path
 from kinteach_gui.motion import FORMULATIONS
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.model import load_robot
@@ -30,8 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser):
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.out.exists():
-        raise InputError(f"{args.out} exists; choose a new file name (motions are never overwritten)")
+    check_output_path(args.out, "motion file")
+    if args.name is not None:
+        check_name(args.name, "--name")
     probe = load_demonstration(args.recording)
     robot_id = args.robot or probe.robot
     model = load_robot(robot_id) if robot_id and robot_id in ROBOT_IDS else None
@@ -43,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     except InputError as exc:
         raise InputError(f"{exc} (options --bases, --k, --d)") from None
     result = learn(demo, parameters, model, scene if model else None, name=args.name or demo.source.stem)
-    save_motion(result.motion, args.out)
+    save_motion(result.motion, args.out, exclusive=True)  # motions are never overwritten
     print(f"learned a {result.motion.formulation} motion from {len(demo.times)} samples ({demo.duration:.3f} s) "
           f"in {result.learn_ms:.1f} ms")
     print(f"reproduction error: RMS {result.rms_error * 1000:.2f} m{result.unit}, max {result.max_error * 1000:.2f}")

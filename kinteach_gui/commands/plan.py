@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from kinteach_gui.core.errors import InputError
+from kinteach_gui.core.files import check_output_path
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import default_scene, load_scene
@@ -41,20 +42,20 @@ def add_arguments(parser: argparse.ArgumentParser):
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.out.exists():
-        raise InputError(f"{args.out} exists; choose a new file name")
+    check_output_path(args.out, "plan file")
     motion = load_motion(args.motion)
     model = scene = None
     if motion.formulation == "cartesian":
         robot_id = args.robot or motion.robot
         if robot_id not in ROBOT_IDS:
-            raise InputError(f"a Cartesian motion is planned to joints by IK: give --robot (one of {', '.join(ROBOT_IDS)})")
+            raise InputError(f"{args.motion} is a Cartesian motion without a robot: it is planned to joints by IK; "
+                             f"give --robot (one of {', '.join(ROBOT_IDS)})")
         model = load_robot(robot_id)
         scene = load_scene(args.scene) if args.scene else default_scene()
     try:
         plan = plan_motion(motion, PlanRequest(args.start, args.goal, args.tau, args.dt, args.reverse), model, scene)
     except InputError as exc:
-        raise InputError(f"{exc} (options --start, --goal, --tau, --dt)") from None
+        raise InputError(f"{args.motion}: {exc} (options --start, --goal, --tau, --dt)") from None
     write_plan_csv(plan, args.out)
     print(f"planned {len(plan.times)} samples over {plan.duration:.3f} s{' (reversed)' if args.reverse else ''} -> {args.out}")
     return 0

@@ -13,6 +13,7 @@ from pathlib import Path
 from kinteach_gui.backends.operator import DEMOS
 from kinteach_gui.backends.registry import create_backend
 from kinteach_gui.core.errors import InputError, RobotConnectionError
+from kinteach_gui.core.files import check_output_path
 from kinteach_gui.core.resources import resource_path
 from kinteach_gui.engine.connection import ConnectionSettings, check_scene
 from kinteach_gui.engine.engine import Engine
@@ -42,6 +43,7 @@ def run(args: argparse.Namespace) -> int:
     if scene is not None:
         load_scene(check_scene(scene))  # a bad scene is bad input, said before anything starts
     model = load_robot(args.robot)
+    check_output_path(args.out, "recording")
     writer = RecordingWriter(args.out, RecordingInfo(args.robot, model.joint_names, 500.0,
                                                      scene=str(scene or "default"), notes=f"scripted demo {args.demo}, seed {args.seed}"))
     engine = Engine(lambda s: create_backend(s, realtime=False), require_heartbeat=False)

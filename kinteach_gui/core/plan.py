@@ -9,6 +9,26 @@ import numpy as np
 
 from kinteach_gui.core.errors import InputError
 
+#: Most samples of a plan: 400 s at 500 Hz, 27 min at 125 Hz. Checking is linear in samples, and
+#: memory too (~0.9 KB a sample while checking).
+MAX_PLAN_SAMPLES = 200_000
+#: Latest time of a plan sample [s] (a day).
+MAX_PLAN_TIME = 86_400.0
+#: Largest joint value of a plan [rad]: ten turns (no robot joint turns further).
+MAX_JOINT_RAD = 20 * np.pi
+
+
+def check_sample_count(duration: float, dt: float, what: str) -> int:
+    """The number of samples of ``duration`` [s] at ``dt`` [s]; raises `InputError` before anything is
+    allocated when it is not a finite count of at most `MAX_PLAN_SAMPLES`."""
+    if not (np.isfinite(duration) and np.isfinite(dt) and duration >= 0 and dt > 0):
+        raise InputError(f"{what}: duration {duration} s and step {dt} s must be finite, the step positive")
+    count = duration / dt + 1
+    if count > MAX_PLAN_SAMPLES:
+        raise InputError(f"{what}: {duration:g} s at {dt:g} s steps is {count:,.0f} samples; at most "
+                         f"{MAX_PLAN_SAMPLES:,} (a longer step, or a shorter duration)")
+    return int(count)
+
 
 @dataclass(frozen=True, eq=False)
 class JointPlan:
@@ -43,12 +63,22 @@ class JointPlan:
             )
         if len(set(names)) != len(names):
             raise InputError(f"plan joint names repeat: {', '.join(names)}")
-        bad = np.argwhere(~np.isfinite(positions))
+        if not all(isinstance(n, str) and n.strip() for n in names):
+            raise InputError(f"plan joint names must be non-empty; got {', '.join(repr(n) for n in names)}")
+        if len(times) > MAX_PLAN_SAMPLES:
+            raise InputError(f"a plan has at most {MAX_PLAN_SAMPLES:,} samples, this one {len(times):,}; use a longer "
+                             "time step")
+        bad = np.argwhere(~np.isfinite(positions) | (np.abs(positions) > MAX_JOINT_RAD))
         if len(bad):
             row, col = bad[0]
-            raise InputError(f"plan sample {row}: {names[col]} is {positions[row, col]}; every position must be a finite number [rad]")
+            raise InputError(f"plan sample {row}: {names[col]} is {positions[row, col]:g}; every position must be a "
+                             f"finite number of radians within ±{MAX_JOINT_RAD:.1f}")
         if not np.all(np.isfinite(times)):
             raise InputError(f"plan sample {int(np.argmax(~np.isfinite(times)))}: time is not a finite number")
+        if np.any(np.abs(times) > MAX_PLAN_TIME):
+            i = int(np.argmax(np.abs(times) > MAX_PLAN_TIME))
+            raise InputError(f"plan sample {i}: time {times[i]:g} s is beyond {MAX_PLAN_TIME:g} s; times are seconds "
+                             "from the plan's start")
         steps = np.diff(times)
         if np.any(steps <= 0):
             i = int(np.argmax(steps <= 0)) + 1

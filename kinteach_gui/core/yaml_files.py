@@ -1,4 +1,11 @@
-"""Reading YAML the user gave us: safe loaders only, one message for every way it can be broken."""
+"""Reading YAML the user gave us: safe, bounded loaders only, one message for every way it can be broken.
+
+Bounded before anything is built (`BoundedLoader`): the file's size, the nesting depth, the
+number of values once aliases are expanded (a "billion laughs" file of a few hundred bytes
+stands for 10⁹ values), the length of one value, and the digits of an integer. Tags are
+those of the YAML core schema (`yaml.SafeLoader`) and whatever a subclass adds; any
+``!!python/...`` tag is refused, never constructed.
+"""
 
 from __future__ import annotations
 
@@ -10,16 +17,99 @@ import yaml
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.core.files import read_text_file
 
+#: Largest YAML file read [bytes]: a motion file of 1,000 bases on 7 joints is ~200 KB.
+MAX_YAML_BYTES = 8 * 1024 * 1024
+#: Deepest nesting of mappings and lists.
+MAX_DEPTH = 64
+#: Most values in a document, counting every value an alias stands for.
+MAX_VALUES = 1_000_000
+#: Longest scalar (a string or a number) [characters].
+MAX_SCALAR = 100_000
+#: Most digits of an integer (a float's range is its own limit).
+MAX_INT_DIGITS = 30
 
-def load_yaml(path: Path, what: str, loader: type[yaml.SafeLoader] = yaml.SafeLoader) -> Any:
-    """Parsed YAML of ``path``; ``loader`` must be `yaml.SafeLoader` or a subclass of it.
 
-    Raises `InputError` naming the file for a missing or unreadable file, bad YAML, or a tag
-    the loader does not allow (``!!python/object/apply:...`` never constructs anything).
+class _TooBig(yaml.YAMLError):
+    """The document exceeds one of the bounds; the message says which."""
+
+
+class BoundedLoader(yaml.SafeLoader):
+    """`yaml.SafeLoader` that refuses documents too deep, too many-valued (aliases expanded),
+    with overlong values or integers of more than `MAX_INT_DIGITS` digits."""
+
+    def __init__(self, stream) -> None:
+        super().__init__(stream)
+        self._values = 0
+        self._depth = 0
+        self._sizes: dict[int, int] = {}
+
+    def _count(self, n: int) -> None:
+        self._values += n
+        if self._values > MAX_VALUES:
+            raise _TooBig(f"it stands for more than {MAX_VALUES:,} values (aliases expanded); a KinTeach file has far "
+                          "fewer")
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            anchored = self.anchors.get(self.peek_event().anchor)
+            self._count(self._sizes.get(id(anchored), 1) if anchored is not None else 1)
+            return super().compose_node(parent, index)
+        self._depth += 1
+        if self._depth > MAX_DEPTH:
+            raise _TooBig(f"it nests deeper than {MAX_DEPTH} levels")
+        before = self._values
+        self._count(1)
+        node = super().compose_node(parent, index)
+        self._depth -= 1
+        self._sizes[id(node)] = self._values - before
+        return node
+
+    def compose_scalar_node(self, anchor):
+        node = super().compose_scalar_node(anchor)
+        if len(node.value) > MAX_SCALAR:
+            raise _TooBig(f"a value at line {node.start_mark.line + 1} is {len(node.value):,} characters long "
+                          f"(at most {MAX_SCALAR:,})")
+        return node
+
+    def construct_yaml_int(self, node):
+        digits = sum(ch.isdigit() for ch in node.value)
+        if digits > MAX_INT_DIGITS:
+            raise _TooBig(f"the integer at line {node.start_mark.line + 1} has {digits} digits (at most {MAX_INT_DIGITS})")
+        return super().construct_yaml_int(node)
+
+
+BoundedLoader.add_constructor("tag:yaml.org,2002:int", BoundedLoader.construct_yaml_int)
+
+
+def load_yaml(path: Path, what: str, loader: type[BoundedLoader] = BoundedLoader) -> Any:
+    """Parsed YAML of ``path``; ``loader`` must be `BoundedLoader` or a subclass of it.
+
+    Raises `InputError` naming the file for a missing, unreadable or oversized file, bad YAML,
+    a document beyond the bounds above, or a tag the loader does not allow
+    (``!!python/object/apply:...`` never constructs anything).
     """
-    text = read_text_file(path, what)
+    if not issubclass(loader, BoundedLoader):
+        raise TypeError("YAML is read with BoundedLoader or a subclass of it")
+    text = read_text_file(path, what, max_bytes=MAX_YAML_BYTES)
+    return parse_yaml(text, f"{what} {path}", loader)
+
+
+def parse_yaml(text: str, where: str, loader: type[BoundedLoader] = BoundedLoader) -> Any:
+    """`load_yaml` for text already read; ``where`` names it in messages ("motion file x.yaml")."""
     try:
-        return yaml.load(text, Loader=loader)  # noqa: S506 - only SafeLoader and its subclasses are passed
+        return yaml.load(text, Loader=loader)  # noqa: S506 - BoundedLoader is a SafeLoader
+    except _TooBig as exc:
+        raise InputError(f"{where} refused: {exc}") from None
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = " ".join(str(exc.problem or exc.context or "invalid YAML").split())
+        if isinstance(exc, yaml.constructor.ConstructorError) and "tag" in problem:
+            tag = problem.split("tag", 1)[1].strip()
+            raise InputError(f"{where} refused: a tag that is not allowed{at}: {tag} (only plain YAML values are "
+                             "allowed)") from None
+        raise InputError(f"{where} refused: not valid YAML{at}: {problem}") from None
     except yaml.YAMLError as exc:
-        problem = " ".join(str(exc).split())
-        raise InputError(f"{what} {path} refused: not valid YAML, or a tag that is not allowed: {problem}") from None
+        raise InputError(f"{where} refused: not valid YAML: {' '.join(str(exc).split())}") from None
+    except (RecursionError, MemoryError, ValueError, OverflowError) as exc:  # past the bounds, still a clear answer
+        raise InputError(f"{where} refused: {type(exc).__name__} while reading it; not a KinTeach file") from None

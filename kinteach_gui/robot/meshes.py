@@ -9,6 +9,8 @@ import numpy as np
 from kinteach_gui.core.errors import InputError
 
 MESH_SUFFIXES = (".stl", ".obj")
+#: Largest mesh file read [bytes].
+MAX_MESH_BYTES = 64 * 1024 * 1024
 
 
 def read_mesh_vertices(path: Path) -> np.ndarray:
@@ -17,6 +19,11 @@ def read_mesh_vertices(path: Path) -> np.ndarray:
     if suffix not in MESH_SUFFIXES:
         raise InputError(f"{path.name}: unsupported mesh format; expected one of {', '.join(MESH_SUFFIXES)}")
     try:
+        if not path.is_file():
+            raise InputError(f"mesh {path} is not a regular file; expected an .stl or .obj file")
+        if path.stat().st_size > MAX_MESH_BYTES:
+            raise InputError(f"mesh {path} is {path.stat().st_size / 1e6:.0f} MB; a mesh is at most "
+                             f"{MAX_MESH_BYTES / 1e6:.0f} MB (its convex hull is what counts: simplify it)")
         data = path.read_bytes()
     except OSError as exc:
         raise InputError(f"mesh {path} cannot be read: {exc.strerror or exc}") from None

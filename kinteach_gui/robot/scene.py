@@ -44,6 +44,10 @@ SCHEMA_VERSION = 1
 #: Thinner tables let a fast link pass through between physics steps in MuJoCo.
 MIN_TABLE_THICKNESS = 0.05
 SHAPE_TYPES = ("box", "cylinder", "sphere", "mesh")
+#: Largest number in a scene [m, rad, or a scale]: a cell is metres across.
+MAX_SCENE_VALUE = 1e3
+#: A mesh's vertices must spread this far [m, RMS] in their thinnest direction.
+MIN_MESH_THICKNESS_M = 1e-4
 
 
 @dataclass(frozen=True)
@@ -125,8 +129,8 @@ class _Reader:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(where, f"expected a number, got {value!r}")
         number = float(value)
-        if not math.isfinite(number):
-            raise self.fail(where, f"expected a finite number, got {value!r}")
+        if not math.isfinite(number) or abs(number) > MAX_SCENE_VALUE:
+            raise self.fail(where, f"expected a finite number up to {MAX_SCENE_VALUE:g} in size, got {value!r}")
         if positive and number <= 0:
             raise self.fail(where, f"expected a positive length, got {number}")
         return number
@@ -167,9 +171,19 @@ class _Reader:
         if not path.is_absolute() and self.base_dir is not None:
             path = self.base_dir / path
         try:
-            return read_mesh_vertices(path) * scale
+            vertices = read_mesh_vertices(path) * scale
         except InputError as exc:
             raise self.fail(f"{where}.file", str(exc)) from None
+        if not np.all(np.isfinite(vertices)):
+            raise self.fail(f"{where}.file", f"{path.name} has coordinates that are not finite numbers")
+        # Its convex hull is the collision shape: it must enclose a volume (a flat or thin mesh has no hull).
+        extent = vertices - vertices.mean(axis=0)
+        thickness = np.linalg.svd(extent, compute_uv=False)[-1] / np.sqrt(len(vertices)) if len(vertices) >= 4 else 0.0
+        if thickness < MIN_MESH_THICKNESS_M:
+            raise self.fail(f"{where}.file", f"{path.name} is flat or a line ({len(vertices)} vertices, "
+                            f"{thickness * 1000:.3g} mm thick); a mesh obstacle must enclose a volume at least "
+                            f"{MIN_MESH_THICKNESS_M * 1000:g} mm thick (or use a box)")
+        return vertices
 
 
 def scene_from_dict(data: Any, base_dir: Path | None = None) -> Scene:

@@ -82,6 +82,7 @@ class Violation:
     distance_m: float | None = None  # negative: penetration depth
     point: tuple[float, float, float] | None = None  # world [m]
     between_samples: bool = False
+    deepest_m: float | None = None  # a collision: the smallest gap after its first contact, in that segment
 
     def to_dict(self) -> dict:
         return {
@@ -90,6 +91,7 @@ class Violation:
             "distance_m": None if self.distance_m is None else round(self.distance_m, 6),
             "point": None if self.point is None else [round(v, 6) for v in self.point],
             "between_samples": self.between_samples,
+            "deepest_m": None if self.deepest_m is None else round(self.deepest_m, 6),
         }
 
 
@@ -112,7 +114,9 @@ class Certificate:
 @dataclass(frozen=True)
 class ValidationReport:
     """The verdict. ``violations`` are sorted by time; ``time_scale`` ≥ 1 is the factor by which the
-    plan must be slowed down to meet the velocity and acceleration limits."""
+    plan must be slowed down to meet the velocity and acceleration limits. ``min_clearance_m`` is
+    a proven lower bound of the smallest gap between any pair over the whole plan (between
+    samples too); the smallest gap actually measured is ``stats["min_clearance_measured_m"]``."""
 
     violations: tuple[Violation, ...]
     min_clearance_m: float
@@ -190,8 +194,9 @@ class PlanValidator:
             violations += self._workspace(t, q, rotation, position, abs_dq)
         stats = {"pairs": len(self._distances), "distance_queries": 0, "refined_segments": 0}
         clearance = [np.inf, None, None]
+        lower = [np.inf, None, None]
         for pair_distance in self._distances:
-            found = self._pair(pair_distance, t, q, rotation, position, abs_dq, stats, clearance)
+            found = self._pair(pair_distance, t, q, rotation, position, abs_dq, stats, clearance, lower)
             if found is not None:
                 violations.append(found)
         # Earliest first; at the same instant, the kind listed first, then the deepest penetration.
@@ -203,7 +208,11 @@ class PlanValidator:
             certificate = Certificate(plan.digest(), self.model.id, self.model.digest, self.scene.digest, self.options)
         stats["samples"] = len(t)
         stats["seconds"] = round(time.perf_counter() - started, 6)
-        return ValidationReport(tuple(violations), clearance[0], clearance[1], clearance[2], time_scale, certificate, stats)
+        stats["min_clearance_measured_m"] = None if not np.isfinite(clearance[0]) else round(float(clearance[0]), 6)
+        stats["min_clearance_measured_pair"] = list(clearance[1]) if clearance[1] else None
+        # The gap reported is the proven one: never above the true smallest gap (the measured one can be).
+        return ValidationReport(tuple(violations), min(lower[0], clearance[0]), lower[1] or clearance[1],
+                                lower[2] if lower[1] else clearance[2], time_scale, certificate, stats)
 
     # ----------------------------------------------------------- limits
     def _limits(self, t: np.ndarray, q: np.ndarray) -> list[Violation]:
@@ -300,7 +309,7 @@ class PlanValidator:
                 point = self._tcp_points(r, p)
                 return float(workspace.margin(point)[0]), point[0]
 
-            failed = _advance_in_segment(margin_at, float(margin[i]), float(bound[i]), 0.0, self.options.resolution_m)
+            failed = _advance_in_segment(margin_at, float(margin[i]), float(bound[i]), 0.0, self.options.resolution_m)[0]
             if failed is not None:
                 s, value, point = failed
                 when = float(t[i] + s * (t[i + 1] - t[i]))
@@ -310,27 +319,46 @@ class PlanValidator:
         return []
 
     # ---------------------------------------------------------- collision
-    def _pair(self, pair_distance: _PairDistance, t, q, rotation, position, abs_dq, stats, clearance) -> Violation | None:
+    def _pair(self, pair_distance: _PairDistance, t, q, rotation, position, abs_dq, stats, clearance,
+              lower) -> Violation | None:
+        """The pair's first violation along the plan, or None.
+
+        ``clearance`` [gap, pair, t] keeps the smallest gap measured; ``lower`` [gap, pair, t] the
+        smallest gap proven: the gap changes by at most the pair's motion bound, so between two
+        points measured d₁ and d₂ apart by a bound Δ it is at least (d₁ + d₂ − Δ) / 2.
+        """
         pair = pair_distance.pair
         world = self.world
         need = self.options.clearance_for(pair)
         bound = abs_dq @ pair.weights
         travelled = np.concatenate([[0.0], np.cumsum(bound)])
         last = len(t) - 1
-        i = 0
+
+        def prove(gap: float, when: float) -> None:
+            if gap < lower[0]:
+                lower[:] = [gap, pair.names, when]
+
+        i, previous = 0, None
         while True:
             d, point = pair_distance(world.object_pose(pair.a, rotation, position, i), world.object_pose(pair.b, rotation, position, i))
             stats["distance_queries"] += 1
             if d < clearance[0]:
                 clearance[:] = [d, pair.names, float(t[i])]
+            if previous is None:
+                prove(d, float(t[i]))
+            else:
+                j, d_j, lead = previous  # from sample j (or a point `lead` before i) to here
+                prove(min(d, d_j, (d + d_j - (travelled[i] - travelled[j] - lead)) / 2), float(t[i]))
             if d <= need + self.options.resolution_m:
                 return self._collision(pair, i, float(t[i]), d, point, False)
             if i == last:
                 return None
             reach = int(np.searchsorted(travelled, travelled[i] + (d - need), side="left")) - 1
             if reach >= last:
+                prove(d - (travelled[last] - travelled[i]), float(t[last]))
                 return None
             if reach > i:
+                previous = (i, d, 0.0)
                 i = reach
                 continue
             stats["refined_segments"] += 1
@@ -340,35 +368,51 @@ class PlanValidator:
                 stats["distance_queries"] += 1
                 return pair_distance(world.object_pose(pair.a, r, p, 0), world.object_pose(pair.b, r, p, 0))
 
-            failed = _advance_in_segment(distance_at, d, float(bound[i]), need, self.options.resolution_m)
+            def prove_in(gap: float, s: float, i: int = i) -> None:
+                prove(gap, float(t[i] + s * (t[i + 1] - t[i])))
+
+            failed, last_s, last_value = _advance_in_segment(distance_at, d, float(bound[i]), need, self.options.resolution_m,
+                                                              prove_in)
             if failed is not None:
-                # Where the gap closes is found; report how deep it gets in the rest of the segment.
-                s0 = failed[0]
-                scan = [failed] + [(s, *distance_at(s)) for s in np.linspace(s0, 1.0, 9)[1:]]
-                s, value, where = min(scan, key=lambda item: item[1])
-                when = float(t[i] + s * (t[i + 1] - t[i]))
-                if value < clearance[0]:
-                    clearance[:] = [value, pair.names, when]
-                return self._collision(pair, i, when, value, where, True)
+                # The first point closer than required is the violation; how deep the pair gets after it in the
+                # segment is said too (a 9-point scan of the rest).
+                s0, value, where = failed
+                scan = [(s, *distance_at(s)) for s in np.linspace(s0, 1.0, 9)[1:]]
+                deepest = min([value, *(v for _, v, _ in scan)])
+                when = float(t[i] + s0 * (t[i + 1] - t[i]))
+                if deepest < clearance[0]:
+                    clearance[:] = [deepest, pair.names, when]
+                prove(deepest, when)
+                return self._collision(pair, i, when, value, where, True, deepest)
+            # The rest of the segment after the last point measured in it leads to sample i + 1.
+            previous = (i, last_value, float(bound[i]) * last_s)
             i += 1
 
-    def _collision(self, pair: CollisionPair, sample: int, when: float, d: float, point, between: bool) -> Violation:
+    def _collision(self, pair: CollisionPair, sample: int, when: float, d: float, point, between: bool,
+                   deepest: float | None = None) -> Violation:
         kind = ViolationKind.SELF_COLLISION if pair.is_self else ViolationKind.SCENE_COLLISION
         need = self.options.clearance_for(pair)
         required = (need + self.options.resolution_m) * 1000
         what = (f"penetrate by {-d * 1000:.1f} mm" if d < 0
                 else f"come within {d * 1000:.2f} mm of each other (more than {required:.1f} mm required)")
         where = f"between samples {sample} and {sample + 1}" if between else f"at sample {sample}"
-        return Violation(kind, sample, when, f"{pair.a.name} and {pair.b.name} {what} {where} (t = {when:.3f} s)",
-                         pair=pair.names, distance_m=d, point=tuple(float(v) for v in point), between_samples=between)
+        after = ""
+        if deepest is not None and deepest < d - 1e-4:
+            after = f"; then {f'{-deepest * 1000:.1f} mm into each other' if deepest < 0 else f'{deepest * 1000:.2f} mm apart'}"
+        return Violation(kind, sample, when, f"{pair.a.name} and {pair.b.name} {what} {where} (t = {when:.3f} s){after}",
+                         pair=pair.names, distance_m=d, point=tuple(float(v) for v in point), between_samples=between,
+                         deepest_m=d if deepest is None else deepest)
 
 
-def _advance_in_segment(value_at, start_value: float, bound: float, need: float, resolution: float):
+def _advance_in_segment(value_at, start_value: float, bound: float, need: float, resolution: float, prove=None):
     """Conservative advancement along one segment s ∈ [0, 1].
 
     ``value_at(s) -> (value, point)`` is a clearance-like quantity that changes by at most
-    ``bound`` over the whole segment. Returns ``None`` when it provably stays above ``need``,
-    else ``(s, value, point)`` where it does not (or comes within ``resolution`` of it).
+    ``bound`` over the whole segment. Returns ``(failed, s, value)``: ``failed`` is None when
+    the value provably stays above ``need``, else ``(s, value, point)`` at the first point
+    found where it does not (or comes within ``resolution`` of it); ``s`` and ``value`` are
+    the last point measured. ``prove(gap, s)`` (optional) is told a lower bound of the value
+    between consecutive points measured.
     """
     s, value = 0.0, start_value
     point = None
@@ -377,11 +421,14 @@ def _advance_in_segment(value_at, start_value: float, bound: float, need: float,
         if gap <= resolution:
             if point is None:
                 value, point = value_at(s)
-            return s, value, point
-        s = s + gap / bound if bound > 0 else 1.0
-        if s >= 1.0:
-            return None
+            return (s, value, point), s, value
+        step = gap / bound if bound > 0 else 1.0
+        if s + step >= 1.0:
+            return None, s, value
+        previous, s = value, s + step
         value, point = value_at(s)
+        if prove is not None:
+            prove(min(value, previous, (value + previous - bound * step) / 2), s)
 
 
 def validate_plan(plan: JointPlan, model: RobotModel, scene: Scene, options: ValidationOptions | None = None) -> ValidationReport:

@@ -6,6 +6,7 @@ A reader (or a crash) sees either the old file or the new one, never a half-writ
 from __future__ import annotations
 
 import os
+import threading
 from pathlib import Path
 
 
@@ -18,21 +19,28 @@ def fsync_dir(folder: Path) -> None:
         os.close(fd)
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Replace ``path`` with ``data`` atomically."""
+def atomic_write_bytes(path: Path, data: bytes, exclusive: bool = False) -> None:
+    """Replace ``path`` with ``data`` atomically.
+
+    ``exclusive``: create ``path`` only if it does not exist, atomically too (`FileExistsError`
+    otherwise): two processes writing the same new name never overwrite each other.
+    """
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}-{threading.get_ident()}")
     try:
         with tmp.open("wb") as f:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
-        os.replace(tmp, path)
+        if exclusive:
+            os.link(tmp, path)  # fails if the name is taken, whoever took it
+        else:
+            os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
     fsync_dir(path.parent)
 
 
-def atomic_write_text(path: Path, text: str) -> None:
-    """Replace ``path`` with UTF-8 ``text`` atomically."""
-    atomic_write_bytes(path, text.encode("utf-8"))
+def atomic_write_text(path: Path, text: str, exclusive: bool = False) -> None:
+    """Replace (``exclusive``: create) ``path`` with UTF-8 ``text`` atomically."""
+    atomic_write_bytes(path, text.encode("utf-8"), exclusive)

@@ -12,6 +12,9 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import math
+import sqlite3
+import tempfile
+import urllib.parse
 from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -22,11 +25,21 @@ from rosbags.highlevel import AnyReader
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.storage import messages
 from kinteach_gui.storage.joint_csv import read_joint_csv, write_joint_csv
-from kinteach_gui.storage.recording import JOINT_TOPIC, POSE_TOPIC, WRENCH_TOPIC, RecordingInfo
+from kinteach_gui.storage.recording import JOINT_TOPIC, POSE_TOPIC, WRENCH_TOPIC, RecordingInfo, unclosed
 
 BAG_SUFFIXES = (".bag", ".mcap", ".db3")
 #: A step longer than this many times the median step counts as a gap.
 GAP_FACTOR = 3.0
+#: Largest joint value taken as a position [rad]: ten turns. A flipped bit in a float gives 1e125.
+MAX_JOINT_RAD = 20 * math.pi
+#: Most samples of a demonstration, as read or after resampling (33 minutes at 500 Hz).
+MAX_SAMPLES = 1_000_000
+#: A demonstration lasts at most this long [s] (a day).
+MAX_DURATION_S = 86_400.0
+#: Shortest median sampling period [s] (10 kHz).
+MIN_PERIOD_S = 1e-4
+#: Largest time stamp [s]: the year 2100 in seconds since 1970 (nanoseconds of it fit in 64 bits).
+MAX_STAMP_S = 4.1e9
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,16 +110,83 @@ def list_topics(path: Path) -> dict[str, tuple[str, int]]:
 def _open_bag(path: Path) -> Iterator[AnyReader]:
     if not path.exists():
         raise InputError(f"{path} does not exist")
-    reader = AnyReader([path], default_typestore=messages.TYPESTORE)
-    try:
-        reader.open()
-    except Exception as exc:  # rosbags raises many types for damaged files, not one base class
-        raise InputError(f"{path} is not a readable ROS bag ({type(exc).__name__}: {exc}); "
-                         f"expected a ROS 1 .bag, a ROS 2 bag folder, or an .mcap/.db3 file") from None
-    try:
-        yield reader
-    finally:
-        reader.close()
+    if unclosed(path):
+        with _UnclosedBag(path) as reader:
+            yield reader
+        return
+    with _as_rosbags_sees_it(path) as seen:
+        try:
+            reader = AnyReader([seen], default_typestore=messages.TYPESTORE)
+            reader.open()
+        except Exception as exc:  # rosbags raises many types for damaged files, not one base class
+            raise InputError(f"{path} is not a readable ROS bag ({type(exc).__name__}: {' '.join(str(exc).split())[:200]}); "
+                             f"expected a ROS 1 .bag, a ROS 2 bag folder, or an .mcap/.db3 file") from None
+        try:
+            yield reader
+        finally:
+            reader.close()
+
+
+@contextlib.contextmanager
+def _as_rosbags_sees_it(path: Path) -> Iterator[Path]:
+    """``path``, or for a ROS 2 bag folder named ``*.bag`` a link to it without that suffix.
+
+    rosbags takes every path ending in ``.bag`` for a ROS 1 file; a ROS 2 recording may well be
+    named so (``ros2 bag record -o x.bag``, or a recording the user named "x.bag").
+    """
+    if not (path.is_dir() and path.suffix.lower() == ".bag"):
+        yield path
+        return
+    with tempfile.TemporaryDirectory(prefix="kinteach-bag-") as folder:
+        link = Path(folder) / "recording"
+        try:
+            link.symlink_to(path.resolve(), target_is_directory=True)
+        except OSError as exc:
+            raise InputError(f"{path} is a ROS 2 bag folder named like a ROS 1 file and could not be opened under "
+                             f"another name ({exc.strerror or exc}); rename it without '.bag'") from None
+        yield link
+
+
+@dataclass(frozen=True)
+class _Connection:
+    topic: str
+    msgtype: str
+    msgcount: int
+    id: int
+
+
+class _UnclosedBag:
+    """The reading side of `AnyReader` for an unclosed ROS 2 bag: its sqlite database, read-only."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.db = next(iter(sorted(path.glob("*.db3"))))
+
+    def __enter__(self) -> _UnclosedBag:
+        try:
+            uri = f"file:{urllib.parse.quote(str(self.db.resolve()))}?mode=ro"
+            self._conn = sqlite3.connect(uri, uri=True)
+            topics = self._conn.execute("SELECT id, name, type FROM topics").fetchall()
+            counts = dict(self._conn.execute("SELECT topic_id, COUNT(*) FROM messages GROUP BY topic_id").fetchall())
+        except sqlite3.DatabaseError as exc:
+            raise InputError(f"{self.path} is an unclosed recording whose database cannot be read ({exc}); "
+                             "it was left as it is") from None
+        self.connections = [_Connection(name, kind, int(counts.get(tid, 0)), tid) for tid, name, kind in topics]
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._conn.close()
+
+    def messages(self, connections):
+        wanted = {c.id: c for c in connections}
+        rows = self._conn.execute("SELECT topic_id, timestamp, data FROM messages ORDER BY timestamp, id")
+        for topic_id, stamp, data in rows:
+            if topic_id in wanted:
+                yield wanted[topic_id], stamp, data
+
+    @staticmethod
+    def deserialize(raw: bytes, msgtype: str):
+        return messages.TYPESTORE.deserialize_cdr(raw, msgtype)
 
 
 def load_demonstration(
@@ -132,7 +212,7 @@ def load_demonstration(
         its first value, and after the last one that differs this much from the final value [rad].
     """
     path = Path(path)
-    if path.suffix.lower() == ".csv":
+    if path.suffix.lower() == ".csv" and not path.is_dir():
         demo = _read_csv(path, joint_names)
     else:
         demo = _read_bag(path, joint_names, joint_topic, pose_topic, wrench_topic)
@@ -161,6 +241,9 @@ def _read_bag(path: Path, wanted: tuple[str, ...] | None, joint_topic: str, pose
                 stamp = messages.stamp_ns(message) or received
                 if connection.topic == joint_topic:
                     names = tuple(message.name)
+                    if names not in orders and (len(set(names)) != len(names) or not all(names)):
+                        raise InputError(f"{path}: a {joint_topic} message names its joints {', '.join(map(repr, names))[:200]}; "
+                                         "joint names must be distinct and non-empty")
                     if names_in_file is None:
                         names_in_file = names
                     position = np.asarray(message.position, dtype=float)
@@ -182,9 +265,14 @@ def _read_bag(path: Path, wanted: tuple[str, ...] | None, joint_topic: str, pose
             raise InputError(f"{path}: a message cannot be read ({type(exc).__name__}: {exc}); the bag is damaged") from None
     if not rows:
         raise InputError(f"{path}: {joint_topic} has no messages; nothing to learn from")
+    if not names_in_file:
+        raise InputError(f"{path}: the {joint_topic} messages name no joints; expected joint names and positions")
     info = RecordingInfo.read(path) if path.is_dir() else None
     names = tuple(wanted or names_in_file)
     demo = _regularise(path, np.array(stamps, dtype=np.int64), np.array(rows), names)
+    if unclosed(path):
+        demo = replace(demo, notes=(*demo.notes, "the recording was not closed (still being written, or its writer "
+                                                 "stopped): read from what its database had committed"))
     base = int(demo.start_ns)
     times = demo.times
     pose = _align(pose_rows, base, times) if pose_rows else None
@@ -210,10 +298,18 @@ class _Regular:
 
 def _regularise(path: Path, stamps: np.ndarray, positions: np.ndarray, names: tuple[str, ...]) -> _Regular:
     notes = []
-    bad = np.argwhere(~np.isfinite(positions))
+    if len(stamps) < 2:
+        raise InputError(f"{path}: {len(stamps)} sample{'s' if len(stamps) != 1 else ''}; a demonstration needs at least 2")
+    if len(stamps) > MAX_SAMPLES:
+        raise InputError(f"{path}: {len(stamps):,} samples; a demonstration has at most {MAX_SAMPLES:,}")
+    bad = np.argwhere(~np.isfinite(positions) | (np.abs(positions) > MAX_JOINT_RAD))
     if len(bad):
         row, col = bad[0]
-        raise InputError(f"{path}: sample {row}: {names[col]} is {positions[row, col]}; positions must be finite")
+        raise InputError(f"{path}: sample {row}: {names[col]} is {positions[row, col]:g} rad; joint positions must be "
+                         f"finite and within ±{MAX_JOINT_RAD:.1f} rad (a damaged file?)")
+    if len(stamps) and (stamps.min() < 0 or stamps.max() - stamps.min() > MAX_DURATION_S * 1e9):
+        raise InputError(f"{path}: the time stamps span {stamps.min() / 1e9:g} to {stamps.max() / 1e9:g} s; a "
+                         f"demonstration's stamps are non-negative and span at most {MAX_DURATION_S:g} s")
     order = np.argsort(stamps, kind="stable")
     if np.any(order != np.arange(len(order))):
         notes.append(f"{int(np.sum(np.diff(stamps) < 0))} non-increasing time stamps; samples sorted by time")
@@ -223,10 +319,14 @@ def _regularise(path: Path, stamps: np.ndarray, positions: np.ndarray, names: tu
         notes.append(f"{int(np.sum(~keep))} duplicate time stamps dropped")
         stamps, positions = stamps[keep], positions[keep]
     if len(stamps) < 2:
-        raise InputError(f"{path}: only {len(stamps)} distinct sample; a demonstration needs at least 2")
+        raise InputError(f"{path}: only {len(stamps)} distinct time stamp ({stamps[0] / 1e9:g} s) in "
+                         f"{len(keep)} samples; a demonstration needs at least 2 samples at different times")
     times = (stamps - stamps[0]) / 1e9
     steps = np.diff(times)
     median = float(np.median(steps))
+    if median < MIN_PERIOD_S:
+        raise InputError(f"{path}: half of the steps between samples are shorter than {median * 1e6:g} µs; a "
+                         f"demonstration is sampled at {1 / MIN_PERIOD_S / 1000:g} kHz at most (are the stamps damaged?)")
     gaps = steps > GAP_FACTOR * median
     if np.any(gaps):
         notes.append(f"{int(np.sum(gaps))} gaps longer than {GAP_FACTOR:g}× the {median * 1000:.1f} ms period "
@@ -246,8 +346,12 @@ def _align(rows: list[tuple[int, np.ndarray]], start_ns: int, times: np.ndarray)
 
 def resample(demo: Demonstration, period: float) -> Demonstration:
     """The demonstration on a uniform grid of ``period`` [s] (linear interpolation)."""
-    if not (math.isfinite(period) and period > 0):
-        raise InputError(f"the resampling period {period!r} s must be a positive number of seconds")
+    if not (math.isfinite(period) and 1e-4 <= period <= 1.0):
+        raise InputError(f"the resampling period must be from 0.0001 to 1 s, got {period!r}")
+    count = demo.times[-1] / period + 1
+    if count > MAX_SAMPLES:
+        raise InputError(f"{demo.source}: resampling {demo.times[-1]:g} s at {period:g} s gives {count:,.0f} samples; "
+                         f"at most {MAX_SAMPLES:,}")
     times = np.arange(0.0, demo.times[-1] + period * 1e-9, period)
     positions = np.column_stack([np.interp(times, demo.times, demo.positions[:, j]) for j in range(demo.positions.shape[1])])
 
@@ -282,6 +386,10 @@ def trim(demo: Demonstration, threshold: float) -> Demonstration:
 # ---------------------------------------------------------------- CSV
 def _read_csv(path: Path, wanted: tuple[str, ...] | None) -> Demonstration:
     times, names, values = read_joint_csv(path, "recording file")
+    if len(times) and np.max(np.abs(times)) > MAX_STAMP_S:
+        row = int(np.argmax(np.abs(times) > MAX_STAMP_S))
+        raise InputError(f"{path}: line {row + 2}: time {times[row]:g} s; times are seconds (from the start, or since "
+                         f"1970) up to {MAX_STAMP_S:g}")
     order = _order(path, names, wanted or names)
     regular = _regularise(path, np.round(times * 1e9).astype(np.int64), values[:, order], tuple(wanted or names))
     return Demonstration(regular.times, regular.positions, tuple(wanted or names), path, file_sha256(path), notes=regular.notes)

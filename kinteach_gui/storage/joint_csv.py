@@ -17,6 +17,11 @@ from kinteach_gui.core.files import read_text_file
 from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.storage.atomic import atomic_write_text
 
+#: Largest joint CSV file read [bytes] (a million rows of seven joints).
+MAX_CSV_BYTES = 256 * 1024 * 1024
+#: Most rows of a joint CSV file (33 minutes at 500 Hz).
+MAX_CSV_ROWS = 1_000_000
+
 
 def read_joint_csv(path: Path, what: str) -> tuple[np.ndarray, tuple[str, ...], np.ndarray]:
     """Times (N,) [s], joint names and positions (N, n) [rad] of a CSV file.
@@ -24,13 +29,23 @@ def read_joint_csv(path: Path, what: str) -> tuple[np.ndarray, tuple[str, ...], 
     Raises `InputError` naming the file, line and column of the first problem; ``what``
     names the file in messages ("plan file").
     """
-    text = read_text_file(path, what)
-    rows = [row for row in csv.reader(text.splitlines()) if row and any(cell.strip() for cell in row)]
+    text = read_text_file(path, what, max_bytes=MAX_CSV_BYTES)
+    try:
+        rows = [row for row in csv.reader(text.splitlines()) if row and any(cell.strip() for cell in row)]
+    except csv.Error as exc:  # a field longer than csv's limit, a NUL byte
+        raise InputError(f"{path}: not a joint CSV file ({exc}); expected numbers separated by commas") from None
     if not rows:
         raise InputError(f"{path}: the file is empty; expected a header 't,<joint names>' and one row per sample")
     header = [cell.strip() for cell in rows[0]]
     if header[0] != "t" or len(header) < 2:
-        raise InputError(f"{path}: the header is {','.join(header)!r}; expected 't,<joint names>' (time in s, joints in rad)")
+        raise InputError(f"{path}: the header is {','.join(header)[:200]!r}; expected 't,<joint names>' (time in s, "
+                         "joints in rad)")
+    names = header[1:]
+    if not all(names) or len(set(names)) != len(names):
+        raise InputError(f"{path}: the header's joint names must be distinct and non-empty; got "
+                         f"{', '.join(repr(n) for n in names)[:300]}")
+    if len(rows) - 1 > MAX_CSV_ROWS:
+        raise InputError(f"{path}: {len(rows) - 1:,} rows; a joint CSV file has at most {MAX_CSV_ROWS:,}")
     values = np.empty((len(rows) - 1, len(header)))
     for r, row in enumerate(rows[1:], start=2):
         if len(row) != len(header):
@@ -39,9 +54,9 @@ def read_joint_csv(path: Path, what: str) -> tuple[np.ndarray, tuple[str, ...], 
             try:
                 value = float(cell)
             except ValueError:
-                raise InputError(f"{path}: line {r}, column {header[c]!r}: {cell.strip()!r} is not a number") from None
+                raise InputError(f"{path}: line {r}, column {header[c]!r}: {cell.strip()[:40]!r} is not a number") from None
             if not math.isfinite(value):
-                raise InputError(f"{path}: line {r}, column {header[c]!r}: {cell.strip()!r} is not a finite number")
+                raise InputError(f"{path}: line {r}, column {header[c]!r}: {cell.strip()[:40]!r} is not a finite number")
             values[r - 2, c] = value
     return values[:, 0], tuple(header[1:]), values[:, 1:]
 

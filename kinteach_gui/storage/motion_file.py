@@ -102,6 +102,17 @@ def _numbers(value: Any, where: str) -> np.ndarray:
     return out
 
 
+#: Largest start or goal value [rad or m] and weight a motion may hold.
+MAX_POSE_VALUE = 1e3
+MAX_WEIGHT = 1e9
+#: Parameter → (lowest, highest, whole number): what a motion's numbers may be (learning allows the same).
+PARAMETER_RANGES: dict[str, tuple[float, float, bool]] = {
+    "K": (1e-6, 1e5, False), "D": (0.0, 1e4, False), "n_bases": (1, 1000, True), "alpha_x": (1e-6, 100.0, False),
+    "width": (1e-6, 100.0, False), "regularization": (0.0, 1e3, False), "dt": (1e-4, 1.0, False),
+    "integrate_iter": (1, 100, True),
+}
+
+
 def motion_from_dict(data: Any) -> MotionFile:
     """Check parsed YAML and build a `MotionFile`; raises `InputError` naming the first problem."""
     if not isinstance(data, dict):
@@ -133,8 +144,13 @@ def motion_from_dict(data: Any) -> MotionFile:
         if len(vector) != n:
             raise _fail(key, f"has {len(vector)} values; expected {n}, one per joint")
     duration = data["duration"]
-    if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not (math.isfinite(duration) and duration > 0):
-        raise _fail("duration", f"expected a positive number of seconds, got {duration!r}")
+    if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not (math.isfinite(duration)
+                                                                                   and 1e-3 <= duration <= 86_400):
+        raise _fail("duration", f"expected a number of seconds from 0.001 to 86400, got {duration!r}")
+    for key, values, top in (("start", start, MAX_POSE_VALUE), ("goal", goal, MAX_POSE_VALUE),
+                             ("weights", np.vstack(rows), MAX_WEIGHT)):
+        if np.any(np.abs(values) > top):
+            raise _fail(key, f"a value is {float(np.max(np.abs(values))):g}; at most {top:g} in size")
     parameters = data["parameters"]
     if not isinstance(parameters, dict):
         raise _fail("parameters", "expected a mapping of names to numbers, strings or lists of numbers")
@@ -145,6 +161,15 @@ def motion_from_dict(data: Any) -> MotionFile:
             ok = True
         if not ok:
             raise _fail(f"parameters.{key}", f"expected a finite number, a string or a list of numbers, got {value!r}")
+        if key in PARAMETER_RANGES:
+            low, high, whole = PARAMETER_RANGES[key]
+            for item in value if isinstance(value, list) else [value]:  # a number, or one per joint
+                number = isinstance(item, (int, float)) and not isinstance(item, bool) and (not whole or isinstance(item, int))
+                if not number or not low <= item <= high:
+                    kind = "whole numbers" if whole else "numbers"
+                    raise _fail(f"parameters.{key}", f"expected {kind} from {low:g} to {high:g}, got {value!r}"[:300])
+    if len(rows[0]) > 1001:
+        raise _fail("weights", f"{len(rows[0])} weights per joint; a motion has at most 1001")
     version = data.get("version", 1)
     parent = data.get("parent_version")
     if isinstance(version, bool) or not isinstance(version, int) or version < 1:
@@ -177,8 +202,8 @@ def load_motion(path: str | Path) -> MotionFile:
         raise InputError(f"{path}: {exc}") from None
 
 
-def save_motion(motion: MotionFile, path: str | Path) -> Path:
-    """Write a motion file atomically."""
+def save_motion(motion: MotionFile, path: str | Path, exclusive: bool = False) -> Path:
+    """Write a motion file atomically (``exclusive``: only as a new file; `FileExistsError` otherwise)."""
     path = Path(path)
-    atomic_write_text(path, motion.to_yaml())
+    atomic_write_text(path, motion.to_yaml(), exclusive)
     return path

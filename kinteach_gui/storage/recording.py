@@ -34,6 +34,7 @@ import yaml
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from kinteach_gui.core.errors import InputError
+from kinteach_gui.core.yaml_files import load_yaml
 from kinteach_gui.storage import messages
 from kinteach_gui.storage.atomic import atomic_write_text
 
@@ -68,12 +69,17 @@ class RecordingInfo:
         path = folder / SIDECAR
         if not path.exists():
             return None
+        data = load_yaml(path, "recording description")
         try:
-            data = yaml.safe_load(path.read_text(encoding="utf-8"))
-            return RecordingInfo(str(data["robot"]), tuple(str(n) for n in data["joint_names"]), float(data["rate_hz"]),
-                                 str(data.get("scene", "")), str(data.get("notes", "")), str(data.get("started", "")))
-        except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError) as exc:
-            raise InputError(f"{path} is damaged ({exc}); expected robot, joint_names and rate_hz") from None
+            names = tuple(str(n) for n in data["joint_names"])
+            rate = float(data["rate_hz"])
+            if not names or len(set(names)) != len(names) or not all(names) or not (0 < rate <= 1e5):
+                raise ValueError(f"joint_names {list(names)!r}, rate_hz {rate!r}")
+            return RecordingInfo(str(data["robot"]), names, rate, str(data.get("scene", "")), str(data.get("notes", "")),
+                                 str(data.get("started", "")))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputError(f"{path} is damaged ({exc}); expected robot, distinct non-empty joint_names and a "
+                             "rate_hz in (0, 100000]") from None
 
 
 class RecordingWriter:
@@ -275,10 +281,15 @@ def recording_in_progress(folder: Path) -> bool:
     return False
 
 
+def unclosed(folder: Path) -> bool:
+    """A ROS 2 bag folder without its metadata.yaml (written at close): a recording in progress, or one whose
+    writer stopped (a crash, a full disk). Its database holds every message committed so far."""
+    return folder.is_dir() and not (folder / "metadata.yaml").exists() and any(folder.glob("*.db3"))
+
+
 def needs_recovery(folder: Path) -> bool:
-    """A bag folder with a database but no metadata.yaml whose writer is gone: the recording did not close."""
-    return (folder.is_dir() and not (folder / "metadata.yaml").exists() and any(folder.glob("*.db3"))
-            and not recording_in_progress(folder))
+    """An unclosed bag whose writer is gone: the recording did not close."""
+    return unclosed(folder) and not recording_in_progress(folder)
 
 
 def recover(folder: Path, trash: Path) -> RecoveryReport:
@@ -335,12 +346,35 @@ def _recover(folder: Path, trash: Path) -> RecoveryReport:
 
 def write_recording(demo: Demonstration, path: Path, robot: str, notes: str = "") -> Path:
     """Store a demonstration as a KinTeach recording bag at ``path`` (which must not exist)."""
+    path = Path(path)
+    if path.exists():
+        raise InputError(f"a recording named {path.name!r} already exists in {path.parent}; choose another name")
     rate = 1.0 / demo.period
     stamps = np.round(np.asarray(demo.times) * 1e9).astype(np.int64)
-    with RecordingWriter(path, RecordingInfo(robot, demo.joint_names, rate, notes=notes)) as writer:
-        for block in range(0, len(stamps), 1000):
-            part = slice(block, block + 1000)
-            writer.write_block(stamps[part], demo.positions[part],
-                               tcp_pose=None if demo.tcp_pose is None else demo.tcp_pose[part],
-                               wrench=None if demo.wrench is None else demo.wrench[part])
+    # Written under a hidden name and renamed when complete: an import that is killed half-way is never mistaken
+    # for a recording (the workspace scan discards such a leftover and says so).
+    staging = path.with_name(f".importing-{path.name}")
+    writer = RecordingWriter(staging, RecordingInfo(robot, demo.joint_names, rate, notes=notes))
+    try:
+        with writer:
+            for block in range(0, len(stamps), 1000):
+                part = slice(block, block + 1000)
+                writer.write_block(stamps[part], demo.positions[part],
+                                   tcp_pose=None if demo.tcp_pose is None else demo.tcp_pose[part],
+                                   wrench=None if demo.wrench is None else demo.wrench[part])
+        rename_bag(staging, path)
+    except OSError as exc:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise InputError(f"writing {path} failed: {exc.strerror or exc}; nothing was imported") from None
     return path
+
+
+def rename_bag(source: Path, target: Path, folder: Path | None = None) -> None:
+    """Give a ROS 2 bag folder ``source`` the name of ``target``: its database is named after the folder, and
+    metadata.yaml says so. ``folder``: the bag is at this (staging) path, still named like ``source``."""
+    folder = source if folder is None else folder
+    (folder / f"{source.name}.db3").rename(folder / f"{target.name}.db3")
+    metadata = folder / "metadata.yaml"
+    if metadata.exists():
+        atomic_write_text(metadata, metadata.read_text(encoding="utf-8").replace(f"{source.name}.db3", f"{target.name}.db3"))
+    os.rename(folder, target)  # not over an existing folder: a recording of that name made meanwhile stays

@@ -15,9 +15,9 @@ import numpy as np
 import yaml
 
 from kinteach_gui.core.errors import InputError
-from kinteach_gui.core.yaml_files import load_yaml
+from kinteach_gui.core.yaml_files import BoundedLoader, load_yaml
 from kinteach_gui.storage.demonstration import file_sha256
-from kinteach_gui.storage.motion_file import MotionFile
+from kinteach_gui.storage.motion_file import MotionFile, motion_from_dict
 
 _RESPONSE = "tag:yaml.org,2002:python/object/new:dmp.srv._LearnDMPFromDemo.LearnDMPFromDemoResponse"
 _DMP_DATA = "tag:yaml.org,2002:python/object/new:dmp.msg._DMPData.DMPData"
@@ -26,8 +26,8 @@ PLAN_DT = 0.008
 INTEGRATE_ITER = 1
 
 
-class _ThesisLoader(yaml.SafeLoader):
-    """SafeLoader plus the three tags the thesis's files use; any other python tag is an error."""
+class _ThesisLoader(BoundedLoader):
+    """The bounded loader plus the three tags the thesis's files use; any other python tag is an error."""
 
 
 def _tuple(loader: _ThesisLoader, node: yaml.Node) -> list:
@@ -95,7 +95,11 @@ def _convert(data: Any, path: Path) -> MotionFile:
         raise ValueError("weights, poses and tau must be finite and tau positive")
     parameters = {"K": k_gains, "D": d_gains, "n_bases": int(weights_array.shape[1]), "dt": PLAN_DT,
                   "integrate_iter": INTEGRATE_ITER, "basis": "fourier"}
-    return MotionFile(name=name, formulation="rosdmp", joint_names=tuple(joints), parameters=parameters,
-                      weights=weights_array, start=start, goal=goal, duration=tau, robot=None,
-                      source_path=str(data.get("name", "")), source_sha256=file_sha256(path),
-                      notes=f"imported from the thesis motion file {path.name}; demo duration {data.get('duration')} s")
+    motion = MotionFile(name=name, formulation="rosdmp", joint_names=tuple(joints), parameters=parameters,
+                        weights=weights_array, start=start, goal=goal, duration=tau, robot=None,
+                        source_path=str(data.get("name", "")), source_sha256=file_sha256(path),
+                        notes=f"imported from the thesis motion file {path.name}; demo duration {data.get('duration')} s")
+    try:  # what is imported must be a motion file KinTeach reads back: the same checks
+        return motion_from_dict(yaml.safe_load(motion.to_yaml()))
+    except InputError as exc:
+        raise ValueError(str(exc).removeprefix("motion file: ")) from None

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import enum
 import json
-import re
 import shutil
 import time
 from dataclasses import dataclass, field
@@ -19,14 +18,22 @@ from pathlib import Path
 import yaml
 
 from kinteach_gui.core.errors import InputError
+from kinteach_gui.core.files import check_name
+from kinteach_gui.core.yaml_files import load_yaml
 from kinteach_gui.storage.atomic import atomic_write_text
 from kinteach_gui.storage.demonstration import BAG_SUFFIXES, list_topics
 from kinteach_gui.storage.locations import default_workspace
 from kinteach_gui.storage.motion_file import MotionFile, load_motion, save_motion
-from kinteach_gui.storage.recording import JOINT_TOPIC, RecordingInfo, needs_recovery, recording_in_progress, recover
+from kinteach_gui.storage.recording import (
+    JOINT_TOPIC,
+    RecordingInfo,
+    needs_recovery,
+    recording_in_progress,
+    recover,
+    rename_bag,
+)
 
 FOLDERS = ("recordings", "motions", "scenes", "trash")
-_BAD_NAME = re.compile(r"[/\\\x00-\x1f]")
 ORIGIN_SUFFIX = ".origin.json"
 
 
@@ -57,15 +64,8 @@ class TrashItem:
 
 
 def validate_name(name: str) -> str:
-    """A file or folder name the user typed; raises `InputError` saying what is allowed."""
-    stripped = name.strip()
-    if not stripped:
-        raise InputError("the name is empty; type a name")
-    if len(stripped) > 100:
-        raise InputError(f"the name is {len(stripped)} characters long; at most 100")
-    if stripped.startswith(".") or _BAD_NAME.search(stripped):
-        raise InputError(f"{stripped!r} cannot be used as a name: no leading '.', no '/', '\\' or control characters")
-    return stripped
+    """A file or folder name the user typed; raises `InputError` saying what is allowed (`check_name`)."""
+    return check_name(name)
 
 
 class Workspace:
@@ -100,15 +100,28 @@ class Workspace:
         """Every recording, motion version and scene, damaged ones included."""
         entries: list[LibraryEntry] = []
         for path in sorted(self.recordings.iterdir()):
+            if path.name.startswith(".importing-") and path.is_dir() and not recording_in_progress(path):
+                self._discard_interrupted_import(path)
+                continue
             if path.name.startswith(".") or recording_in_progress(path):
                 continue  # hidden files, and recordings their writers still own: they are listed once finished
-            entries.append(self._recording_entry(path))
+            entries.append(_guarded(EntryKind.RECORDING, path, self._recording_entry))
         for path in sorted(self.motions.rglob("*.yaml")):
             if not any(part.startswith(".") for part in path.relative_to(self.motions).parts):
-                entries.append(self._motion_entry(path))
+                entries.append(_guarded(EntryKind.MOTION, path, self._motion_entry))
         for path in sorted(self.scenes.glob("*.y*ml")):
-            entries.append(self._scene_entry(path))
+            entries.append(_guarded(EntryKind.SCENE, path, self._scene_entry))
         return entries
+
+    def _discard_interrupted_import(self, staging: Path) -> None:
+        """An import that was killed before it finished leaves its hidden staging bag: into the trash, said so."""
+        try:
+            moved = self._unique(self.trash, f"{staging.name.removeprefix('.importing-')}-interrupted-import", "")
+            staging.rename(moved)
+            self.recovered.append(f"{staging.name.removeprefix('.importing-')}: an import that did not finish was "
+                                  f"discarded (moved to {moved})")
+        except OSError as exc:
+            self.recovered.append(f"{staging.name}: an unfinished import could not be removed: {exc.strerror or exc}")
 
     def _recording_entry(self, path: Path) -> LibraryEntry:
         name = path.stem if path.is_file() else path.name
@@ -119,7 +132,7 @@ class Workspace:
                 report = recover(path, self.trash)
                 self.recovered.append(f"{name}: recovered {report.messages} messages after an unfinished recording; "
                                       f"the original is in {report.original_moved_to}")
-            if path.suffix.lower() == ".csv":
+            if path.suffix.lower() == ".csv" and path.is_file():
                 return LibraryEntry(EntryKind.RECORDING, name, path, None, {"format": "csv"})
             topics = list_topics(path)
             info = RecordingInfo.read(path) if path.is_dir() else None
@@ -142,11 +155,11 @@ class Workspace:
 
     def _scene_entry(self, path: Path) -> LibraryEntry:
         try:
-            data = yaml.safe_load(path.read_text(encoding="utf-8"))
+            data = load_yaml(path, "scene file")
             if not isinstance(data, dict) or "schema_version" not in data:
-                raise InputError("not a scene file (no schema_version)")
-        except (OSError, UnicodeDecodeError, yaml.YAMLError, InputError) as exc:
-            return LibraryEntry(EntryKind.SCENE, path.stem, path, f"{path}: {exc}".replace("\n", " "))
+                raise InputError(f"{path} is not a scene file (no schema_version)")
+        except InputError as exc:
+            return LibraryEntry(EntryKind.SCENE, path.stem, path, str(exc))
         return LibraryEntry(EntryKind.SCENE, str(data.get("name", path.stem)), path)
 
     # ------------------------------------------------------------- naming
@@ -175,11 +188,16 @@ class Workspace:
         folder = self.motions / validate_name(motion.name)
         folder.mkdir(exist_ok=True)
         versions = [int(p.stem[1:]) for p in self.motion_versions(motion.name)]
-        version = max(versions, default=0) + 1
         if motion.parent_version is not None and motion.parent_version not in versions:
             raise InputError(f"motion {motion.name!r} has no version {motion.parent_version} to refine; versions: {versions or 'none'}")
-        stored = MotionFile(**{**motion.__dict__, "version": version})
-        return save_motion(stored, folder / f"v{version:03d}.yaml")
+        version = max(versions, default=0) + 1
+        while version <= 999:  # another process may take a number first: each version file is created exclusively
+            stored = MotionFile(**{**motion.__dict__, "version": version})
+            try:
+                return save_motion(stored, folder / f"v{version:03d}.yaml", exclusive=True)
+            except FileExistsError:
+                version += 1
+        raise InputError(f"motion {motion.name!r} has 999 versions; save it under another name")
 
     # ------------------------------------------------------ delete, undo
     def delete(self, path: Path) -> TrashItem:
@@ -248,6 +266,17 @@ class Workspace:
         return path
 
 
+def _guarded(kind: EntryKind, path: Path, read) -> LibraryEntry:
+    """``read(path)``, or a damaged entry saying why: one bad item never stops the library."""
+    try:
+        return read(path)
+    except InputError as exc:
+        return LibraryEntry(kind, path.stem, path, str(exc))
+    except Exception as exc:  # a file that breaks a reader (a recursion, an OS error, a library's own exception)
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else f"{type(exc).__name__}: {exc}"
+        return LibraryEntry(kind, path.stem, path, f"{path} cannot be read: {' '.join(str(reason).split())[:300]}")
+
+
 def _is_sqlite_bag(path: Path) -> bool:
     return path.is_dir() and (path / f"{path.name}.db3").exists()
 
@@ -257,8 +286,4 @@ def _copy_bag(path: Path, target: Path) -> None:
     staging = target.with_name(f".{target.name}.copying")
     shutil.rmtree(staging, ignore_errors=True)
     shutil.copytree(path, staging)
-    (staging / f"{path.name}.db3").rename(staging / f"{target.name}.db3")
-    metadata = staging / "metadata.yaml"
-    if metadata.exists():
-        atomic_write_text(metadata, metadata.read_text(encoding="utf-8").replace(f"{path.name}.db3", f"{target.name}.db3"))
-    staging.rename(target)
+    rename_bag(path, target, folder=staging)

@@ -79,12 +79,13 @@ class LearnParameters:
             raise UnknownChoiceError("formulation", self.formulation, FORMULATIONS)
         if isinstance(self.n_bases, bool) or not isinstance(self.n_bases, int) or not 1 <= self.n_bases <= 1000:
             raise InputError(f"the number of basis functions must be a whole number from 1 to 1000, got {self.n_bases!r}")
-        for name, label in (("k", "K (stiffness)"), ("width", "the basis width"), ("alpha_x", "α_x (phase decay)")):
+        for name, label, top in (("k", "K (stiffness)", 1e5), ("width", "the basis width", 100.0),
+                                 ("alpha_x", "α_x (phase decay)", 100.0)):
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise InputError(f"{label} must be a positive number, got {value!r}")
-        if self.d is not None and not (math.isfinite(self.d) and self.d > 0):
-            raise InputError(f"D (damping) must be a positive number (or linked to K as 2√K), got {self.d!r}")
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and 0 < value <= top):
+                raise InputError(f"{label} must be a positive number up to {top:g}, got {value!r}")
+        if self.d is not None and not (math.isfinite(self.d) and 0 < self.d <= 1e4):
+            raise InputError(f"D (damping) must be a positive number up to 10000 (or linked to K as 2√K), got {self.d!r}")
         if self.dt is not None and not (math.isfinite(self.dt) and 1e-4 <= self.dt <= 0.1):
             raise InputError(f"dt must be a period from 0.0001 to 0.1 s (or the recording's own), got {self.dt!r}")
         if not (math.isfinite(self.regularization) and self.regularization >= 0):

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from kinteach_gui.core.errors import InputError
-from kinteach_gui.core.plan import JointPlan
+from kinteach_gui.core.plan import JointPlan, check_sample_count
 from kinteach_gui.core.transforms import poses_to_matrices
 from kinteach_gui.robot.kinematics import IKSolver
 from kinteach_gui.robot.model import RobotModel
@@ -17,6 +18,8 @@ from kinteach_gui.teaching.primitives import primitive_from_motion
 
 #: A plan runs on past τ (up to this many τ) until it has settled at the goal.
 SETTLE_FACTOR = 2.0
+#: Plan periods and durations a request may ask for [s].
+MIN_DT, MAX_DT, MAX_TAU = 1e-4, 1.0, 3600.0
 SETTLED_RAD = 2e-3  # joint formulations (≈ 1 mm at half a metre)
 SETTLED_M = 1e-3  # Cartesian formulation, TCP position
 
@@ -52,13 +55,16 @@ def plan_motion(motion: MotionFile, request: PlanRequest, model: RobotModel | No
     ``model``/``scene`` are needed for Cartesian motions (IK from ``q_seed``, default the
     robot's home); ``InputError`` names what is wrong with the request.
     """
-    if request.dt is not None and not (request.dt > 0):
-        raise InputError(f"dt must be a positive number of seconds, got {request.dt}")
+    if request.dt is not None and not (math.isfinite(request.dt) and MIN_DT <= request.dt <= MAX_DT):
+        raise InputError(f"dt must be a number of seconds from {MIN_DT:g} to {MAX_DT:g}, got {request.dt}")
+    if request.tau is not None and not (math.isfinite(request.tau) and 0 < request.tau <= MAX_TAU):
+        raise InputError(f"tau must be a positive number of seconds up to {MAX_TAU:g}, got {request.tau}")
     primitive = primitive_from_motion(motion)
     if motion.formulation == "cartesian":
         if model is None or scene is None:
             raise InputError("a Cartesian motion is planned to joints by IK: choose the robot and the scene")
         primitive.configure(start=request.start, goal=request.goal, tau=request.tau)
+        check_sample_count(SETTLE_FACTOR * primitive.dmp.tau, request.dt or primitive.dmp.period_, "the plan")
         times, poses, _ = primitive.open_loop(request.dt, duration=SETTLE_FACTOR * primitive.dmp.tau)
         end = _settled(times, poses[:, :3], poses[-1, :3] if request.goal is None else request.goal[:3],
                        primitive.dmp.tau, SETTLED_M)
@@ -72,6 +78,7 @@ def plan_motion(motion: MotionFile, request: PlanRequest, model: RobotModel | No
         dmp = primitive.forward if motion.formulation == "reversible" else primitive
         dmp.configure(start=request.start, goal=request.goal, tau=request.tau)
         dt = request.dt if request.dt is not None else dmp.period_
+        check_sample_count(SETTLE_FACTOR * dmp.tau, dt, "the plan")
         if motion.formulation == "rosdmp":  # its own end rule (goal_thresh), as the ROS server plans
             times, values = dmp.open_loop(dt)
         else:

@@ -345,7 +345,7 @@ class ExecuteTab(QWidget):
         if report.ok:
             pair = " – ".join(report.min_clearance_pair) if report.min_clearance_pair else "—"
             text = (f"✔ Safe: {len(plan.times)} samples over {plan.duration:.2f} s, limits kept, no collision at any "
-                    f"sample or between samples. Closest approach {report.min_clearance_m * 1000:.1f} mm ({pair}).")
+                    f"sample or between samples. Closest approach at least {report.min_clearance_m * 1000:.1f} mm ({pair}).")
             offset = self._start_offset(plan)
             if offset > START_TOLERANCE:
                 text += (f"\nThe robot is {offset:.3f} rad from the start: Execute first moves there slowly "

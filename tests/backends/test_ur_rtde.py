@@ -38,10 +38,10 @@ pytestmark = pytest.mark.slow
 
 
 @contextlib.contextmanager
-def connected_ur(robot: str = "ur5"):
+def connected_ur(robot: str = "ur5", **driver_options):
     """An emulated controller and a `URBackend` connected to it."""
     with running_emulator(robot) as emulator:
-        backend = URBackend(robot, "127.0.0.1")
+        backend = URBackend(robot, "127.0.0.1", **driver_options)
         backend.connect(10.0)
         try:
             yield emulator, backend
@@ -72,7 +72,8 @@ FAULTS = {
 
 @pytest.mark.parametrize("fault", list(FAULTS))
 def test_each_fault_stops_motion_reports_its_cause_and_nothing_resumes(fault) -> None:
-    with connected_ur("ur5") as (emulator, backend):
+    # A real controller's staleness bound (50 ms), not the loopback one: this test measures the report's latency.
+    with connected_ur("ur5", stale_after_s=0.05) as (emulator, backend):
         q0 = backend.sync().q
         state, i = _ramp(backend, q0, 0, 60)
         assert state.mode is Mode.TRACKING
@@ -390,3 +391,12 @@ def test_a_freedrive_overtaken_by_stop_does_not_switch_on() -> None:
             states = [backend.sync() for _ in range(20)]
             assert states[-1].mode is Mode.HOLD, [s.mode for s in states]
             assert not emulator.status()["teach"]
+
+
+def test_a_loopback_controller_gets_a_load_tolerant_staleness_bound_and_a_real_one_does_not() -> None:
+    from kinteach_gui.backends.ur.backend import LOOPBACK_STALE_S, is_loopback
+
+    assert is_loopback("127.0.0.1") and is_loopback("localhost") and is_loopback("::1")
+    assert not is_loopback("192.168.1.10") and not is_loopback("ur-cell.local")
+    assert URBackend("ur5", "127.0.0.1").config.stale_after_s == LOOPBACK_STALE_S
+    assert URBackend("ur5", "192.168.1.10").config.stale_after_s == 0.05

@@ -53,7 +53,7 @@ def test_plan_to_a_new_goal_and_reverse(tmp_path: Path, bag: Path) -> None:
     [
         (["plan", "{motion}", "--out", "{tmp}/x.csv", "--goal", "1,2"], "goal must be 6 finite numbers"),
         (["plan", "{motion}", "--out", "{tmp}/x.csv", "--tau", "-1"], "tau must be a positive number"),
-        (["plan", "{motion}", "--out", "{tmp}/x.csv", "--dt", "0"], "dt must be a positive number"),
+        (["plan", "{motion}", "--out", "{tmp}/x.csv", "--dt", "0"], "dt must be a number of seconds from 0.0001 to 1"),
         (["plan", "{motion}", "--out", "{motion}"], "exists; choose a new file name"),
         (["learn", "{tmp}/none.bag", "--out", "{tmp}/y.yaml"], "does not exist"),
         (["learn", "{bag}", "--out", "{tmp}/y.yaml", "--bases", "0"], "basis functions must be a whole number from 1 to 1000, got 0 (options --bases"),

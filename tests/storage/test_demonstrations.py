@@ -82,7 +82,7 @@ def test_trim_and_resample(tmp_path: Path) -> None:
     np.testing.assert_allclose(uniform.positions[::4][:10], trimmed.positions[:10], atol=1e-12)
     with pytest.raises(InputError, match="nothing is left after trimming"):
         trim(demo, 100.0)
-    with pytest.raises(InputError, match="must be a positive number of seconds"):
+    with pytest.raises(InputError, match="resampling period must be from 0.0001 to 1 s"):
         resample(demo, 0.0)
 
 
@@ -132,7 +132,7 @@ def test_nan_positions_are_refused(tmp_path: Path) -> None:
     stamps, q = trajectory(20)
     q = q.copy()
     q[7, 2] = np.nan
-    with pytest.raises(InputError, match="sample 7: elbow_joint is nan; positions must be finite"):
+    with pytest.raises(InputError, match="sample 7: elbow_joint is nan rad; joint positions must be finite"):
         load_demonstration(write_ros2_bag(tmp_path / "nan", stamps, q), UR)
 
 
@@ -160,7 +160,8 @@ def test_wrong_message_type_on_the_joint_topic(tmp_path: Path) -> None:
         ("t,a\n0,1\n1,zz\n", "line 3, column 'a': 'zz' is not a number"),
         ("t,a\n0,1\n1\n", "line 3 has 1 values; the header has 2"),
         ("t,a\n0,nan\n1,2\n", "line 2, column 'a': 'nan' is not a finite number"),
-        ("t,a\n0,1\n", "only 1 distinct sample"),
+        ("t,a\n0,1\n", "1 sample; a demonstration needs at least 2"),
+        ("t,a\n0,1\n0,2\n", "only 1 distinct time stamp"),
     ],
 )
 def test_bad_csv_recordings(tmp_path: Path, text: str, problem: str) -> None:

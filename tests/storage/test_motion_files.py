@@ -52,7 +52,7 @@ def _broken(tmp_path: Path, **edits) -> Path:
         ({"weights": [[1.0, float("nan")]] * 6}, "weights[0][1]: expected a finite number, got nan"),
         ({"start": [0.0] * 5}, "start: has 5 values; expected 6"),
         ({"goal": "home"}, "goal: expected a non-empty list of numbers"),
-        ({"duration": -1}, "duration: expected a positive number of seconds"),
+        ({"duration": -1}, "duration: expected a number of seconds from 0.001 to 86400"),
         ({"duration": ...}, "missing key 'duration'"),
         ({"joint_names": ["a", "a", "b", "c", "d", "e"]}, "joint_names: expected a list of distinct"),
         ({"parameters": {"K": None}}, "parameters.K: expected a finite number"),

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
+from kinteach_gui import cli
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.storage.demonstration import load_demonstration
 from kinteach_gui.storage.recording import RecordingInfo, RecordingWriter
@@ -70,7 +71,7 @@ while True:  # paced at 500 Hz, stamped with the wall clock, until killed
 
 
 @pytest.mark.slow
-def test_sigkill_while_recording_loses_at_most_a_second(tmp_path: Path) -> None:
+def test_sigkill_while_recording_loses_at_most_a_third_of_a_second(tmp_path: Path, capsys) -> None:
     rng = np.random.default_rng(11)
     workspace = Workspace(tmp_path / "ws")
     keeper = workspace.new_recording_path("already there")
@@ -79,7 +80,7 @@ def test_sigkill_while_recording_loses_at_most_a_second(tmp_path: Path) -> None:
         writer.write_sample(2_000_000, np.ones(6))
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
     losses = []
-    for trial in range(10):
+    for trial in range(20):
         path = workspace.new_recording_path(f"killed {trial}")
         child = subprocess.Popen([sys.executable, "-c", CHILD, str(path), ",".join(UR)], stdout=subprocess.PIPE, env=env, text=True)
         started_at = int(child.stdout.readline())
@@ -90,6 +91,9 @@ def test_sigkill_while_recording_loses_at_most_a_second(tmp_path: Path) -> None:
         child.send_signal(signal.SIGKILL)
         child.wait(10)
         child.stdout.close()
+        capsys.readouterr()
+        assert cli.main(["info", str(path), "--json"]) == 0  # readable as it is, before any scan recovers it
+        assert "was not closed" in capsys.readouterr().out
 
         entries = {e.name: e for e in workspace.scan()}  # recovers the killed bag
         assert entries[f"killed {trial}"].damaged is None, entries[f"killed {trial}"].damaged
@@ -101,10 +105,10 @@ def test_sigkill_while_recording_loses_at_most_a_second(tmp_path: Path) -> None:
             assert len(load_demonstration(path).times) == metadata["message_count"] // 3
         losses.append((killed_at - last_stamp) / 1e9)
     print(f"SIGKILL trials: data lost [s] = {sorted(round(v, 3) for v in losses)}")
-    assert max(losses) <= 1.0, losses
+    assert max(losses) <= 0.3, losses
     assert min(losses) >= 0.0
     assert len(workspace.trash_items()) == 0  # originals of recovered bags are kept, but are not "deleted items"
-    assert len([p for p in workspace.trash.iterdir() if "unclosed" in p.name]) == 10
+    assert len([p for p in workspace.trash.iterdir() if "unclosed" in p.name]) == 20
     assert len(load_demonstration(keeper).times) == 2
 
 

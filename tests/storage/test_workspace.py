@@ -90,6 +90,15 @@ def test_rename_and_duplicate_keep_bags_readable(workspace: Workspace) -> None:
         workspace.rename(Path("/etc/hostname"), "x")
 
 
+@pytest.mark.parametrize("name", ["demo.bag", "demo.mcap", "demo.db3", "demo.csv"])
+def test_a_recording_named_like_a_file_format_is_a_recording(workspace: Workspace, name: str) -> None:
+    """rosbags takes a folder named ``*.bag`` for a ROS 1 file; such a name still reads as the ROS 2 bag it is."""
+    path = record(workspace, name)
+    entry = next(e for e in workspace.scan() if e.path == path)
+    assert entry.damaged is None and entry.summary["topics"]["/joint_states"] == 50
+    assert len(load_demonstration(path, UR).times) == 50
+
+
 @pytest.mark.parametrize("name", ["", "  ", "../escape", "a/b", ".hidden", "tab\there", "x" * 101])
 def test_names_are_checked(name: str) -> None:
     with pytest.raises(InputError):

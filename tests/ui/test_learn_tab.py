@@ -17,7 +17,7 @@ pytestmark = pytest.mark.slow
 
 @pytest.fixture
 def recorded(app: App) -> Path:
-    path = app.record_demo("curve", seconds=3.0)
+    path = app.import_demo("curve", seconds=3.0)
     app.window.tabs.setCurrentWidget(app.learn)
     app.wait(lambda: app.learn.recording_combo.findData(str(path)) >= 0)
     app.learn.select_recording(path)

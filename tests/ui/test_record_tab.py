@@ -76,7 +76,7 @@ def test_a_taken_or_bad_name_is_refused_inline(app: App) -> None:
     record.record_button.click()
     assert not app.engine.status.recording
     record.name_edit.setText("a/b")
-    assert "cannot be used as a name" in record.name_error.text()
+    assert "cannot hold '/'" in record.name_error.text()
     assert first.exists()
 
 

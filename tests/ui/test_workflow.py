@@ -16,9 +16,7 @@ from tests.ui.workflow import App
 pytestmark = pytest.mark.slow
 
 
-@pytest.fixture
-def motion(app: App) -> Path:
-    recording = app.record_demo("pick")
+def _learned(app: App, recording: Path) -> Path:
     path = app.learn_motion(recording, "pick")
     app.hold_still()
     app.window.tabs.setCurrentWidget(app.execute)
@@ -26,7 +24,14 @@ def motion(app: App) -> Path:
     return path
 
 
-def test_record_learn_check_execute_reaches_the_goal(app: App, motion: Path) -> None:
+@pytest.fixture
+def motion(app: App) -> Path:
+    """A motion learned from the scripted demonstration (imported: its recording is tested below)."""
+    return _learned(app, app.import_demo("pick"))
+
+
+def test_record_learn_check_execute_reaches_the_goal(app: App) -> None:
+    _learned(app, app.record_demo("pick"))  # recorded through the Record tab, in real time
     execute = app.execute
     goal = execute.goal.joints()
     goal[0] += 0.3

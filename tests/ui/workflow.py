@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import atexit
+import functools
 import gc
+import shutil
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 from PySide6.QtCore import QCoreApplication, QEvent, QThreadPool
 
+from kinteach_gui import cli
 from kinteach_gui.backends.registry import create_backend
 from kinteach_gui.engine.connection import ConnectionSettings
 from kinteach_gui.engine.engine import Engine
@@ -56,6 +61,24 @@ class App:
         self.idle_library()
         return self.record.selected_path()
 
+    def import_demo(self, name: str = "demo", seconds: float = 3.0) -> Path:
+        """The Record tab's scripted pick-and-place, recorded unpaced once per session and imported as ``name``.
+
+        For tests about what comes after recording: the same demonstration as `record_demo`
+        (seed 0) without waiting for it in real time.
+        """
+        source = Path(tempfile.mkdtemp(prefix="kinteach-demo-")) / name
+        shutil.copytree(_scripted_recording(self.engine.model.id, "pick_place", seconds), source)
+        try:
+            self.window.tabs.setCurrentWidget(self.record)
+            path = self.record.import_file(source)
+        finally:
+            shutil.rmtree(source.parent)
+        assert path is not None, self.record.library_message.text()
+        self.wait(lambda: self.record.selected_path() == path)
+        self.idle_library()
+        return path
+
     def learn_motion(self, recording: Path, name: str = "motion") -> Path:
         """Learn the default joint DMP from ``recording`` and save it; returns the motion file."""
         learn = self.learn
@@ -78,6 +101,19 @@ class App:
     def check(self) -> None:
         self.execute.check()
         self.wait(lambda: not self.execute.busy)
+
+
+@functools.cache
+def _scripted_recording(robot: str, demo: str, seconds: float) -> Path:
+    folder = Path(tempfile.mkdtemp(prefix="kinteach-scripted-"))
+    _CACHE_FOLDERS.append(folder)
+    out = folder / demo
+    assert cli.main(["record", "--robot", robot, "--demo", demo, "--out", str(out), "--seconds", str(seconds)]) == 0
+    return out
+
+
+_CACHE_FOLDERS: list[Path] = []
+atexit.register(lambda: [shutil.rmtree(f, ignore_errors=True) for f in _CACHE_FOLDERS])
 
 
 def open_app(qtbot, workspace: Path, robot: str = "ur5e", realtime: bool = True, backend: str = "sim",

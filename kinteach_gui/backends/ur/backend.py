@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import ipaddress
 import multiprocessing
 import threading
 import time
@@ -41,6 +42,21 @@ MODELS = {"ur3": ("UR3", "CB3"), "ur5": ("UR5", "CB3"), "ur10": ("UR10", "CB3"),
 BUFFER_SECONDS = 60.0
 #: No cycle from the driver for this long is a fault of its own (a hung or dead driver process).
 DRIVER_SILENCE_S = 0.25
+#: A controller on this very machine (the loopback emulator) shares its CPUs with KinTeach: under load its
+#: cycles come tens of milliseconds late, which a real controller's never do. For it, silence and stale
+#: data count as faults only after these [s] (a real controller: `DRIVER_SILENCE_S` and the driver's 50 ms).
+LOOPBACK_SILENCE_S = 1.0
+LOOPBACK_STALE_S = 0.5
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` names this machine (127.0.0.0/8, ::1, localhost)."""
+    if host.strip().lower() == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip()).is_loopback
+    except ValueError:
+        return False
 _MODES = {DriverMode.HOLD: Mode.HOLD, DriverMode.FREEDRIVE: Mode.FREEDRIVE, DriverMode.TRACKING: Mode.TRACKING,
           DriverMode.FAULT: Mode.FAULT}
 
@@ -73,6 +89,9 @@ class URBackend:
         self.model = load_robot(robot)
         self.scene = scene or default_scene()
         model, series = MODELS[robot]
+        self._silence_s = LOOPBACK_SILENCE_S if is_loopback(host) else DRIVER_SILENCE_S
+        if is_loopback(host):
+            driver_options.setdefault("stale_after_s", LOOPBACK_STALE_S)
         folder = log_folder()
         if folder is not None and "log_path" not in driver_options:
             driver_options["log_path"] = str(folder / "ur-driver.log")
@@ -183,7 +202,7 @@ class URBackend:
     def sync(self) -> RobotState:
         if self._info is None:
             raise RobotConnectionError("the robot is not connected")
-        cycle = self._next_cycle(DRIVER_SILENCE_S)
+        cycle = self._next_cycle(self._silence_s)
         if cycle is None:
             self._latest = self._silent_state()
         else:
@@ -210,7 +229,7 @@ class URBackend:
         """A FAULT state when the driver process went quiet: the engine stops on it like on any fault."""
         if self._driver_lost is None:
             if self._process.is_alive():
-                self._driver_lost = (f"the UR driver sent nothing for {DRIVER_SILENCE_S * 1000:.0f} ms "
+                self._driver_lost = (f"the UR driver sent nothing for {self._silence_s * 1000:.0f} ms "
                                      "(a blocked connection?): motion stopped")
             elif self._process.exitcode == 0 and self._fault_text:
                 self._driver_lost = self._fault_text  # the driver ended itself after a lost link, and said why

@@ -1,0 +1,3 @@
+# kinteach-motion
+
+   

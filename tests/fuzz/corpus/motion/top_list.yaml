@@ -1,0 +1,2 @@
+- kinteach-motion
+- 1

@@ -1,0 +1,1 @@
+kinteach-motion

@@ -1,0 +1,8 @@
+format: kinteach-recording
+format_version: 1
+robot: ../../../etc/passwd
+joint_names: [shoulder_pan_joint, shoulder_lift_joint, elbow_joint, wrist_1_joint, wrist_2_joint, wrist_3_joint]
+rate_hz: 125.0
+scene: ''
+notes: ''
+started: ''

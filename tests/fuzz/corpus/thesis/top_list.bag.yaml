@@ -1,0 +1,2 @@
+- !!python/object/new:dmp.srv._LearnDMPFromDemo.LearnDMPFromDemoResponse
+  state: []

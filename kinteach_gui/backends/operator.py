@@ -125,7 +125,8 @@ class HandOperator:
     the GUI (`hold`) or along a scripted demonstration (`play`).
 
     The backend calls `advance` once per control cycle with the simulation time and the TCP
-    position; a script's hand path is computed once when it starts, so a cycle only looks it up.
+    position; a script's hand path is computed a second at a time (a 600 s script at once would
+    hold the engine thread for a fifth of a second), so a cycle mostly only looks it up.
     """
 
     def __init__(self, scene, rate_hz: float) -> None:
@@ -133,7 +134,9 @@ class HandOperator:
         self.rate_hz = float(rate_hz)
         self.hand = Hand()
         self._script: ScriptedDemo | None = None
-        self._table: np.ndarray | None = None
+        self._block: np.ndarray | None = None  # (rate_hz, 3) [m]: the hand path from sample _block_start
+        self._block_start = 0
+        self._samples = 0
         self._started: float | None = None
         self._t = 0.0
         self._tcp = np.zeros(3)
@@ -162,11 +165,21 @@ class HandOperator:
             origin[:2] *= 0.75  # over the table
             origin[2] = self.scene.table.parent_T_shape[2, 3] + self.scene.table.size[2] / 2
         script = ScriptedDemo(demo, origin, seconds, int(seed), start=self._tcp.copy())
-        self._table = script.targets(np.arange(int(script.total_duration * self.rate_hz) + 2) / self.rate_hz)
-        self._script = script
+        self._script, self._block = script, None
+        self._samples = int(script.total_duration * self.rate_hz) + 2
         self._started = self._t
-        self.hand.active, self.hand.on_tool, self.hand.target = True, False, self._table[0]
+        self.hand.active, self.hand.on_tool, self.hand.target = True, False, self._target(0)
         return script.total_duration
+
+    def _target(self, k: int) -> np.ndarray:
+        """The script's hand target at sample ``k`` (3,) [m], computing its block when needed."""
+        k = min(k, self._samples - 1)
+        size = max(1, int(self.rate_hz))
+        if self._block is None or not self._block_start <= k < self._block_start + len(self._block):
+            self._block_start = k - k % size
+            stop = min(self._block_start + size, self._samples)
+            self._block = self._script.targets(np.arange(self._block_start, stop) / self.rate_hz)
+        return self._block[k - self._block_start]
 
     @property
     def playing(self) -> bool:
@@ -184,10 +197,10 @@ class HandOperator:
         if self._script is None:
             return
         elapsed = t - self._started
-        self.hand.target = self._table[min(int(round(elapsed * self.rate_hz)), len(self._table) - 1)]
+        self.hand.target = self._target(int(round(elapsed * self.rate_hz)))
         if elapsed >= self._script.total_duration:
             self.stop()
 
     def _end_script(self) -> None:
         self._script = None
-        self._table = None
+        self._block = None

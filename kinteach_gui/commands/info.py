@@ -9,6 +9,7 @@ from typing import Any
 
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.core.files import read_text_file
+from kinteach_gui.core.yaml_files import MAX_YAML_BYTES, parse_yaml
 from kinteach_gui.robot.scene import load_scene
 from kinteach_gui.storage.demonstration import BAG_SUFFIXES, list_topics, load_demonstration
 from kinteach_gui.storage.motion_file import load_motion
@@ -33,12 +34,16 @@ def describe_file(path: Path) -> dict[str, Any]:
         return {"type": "joint trajectory (CSV)", "path": str(path), "samples": len(demo.times),
                 "duration_s": round(demo.duration, 6), "joints": list(demo.joint_names), "notes": list(demo.notes)}
     if path.suffix.lower() in (".yaml", ".yml"):
-        text = read_text_file(path, "file")
+        text = read_text_file(path, "file", max_bytes=MAX_YAML_BYTES)
         if is_thesis_motion(text):
             motion = load_thesis_motion(path)
             return {"type": "thesis motion (ROS DMP)", **_motion(motion)}
         if "kinteach-motion" in text:
             return {"type": "motion", **_motion(load_motion(path))}
+        data = parse_yaml(text, f"file {path}")
+        if not (isinstance(data, dict) and {"table", "obstacles", "workspace"} & set(map(str, data))):
+            raise InputError(f"{path}: not a file KinTeach reads; expected a motion (kind: kinteach-motion), a scene "
+                             "(schema_version, table, obstacles) or a thesis motion file (a LearnDMPFromDemoResponse)")
         scene = load_scene(path)
         return {"type": "scene", "name": scene.name, "tool": scene.tool_name,
                 "obstacles": [f"{s.name} ({s.type})" for s in scene.obstacles],

@@ -28,8 +28,11 @@ def read_mesh_vertices(path: Path) -> np.ndarray:
     except OSError as exc:
         raise InputError(f"mesh {path} cannot be read: {exc.strerror or exc}") from None
     vertices = _obj(data) if suffix == ".obj" else _stl(data)
-    if len(vertices) < 4 or not np.all(np.isfinite(vertices)):
-        raise InputError(f"mesh {path} has no usable volume ({len(vertices)} finite vertices; at least 4 needed)")
+    if not np.all(np.isfinite(vertices)):
+        bad = int(np.count_nonzero(~np.isfinite(vertices).all(axis=1)))
+        raise InputError(f"mesh {path}: {bad} of its {len(vertices)} vertices are not finite numbers (NaN or infinite)")
+    if len(vertices) < 4:
+        raise InputError(f"mesh {path} has no usable volume ({len(vertices)} vertices; at least 4 needed)")
     return np.unique(vertices, axis=0)
 
 

@@ -24,6 +24,7 @@ from rosbags.highlevel import AnyReader
 
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.storage import messages
+from kinteach_gui.storage.bag_checks import check_bag_structure, describe_reader_error
 from kinteach_gui.storage.joint_csv import read_joint_csv, write_joint_csv
 from kinteach_gui.storage.recording import JOINT_TOPIC, POSE_TOPIC, WRENCH_TOPIC, RecordingInfo, unclosed
 
@@ -114,12 +115,13 @@ def _open_bag(path: Path) -> Iterator[AnyReader]:
         with _UnclosedBag(path) as reader:
             yield reader
         return
+    check_bag_structure(path)
     with _as_rosbags_sees_it(path) as seen:
         try:
             reader = AnyReader([seen], default_typestore=messages.TYPESTORE)
             reader.open()
         except Exception as exc:  # rosbags raises many types for damaged files, not one base class
-            raise InputError(f"{path} is not a readable ROS bag ({type(exc).__name__}: {' '.join(str(exc).split())[:200]}); "
+            raise InputError(f"{path} is not a readable ROS bag ({describe_reader_error(exc)}); "
                              f"expected a ROS 1 .bag, a ROS 2 bag folder, or an .mcap/.db3 file") from None
         try:
             yield reader
@@ -262,7 +264,7 @@ def _read_bag(path: Path, wanted: tuple[str, ...] | None, joint_topic: str, pose
         except InputError:
             raise
         except Exception as exc:  # a truncated or corrupt message
-            raise InputError(f"{path}: a message cannot be read ({type(exc).__name__}: {exc}); the bag is damaged") from None
+            raise InputError(f"{path}: a message cannot be read ({describe_reader_error(exc)}); the bag is damaged") from None
     if not rows:
         raise InputError(f"{path}: {joint_topic} has no messages; nothing to learn from")
     if not names_in_file:

@@ -8,6 +8,8 @@ is constructed.
 
 from __future__ import annotations
 
+import math
+
 from pathlib import Path
 from typing import Any
 
@@ -66,33 +68,70 @@ def load_thesis_motion(path: str | Path) -> MotionFile:
     data = load_yaml(path, "thesis motion file", _ThesisLoader)
     try:
         return _convert(data, path)
-    except (KeyError, IndexError, TypeError, ValueError) as exc:
-        raise InputError(f"{path}: not a ROS DMP LearnDMPFromDemo response ({type(exc).__name__}: {exc}); "
+    except InputError:
+        raise
+    except ValueError as exc:
+        raise InputError(f"{path}: not a ROS DMP LearnDMPFromDemo response: {exc}; "
                          "expected computed_dmp, initial_pose, final_pose and joints") from None
 
 
+def _item(container: Any, key: Any, where: str) -> Any:
+    """``container[key]``, or a ValueError saying that ``where`` is missing."""
+    try:
+        return container[key]
+    except (KeyError, IndexError, TypeError):
+        raise ValueError(f"{where} is missing") from None
+
+
+def _number(value: Any, where: str) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f"{where} is not a number ({str(value)[:40]!r})") from None
+
+
+def _numbers(values: Any, where: str) -> list[float]:
+    if not isinstance(values, (list, tuple)):
+        raise ValueError(f"{where} is not a list of numbers ({str(values)[:40]!r})")
+    return [_number(v, f"{where}[{i}]") for i, v in enumerate(values)]
+
+
 def _convert(data: Any, path: Path) -> MotionFile:
-    response = data["computed_dmp"]
+    if not isinstance(data, dict):
+        raise ValueError("the file is not a mapping")
+    response = _item(data, "computed_dmp", "computed_dmp")
     if not isinstance(response, dict) or response.get("__kind__") != "LearnDMPFromDemoResponse":
         raise ValueError("computed_dmp is not a LearnDMPFromDemoResponse")
-    dmp_list, tau = response["state"][0], float(response["state"][1])
+    state = response.get("state")
+    dmp_list = _item(state, 0, "computed_dmp's dmp_list")
+    tau = _number(_item(state, 1, "computed_dmp's tau"), "computed_dmp's tau")
+    if not isinstance(dmp_list, (list, tuple)):
+        raise ValueError("computed_dmp's dmp_list is not a list")
     k_gains, d_gains, weights = [], [], []
-    for entry in dmp_list:
+    for i, entry in enumerate(dmp_list):
         if not isinstance(entry, dict) or entry.get("__kind__") != "DMPData":
-            raise ValueError("an entry of dmp_list is not DMPData")
-        k_gain, d_gain, w = entry["state"][0], entry["state"][1], entry["state"][2]
-        k_gains.append(float(k_gain))
-        d_gains.append(float(d_gain))
-        weights.append([float(v) for v in w])
-    joints = [str(j) for j in data["joints"]]
-    start = np.array([float(v) for v in data["initial_pose"]])
-    goal = np.array([float(v) for v in data["final_pose"]])
+            raise ValueError(f"dmp_list[{i}] is not DMPData")
+        where = f"dmp_list[{i}]"
+        k_gains.append(_number(_item(entry.get("state"), 0, f"{where}'s k_gain"), f"{where}'s k_gain"))
+        d_gains.append(_number(_item(entry.get("state"), 1, f"{where}'s d_gain"), f"{where}'s d_gain"))
+        weights.append(_numbers(_item(entry.get("state"), 2, f"{where}'s weights"), f"{where}'s weights"))
+    joints_value = _item(data, "joints", "joints")
+    if not isinstance(joints_value, (list, tuple)):
+        raise ValueError("joints is not a list of names")
+    joints = [str(j) for j in joints_value]
+    start = np.array(_numbers(_item(data, "initial_pose", "initial_pose"), "initial_pose"))
+    goal = np.array(_numbers(_item(data, "final_pose", "final_pose"), "final_pose"))
     if not (len(joints) == len(start) == len(goal) == len(weights)):
         raise ValueError(f"{len(joints)} joints, {len(start)} start values, {len(goal)} goal values, {len(weights)} DMPs")
     name = str(data.get("name", path.stem)).removesuffix(".bag")
-    weights_array = np.array(weights)
-    if not np.all(np.isfinite(weights_array)) or not np.all(np.isfinite(start)) or not np.all(np.isfinite(goal)) or not tau > 0:
-        raise ValueError("weights, poses and tau must be finite and tau positive")
+    if len({len(w) for w in weights}) > 1:
+        raise ValueError(f"the DMPs have different numbers of weights ({sorted({len(w) for w in weights})})")
+    weights_array = np.array(weights, dtype=float).reshape(len(weights), -1)
+    for values, where in ((weights_array, "weights"), (start, "initial_pose"), (goal, "final_pose")):
+        if not np.all(np.isfinite(values)):
+            raise InputError(f"{path}: {where}: expected finite numbers, got {values[~np.isfinite(values)][0]}")
+    if not (math.isfinite(tau) and tau > 0):
+        raise InputError(f"{path}: tau: expected a positive number of seconds, got {tau}")
     parameters = {"K": k_gains, "D": d_gains, "n_bases": int(weights_array.shape[1]), "dt": PLAN_DT,
                   "integrate_iter": INTEGRATE_ITER, "basis": "fourier"}
     motion = MotionFile(name=name, formulation="rosdmp", joint_names=tuple(joints), parameters=parameters,
@@ -102,4 +141,14 @@ def _convert(data: Any, path: Path) -> MotionFile:
     try:  # what is imported must be a motion file KinTeach reads back: the same checks
         return motion_from_dict(yaml.safe_load(motion.to_yaml()))
     except InputError as exc:
-        raise ValueError(str(exc).removeprefix("motion file: ")) from None
+        problem = str(exc).removeprefix("motion file: ")
+        for ours, theirs in _FIELDS.items():
+            if problem.startswith(ours):
+                problem = theirs + problem.removeprefix(ours)
+                break
+        raise InputError(f"{path}: {problem}") from None
+
+
+# A motion file's fields as the thesis file names them, for messages about its values.
+_FIELDS = {"parameters.K": "k_gain", "parameters.D": "d_gain", "duration": "tau", "joint_names": "joints",
+           "start": "initial_pose", "goal": "final_pose", "parameters.n_bases": "the number of weights"}

@@ -1305,7 +1305,7 @@ def invocation(case: Case, paths: dict[str, Path], out: Path) -> dict:
 # ----------------------------------------------------------------------------- judging
 MAX_SECONDS = 5.0
 MAX_MESSAGE = 600
-MAX_PEAK_MB = 1024  # growth of the process's resident memory during one case
+MAX_PEAK_MB = 500  # growth of the process's resident memory during one case
 
 _INTERNAL = re.compile(r"\b(KeyError|TypeError|IndexError|AttributeError|OverflowError|RecursionError|MemoryError|"
                        r"UnicodeDecodeError|ScannerError|ParserError|ConstructorError|struct\.error|DatabaseError|Errno \d+|"
@@ -1356,6 +1356,8 @@ def judge(case: Case, result: dict | None, subject: str | None = None) -> list[t
                 problems.append(("unclear message", f"does not name the file {Path(subject).name!r}: {message[:200]!r}"))
             elif case.mention and not re.search(case.mention, message, re.IGNORECASE):
                 problems.append(("unclear message", f"does not say /{case.mention}/: {message[:200]!r}"))
+            elif internal := _INTERNAL.search(message):
+                problems.append(("unclear message", f"shows the internal text {internal.group(0)!r}: {message[:200]!r}"))
         elif stderr_lines:
             problems.append(("unclear message", f"exit {code} but stderr has {len(stderr_lines)} lines: {stderr_lines[0][:200]!r}"))
     left = result.get("left") or []
@@ -1370,12 +1372,3 @@ def judge(case: Case, result: dict | None, subject: str | None = None) -> list[t
             problems.append(("unreadable output", f"wrote a file its own reader refuses: `{' '.join(follow['argv'][:1])}` "
                                                   f"→ exit {follow.get('exit')}: {follow.get('exception') or _first_line(follow.get('stderr', ''))}"))
     return problems
-
-
-def soft_notes(result: dict | None) -> list[str]:
-    """Not failures, for the summary: refusal messages that show internal exception names."""
-    if not result or result.get("crashed"):
-        return []
-    message = _first_line(result.get("stderr", ""))
-    match = _INTERNAL.search(message)
-    return [f"internal text {match.group(0)!r} in message"] if match and result.get("exit") == 2 else []

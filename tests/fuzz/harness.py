@@ -19,7 +19,7 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-from tests.fuzz.catalog import Case, all_cases, generate_inputs, invocation, judge, soft_notes
+from tests.fuzz.catalog import Case, all_cases, generate_inputs, invocation, judge
 
 RUNNER = Path(__file__).with_name("runner.py")
 REPO = Path(__file__).resolve().parents[2]
@@ -136,7 +136,6 @@ def prepare(scratch: Path, only: str | None = None, ids: set[str] | None = None)
 def summarize(cases: list[Case], specs: list[dict], results: dict[str, dict]) -> str:
     by_cause: dict[str, list[str]] = defaultdict(list)
     failing = 0
-    soft = []
     for case, spec in zip(cases, specs, strict=True):
         result = results.get(case.id)
         problems = judge(case, result, spec.get("subject"))
@@ -144,14 +143,10 @@ def summarize(cases: list[Case], specs: list[dict], results: dict[str, dict]) ->
             failing += 1
         for cause, detail in problems:
             by_cause[cause].append(f"  {case.id}: {detail}")
-        soft += [f"  {case.id}: {n}" for n in soft_notes(result)]
     lines = [f"{len(cases)} cases, {failing} failing"]
     for cause in sorted(by_cause, key=lambda c: -len(by_cause[c])):
         lines.append(f"\n== {cause} ({len(by_cause[cause])})")
         lines += by_cause[cause]
-    if soft:
-        lines.append(f"\n== note, not failing: refusal messages showing internal exception text ({len(soft)})")
-        lines += soft
     return "\n".join(lines)
 
 

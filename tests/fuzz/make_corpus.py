@@ -54,7 +54,7 @@ def readme() -> str:
         "",
         "**The correct answer** for every case, unless its row says otherwise: exit code 2 (bad input,",
         "docs/command-line.md) with **one** line on stderr that names the file and says what is wrong,",
-        "no traceback, within 5 s and 1 GB of memory, and nothing left in the output folder. Where a",
+        "no traceback, within 5 s and 500 MB of memory, and nothing left in the output folder. Where a",
         "row lists 0 (or 1 for `check`), that answer is right too: the file is valid, or reading it",
         "anyway is as right as refusing it. A command that exits 0 must have written a file its own",
         "reader accepts (`info`, or `check` for a plan). `pwned` appearing anywhere means a YAML tag",

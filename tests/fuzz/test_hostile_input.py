@@ -5,8 +5,8 @@ hostile names) through ``runner.py``: one process per worker (two on a 2-core ma
 ``kinteach_gui.cli.main`` call per case, each under a 5 s alarm and the process under a 2 GB
 address-space limit. Each case is its own test, judged by `catalog.judge`: the exit code the
 catalog allows (2 unless the entry says the input is valid), one line on stderr that names the
-file, no traceback, under 5 s and 1 GB, nothing left behind after a refusal, and a written file
-its own reader accepts.
+file, no traceback, under 5 s and 500 MB (growth of resident memory), nothing left behind after
+a refusal, and a written file its own reader accepts.
 
 Part 2 feeds generated YAML-ish and CSV-ish texts to the readers in this process (load_motion,
 load_scene, read_plan_csv, and load_demonstration for CSV recordings): they may return or raise

@@ -52,6 +52,10 @@ def test_an_unsafe_plan_exits_1_with_the_first_violation(safe, tmp_path: Path, c
     assert cli.main(["check", str(tmp_path / "down.csv"), "--robot", "ur5", "--json"]) == 1
     first = json.loads(capsys.readouterr().out)["first_violation"]
     assert first["kind"] in ("scene_collision", "self_collision") and first["pair"]
+    # In words: no clearance is claimed as a bound, since no pair was followed past its first violation.
+    assert cli.main(["check", str(tmp_path / "down.csv"), "--robot", "ur5"]) == 1
+    out = capsys.readouterr().out
+    assert out.startswith("FAILED: ") and "Smallest clearance found: " in out and "at least" not in out
 
 
 def test_plan_csv_round_trips(safe) -> None:

@@ -274,6 +274,15 @@ class RobotBackend(Protocol):
     def sync(self) -> RobotState:
         """Wait for the next control cycle and return its measured state."""
 
+    @property
+    def behind(self) -> int:
+        """Cycles already received after the one `sync` last returned (0 while the client keeps up).
+
+        A client that fell behind takes them in with `sync` (a recording keeps every one) but acts
+        on the newest only: a reference computed for each missed cycle in a burst would reach the
+        robot as one jump.
+        """
+
     def latest_state(self) -> RobotState:
         """The state of the last cycle, without waiting."""
 

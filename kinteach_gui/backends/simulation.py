@@ -287,6 +287,10 @@ class SimulationBackend:
             wrench[:3] += hand_force  # the hand grips at the TCP: no torque about it
         return RobotState(float(data.time), data.qpos.copy(), data.qvel.copy(), pose, wrench, self._mode, self._faults)
 
+    @property
+    def behind(self) -> int:
+        return 0  # each sync computes the next cycle: there is never one waiting
+
     def latest_state(self) -> RobotState:
         return self._latest
 

@@ -63,8 +63,13 @@ def describe(report: ValidationReport, duration: float) -> str:
         a, b = report.min_clearance_pair
         measured = stats.get("min_clearance_measured_m")
         seen = f"; the smallest measured {measured * 1000:.1f} mm" if measured is not None else ""
-        lines.append(f"Smallest clearance: at least {report.min_clearance_m * 1000:.1f} mm, proven between samples too "
-                     f"({a} – {b}, near t = {report.min_clearance_time:.3f} s){seen}.")
+        where = f"({a} – {b}, near t = {report.min_clearance_time:.3f} s)"
+        if report.ok:
+            lines.append(f"Smallest clearance: at least {report.min_clearance_m * 1000:.1f} mm, proven between samples "
+                         f"too {where}{seen}.")
+        else:  # each pair was followed only to its first violation: no bound over the whole plan
+            lines.append(f"Smallest clearance found: {report.min_clearance_m * 1000:.1f} mm {where}, up to each pair's "
+                         "first violation; the plan was not followed further.")
     if report.time_scale > 1:
         lines.append(f"Velocity/acceleration: slow the plan down by {report.time_scale:.2f}× to meet the limits.")
     if report.certificate is not None:

@@ -29,6 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--unlock-delay", type=float, default=UNLOCK_DELAY_S, metavar="S",
                         help=f"a protective stop can be unlocked this long after it (default {UNLOCK_DELAY_S:g} s, "
                              "as on a real controller)")
+    parser.add_argument("--lockstep", action="store_true",
+                        help="hold each controller cycle until the driver has answered the last one, so that a "
+                             "loaded machine does not make cycles late (for tests; a real controller never waits)")
     return run
 
 
@@ -36,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     if not (0.0 <= args.unlock_delay <= 60.0):
         raise InputError(f"--unlock-delay must be between 0 and 60 s, got {args.unlock_delay}")
     raise_priority()
-    emulator = URControllerEmulator(args.robot, unlock_delay_s=args.unlock_delay)
+    emulator = URControllerEmulator(args.robot, unlock_delay_s=args.unlock_delay, lockstep=args.lockstep)
     emulator.start()
     done = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):

@@ -10,16 +10,20 @@ from kinteach_gui.core.errors import InputError
 
 #: Longest name [UTF-8 bytes]: file systems allow 255, and a bag adds ".db3", a lock ".writing".
 MAX_NAME_BYTES = 200
+MAX_NAME_CHARS = 100
 #: Characters a name may not hold: path separators, what cuts a URI (rosbags opens sqlite by URI: ? # %), and what
 #: YAML or a shell reads as syntax (` * & ! | > < " : ;); control characters are refused as a class.
 _FORBIDDEN = re.compile(r"""[/\\?#%`*&!|<>"':;{}\[\]$]""")
+#: Unicode categories of characters a name cannot hold: controls, formats, unassigned, and line or paragraph breaks.
+_INVISIBLE = frozenset({"Cc", "Cf", "Cs", "Co", "Cn", "Zl", "Zp"})
 
 
 def check_name(name: str, what: str = "the name") -> str:
     """A file or folder name the user chose, stripped; raises `InputError` saying what is allowed.
 
-    Letters and digits of any script, spaces and ``-_.,()+=@~^`` are allowed, beginning with a
-    letter, a digit or '_'; at most 100 characters and `MAX_NAME_BYTES` bytes.
+    Any printable text except the characters of `_FORBIDDEN` (control and line-break characters
+    neither), beginning with a letter, a digit or '_'; at most `MAX_NAME_CHARS` characters and
+    `MAX_NAME_BYTES` bytes. The message suggests the safe set: letters, digits, spaces, ``-_.,()+=@~^``.
     """
     stripped = name.strip()
     if not stripped:
@@ -28,12 +32,12 @@ def check_name(name: str, what: str = "the name") -> str:
         size = len(stripped.encode("utf-8"))
     except UnicodeEncodeError:
         raise InputError(f"{what} is not valid text (it holds bytes that are not UTF-8); type it again") from None
-    if len(stripped) > 100 or size > MAX_NAME_BYTES:
+    if len(stripped) > MAX_NAME_CHARS or size > MAX_NAME_BYTES:
         raise InputError(f"{what} is {len(stripped)} characters ({size} bytes) long; at most 100 characters and "
                          f"{MAX_NAME_BYTES} bytes")
-    bad = next((ch for ch in stripped if _FORBIDDEN.match(ch) or unicodedata.category(ch)[0] == "C"), None)
+    bad = next((ch for ch in stripped if _FORBIDDEN.match(ch) or unicodedata.category(ch) in _INVISIBLE), None)
     if bad is not None:
-        shown = repr(bad) if unicodedata.category(bad)[0] != "C" else f"the control character U+{ord(bad):04X}"
+        shown = repr(bad) if unicodedata.category(bad) not in _INVISIBLE else f"the control character U+{ord(bad):04X}"
         raise InputError(f"{what} {stripped[:60]!r} cannot hold {shown}; use letters, digits, spaces and "
                          "- _ . , ( ) + = @ ~ ^")
     if not (stripped[0].isalnum() or stripped[0] == "_"):
@@ -41,10 +45,19 @@ def check_name(name: str, what: str = "the name") -> str:
     return stripped
 
 
+def fit_name(name: str, room: int = 0) -> str:
+    """``name`` cut (at a character) so that it leaves ``room`` of `MAX_NAME_CHARS` characters and
+    `MAX_NAME_BYTES` bytes for what is added to it (" copy 2", a date in the trash)."""
+    name = name[:max(1, MAX_NAME_CHARS - room)]
+    while len(name) > 1 and len(name.encode("utf-8", "surrogateescape")) > MAX_NAME_BYTES - room:
+        name = name[:-1]
+    return name
+
+
 def check_output_path(path: Path, what: str) -> Path:
     """A new file or folder to write: its name passes `check_name`, its folder exists, and it does not exist yet."""
     path = Path(path)
-    check_name(path.stem if path.suffix else path.name, f"the name of the {what}")
+    check_name(path.name, f"the name of the {what}")  # all of it: a folder's "suffix" is part of its name
     if not path.parent.is_dir():
         raise InputError(f"the folder {path.parent} for the {what} does not exist")
     if path.exists():

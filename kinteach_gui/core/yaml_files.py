@@ -18,19 +18,21 @@ from kinteach_gui.core.errors import InputError
 from kinteach_gui.core.files import read_text_file
 
 #: Largest YAML file read [bytes]: a motion file of 1,000 bases on 7 joints is ~200 KB.
-MAX_YAML_BYTES = 8 * 1024 * 1024
+MAX_YAML_BYTES = 8_000_000
 #: Deepest nesting of mappings and lists.
 MAX_DEPTH = 64
-#: Most values in a document, counting every value an alias stands for.
-MAX_VALUES = 1_000_000
+#: Most values in a document, counting every value an alias stands for (a motion of 1,000 bases on 7
+#: joints has ~7,000; PyYAML builds ~60,000 values a second on this machine's class of CPU).
+MAX_VALUES = 100_000
 #: Longest scalar (a string or a number) [characters].
 MAX_SCALAR = 100_000
-#: Most digits of an integer (a float's range is its own limit).
+#: Most digits of an integer (a float's range is its own limit); in any base, at most 100 bits.
 MAX_INT_DIGITS = 30
+MAX_INT_BITS = 100
 
 
 class _TooBig(yaml.YAMLError):
-    """The document exceeds one of the bounds; the message says which."""
+    """The document exceeds one of the bounds, or holds a value its tag cannot be; the message says which."""
 
 
 class BoundedLoader(yaml.SafeLoader):
@@ -72,10 +74,24 @@ class BoundedLoader(yaml.SafeLoader):
         return node
 
     def construct_yaml_int(self, node):
-        digits = sum(ch.isdigit() for ch in node.value)
+        digits = sum(ch.isalnum() for ch in node.value)
         if digits > MAX_INT_DIGITS:
             raise _TooBig(f"the integer at line {node.start_mark.line + 1} has {digits} digits (at most {MAX_INT_DIGITS})")
-        return super().construct_yaml_int(node)
+        value = super().construct_yaml_int(node)
+        if abs(value).bit_length() > MAX_INT_BITS:
+            raise _TooBig(f"the integer at line {node.start_mark.line + 1} is too large (at most {MAX_INT_DIGITS} digits)")
+        return value
+
+    def construct_object(self, node, deep=False):
+        try:
+            return super().construct_object(node, deep)
+        except (KeyError, AttributeError, ValueError, TypeError, OverflowError, IndexError):
+            # PyYAML's own constructors fail this way on a scalar their tag cannot be ("!!bool maybe",
+            # "!!timestamp foo", a 13th month, "!!int abc").
+            if not isinstance(node, yaml.ScalarNode):
+                raise
+            kind = node.tag.rsplit(":", 1)[-1]
+            raise _TooBig(f"the value {node.value[:40]!r} at line {node.start_mark.line + 1} is not a valid {kind}") from None
 
 
 BoundedLoader.add_constructor("tag:yaml.org,2002:int", BoundedLoader.construct_yaml_int)
@@ -111,5 +127,10 @@ def parse_yaml(text: str, where: str, loader: type[BoundedLoader] = BoundedLoade
         raise InputError(f"{where} refused: not valid YAML{at}: {problem}") from None
     except yaml.YAMLError as exc:
         raise InputError(f"{where} refused: not valid YAML: {' '.join(str(exc).split())}") from None
-    except (RecursionError, MemoryError, ValueError, OverflowError) as exc:  # past the bounds, still a clear answer
-        raise InputError(f"{where} refused: {type(exc).__name__} while reading it; not a KinTeach file") from None
+    except RecursionError:
+        raise InputError(f"{where} refused: it nests too deeply; not a KinTeach file") from None
+    except MemoryError:
+        raise InputError(f"{where} refused: it is too large to read; not a KinTeach file") from None
+    except (ValueError, OverflowError, TypeError, KeyError, AttributeError, IndexError):  # past the bounds: still an answer
+        raise InputError(f"{where} refused: it holds a value that cannot be read (out of range or of the wrong kind); "
+                         "not a KinTeach file") from None

@@ -79,8 +79,9 @@ log = logging.getLogger(__name__)
 
 START_TOLERANCE = 0.01  # rad, per joint
 # s. A GUI pass with software OpenGL (Mesa llvmpipe) composing a full window takes up to 0.25 s
-# on a 2-core machine; a frozen GUI still stops the robot within half a second.
-HEARTBEAT_TIMEOUT = 0.5
+# on a 2-core machine, and at a load of 4 (busy loops beside the app) the GUI thread was seen
+# stalled past 0.5 s; a frozen GUI still stops the robot within a second.
+HEARTBEAT_TIMEOUT = 1.0
 STOPPED_SPEED = 0.01  # rad/s: below this on every joint the robot counts as stopped
 RECENT_SAMPLES = 5000  # 10 s at 500 Hz: what the screens' live plots can ask for
 RECORDING_CLOSE_S = 5.0  # at disconnect, recordings get this long to finish their bags
@@ -306,7 +307,7 @@ class Engine:
 
     # ================================================================ acting
     def heartbeat(self) -> None:
-        """The client is alive. Call it often (the GUI: every 50 ms): after `HEARTBEAT_TIMEOUT` (0.5 s) without
+        """The client is alive. Call it often (the GUI: every 50 ms): after `HEARTBEAT_TIMEOUT` (1 s) without
         one during motion, the engine stops the robot."""
         self._last_heartbeat = time.monotonic()
 
@@ -613,19 +614,11 @@ class Engine:
         self._recorder: Recorder | None = None
         self._closing: list[Recorder] = []
         while running.is_set():
-            measured = backend.sync()
-            with self._lock:
-                self._latest = measured
-                self._recent.append(measured)
-            if self._recorder is not None:
-                self._recorder.add(measured)
-                if self._recorder.problem is not None:
-                    self._close_recording()
+            measured = self._take_in(backend.sync())
+            while backend.behind and running.is_set():  # late: every cycle is recorded, the newest acted on
+                measured = self._take_in(backend.sync())
             if self._closing:
                 self._report_recordings()
-            if measured.mode is Mode.FAULT and self._state is not EngineState.FAULT:
-                reason = "; ".join(measured.faults) or "the robot reported a fault"
-                self._fault(reason, RunOutcome.FAULT, measured.faults)
             epoch = self._commands.epoch
             if epoch != self._epoch_seen:
                 self._epoch_seen = epoch
@@ -653,6 +646,20 @@ class Engine:
                 self._stream(backend, measured)
             if measured.t - self._status.t > 0.02:
                 self._publish(t=measured.t, q=measured.q, recorded=self._recorder.recorded if self._recorder else self._status.recorded)
+
+    def _take_in(self, measured: RobotState) -> RobotState:
+        """One measured cycle into the ring, the recording and the fault state."""
+        with self._lock:
+            self._latest = measured
+            self._recent.append(measured)
+        if self._recorder is not None:
+            self._recorder.add(measured)
+            if self._recorder.problem is not None:
+                self._close_recording()
+        if measured.mode is Mode.FAULT and self._state is not EngineState.FAULT:
+            reason = "; ".join(measured.faults) or "the robot reported a fault"
+            self._fault(reason, RunOutcome.FAULT, measured.faults)
+        return measured
 
     # --------------------------------------------------------------- STOP
     def _on_stop(self, backend: RobotBackend) -> None:

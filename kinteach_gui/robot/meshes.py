@@ -10,7 +10,7 @@ from kinteach_gui.core.errors import InputError
 
 MESH_SUFFIXES = (".stl", ".obj")
 #: Largest mesh file read [bytes].
-MAX_MESH_BYTES = 64 * 1024 * 1024
+MAX_MESH_BYTES = 64_000_000
 
 
 def read_mesh_vertices(path: Path) -> np.ndarray:

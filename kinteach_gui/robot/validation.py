@@ -114,9 +114,11 @@ class Certificate:
 @dataclass(frozen=True)
 class ValidationReport:
     """The verdict. ``violations`` are sorted by time; ``time_scale`` ≥ 1 is the factor by which the
-    plan must be slowed down to meet the velocity and acceleration limits. ``min_clearance_m`` is
-    a proven lower bound of the smallest gap between any pair over the whole plan (between
-    samples too); the smallest gap actually measured is ``stats["min_clearance_measured_m"]``."""
+    plan must be slowed down to meet the velocity and acceleration limits. For a plan that passes,
+    ``min_clearance_m`` is a proven lower bound of the smallest gap between any pair over the whole
+    plan (between samples too); for one that fails, each pair is followed only to its first
+    violation, so it is the smallest gap found, not a bound. The smallest gap actually measured is
+    ``stats["min_clearance_measured_m"]``."""
 
     violations: tuple[Violation, ...]
     min_clearance_m: float

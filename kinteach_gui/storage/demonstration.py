@@ -111,6 +111,9 @@ def list_topics(path: Path) -> dict[str, tuple[str, int]]:
 def _open_bag(path: Path) -> Iterator[AnyReader]:
     if not path.exists():
         raise InputError(f"{path} does not exist")
+    if not (path.is_file() or path.is_dir()):  # a FIFO or a device would be read forever
+        raise InputError(f"{path} is not a regular file or a folder (a pipe or a device?); expected a ROS 1 .bag, "
+                         "a ROS 2 bag folder, or an .mcap/.db3 file")
     if unclosed(path):
         with _UnclosedBag(path) as reader:
             yield reader

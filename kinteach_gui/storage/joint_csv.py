@@ -18,7 +18,7 @@ from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.storage.atomic import atomic_write_text
 
 #: Largest joint CSV file read [bytes] (a million rows of seven joints).
-MAX_CSV_BYTES = 256 * 1024 * 1024
+MAX_CSV_BYTES = 256_000_000
 #: Most rows of a joint CSV file (33 minutes at 500 Hz).
 MAX_CSV_ROWS = 1_000_000
 
@@ -30,13 +30,21 @@ def read_joint_csv(path: Path, what: str) -> tuple[np.ndarray, tuple[str, ...], 
     names the file in messages ("plan file").
     """
     text = read_text_file(path, what, max_bytes=MAX_CSV_BYTES)
+    reader = csv.reader(io.StringIO(text, newline=""))
+    rows: list[tuple[int, list[str]]] = []  # (line, cells), blank lines left out
     try:
-        rows = [row for row in csv.reader(text.splitlines()) if row and any(cell.strip() for cell in row)]
+        for row in reader:
+            if row and any(cell.strip() for cell in row):
+                rows.append((reader.line_num, row))
+                if len(rows) > MAX_CSV_ROWS + 1:  # stop before a huge file is in memory as Python lists
+                    raise InputError(f"{path}: more than {MAX_CSV_ROWS:,} rows; a joint CSV file has at most "
+                                     f"{MAX_CSV_ROWS:,}")
     except csv.Error as exc:  # a field longer than csv's limit, a NUL byte
-        raise InputError(f"{path}: not a joint CSV file ({exc}); expected numbers separated by commas") from None
+        raise InputError(f"{path}: line {reader.line_num}: not a joint CSV file ({exc}); expected numbers separated "
+                         "by commas") from None
     if not rows:
         raise InputError(f"{path}: the file is empty; expected a header 't,<joint names>' and one row per sample")
-    header = [cell.strip() for cell in rows[0]]
+    header = [cell.strip() for cell in rows[0][1]]
     if header[0] != "t" or len(header) < 2:
         raise InputError(f"{path}: the header is {','.join(header)[:200]!r}; expected 't,<joint names>' (time in s, "
                          "joints in rad)")
@@ -44,20 +52,18 @@ def read_joint_csv(path: Path, what: str) -> tuple[np.ndarray, tuple[str, ...], 
     if not all(names) or len(set(names)) != len(names):
         raise InputError(f"{path}: the header's joint names must be distinct and non-empty; got "
                          f"{', '.join(repr(n) for n in names)[:300]}")
-    if len(rows) - 1 > MAX_CSV_ROWS:
-        raise InputError(f"{path}: {len(rows) - 1:,} rows; a joint CSV file has at most {MAX_CSV_ROWS:,}")
     values = np.empty((len(rows) - 1, len(header)))
-    for r, row in enumerate(rows[1:], start=2):
+    for index, (line, row) in enumerate(rows[1:]):
         if len(row) != len(header):
-            raise InputError(f"{path}: line {r} has {len(row)} values; the header has {len(header)}")
+            raise InputError(f"{path}: line {line} has {len(row)} values; the header has {len(header)}")
         for c, cell in enumerate(row):
             try:
                 value = float(cell)
             except ValueError:
-                raise InputError(f"{path}: line {r}, column {header[c]!r}: {cell.strip()[:40]!r} is not a number") from None
+                raise InputError(f"{path}: line {line}, column {header[c]!r}: {cell.strip()[:40]!r} is not a number") from None
             if not math.isfinite(value):
-                raise InputError(f"{path}: line {r}, column {header[c]!r}: {cell.strip()[:40]!r} is not a finite number")
-            values[r - 2, c] = value
+                raise InputError(f"{path}: line {line}, column {header[c]!r}: {cell.strip()[:40]!r} is not a finite number")
+            values[index, c] = value
     return values[:, 0], tuple(header[1:]), values[:, 1:]
 
 

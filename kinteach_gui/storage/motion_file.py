@@ -105,7 +105,8 @@ def _numbers(value: Any, where: str) -> np.ndarray:
 #: Largest start or goal value [rad or m] and weight a motion may hold.
 MAX_POSE_VALUE = 1e3
 MAX_WEIGHT = 1e9
-#: Parameter → (lowest, highest, whole number): what a motion's numbers may be (learning allows the same).
+#: Parameter → (lowest, highest, whole number): what a motion's numbers may be (learning checks these too; its dt
+#: at most 0.1 s).
 PARAMETER_RANGES: dict[str, tuple[float, float, bool]] = {
     "K": (1e-6, 1e5, False), "D": (0.0, 1e4, False), "n_bases": (1, 1000, True), "alpha_x": (1e-6, 100.0, False),
     "width": (1e-6, 100.0, False), "regularization": (0.0, 1e3, False), "dt": (1e-4, 1.0, False),

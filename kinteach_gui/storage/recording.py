@@ -178,18 +178,21 @@ class RecordingWriter:
                 self._last_commit_ns = stamp
                 self.samples_kept = self.samples
 
-    def close(self) -> Path:
-        """Finish the bag and give up its ownership; returns its folder. A writer that got no sample writes nothing."""
+    def close(self, keep_ownership: bool = False) -> Path:
+        """Finish the bag and give up its ownership (unless ``keep_ownership``: then `release` does);
+        returns its folder. A writer that got no sample writes nothing."""
         try:
             if self._writer is not None:
                 writer, self._writer = self._writer, None
                 writer.close()
                 self.samples_kept = self.samples
         finally:
-            self._release()
+            if not keep_ownership:
+                self.release()
         return self.path
 
-    def _release(self) -> None:
+    def release(self) -> None:
+        """Give up the ownership of the folder (a scan may then treat it as any other); safe to call twice."""
         if self._lock is not None:
             fd, self._lock = self._lock, None
             try:
@@ -356,13 +359,16 @@ def write_recording(demo: Demonstration, path: Path, robot: str, notes: str = ""
     staging = path.with_name(f".importing-{path.name}")
     writer = RecordingWriter(staging, RecordingInfo(robot, demo.joint_names, rate, notes=notes))
     try:
-        with writer:
+        try:
             for block in range(0, len(stamps), 1000):
                 part = slice(block, block + 1000)
                 writer.write_block(stamps[part], demo.positions[part],
                                    tcp_pose=None if demo.tcp_pose is None else demo.tcp_pose[part],
                                    wrench=None if demo.wrench is None else demo.wrench[part])
-        rename_bag(staging, path)
+            writer.close(keep_ownership=True)  # finished, and ours until it has its name: a scan must not take it
+            rename_bag(staging, path)
+        finally:
+            writer.close()
     except OSError as exc:
         shutil.rmtree(staging, ignore_errors=True)
         raise InputError(f"writing {path} failed: {exc.strerror or exc}; nothing was imported") from None

@@ -18,7 +18,7 @@ from pathlib import Path
 import yaml
 
 from kinteach_gui.core.errors import InputError
-from kinteach_gui.core.files import check_name
+from kinteach_gui.core.files import check_name, fit_name
 from kinteach_gui.core.yaml_files import load_yaml
 from kinteach_gui.storage.atomic import atomic_write_text
 from kinteach_gui.storage.demonstration import BAG_SUFFIXES, list_topics
@@ -171,6 +171,9 @@ class Workspace:
         return path
 
     def _unique(self, folder: Path, stem: str, suffix: str) -> Path:
+        """A free path ``folder/<stem>[ N]<suffix>``, the stem cut so that the name stays a valid one
+        (a copy of a 200-byte name, or its trash name with the date, would not fit the file system)."""
+        stem = fit_name(stem, room=len(suffix.encode("utf-8")) + 5)
         candidate = folder / f"{stem}{suffix}"
         index = 2
         while candidate.exists():
@@ -205,9 +208,14 @@ class Workspace:
         path = self._inside(path)
         stamp = time.strftime("%Y%m%d-%H%M%S")
         target = self._unique(self.trash, f"{stamp} {path.name}", "")
-        path.rename(target)
-        origin = {"original": str(path.relative_to(self.root)), "deleted": stamp}
-        atomic_write_text(target.with_name(target.name + ORIGIN_SUFFIX), json.dumps(origin))
+        marker = target.with_name(target.name + ORIGIN_SUFFIX)
+        # The marker first: an item in the trash without it could not be restored.
+        atomic_write_text(marker, json.dumps({"original": str(path.relative_to(self.root)), "deleted": stamp}))
+        try:
+            path.rename(target)
+        except OSError:
+            marker.unlink(missing_ok=True)
+            raise
         return TrashItem(target, path, stamp)
 
     def trash_items(self) -> list[TrashItem]:

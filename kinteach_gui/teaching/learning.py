@@ -19,7 +19,7 @@ from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.model import RobotModel
 from kinteach_gui.robot.scene import Scene
 from kinteach_gui.storage.demonstration import Demonstration, resample
-from kinteach_gui.storage.motion_file import MotionFile
+from kinteach_gui.storage.motion_file import PARAMETER_RANGES, MotionFile
 from kinteach_gui.teaching.primitives import motion_from_primitive, primitive_from_motion
 
 CARTESIAN_NAMES = ("x", "y", "z", "ex", "ey", "ez")
@@ -79,17 +79,17 @@ class LearnParameters:
             raise UnknownChoiceError("formulation", self.formulation, FORMULATIONS)
         if isinstance(self.n_bases, bool) or not isinstance(self.n_bases, int) or not 1 <= self.n_bases <= 1000:
             raise InputError(f"the number of basis functions must be a whole number from 1 to 1000, got {self.n_bases!r}")
-        for name, label, top in (("k", "K (stiffness)", 1e5), ("width", "the basis width", 100.0),
-                                 ("alpha_x", "α_x (phase decay)", 100.0)):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and 0 < value <= top):
-                raise InputError(f"{label} must be a positive number up to {top:g}, got {value!r}")
-        if self.d is not None and not (math.isfinite(self.d) and 0 < self.d <= 1e4):
+        # The ranges of a motion file, so that whatever is learned can be saved and read back.
+        for name, key, label in (("k", "K", "K (stiffness)"), ("width", "width", "the basis width"),
+                                 ("alpha_x", "alpha_x", "α_x (phase decay)"),
+                                 ("regularization", "regularization", "the regularisation")):
+            value, (low, top, _) = getattr(self, name), PARAMETER_RANGES[key]
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and low <= value <= top):
+                raise InputError(f"{label} must be a number from {low:g} to {top:g}, got {value!r}")
+        if self.d is not None and not (math.isfinite(self.d) and 0 < self.d <= PARAMETER_RANGES["D"][1]):
             raise InputError(f"D (damping) must be a positive number up to 10000 (or linked to K as 2√K), got {self.d!r}")
         if self.dt is not None and not (math.isfinite(self.dt) and 1e-4 <= self.dt <= 0.1):
             raise InputError(f"dt must be a period from 0.0001 to 0.1 s (or the recording's own), got {self.dt!r}")
-        if not (math.isfinite(self.regularization) and self.regularization >= 0):
-            raise InputError(f"the regularisation must be zero or a positive number, got {self.regularization!r}")
         return self
 
     def used(self) -> dict[str, object]:

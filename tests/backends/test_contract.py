@@ -162,3 +162,16 @@ def test_disconnect_twice_is_safe(backend) -> None:
     backend.disconnect()
     with pytest.raises(RobotConnectionError):
         backend.sync()
+
+
+def test_a_client_that_fell_behind_takes_in_every_missed_cycle(backend) -> None:
+    info = backend.connect(5.0)
+    states = [backend.sync()]
+    time.sleep(30 / info.rate_hz)  # the client is busy elsewhere for 30 cycles
+    states.append(backend.sync())
+    while backend.behind:
+        states.append(backend.sync())
+    steps = np.round(np.diff([s.t for s in states]) * info.rate_hz)
+    assert backend.behind == 0 and np.all(steps >= 1) and np.mean(steps == 1) >= 0.95
+    if isinstance(backend, URBackend):  # a controller's clock went on meanwhile; the simulation's waits for sync
+        assert len(states) >= 11

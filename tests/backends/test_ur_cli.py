@@ -21,7 +21,7 @@ pytestmark = pytest.mark.slow
 
 def _start_emulator(robot: str) -> subprocess.Popen:
     process = subprocess.Popen([sys.executable, "-m", "kinteach_gui.cli", "ur-emulator", "--robot", robot,
-                                "--unlock-delay", "0.3"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                "--unlock-delay", "0.3", "--lockstep"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
     try:
         banner = process.stdout.readline()

@@ -32,7 +32,7 @@ from kinteach_gui.engine.events import EventKind
 from kinteach_gui.engine.states import EngineState
 from kinteach_gui.storage.demonstration import load_demonstration
 from kinteach_gui.storage.recording import RecordingInfo, RecordingWriter
-from tests.backends.ur_rig import UNLOCK_DELAY_S, running_emulator, ur_ports, wait_for
+from tests.backends.ur_rig import UNLOCK_DELAY_S, newest, running_emulator, ur_ports, wait_for
 
 pytestmark = pytest.mark.slow
 
@@ -109,14 +109,14 @@ def test_recovery_after_an_acknowledged_protective_stop() -> None:
         q0 = backend.sync().q
         _ramp(backend, q0, 0, 40)
         emulator.inject("protective-stop")
-        wait_for(lambda: backend.sync().mode is Mode.FAULT, 2.0, "the protective stop")
+        wait_for(lambda: newest(backend).mode is Mode.FAULT, 2.0, "the protective stop")
         with pytest.raises(RobotConnectionError, match="Cannot unlock protective stop until 5s after occurrence"):
             backend.acknowledge_fault()  # too soon: the controller refuses, the fault stays
         assert backend.sync().mode is Mode.FAULT
         time.sleep(UNLOCK_DELAY_S)
         backend.acknowledge_fault()
         assert emulator.status()["program_running"] and emulator.status()["safety_mode"] == "NORMAL"
-        state = wait_for(lambda: (s := backend.sync()).mode is Mode.HOLD and s, 1.0, "holding after recovery")
+        state = wait_for(lambda: (s := newest(backend)).mode is Mode.HOLD and s, 1.0, "holding after recovery")
         q1 = state.q
         for k in range(1, 101):
             backend.command(JointTarget.of(q1 + 0.001 * k))
@@ -130,12 +130,12 @@ def test_a_safeguard_stop_cannot_be_acknowledged_while_it_is_active() -> None:
     with connected_ur("ur5") as (emulator, backend):
         backend.sync()
         emulator.inject("safeguard-stop")
-        wait_for(lambda: backend.sync().mode is Mode.FAULT, 2.0, "the safeguard stop")
+        wait_for(lambda: newest(backend).mode is Mode.FAULT, 2.0, "the safeguard stop")
         with pytest.raises(RobotConnectionError, match="safeguard stop"):
             backend.acknowledge_fault()
         emulator.inject("clear")
         backend.acknowledge_fault()
-        assert wait_for(lambda: backend.sync().mode is Mode.HOLD, 1.0, "holding")
+        assert wait_for(lambda: newest(backend).mode is Mode.HOLD, 1.0, "holding")
 
 
 def test_a_dropped_connection_is_recovered_only_by_acknowledging() -> None:
@@ -143,11 +143,11 @@ def test_a_dropped_connection_is_recovered_only_by_acknowledging() -> None:
         q0 = backend.sync().q
         _ramp(backend, q0, 0, 30)
         emulator.inject("drop")
-        wait_for(lambda: backend.sync().mode is Mode.FAULT, 2.0, "the lost connection")
+        wait_for(lambda: newest(backend).mode is Mode.FAULT, 2.0, "the lost connection")
         time.sleep(1.0)  # ur-rtde reconnects by itself meanwhile
         assert all(backend.sync().mode is Mode.FAULT for _ in range(20))
         backend.acknowledge_fault()
-        state = wait_for(lambda: (s := backend.sync()).mode is Mode.HOLD and s, 2.0, "holding")
+        state = wait_for(lambda: (s := newest(backend)).mode is Mode.HOLD and s, 2.0, "holding")
         for k in range(1, 60):
             backend.command(JointTarget.of(state.q + 0.001 * k))
             moved = backend.sync()
@@ -165,7 +165,7 @@ def test_a_dropped_connection_restarts_no_program_until_acknowledged() -> None:
         _ramp(backend, q0, 0, 30)
         started = _program_starts(emulator.status()["log"])
         emulator.inject("drop")
-        wait_for(lambda: backend.sync().mode is Mode.FAULT, 2.0, "the lost connection")
+        wait_for(lambda: newest(backend).mode is Mode.FAULT, 2.0, "the lost connection")
         deadline = time.monotonic() + 2.0
         while time.monotonic() < deadline:  # ur-rtde reconnects meanwhile
             status = emulator.status()
@@ -174,7 +174,7 @@ def test_a_dropped_connection_restarts_no_program_until_acknowledged() -> None:
             time.sleep(0.02)
         assert _program_starts(emulator.status()["log"]) == started
         backend.acknowledge_fault()
-        assert wait_for(lambda: backend.sync().mode is Mode.HOLD, 2.0, "holding")
+        assert wait_for(lambda: newest(backend).mode is Mode.HOLD, 2.0, "holding")
         status = emulator.status()
         assert status["program_running"] and _program_starts(status["log"]) == started + 1
 
@@ -185,10 +185,10 @@ def test_acknowledging_a_protective_stop_mid_move_moves_nothing() -> None:
         q0 = backend.sync().q
         _ramp(backend, q0, 0, 60)  # moving at 0.25 rad/s when the stop comes
         emulator.inject("protective-stop")
-        wait_for(lambda: backend.sync().mode is Mode.FAULT, 2.0, "the protective stop")
+        wait_for(lambda: newest(backend).mode is Mode.FAULT, 2.0, "the protective stop")
         time.sleep(UNLOCK_DELAY_S)
         backend.acknowledge_fault()
-        wait_for(lambda: backend.sync().mode is Mode.HOLD, 2.0, "holding")
+        wait_for(lambda: newest(backend).mode is Mode.HOLD, 2.0, "holding")
         before = emulator.status()
         for _ in range(80):  # 0.64 s at 125 Hz, and no new reference
             backend.sync()
@@ -333,7 +333,7 @@ def test_e_series_runs_at_500_hz_with_freedrive_mode() -> None:
         states = [backend.sync() for _ in range(250)]
         assert np.median(np.diff([s.t for s in states])) == pytest.approx(0.002)
         backend.set_freedrive(True)
-        assert wait_for(lambda: backend.sync().mode is Mode.FREEDRIVE, 1.0, "freedrive")
+        assert wait_for(lambda: newest(backend).mode is Mode.FREEDRIVE, 1.0, "freedrive")
         assert emulator.status()["teach"]
 
 
@@ -343,7 +343,7 @@ def test_a_killed_driver_is_a_fault_and_the_watchdog_stops_the_robot() -> None:
         _ramp(backend, q0, 0, 40)
         os.kill(backend._process.pid, signal.SIGKILL)  # the driver crashes mid-motion
         killed_at = emulator.status()["time"]
-        state = wait_for(lambda: (s := backend.sync()).mode is Mode.FAULT and s, 2.0, "the fault")
+        state = wait_for(lambda: (s := newest(backend)).mode is Mode.FAULT and s, 2.0, "the fault")
         assert "driver process ended" in state.faults[0]
         stopped = wait_for(lambda: not (s := emulator.status())["program_running"] and s, 2.0, "the watchdog")
         print(f"watchdog stopped the program {(stopped['time'] - killed_at) * 1000:.0f} ms after the driver died")
@@ -354,7 +354,7 @@ def test_a_killed_driver_is_a_fault_and_the_watchdog_stops_the_robot() -> None:
 @pytest.mark.parametrize(("host", "match"), [
     ("no-such-robot.invalid", "could not be resolved"),
     # Nothing routes there: no answer, no route, or (behind a proxy that accepts everything) no greeting.
-    ("10.255.255.1", "unreachable|sent no dashboard greeting"),
+    ("10.255.255.1", "unreachable|sent no dashboard greeting|no answer from the robot"),
 ])
 def test_an_unknown_or_unreachable_host_fails_within_the_timeout(host, match) -> None:
     started = time.monotonic()

@@ -55,9 +55,18 @@ def ur_ports(wait_s: float = 300.0):
 
 
 @contextlib.contextmanager
-def running_emulator(robot: str = "ur5"):
-    with ur_ports(), EmulatorProcess(robot, unlock_delay_s=UNLOCK_DELAY_S) as emulator:
+def running_emulator(robot: str = "ur5", lockstep: bool = True):
+    """The loopback controller in lockstep with the driver: what the tests see does not depend on the load."""
+    with ur_ports(), EmulatorProcess(robot, unlock_delay_s=UNLOCK_DELAY_S, lockstep=lockstep) as emulator:
         yield emulator
+
+
+def newest(backend):
+    """The newest measured state: the cycles that came while the caller was away are taken in first."""
+    state = backend.sync()
+    while backend.behind:
+        state = backend.sync()
+    return state
 
 
 def wait_for(predicate, timeout_s: float, what: str):

@@ -307,3 +307,65 @@ def test_a_compliant_paths_orientation_never_flips_between_samples(tmp_path: Pat
     finally:
         engine.shutdown()
     assert result.completed, result.reason
+
+
+class _Late:
+    """The simulation as a robot whose client is late now and then: every ``every`` cycles,
+    ``missed`` cycles arrive at once (the robot holding the last reference meanwhile)."""
+
+    def __init__(self, backend, every: int = 20, missed: int = 6) -> None:
+        self._backend = backend
+        self.every, self.missed = every, missed
+        self._waiting: list = []
+        self._reference = None
+        self.applied: list[np.ndarray] = []  # the reference in force at each robot cycle
+        self.cycles: list[float] = []
+        self._late = 0
+
+    def __getattr__(self, name):
+        return getattr(self._backend, name)
+
+    @property
+    def behind(self) -> int:
+        return len(self._waiting)
+
+    def sync(self):
+        if not self._waiting:
+            self._late += 1
+            for _ in range(self.missed if self._late % self.every == 0 else 1):
+                if self._reference is not None:
+                    self.applied.append(self._reference)
+                self._waiting.append(self._backend.sync())
+                self.cycles.append(self._waiting[-1].t)
+        return self._waiting.pop(0)
+
+    def command(self, target):
+        self._reference = np.array(target.q, copy=True)
+        self._backend.command(target)
+
+
+def test_a_late_client_acts_on_the_newest_cycle_and_never_sends_a_jump(tmp_path: Path) -> None:
+    made: list[_Late] = []
+
+    def factory(settings):
+        made.append(_Late(create_backend(settings, realtime=False)))
+        return made[-1]
+
+    engine = Engine(factory, require_heartbeat=False)
+    engine.connect(ConnectionSettings("ur5", "sim", workspace=tmp_path))
+    try:
+        plan = _out(engine, [0.5, -0.3, 0.3, 0.2, -0.2, 0.5])
+        certified = _certify(engine, plan)
+        result = engine.wait_for_run(engine.execute(certified), 30, heartbeat=False)
+        seen = [s.t for s in engine.samples_since(made[0].cycles[0] - 1.0)]
+    finally:
+        engine.shutdown()
+    late = made[0]
+    assert result.outcome is RunOutcome.COMPLETED, result.reason
+    # The plan's largest step in one cycle of the robot, and the steps the robot was given.
+    dt = 1.0 / late.info.rate_hz
+    largest = np.max(np.abs(np.diff(plan.positions, axis=0))) / np.min(np.diff(plan.times)) * dt
+    steps = np.abs(np.diff(np.array(late.applied), axis=0)).max(axis=1)
+    assert steps.max() <= 1.05 * largest + 1e-9, (steps.max(), largest)
+    # Every cycle the robot measured was taken in (the ring, and so a recording, misses none).
+    assert set([t for t in late.cycles if t <= max(seen)][-200:]) <= set(seen)

@@ -447,7 +447,7 @@ def test_a_blocked_arm_is_a_fault_once_the_hold_limit_is_exceeded(tmp_path: Path
 
 def test_a_missing_heartbeat_stops_motion(engine: Engine) -> None:
     # Long enough that the watchdog (HEARTBEAT_TIMEOUT of wall time; the simulation runs unpaced) fires mid-plan.
-    plan = away_and_back(engine, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0], duration=60.0)
+    plan = away_and_back(engine, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0], duration=300.0)
     certified = certify(engine, plan)
     run_id = engine.execute(certified)
     engine.wait_until(lambda s: s.state is EngineState.EXECUTING, 10)

@@ -12,6 +12,7 @@ it is as right as refusing it, the entry lists 0 (or 1 for ``check``) explicitly
 from __future__ import annotations
 
 import json
+import os
 import random
 import re
 import shutil
@@ -143,13 +144,18 @@ def motion_with_params(**params) -> str:
     return _dump(data)
 
 
-def motion_raw(key: str, raw: str) -> str:
-    """The valid motion with ``key``'s value replaced by raw YAML text."""
-    lines = _dump(motion_dict()).splitlines()
+def with_raw(data: dict, key: str, raw: str) -> str:
+    """``data`` as YAML with top-level ``key``'s value replaced by (or added as) raw YAML text."""
+    lines = _dump(data).splitlines()
     out = [f"{key}: {raw}" if line.startswith(f"{key}:") else line for line in lines]
     if not any(line.startswith(f"{key}:") for line in lines):
         out.append(f"{key}: {raw}")
     return "\n".join(out) + "\n"
+
+
+def motion_raw(key: str, raw: str) -> str:
+    """The valid motion with ``key``'s value replaced by raw YAML text."""
+    return with_raw(motion_dict(), key, raw)
 
 
 def motion_param_raw(param: str, raw: str) -> str:
@@ -185,11 +191,8 @@ def scene_obstacle(obstacle: dict) -> str:
 
 
 def scene_raw(key: str, raw: str) -> str:
-    lines = _dump(scene_dict()).splitlines()
-    out = [f"{key}: {raw}" if line.startswith(f"{key}:") else line for line in lines]
-    if not any(line.startswith(f"{key}:") for line in lines):
-        out.append(f"{key}: {raw}")
-    return "\n".join(out) + "\n"
+    """The valid scene with ``key``'s value replaced by raw YAML text."""
+    return with_raw(scene_dict(), key, raw)
 
 
 _RESPONSE = "!!python/object/new:dmp.srv._LearnDMPFromDemo.LearnDMPFromDemoResponse"
@@ -295,6 +298,17 @@ M: list[Entry] = [
           content=lambda: motion_raw("duration", digits(5000))),
     Entry("motion", "int5000_version.yaml", "version: a 5000-digit integer", "2",
           content=lambda: motion_raw("version", digits(5000))),
+    Entry("motion", "hex4000_version.yaml", "version: a 4000-digit hexadecimal integer", "2",
+          content=lambda: motion_raw("version", "0x" + "f" * 4000)),
+    Entry("motion", "hex4000_duration.yaml", "duration: a 4000-digit hexadecimal integer", "2",
+          content=lambda: motion_raw("duration", "0x" + "f" * 4000)),
+    Entry("motion", "bool_maybe_notes.yaml", "notes: !!bool maybe (PyYAML's bool constructor raises KeyError)", "2",
+          content=lambda: motion_raw("notes", "!!bool maybe")),
+    Entry("motion", "timestamp_foo_created.yaml", "created: !!timestamp foo", "2",
+          content=lambda: motion_raw("created", "!!timestamp foo")),
+    Entry("motion", "month13_created.yaml", "created: 2020-13-45 (a date with a 13th month)", "2",
+          content=lambda: motion_raw("created", "2020-13-45")),
+    Entry("motion", "int_abc_version.yaml", "version: !!int abc", "2", content=lambda: motion_raw("version", "!!int abc")),
     Entry("motion", "python_apply_os_system.yaml", "name: !!python/object/apply:os.system [touch pwned]",
           "2, and nothing is executed (no file 'pwned' appears)",
           content=lambda: motion_raw("name", "!!python/object/apply:os.system ['touch pwned']")),
@@ -541,6 +555,9 @@ T: list[Entry] = [
     Entry("thesis", "deep_flow_5000.bag.yaml", "joints: 5000 nested sequences", "2", content=lambda: thesis_text(joints=deep_flow())),
     Entry("thesis", "int400_tau.bag.yaml", "tau: a 400-digit integer", "2", content=lambda: thesis_text(tau=digits(400))),
     Entry("thesis", "int5000_K.bag.yaml", "K: a 5000-digit integer", "2", content=lambda: thesis_text(k=digits(5000))),
+    Entry("thesis", "hex4000_K.bag.yaml", "K: a 4000-digit hexadecimal integer", "2",
+          content=lambda: thesis_text(k="0x" + "f" * 4000)),
+    Entry("thesis", "bool_maybe_tau.bag.yaml", "tau: !!bool maybe", "2", content=lambda: thesis_text(tau="!!bool maybe")),
     Entry("thesis", "tau_nan.bag.yaml", "tau: .nan", "2", content=lambda: thesis_text(tau=".nan")),
     Entry("thesis", "tau_zero.bag.yaml", "tau: 0", "2", content=lambda: thesis_text(tau="0.0")),
     Entry("thesis", "tau_1e300.bag.yaml", "tau: 1e300 s", "import 2 (no motion lasts 1e300 s); info 0 or 2",
@@ -1090,6 +1107,12 @@ B: list[Entry] = [
           "0 or 2 saying metadata.yaml is missing", _bag_read_any,
           generate=_gen("ros2_metadata_deleted", _bag_metadata_deleted), mention=r"metadata|unfinish|unclosed|recover"),
     Entry("bag", "empty_folder", "an empty folder", "2", generate=_gen("empty_folder", lambda p: (p.mkdir(parents=True), p)[1])),
+    Entry("bag", "fifo.bag", "a FIFO nobody writes to, named .bag (generated)", "2 at once, no hang",
+          generate=_gen("fifo.bag", lambda p: (p.exists() or os.mkfifo(p), p)[1])),
+    Entry("bag", "fifo.mcap", "a FIFO named .mcap (generated)", "2 at once, no hang",
+          generate=_gen("fifo.mcap", lambda p: (p.exists() or os.mkfifo(p), p)[1])),
+    Entry("bag", "dev_zero.bag", "a symlink to /dev/zero named .bag (generated)", "2 at once, no memory blow-up",
+          generate=_gen("dev_zero.bag", lambda p: (p.is_symlink() or p.symlink_to("/dev/zero"), p)[1])),
     Entry("bag", "only_sidecar", "a folder with only kinteach.yaml", "2", generate=_gen("only_sidecar", _bag_only({"kinteach.yaml": _kinteach()}))),
     Entry("bag", "only_metadata", "a folder with only metadata.yaml", "2",
           generate=_gen("only_metadata", _bag_only({"metadata.yaml": _metadata().replace("rec.db3", "only_metadata.db3")}))),
@@ -1307,7 +1330,7 @@ MAX_SECONDS = 5.0
 MAX_MESSAGE = 600
 MAX_PEAK_MB = 500  # growth of the process's resident memory during one case
 
-_INTERNAL = re.compile(r"\b(KeyError|TypeError|IndexError|AttributeError|OverflowError|RecursionError|MemoryError|"
+_INTERNAL = re.compile(r"\b(KeyError|TypeError|ValueError|IndexError|AttributeError|OverflowError|RecursionError|MemoryError|"
                        r"UnicodeDecodeError|ScannerError|ParserError|ConstructorError|struct\.error|DatabaseError|Errno \d+|"
                        r"object at 0x)\b")
 

@@ -23,8 +23,10 @@ from tests.fuzz.catalog import Case, all_cases, generate_inputs, invocation, jud
 
 RUNNER = Path(__file__).with_name("runner.py")
 REPO = Path(__file__).resolve().parents[2]
-#: Past this, every worker is ended and unfinished cases are reported as not run.
-DEADLINE_S = 75.0
+#: Past this, every worker is ended and unfinished cases are reported as not run. A net for a stuck worker
+#: only (each case has its own 5 s alarm and 15 s hard limit): the corpus takes ~40 s on 2 idle cores and
+#: 2-3 times that at a load of 4.
+DEADLINE_S = 600.0
 
 
 def worker_env(scratch: Path) -> dict[str, str]:

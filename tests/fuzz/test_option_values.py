@@ -24,7 +24,7 @@ CASES = [
     ("plan {motion} --out {out}.csv --goal 1e300,0,0,0,0,0", "goal"),
     ("import {bag} --out {out}.csv --resample 1e-9", "from 0.0001 to 1"),
     ("import {bag} --out {out}.csv --resample inf", "from 0.0001 to 1"),
-    ("learn {bag} --out {out}.yaml --k 1e300", "up to 100000"),
+    ("learn {bag} --out {out}.yaml --k 1e300", "to 100000"),
     ("learn {bag} --out {out}.yaml --d -1", "D"),
     ("learn {bag} --out {out}.yaml --bases 100000000", "bases"),
     ("record --robot ur3 --demo curve --out {out} --seed -1", "between 0 and 2^32-1"),

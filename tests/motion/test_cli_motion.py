@@ -57,7 +57,7 @@ def test_plan_to_a_new_goal_and_reverse(tmp_path: Path, bag: Path) -> None:
         (["plan", "{motion}", "--out", "{motion}"], "exists; choose a new file name"),
         (["learn", "{tmp}/none.bag", "--out", "{tmp}/y.yaml"], "does not exist"),
         (["learn", "{bag}", "--out", "{tmp}/y.yaml", "--bases", "0"], "basis functions must be a whole number from 1 to 1000, got 0 (options --bases"),
-        (["learn", "{bag}", "--out", "{tmp}/y.yaml", "--k", "nan"], "K (stiffness) must be a positive number"),
+        (["learn", "{bag}", "--out", "{tmp}/y.yaml", "--k", "nan"], "K (stiffness) must be a number from 1e-06 to 100000"),
         (["learn", "{bag}", "--out", "{tmp}/y.yaml", "--formulation", "cartesian"], "--robot"),
     ],
 )

@@ -119,3 +119,32 @@ def test_a_workspace_path_that_is_a_file(tmp_path: Path) -> None:
     (tmp_path / "file").write_text("")
     with pytest.raises(InputError, match="is a file; expected a folder"):
         Workspace(tmp_path / "file")
+
+
+def test_a_scan_just_before_an_import_is_renamed_leaves_the_finished_import_alone(workspace: Workspace, monkeypatch) -> None:
+    import kinteach_gui.storage.recording as recording
+
+    demo = load_demonstration(Path(__file__).parents[1] / "fuzz" / "corpus" / "csv" / "valid.csv")
+    rename = recording.rename_bag
+    said: list[str] = []
+
+    def scan_then_rename(source, target, folder=None):
+        other = Workspace(workspace.root)  # another window scanning in the gap between finishing and naming
+        other.scan()
+        said.extend(other.recovered)
+        return rename(source, target, folder)
+
+    monkeypatch.setattr(recording, "rename_bag", scan_then_rename)
+    recording.write_recording(demo, workspace.recordings / "demo", "ur5")
+    assert said == [] and not list(workspace.trash.iterdir())
+    assert len(load_demonstration(workspace.recordings / "demo").times) == len(demo.times)
+
+
+def test_the_longest_name_can_be_duplicated_deleted_and_restored(workspace: Workspace) -> None:
+    name = "é" * 100  # 100 characters, 200 bytes: the longest name allowed
+    path = record(workspace, name)
+    copy = workspace.duplicate(path)
+    assert validate_name(copy.name) == copy.name and len(copy.name.encode()) <= 200
+    item = workspace.delete(path)
+    assert [i.original for i in workspace.trash_items()] == [path]
+    assert workspace.restore(item) == path and len(load_demonstration(path).times) == 50

@@ -210,6 +210,10 @@ class URBackend:
         self._buffer.append(self._latest)
         return self._latest
 
+    @property
+    def behind(self) -> int:
+        return len(self._pending)
+
     def _next_cycle(self, timeout_s: float) -> Cycle | None:
         deadline = time.monotonic() + timeout_s
         while not self._pending:

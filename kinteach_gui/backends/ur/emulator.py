@@ -15,6 +15,14 @@ scaling 0, stale time stamps, a delayed handshake, remote control off.
 
 Run it in its own process (`kinteach-cli ur-emulator` or `emulator_process`): ur-rtde holds
 the GIL while it connects, so an emulator in the same process would deadlock.
+
+A real controller's clock never waits for its client. This one shares the machine's CPUs with
+the client, so under load its cycles would come late or be missed for reasons a real robot
+never has. With ``lockstep`` (what the tests use) each cycle waits until the driver has
+answered the previous one (its command register written), so what the driver sees does not
+depend on the machine's load; a driver silent for `LOCKSTEP_SILENCE_S` (killed, in a fault, or
+reading frozen time stamps) no longer holds the clock, so the watchdog and stale-data faults
+still happen as on a robot.
 """
 
 from __future__ import annotations
@@ -42,6 +50,8 @@ HOST = "127.0.0.1"
 DASHBOARD_PORT, SCRIPT_PORT, RTDE_PORT = 29999, 30003, 30004
 #: A real controller refuses to unlock a protective stop sooner than this after it happened.
 UNLOCK_DELAY_S = 5.0
+#: With lockstep, a driver that has written no command for this long [s] no longer holds the clock.
+LOCKSTEP_SILENCE_S = 0.5
 
 # ur-rtde's command numbers (RTDE::RobotCommand::Type) that the emulator carries out.
 CMD_NONE, CMD_MOVEJ, CMD_SERVOJ, CMD_SERVO_STOP = 0, 1, 11, 16
@@ -129,16 +139,22 @@ class URControllerEmulator:
         Dashboard, script and RTDE ports (the real ones by default).
     unlock_delay_s : float
         How soon after a protective stop it may be unlocked [s] (5 s on a real controller).
+    lockstep : bool
+        Hold each cycle until the driver has answered the last one (the module's docstring).
     """
 
     def __init__(self, robot: str, ports: tuple[int, int, int] = (DASHBOARD_PORT, SCRIPT_PORT, RTDE_PORT),
-                 unlock_delay_s: float = UNLOCK_DELAY_S) -> None:
+                 unlock_delay_s: float = UNLOCK_DELAY_S, lockstep: bool = False) -> None:
         self.profile = profile_for(robot)
         self.robot = robot
         self.ports = ports
         self.unlock_delay_s = unlock_delay_s
+        self.lockstep = bool(lockstep)
         self.sim = SimulationBackend(robot, realtime=False)
         self._lock = threading.RLock()
+        self._answered = threading.Condition(self._lock)  # the driver wrote its command register
+        self._answers = 0
+        self._answered_at = -float("inf")  # time.monotonic() of the last answer
         self._running = threading.Event()
         self._threads: list[threading.Thread] = []
         self._listeners: list[socket.socket] = []
@@ -280,7 +296,7 @@ class URControllerEmulator:
                     "q": state.q.tolist(), "qd": state.qd.tolist(), "last_servo_cycle": self.last_servo_cycle,
                     "fault_cycle": self.fault_cycle, "sessions": len(self._sessions), "watchdog_hz": self.watchdog_hz,
                     "demo_running": self.sim.operator.playing,
-                    "rate_hz": self.profile.rate_hz, "log": list(self.log[-50:])}
+                    "rate_hz": self.profile.rate_hz, "lockstep": self.lockstep, "log": list(self.log[-50:])}
 
     def _note(self, text: str) -> None:
         log.info("UR emulator: %s", text)
@@ -295,15 +311,27 @@ class URControllerEmulator:
             with self._lock:
                 self._cycle(steps, period)
                 packages = [(session, session.output_package(self)) for session in self._sessions if session.streaming]
+                answers = self._answers
             for session, data in packages:
                 if data is not None:
                     session.send(data)
+            if self.lockstep:
+                self._await_answer(answers)
             next_tick += period
             delay = next_tick - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
             elif delay < -0.1:  # fell far behind (a paused process): do not try to catch up
                 next_tick = time.monotonic()
+
+    def _await_answer(self, answers: int) -> None:
+        """Wait until the driver has answered more than ``answers`` times, unless it has gone silent."""
+        with self._answered:
+            while self._running.is_set() and self.script is not None and self._answers == answers:
+                left = self._answered_at + LOCKSTEP_SILENCE_S - time.monotonic()
+                if left <= 0:
+                    return
+                self._answered.wait(left)
 
     def _cycle(self, steps: int, period: float) -> None:
         self.cycle += 1
@@ -595,6 +623,9 @@ class URControllerEmulator:
             self.inputs_int[index] = int(value)
             if self.script is not None and index == self.script.int_offset:
                 self.watchdog_last = self.time
+                self._answers += 1
+                self._answered_at = time.monotonic()
+                self._answered.notify_all()
         elif kind == "double":
             self.inputs_double[index] = float(value)
 

@@ -11,13 +11,13 @@ import multiprocessing
 from kinteach_gui.core.errors import RobotConnectionError
 
 
-def _serve(robot: str, unlock_delay_s: float, pipe) -> None:
+def _serve(robot: str, unlock_delay_s: float, lockstep: bool, pipe) -> None:
     from kinteach_gui.backends.ur.emulator import URControllerEmulator
     from kinteach_gui.backends.ur.priority import raise_priority
 
     raise_priority()
 
-    emulator = URControllerEmulator(robot, unlock_delay_s=unlock_delay_s)
+    emulator = URControllerEmulator(robot, unlock_delay_s=unlock_delay_s, lockstep=lockstep)
     try:
         emulator.start()
     except RobotConnectionError as exc:
@@ -52,9 +52,10 @@ def _serve(robot: str, unlock_delay_s: float, pipe) -> None:
 class EmulatorProcess:
     """Start with `start`; `inject`, `demo`, `status` while it runs; `stop` (or a ``with`` block) ends it."""
 
-    def __init__(self, robot: str, unlock_delay_s: float = 5.0) -> None:
+    def __init__(self, robot: str, unlock_delay_s: float = 5.0, lockstep: bool = False) -> None:
         self.robot = robot
         self.unlock_delay_s = unlock_delay_s
+        self.lockstep = lockstep
         self._process = None
         self.rate_hz = 0.0
 
@@ -62,7 +63,7 @@ class EmulatorProcess:
         """Raises `RobotConnectionError` if a UR port is busy or the emulator does not come up."""
         context = multiprocessing.get_context("spawn")
         self._pipe, child = context.Pipe()
-        self._process = context.Process(target=_serve, args=(self.robot, self.unlock_delay_s, child), daemon=True,
+        self._process = context.Process(target=_serve, args=(self.robot, self.unlock_delay_s, self.lockstep, child), daemon=True,
                                         name="kinteach-ur-emulator")
         self._process.start()
         child.close()

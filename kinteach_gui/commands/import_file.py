@@ -41,6 +41,8 @@ def run(args: argparse.Namespace) -> int:
     if args.name is not None:
         check_name(args.name, "--name")
     name = args.name or source.name.removesuffix(".yaml").removesuffix(".bag").removesuffix(source.suffix) or source.stem
+    if args.name is None and args.out is None:
+        check_name(name, f"the name taken from the file name {source.name!r} (give another with --name)")
     if args.out is not None:
         check_output_path(args.out, "import")
     if source.suffix.lower() in (".yaml", ".yml"):

@@ -615,8 +615,8 @@ class Engine:
         self._closing: list[Recorder] = []
         while running.is_set():
             measured = self._take_in(backend.sync())
-            while backend.behind and running.is_set():  # late: every cycle is recorded, the newest acted on
-                measured = self._take_in(backend.sync())
+            for _ in range(backend.behind):  # late: every cycle is recorded, the newest acted on (a bounded catch-up:
+                measured = self._take_in(backend.sync())  # STOP and the rest below are never postponed further)
             if self._closing:
                 self._report_recordings()
             epoch = self._commands.epoch

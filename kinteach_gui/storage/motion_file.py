@@ -169,6 +169,9 @@ def motion_from_dict(data: Any) -> MotionFile:
                 if not number or not low <= item <= high:
                     kind = "whole numbers" if whole else "numbers"
                     raise _fail(f"parameters.{key}", f"expected {kind} from {low:g} to {high:g}, got {value!r}"[:300])
+            if isinstance(value, list) and len(value) != len(names):
+                raise _fail(f"parameters.{key}", f"{len(value)} values for {len(names)} joints; give one number, or one "
+                                                 "per joint")
     if len(rows[0]) > 1001:
         raise _fail("weights", f"{len(rows[0])} weights per joint; a motion has at most 1001")
     version = data.get("version", 1)
@@ -183,6 +186,9 @@ def motion_from_dict(data: Any) -> MotionFile:
     robot = data.get("robot")
     if robot is not None and not isinstance(robot, str):
         raise _fail("robot", f"expected a robot id or null, got {robot!r}")
+    for key in ("name", "notes"):
+        if data.get(key) is not None and not isinstance(data[key], str):
+            raise _fail(key, f"expected text, got {type(data[key]).__name__}")
     created = data["created"]
     try:
         dt.datetime.fromisoformat(str(created))

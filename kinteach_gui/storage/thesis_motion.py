@@ -105,8 +105,8 @@ def _convert(data: Any, path: Path) -> MotionFile:
     state = response.get("state")
     dmp_list = _item(state, 0, "computed_dmp's dmp_list")
     tau = _number(_item(state, 1, "computed_dmp's tau"), "computed_dmp's tau")
-    if not isinstance(dmp_list, (list, tuple)):
-        raise ValueError("computed_dmp's dmp_list is not a list")
+    if not isinstance(dmp_list, (list, tuple)) or not dmp_list:
+        raise ValueError("computed_dmp's dmp_list is not a list of DMPData (one per joint)")
     k_gains, d_gains, weights = [], [], []
     for i, entry in enumerate(dmp_list):
         if not isinstance(entry, dict) or entry.get("__kind__") != "DMPData":

@@ -15,7 +15,7 @@ from kinteach_gui.backends.protocol import Capability, ControlMode, JointTarget,
 from kinteach_gui.backends.simulation import SimulationBackend
 from kinteach_gui.backends.ur.backend import URBackend
 from kinteach_gui.core.errors import RobotConnectionError
-from tests.backends.ur_rig import UNLOCK_DELAY_S, running_emulator
+from tests.backends.ur_rig import UNLOCK_DELAY_S, newest, running_emulator
 
 
 class SimulationRig:
@@ -109,7 +109,7 @@ def test_holding_keeps_still_and_tracking_follows(backend) -> None:
     for i in range(1, 501):
         f = min(1.0, i / 300)
         backend.command(JointTarget.of(q0 + (target - q0) * (10 * f**3 - 15 * f**4 + 6 * f**5)))
-        state = backend.sync()
+        state = newest(backend)  # a loaded machine's client: one reference per cycle it sees, as the engine does
     assert state.mode is Mode.TRACKING and np.abs(state.q - target).max() < 2e-3
 
 
@@ -120,6 +120,8 @@ def test_stop_holds_from_the_next_cycle(backend) -> None:
         backend.command(JointTarget.of(q0 + 0.002 * i))
         backend.sync()
     backend.stop()
+    while backend.behind:  # the cycles measured before the stop was asked for
+        backend.sync()
     state = [backend.sync() for _ in range(2)][-1]  # the driver of a real robot applies it within one cycle
     assert state.mode is Mode.HOLD
     for _ in range(250):
@@ -128,6 +130,9 @@ def test_stop_holds_from_the_next_cycle(backend) -> None:
 
 
 def _within(backend, cycles: int, mode: Mode):
+    """The first state in ``mode`` within ``cycles`` cycles from now (cycles that came before are taken in first)."""
+    while backend.behind:
+        backend.sync()
     for _ in range(cycles):
         state = backend.sync()
         if state.mode is mode:

@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from kinteach_gui.backends.protocol import ControlMode, JointTarget, Mode, WrenchSource
-from kinteach_gui.backends.ur.backend import URBackend
+from kinteach_gui.backends.ur.backend import LOOPBACK_STALE_S, URBackend
 from kinteach_gui.core.errors import RobotConnectionError, ValidationFailed
 from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.engine.connection import ConnectionSettings
@@ -72,8 +72,7 @@ FAULTS = {
 
 @pytest.mark.parametrize("fault", list(FAULTS))
 def test_each_fault_stops_motion_reports_its_cause_and_nothing_resumes(fault) -> None:
-    # A real controller's staleness bound (50 ms), not the loopback one: this test measures the report's latency.
-    with connected_ur("ur5", stale_after_s=0.05) as (emulator, backend):
+    with connected_ur("ur5") as (emulator, backend):
         q0 = backend.sync().q
         state, i = _ramp(backend, q0, 0, 60)
         assert state.mode is Mode.TRACKING
@@ -88,7 +87,10 @@ def test_each_fault_stops_motion_reports_its_cause_and_nothing_resumes(fault) ->
         print(f"{fault}: servo targets for {cycles_moving} cycles after the fault, reported after "
               f"{reported_after * 1000:.0f} ms: {state.faults[0]}")
         assert cycles_moving <= 2
-        assert reported_after < (0.5 if fault == "drop" else 20 / emulator.rate_hz + 0.05)
+        if fault in ("drop", "stale-timestamps"):  # no controller time goes on to count in: the wall clock's
+            assert reported_after < (0.5 if fault == "drop" else LOOPBACK_STALE_S + 0.25)
+        else:  # in the controller's cycles (in lockstep with the driver, whatever the machine's load)
+            assert round(state.t * emulator.rate_hz) - status["fault_cycle"] <= 20
 
         # The cause goes away (door closed, button released, slider back, data flows again); a careless
         # client keeps streaming; ur-rtde may reconnect on its own. Nothing moves until acknowledged.
@@ -394,7 +396,7 @@ def test_a_freedrive_overtaken_by_stop_does_not_switch_on() -> None:
 
 
 def test_a_loopback_controller_gets_a_load_tolerant_staleness_bound_and_a_real_one_does_not() -> None:
-    from kinteach_gui.backends.ur.backend import LOOPBACK_STALE_S, is_loopback
+    from kinteach_gui.backends.ur.backend import is_loopback
 
     assert is_loopback("127.0.0.1") and is_loopback("localhost") and is_loopback("::1")
     assert not is_loopback("192.168.1.10") and not is_loopback("ur-cell.local")

@@ -64,7 +64,7 @@ def test_guide_record_learn_check_execute_and_recover_on_a_ur(qtbot, tmp_path) -
             emulator.inject("protective-stop")
             app.wait(lambda: app.window.fault_banner.isVisible(), 5)
             assert "protective stop on the robot" in app.window.fault_text.text()
-            assert not record.record_button.isEnabled()
+            app.wait(lambda: not record.record_button.isEnabled(), 5)  # with the next status snapshot
             app.window.tabs.setCurrentWidget(record)
             app.qtbot.wait(200)
             app.window.grab().save(str(tmp_path / "ur-fault.png"))

@@ -32,7 +32,7 @@ from kinteach_gui.backends.ur.driver import DriverConfig, run_driver
 from kinteach_gui.backends.ur.shared_state import Cycle, DriverMode, SharedState
 from kinteach_gui.core.errors import ConnectionCancelled, RobotConnectionError
 from kinteach_gui.core.logs import log_folder
-from kinteach_gui.core.transforms import matrix_to_quaternion
+from kinteach_gui.core.transforms import matrices_to_poses
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import Scene, default_scene
@@ -101,7 +101,7 @@ class URBackend:
         self._shared: SharedState | None = None
         self._info: BackendInfo | None = None
         self._latest: RobotState | None = None
-        self._pending: collections.deque[Cycle] = collections.deque()
+        self._pending: collections.deque[RobotState] = collections.deque()  # read, not yet returned by sync
         self._buffer: collections.deque[RobotState] = collections.deque()
         self._fault_text = ""
         self._driver_lost: str | None = None
@@ -161,11 +161,11 @@ class URBackend:
                                  self.model.upper.copy(), self.model.velocity_limits.copy(), rate,
                                  self.CONTROL_MODES, frozenset({Capability.FREEDRIVE}), sensor)
         self._last_cycle_at = time.monotonic()
-        first = self._next_cycle(timeout_s=max(1.0, 20.0 / rate))
+        first = self._next_state(timeout_s=max(1.0, 20.0 / rate))
         if first is None:
             self._teardown()
             raise RobotConnectionError(f"the robot at {self.config.host} connected but sent no state")
-        self._latest = self._state(first)
+        self._latest = first
         self._buffer.append(self._latest)
         return self._info
 
@@ -202,25 +202,22 @@ class URBackend:
     def sync(self) -> RobotState:
         if self._info is None:
             raise RobotConnectionError("the robot is not connected")
-        cycle = self._next_cycle(self._silence_s)
-        if cycle is None:
-            self._latest = self._silent_state()
-        else:
-            self._latest = self._state(cycle)
+        state = self._next_state(self._silence_s)
+        self._latest = self._silent_state() if state is None else state
         self._buffer.append(self._latest)
         return self._latest
 
     @property
     def behind(self) -> int:
-        return len(self._pending)
+        return len(self._pending) + (self._shared.unread if self._shared is not None else 0)
 
-    def _next_cycle(self, timeout_s: float) -> Cycle | None:
+    def _next_state(self, timeout_s: float) -> RobotState | None:
         deadline = time.monotonic() + timeout_s
         while not self._pending:
             cycles, lost = self._shared.read_cycles()
             self.lost_cycles += lost
-            self._pending.extend(cycles)
-            if self._pending:
+            if cycles:
+                self._pending.extend(self._states(cycles))
                 break
             if time.monotonic() > deadline or not self._process.is_alive():
                 return None
@@ -247,19 +244,23 @@ class URBackend:
         return RobotState(last.t, last.q, np.zeros_like(last.qd), last.tcp_pose, last.wrench, Mode.FAULT,
                           (self._driver_lost,), 0.0)
 
-    def _state(self, cycle: Cycle) -> RobotState:
-        mode = _MODES[cycle.mode]
-        faults: tuple[str, ...] = ()
-        if mode is Mode.FAULT:
-            self._fault_text = self._shared.read_text() or self._fault_text or "the robot reported a fault"
-            faults = (self._fault_text,)
-        world_T_tcp = tcp_poses(self.model, cycle.q[None], self.scene.flange_T_tcp, self.scene.world_T_base)[0]
-        pose = np.empty(7)
-        pose[:3] = world_T_tcp[:3, 3]
-        pose[3:] = matrix_to_quaternion(world_T_tcp[:3, :3])
+    def _states(self, cycles: list[Cycle]) -> list[RobotState]:
+        """The states of ``cycles``, their TCP poses computed in one batch: one at a time, forward kinematics
+        cost ~0.5 ms a cycle (1.8 ms on a loaded machine), which at 500 Hz is most of a core, and a client
+        that cannot keep up falls ever further behind the robot."""
+        q = np.array([c.q for c in cycles])
+        poses = matrices_to_poses(tcp_poses(self.model, q, self.scene.flange_T_tcp, self.scene.world_T_base))
         world_R_base = self.scene.world_T_base[:3, :3]
-        wrench = np.concatenate([world_R_base @ cycle.force[:3], world_R_base @ cycle.force[3:]])
-        return RobotState(cycle.t, cycle.q.copy(), cycle.qd.copy(), pose, wrench, mode, faults, cycle.speed_scaling)
+        states = []
+        for cycle, pose, joints in zip(cycles, poses, q, strict=True):
+            mode = _MODES[cycle.mode]
+            faults: tuple[str, ...] = ()
+            if mode is Mode.FAULT:
+                self._fault_text = self._shared.read_text() or self._fault_text or "the robot reported a fault"
+                faults = (self._fault_text,)
+            wrench = np.concatenate([world_R_base @ cycle.force[:3], world_R_base @ cycle.force[3:]])
+            states.append(RobotState(cycle.t, joints, cycle.qd.copy(), pose, wrench, mode, faults, cycle.speed_scaling))
+        return states
 
     def latest_state(self) -> RobotState:
         if self._latest is None:

@@ -273,8 +273,13 @@ class _Driver:
                                     state["runtime"], state["speed"], state["program"])
 
     def _wait_cycle(self) -> bool:
-        """Wait for a new RTDE time stamp; False if none came within ``stale_after_s`` or a link closed."""
-        deadline = self.last_seen + self.config.stale_after_s
+        """Wait for a new RTDE time stamp; False if none came within ``stale_after_s`` or a link closed.
+
+        Counted from when this wait begins, not from the last time stamp: a real controller has sent
+        its next one while the driver was busy (so it is there at once), and a controller in lockstep
+        with the driver (the loopback emulator in tests) computes it only now.
+        """
+        deadline = time.monotonic() + self.config.stale_after_s
         while True:
             if not (self.receive.isConnected() and self.control.isConnected()):
                 return False  # a closed socket is seen at once, before ur-rtde's own reconnect gets far

@@ -188,6 +188,11 @@ class SharedState:
     def written(self) -> int:
         return int(self._header[self._l.written])
 
+    @property
+    def unread(self) -> int:
+        """Cycles written that `read_cycles` has not returned yet."""
+        return max(0, self.written - self._read)
+
     def read_cycles(self, limit: int = RING) -> tuple[list[Cycle], int]:
         """Cycles written since the last call (oldest first) and how many were lost to the ring."""
         written = self.written

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 from rosbags.highlevel import AnyReader
 
+from kinteach_gui.core import plan as plan_limits
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.storage import messages
 from kinteach_gui.storage.bag_checks import check_bag_structure, describe_reader_error
@@ -31,12 +32,12 @@ from kinteach_gui.storage.recording import JOINT_TOPIC, POSE_TOPIC, WRENCH_TOPIC
 BAG_SUFFIXES = (".bag", ".mcap", ".db3")
 #: A step longer than this many times the median step counts as a gap.
 GAP_FACTOR = 3.0
-#: Largest joint value taken as a position [rad]: ten turns. A flipped bit in a float gives 1e125.
-MAX_JOINT_RAD = 20 * math.pi
+#: Largest joint value taken as a position: a plan's (ten turns). A flipped bit in a float gives 1e125.
+MAX_JOINT_RAD = plan_limits.MAX_JOINT_RAD
 #: Most samples of a demonstration, as read or after resampling (33 minutes at 500 Hz).
 MAX_SAMPLES = 1_000_000
-#: A demonstration lasts at most this long [s] (a day).
-MAX_DURATION_S = 86_400.0
+#: A demonstration lasts at most as long as a plan may [s] (a day).
+MAX_DURATION_S = plan_limits.MAX_PLAN_TIME
 #: Shortest median sampling period [s] (10 kHz).
 MIN_PERIOD_S = 1e-4
 #: Largest time stamp [s]: the year 2100 in seconds since 1970 (nanoseconds of it fit in 64 bits).

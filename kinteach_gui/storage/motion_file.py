@@ -32,6 +32,7 @@ import numpy as np
 import yaml
 
 from kinteach_gui.core.errors import InputError
+from kinteach_gui.core.plan import MAX_PLAN_TIME
 from kinteach_gui.core.yaml_files import load_yaml
 from kinteach_gui.storage.atomic import atomic_write_text
 
@@ -146,8 +147,8 @@ def motion_from_dict(data: Any) -> MotionFile:
             raise _fail(key, f"has {len(vector)} values; expected {n}, one per joint")
     duration = data["duration"]
     if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not (math.isfinite(duration)
-                                                                                   and 1e-3 <= duration <= 86_400):
-        raise _fail("duration", f"expected a number of seconds from 0.001 to 86400, got {duration!r}")
+                                                                                   and 1e-3 <= duration <= MAX_PLAN_TIME):
+        raise _fail("duration", f"expected a number of seconds from 0.001 to {MAX_PLAN_TIME:g}, got {duration!r}")
     for key, values, top in (("start", start, MAX_POSE_VALUE), ("goal", goal, MAX_POSE_VALUE),
                              ("weights", np.vstack(rows), MAX_WEIGHT)):
         if np.any(np.abs(values) > top):

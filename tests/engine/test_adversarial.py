@@ -48,11 +48,12 @@ class _Wrapped:
         self._backend.command(target)
 
 
-def _engine(tmp_path: Path, **kwargs) -> tuple[Engine, list[_Wrapped]]:
-    made: list[_Wrapped] = []
+def _engine(tmp_path: Path, wrap=_Wrapped, **kwargs) -> tuple[Engine, list]:
+    """An engine on the unpaced simulation, each backend it makes wrapped in ``wrap``."""
+    made: list = []
 
     def factory(settings):
-        made.append(_Wrapped(create_backend(settings, realtime=False)))
+        made.append(wrap(create_backend(settings, realtime=False)))
         return made[-1]
 
     engine = Engine(factory, require_heartbeat=False, **kwargs)
@@ -345,14 +346,7 @@ class _Late:
 
 
 def test_a_late_client_acts_on_the_newest_cycle_and_never_sends_a_jump(tmp_path: Path) -> None:
-    made: list[_Late] = []
-
-    def factory(settings):
-        made.append(_Late(create_backend(settings, realtime=False)))
-        return made[-1]
-
-    engine = Engine(factory, require_heartbeat=False)
-    engine.connect(ConnectionSettings("ur5", "sim", workspace=tmp_path))
+    engine, made = _engine(tmp_path, wrap=_Late)
     try:
         plan = _out(engine, [0.5, -0.3, 0.3, 0.2, -0.2, 0.5])
         certified = _certify(engine, plan)

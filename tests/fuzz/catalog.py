@@ -620,7 +620,7 @@ def _kinteach(**changes) -> str:
 
 
 def _kinteach_raw(key: str, raw: str) -> str:
-    return "\n".join(f"{key}: {raw}" if line.startswith(f"{key}:") else line for line in _kinteach().splitlines()) + "\n"
+    return with_raw(yaml.safe_load(_kinteach()), key, raw)
 
 
 def metadata_dict(**changes) -> dict:

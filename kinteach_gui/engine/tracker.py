@@ -235,6 +235,7 @@ class CompliantTracker(_Run):
         self._end_reached_at: float | None = None
         self._last_pose = tcp_path[0]
         self._previous = tcp_path[0, :3].copy()
+        self._previous_t: float | None = None
 
     def _pose(self, t: float) -> np.ndarray:
         times, poses = self.plan.times, self.tcp_path
@@ -267,8 +268,10 @@ class CompliantTracker(_Run):
         off = self.distance_to_path(position)
         force = float(np.linalg.norm(measured.wrench[:3]))
         torque = float(np.linalg.norm(measured.wrench[3:]))
-        speed = float(np.linalg.norm(position - self._previous)) / self.dt if self.cycles > 1 else 0.0
-        self._previous = position.copy()
+        # Over the time that passed (a client that fell behind steps on the newest of several cycles).
+        elapsed = measured.t - self._previous_t if self._previous_t is not None else self.dt
+        speed = float(np.linalg.norm(position - self._previous)) / max(elapsed, self.dt) if self.cycles > 1 else 0.0
+        self._previous, self._previous_t = position.copy(), measured.t
         breach = None
         if off > limits.tube_m:
             breach = f"the tool left its tube: {off * 1000:.0f} mm from the certified path (limit {limits.tube_m * 1000:.0f} mm)"

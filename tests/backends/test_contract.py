@@ -177,6 +177,6 @@ def test_a_client_that_fell_behind_takes_in_every_missed_cycle(backend) -> None:
     while backend.behind:
         states.append(backend.sync())
     steps = np.round(np.diff([s.t for s in states]) * info.rate_hz)
-    assert backend.behind == 0 and np.all(steps >= 1) and np.mean(steps == 1) >= 0.95
+    assert np.all(steps >= 1) and np.mean(steps == 1) >= 0.95
     if isinstance(backend, URBackend):  # a controller's clock went on meanwhile; the simulation's waits for sync
         assert len(states) >= 11

@@ -212,6 +212,8 @@ class URControllerEmulator:
 
     def stop(self) -> None:
         self._running.clear()
+        with self._answered:
+            self._answered.notify_all()  # a lockstep wait ends now
         for sock in [*self._listeners, *self._clients]:
             _close(sock)
         for session in list(self._sessions):
@@ -276,6 +278,7 @@ class URControllerEmulator:
         self.script = None
         self.paused = False
         self.teach = False
+        self._answered.notify_all()  # no program, no lockstep: the clock goes on at once (the caller holds the lock)
         self.servo_target = None
         self.watchdog_hz = 0.0
         self.outputs_int[0] = 0

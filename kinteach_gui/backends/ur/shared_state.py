@@ -190,8 +190,8 @@ class SharedState:
 
     @property
     def unread(self) -> int:
-        """Cycles written that `read_cycles` has not returned yet."""
-        return max(0, self.written - self._read)
+        """Cycles written that `read_cycles` has not returned yet, as many as the ring still holds."""
+        return max(0, min(self.written - self._read, RING - 16))
 
     def read_cycles(self, limit: int = RING) -> tuple[list[Cycle], int]:
         """Cycles written since the last call (oldest first) and how many were lost to the ring."""

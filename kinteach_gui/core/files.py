@@ -33,7 +33,7 @@ def check_name(name: str, what: str = "the name") -> str:
     except UnicodeEncodeError:
         raise InputError(f"{what} is not valid text (it holds bytes that are not UTF-8); type it again") from None
     if len(stripped) > MAX_NAME_CHARS or size > MAX_NAME_BYTES:
-        raise InputError(f"{what} is {len(stripped)} characters ({size} bytes) long; at most 100 characters and "
+        raise InputError(f"{what} is {len(stripped)} characters ({size} bytes) long; at most {MAX_NAME_CHARS} characters and "
                          f"{MAX_NAME_BYTES} bytes")
     bad = next((ch for ch in stripped if _FORBIDDEN.match(ch) or unicodedata.category(ch) in _INVISIBLE), None)
     if bad is not None:

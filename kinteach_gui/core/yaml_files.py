@@ -31,7 +31,7 @@ MAX_INT_DIGITS = 30
 MAX_INT_BITS = 100
 
 
-class _TooBig(yaml.YAMLError):
+class _Refused(yaml.YAMLError):
     """The document exceeds one of the bounds, or holds a value its tag cannot be; the message says which."""
 
 
@@ -48,7 +48,7 @@ class BoundedLoader(yaml.SafeLoader):
     def _count(self, n: int) -> None:
         self._values += n
         if self._values > MAX_VALUES:
-            raise _TooBig(f"it stands for more than {MAX_VALUES:,} values (aliases expanded); a KinTeach file has far "
+            raise _Refused(f"it stands for more than {MAX_VALUES:,} values (aliases expanded); a KinTeach file has far "
                           "fewer")
 
     def compose_node(self, parent, index):
@@ -58,7 +58,7 @@ class BoundedLoader(yaml.SafeLoader):
             return super().compose_node(parent, index)
         self._depth += 1
         if self._depth > MAX_DEPTH:
-            raise _TooBig(f"it nests deeper than {MAX_DEPTH} levels")
+            raise _Refused(f"it nests deeper than {MAX_DEPTH} levels")
         before = self._values
         self._count(1)
         node = super().compose_node(parent, index)
@@ -69,17 +69,17 @@ class BoundedLoader(yaml.SafeLoader):
     def compose_scalar_node(self, anchor):
         node = super().compose_scalar_node(anchor)
         if len(node.value) > MAX_SCALAR:
-            raise _TooBig(f"a value at line {node.start_mark.line + 1} is {len(node.value):,} characters long "
+            raise _Refused(f"a value at line {node.start_mark.line + 1} is {len(node.value):,} characters long "
                           f"(at most {MAX_SCALAR:,})")
         return node
 
     def construct_yaml_int(self, node):
         digits = sum(ch.isalnum() for ch in node.value)
         if digits > MAX_INT_DIGITS:
-            raise _TooBig(f"the integer at line {node.start_mark.line + 1} has {digits} digits (at most {MAX_INT_DIGITS})")
+            raise _Refused(f"the integer at line {node.start_mark.line + 1} has {digits} digits (at most {MAX_INT_DIGITS})")
         value = super().construct_yaml_int(node)
         if abs(value).bit_length() > MAX_INT_BITS:
-            raise _TooBig(f"the integer at line {node.start_mark.line + 1} is too large (at most {MAX_INT_DIGITS} digits)")
+            raise _Refused(f"the integer at line {node.start_mark.line + 1} is too large (at most {MAX_INT_DIGITS} digits)")
         return value
 
     def construct_object(self, node, deep=False):
@@ -91,7 +91,7 @@ class BoundedLoader(yaml.SafeLoader):
             if not isinstance(node, yaml.ScalarNode):
                 raise
             kind = node.tag.rsplit(":", 1)[-1]
-            raise _TooBig(f"the value {node.value[:40]!r} at line {node.start_mark.line + 1} is not a valid {kind}") from None
+            raise _Refused(f"the value {node.value[:40]!r} at line {node.start_mark.line + 1} is not a valid {kind}") from None
 
 
 BoundedLoader.add_constructor("tag:yaml.org,2002:int", BoundedLoader.construct_yaml_int)
@@ -114,7 +114,7 @@ def parse_yaml(text: str, where: str, loader: type[BoundedLoader] = BoundedLoade
     """`load_yaml` for text already read; ``where`` names it in messages ("motion file x.yaml")."""
     try:
         return yaml.load(text, Loader=loader)  # noqa: S506 - BoundedLoader is a SafeLoader
-    except _TooBig as exc:
+    except _Refused as exc:
         raise InputError(f"{where} refused: {exc}") from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark

@@ -251,13 +251,12 @@ class URBackend:
         q = np.array([c.q for c in cycles])
         poses = matrices_to_poses(tcp_poses(self.model, q, self.scene.flange_T_tcp, self.scene.world_T_base))
         world_R_base = self.scene.world_T_base[:3, :3]
+        if any(_MODES[c.mode] is Mode.FAULT for c in cycles):  # the driver's text of its fault, once a batch
+            self._fault_text = self._shared.read_text() or self._fault_text or "the robot reported a fault"
         states = []
         for cycle, pose, joints in zip(cycles, poses, q, strict=True):
             mode = _MODES[cycle.mode]
-            faults: tuple[str, ...] = ()
-            if mode is Mode.FAULT:
-                self._fault_text = self._shared.read_text() or self._fault_text or "the robot reported a fault"
-                faults = (self._fault_text,)
+            faults = (self._fault_text,) if mode is Mode.FAULT else ()
             wrench = np.concatenate([world_R_base @ cycle.force[:3], world_R_base @ cycle.force[3:]])
             states.append(RobotState(cycle.t, joints, cycle.qd.copy(), pose, wrench, mode, faults, cycle.speed_scaling))
         return states

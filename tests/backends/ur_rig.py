@@ -32,8 +32,12 @@ def busy_ports() -> list[int]:
 
 
 @contextlib.contextmanager
-def ur_ports(wait_s: float = 300.0):
-    """Hold the machine-wide UR port lock; fail (not skip) if another program has the ports."""
+def ur_ports(wait_s: float = 1800.0):
+    """Hold the machine-wide UR port lock; fail (not skip) if another program has the ports.
+
+    Two test runs on one machine (two clones) take turns here; a loaded run's contract module holds the
+    ports for minutes, so the wait is long and its expiry names the lock.
+    """
     with open(_LOCK, "w") as lock:
         deadline = time.monotonic() + wait_s
         while True:

@@ -39,9 +39,9 @@ ROTATION_AXES = ("minimal", "normal")
 
 
 def poses_to_vectors(poses: np.ndarray, q0: np.ndarray) -> np.ndarray:
-    """(N, 7) poses → (N, 6): position and e = 2 log(q ∗ q̄₀)."""
+    """(N, 7) poses → (N, 6): position and e = 2 log(q ∗ q̄₀), continuous past half a turn."""
     q = quat.continuous(poses[:, 3:7])
-    return np.column_stack([poses[:, :3], 2.0 * quat.log(quat.multiply(q, quat.conjugate(q0)))])
+    return np.column_stack([poses[:, :3], quat.rotation_vectors(quat.multiply(q, quat.conjugate(q0)))])
 
 
 def vectors_to_poses(vectors: np.ndarray, q0: np.ndarray) -> np.ndarray:
@@ -131,7 +131,8 @@ class CartesianDMP:
         omega = 2.0 * quat.multiply(dq, quat.conjugate(q))[:, 1:]  # world angular velocity [rad/s]
         eta = tau * omega
         eta_dot = np.gradient(eta, period, axis=0)
-        error = 2.0 * quat.log(quat.multiply(q[-1], quat.conjugate(q)))
+        # The rotation still to go, unwrapped from the end back (0 there), like the position's.
+        error = quat.rotation_vectors(quat.multiply(q[-1], quat.conjugate(q))[::-1])[::-1]
         target = (tau * eta_dot + self.dmp.d * eta) / self.dmp.k - error
         phase = np.exp(-self.dmp.alpha_x * t / tau)
         phi = self.dmp.features(phase)
@@ -146,7 +147,13 @@ class CartesianDMP:
         goal = self.goal_pose_ if goal is None else self._pose("goal", goal)
         self.start_pose, self.goal_pose = start, goal
         self.q_start = quat.normalise(start[3:])
+        # The short way round, unless the demonstration itself turned further than half a turn:
+        # then the way round (and the turns) it went, also for a goal it never saw.
         e_goal = 2.0 * quat.log(quat.multiply(quat.normalise(goal[3:]), quat.conjugate(self.q_start)))
+        demonstrated = self.dmp.goal_[3:6] - self.dmp.start_[3:6]
+        if np.linalg.norm(demonstrated) > np.pi:
+            e_goal = quat.nearest_turn(e_goal, demonstrated)
+        self.e_goal = e_goal
         extras_start = self.dmp.start_[6:] if extra_start is None else np.asarray(extra_start, dtype=float)
         extras_goal = self.dmp.goal_[6:] if extra_goal is None else np.asarray(extra_goal, dtype=float)
         self.dmp.configure(start=np.concatenate([start[:3], np.zeros(3), extras_start]),
@@ -188,7 +195,7 @@ class CartesianDMP:
     def reset(self) -> None:
         """Back to the configured start pose, at rest."""
         self.dmp.reset()
-        self._ude_state = (self.q_start.copy(), np.zeros(3))
+        self._ude_state = (self.q_start.copy(), np.zeros(3), self.e_goal.copy())
 
     def step(self, dt: float, tracking_error: np.ndarray | None = None,
              error_limit: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -198,33 +205,46 @@ class CartesianDMP:
         pose = vectors_to_poses(vector[None, :6], self.q_start)[0]
         if self.orientation == "ude":
             h = self.dmp.tau * np.log(before / self.dmp.phase) / self.dmp.alpha_x if self.dmp.phase < before else 0.0
-            q, eta = self._ude_state
+            q, eta, error = self._ude_state
             if h > 0:
-                forcing = self.dmp.features(np.array([before])) @ self.ude_weights_.T
-                q, eta = self._ude_advance(q, eta, forcing[0], h, 10)
-                self._ude_state = (q, eta)
+                forcing = self._ude_forcing(np.array([before]))
+                q, eta, error = self._ude_advance(q, eta, error, forcing[0], h, 10)
+                self._ude_state = (q, eta, error)
             pose[3:] = q
         return pose, vector[6:]
 
-    def _ude_advance(self, q: np.ndarray, eta: np.ndarray, forcing: np.ndarray, duration: float, substeps: int):
+    def _ude_advance(self, q: np.ndarray, eta: np.ndarray, error: np.ndarray, forcing: np.ndarray, duration: float,
+                     substeps: int):
+        """Integrate Ude's system over ``duration`` [s]; ``error`` (3,) is the rotation to go, kept
+        continuous (the goal may be more than half a turn away, as demonstrated)."""
         tau, k, d = self.dmp.tau, self.dmp.k, self.dmp.d
         goal = quat.normalise(self.goal_pose[3:])
         h = duration / substeps
         for _ in range(substeps):
-            error = 2.0 * quat.log(quat.multiply(goal, quat.conjugate(q)))
+            short = 2.0 * quat.log(quat.multiply(goal, quat.conjugate(q)))
+            error = short if error @ error < (0.5 * np.pi) ** 2 else quat.nearest_turn(short, error)
             eta = eta + h / tau * (k * error - d * eta + k * forcing)
             q = quat.normalise(quat.multiply(quat.exp(h / (2.0 * tau) * eta), q))
-        return q, eta
+        return q, eta, error
+
+    def _ude_forcing(self, phase: np.ndarray) -> np.ndarray:
+        """Ude's orientation forcing term (N, 3) at phases (N,); off past τ, as the position's phase terms.
+
+        Ude's system has no goal-shift term, so f alone is near zero at τ and stopping it is
+        continuous.
+        """
+        forcing = self.dmp.features(phase) @ self.ude_weights_.T
+        forcing[~self.dmp.forced(phase)] = 0.0
+        return forcing
 
     def _ude_orientation(self, times: np.ndarray, substeps: int = 10) -> np.ndarray:
         """Integrate Ude's orientation system along ``times`` (exponential map, ``substeps`` per step)."""
-        phase = np.exp(-self.dmp.alpha_x * times / self.dmp.tau)
-        forcing = self.dmp.features(phase) @ self.ude_weights_.T
-        q, eta = self.q_start.copy(), np.zeros(3)
+        forcing = self._ude_forcing(np.exp(-self.dmp.alpha_x * times / self.dmp.tau))
+        q, eta, error = self.q_start.copy(), np.zeros(3), self.e_goal.copy()
         out = np.empty((len(times), 4))
         out[0] = q
         for i in range(1, len(times)):
-            q, eta = self._ude_advance(q, eta, forcing[i - 1], times[i] - times[i - 1], substeps)
+            q, eta, error = self._ude_advance(q, eta, error, forcing[i - 1], times[i] - times[i - 1], substeps)
             out[i] = q
         return quat.continuous(out)
 

@@ -49,8 +49,49 @@ def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def continuous(q: np.ndarray) -> np.ndarray:
     """The same rotations (N, 4) with signs chosen so that neighbours are close (no jumps to −q)."""
-    q = normalise(q).copy()
-    for i in range(1, len(q)):
-        if np.dot(q[i], q[i - 1]) < 0:
-            q[i] = -q[i]
-    return q
+    q = normalise(q)
+    if len(q) < 2:
+        return q.copy()
+    flips = np.einsum("ij,ij->i", q[1:], q[:-1]) < 0
+    signs = np.concatenate([[1.0], np.where(np.cumsum(flips) % 2 == 1, -1.0, 1.0)])
+    return q * signs[:, None]
+
+
+def rotation_vectors(q: np.ndarray) -> np.ndarray:
+    """Rotation vectors (N, 3) [rad] of a sequence of rotations (N, 4), continuous along it.
+
+    `log` folds every rotation into at most half a turn; along a motion that turns further
+    (200°, several turns) that is a jump of a full turn. Here the axis keeps its direction
+    from sample to sample and the angle is unwrapped, so the vectors turn on past π: the
+    n-th is 2 log(q_n) up to whole turns about its axis.
+    """
+    q = continuous(q)
+    v = q[:, 1:]
+    norm = np.linalg.norm(v, axis=1)
+    angle = 2.0 * np.arctan2(norm, q[:, 0])  # [0, 2π]: the signs are continuous, not folded
+    axis = np.divide(v, norm[:, None], out=np.zeros_like(v), where=norm[:, None] > 1e-12)
+    # The axis of a rotation by a whole turn is undefined, and −axis with −angle is the same
+    # vector: flip wherever the axis reverses, then unwrap the signed angle.
+    if len(q) > 1:
+        flips = np.einsum("ij,ij->i", axis[1:], axis[:-1]) < 0
+        signs = np.concatenate([[1.0], np.where(np.cumsum(flips) % 2 == 1, -1.0, 1.0)])
+        axis, angle = axis * signs[:, None], angle * signs
+    return np.unwrap(angle, period=2.0 * np.pi)[:, None] * axis
+
+
+def nearest_turn(vector: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """The rotation vector (3,) [rad] of the same rotation as ``vector`` that is closest to ``reference``.
+
+    Rotation vectors r and r + 2πk·r̂ are one rotation; a goal is reached the way round (and
+    as many turns) that the demonstration went.
+    """
+    vector, reference = np.asarray(vector, dtype=float), np.asarray(reference, dtype=float)
+    norm = float(np.linalg.norm(vector))
+    if norm > 1e-12:
+        axis = vector / norm
+    elif np.linalg.norm(reference) > 1e-12:
+        axis = reference / np.linalg.norm(reference)
+    else:
+        return vector.copy()
+    turns = round((float(reference @ axis) - norm) / (2.0 * np.pi))
+    return (norm + 2.0 * np.pi * turns) * axis

@@ -30,6 +30,38 @@ def test_the_demonstration_is_reproduced() -> None:
     assert quat.angle_between(out[:, 3:], poses[:, 3:]).max() < 1e-4
 
 
+@pytest.mark.parametrize("orientation", ["nonoscillating", "ude"])
+@pytest.mark.parametrize("turn_deg", [200.0, 270.0, 400.0])
+def test_a_demonstration_turning_past_half_a_turn_is_reproduced(orientation: str, turn_deg: float) -> None:
+    """The rotation is unwrapped along the demonstration (it used to be folded back: 176–180° off)."""
+    poses = planar_poses()
+    angle = np.radians(turn_deg) * BLEND
+    axis = np.array([0.3, -0.2, 1.0]) / np.linalg.norm([0.3, -0.2, 1.0])
+    poses[:, 3:] = np.column_stack([np.cos(angle / 2), np.outer(np.sin(angle / 2), axis)])
+    dmp = CartesianDMP(orientation=orientation).imitate(T, poses)
+    _, out, _ = dmp.open_loop()
+    # Ude's integration on the sphere is less exact: 0.1 % of the turn here.
+    assert quat.angle_between(out[:, 3:], poses[:, 3:]).max() < (2e-3 if orientation == "nonoscillating" else 1e-2)
+    # A goal a little further on turns on the same way round, not back the short way.
+    goal = poses[-1].copy()
+    extra = np.radians(turn_deg + 10.0)
+    goal[3:] = [np.cos(extra / 2), *(np.sin(extra / 2) * axis)]
+    _, out, _ = dmp.configure(goal=goal).open_loop(duration=2 * dmp.dmp.tau)
+    turned = np.degrees(np.cumsum(quat.angle_between(out[:-1, 3:], out[1:, 3:])))
+    assert turned[-1] == pytest.approx(turn_deg + 10.0, abs=1.0)
+    assert np.degrees(quat.angle_between(out[-1, 3:], goal[3:])) < 0.1
+
+
+def test_continuous_rotation_vectors_unwrap_several_turns() -> None:
+    angle = np.linspace(0.0, 5 * np.pi, 400)  # two and a half turns about x
+    q = np.column_stack([np.cos(angle / 2), np.sin(angle / 2), np.zeros_like(angle), np.zeros_like(angle)])
+    q[1::2] *= -1.0  # signs as a sensor may send them
+    vectors = quat.rotation_vectors(q)
+    np.testing.assert_allclose(vectors[:, 0], angle, atol=1e-9)
+    np.testing.assert_allclose(vectors[:, 1:], 0.0, atol=1e-12)
+    np.testing.assert_allclose(quat.continuous(q)[:, 0], np.cos(angle / 2), atol=1e-12)
+
+
 def test_global_scaling_moves_the_path_by_a_similarity_transform() -> None:
     poses = planar_poses()
     dmp = CartesianDMP(scaling="global").imitate(T, poses)
@@ -89,6 +121,22 @@ def test_closed_loop_steps_follow_the_plan_and_wait_when_blocked(orientation: st
     assert quat.angle_between(np.array(stepped)[:, 3:], plan[1:201, 3:]).max() < 1e-6
     held = dmp.step(0.004, tracking_error=np.full(6, 1.0), error_limit=np.full(6, 0.5))[0]
     np.testing.assert_array_equal(held, stepped[-1])
+
+
+@pytest.mark.parametrize("orientation", ["nonoscillating", "ude"])
+def test_stepping_past_tau_agrees_with_the_plan(orientation: str) -> None:
+    """A new goal, stepped on to 1.5 τ: the same poses as the open-loop plan (Ude's used to be 10–18° off)."""
+    poses = planar_poses()
+    goal = poses[-1].copy()
+    goal[:3] += [0.05, -0.04, 0.03]
+    angle = np.radians(100)
+    goal[3:] = [np.cos(angle / 2), 0.0, 0.0, np.sin(angle / 2)]
+    dmp = CartesianDMP(orientation=orientation).imitate(T, poses).configure(goal=goal)
+    times, plan, _ = dmp.open_loop(dt=0.004, duration=1.5 * dmp.dmp.tau)
+    dmp.reset()
+    stepped = np.array([dmp.step(0.004)[0] for _ in times[1:]])
+    assert np.abs(stepped[:, :3] - plan[1:, :3]).max() < 1e-9
+    assert quat.angle_between(stepped[:, 3:], plan[1:, 3:]).max() < 1e-6
 
 
 def test_bad_cartesian_input() -> None:

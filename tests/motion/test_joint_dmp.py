@@ -109,6 +109,18 @@ def test_closed_loop_steps_follow_the_open_loop_plan() -> None:
     np.testing.assert_allclose(stepped, plan, atol=1e-9)
 
 
+def test_stepping_past_tau_agrees_with_the_plan_on_a_real_demonstration() -> None:
+    """Past τ both switch the forcing term off (they used to differ by 161–185 mrad at 1.25 τ)."""
+    demo = load_demonstration(shared_fixture("roy_dmp/Pick_and_place_1.bag"), UR)
+    dmp = JointDMP(6).imitate(demo.times, demo.positions).configure(goal=demo.positions[-1] + 0.2)
+    dt = dmp.period_
+    times, plan = dmp.open_loop(dt, duration=1.5 * dmp.tau)
+    dmp.reset()
+    stepped = np.array([dmp.start] + [dmp.step(dt)[0] for _ in times[1:]])
+    assert np.abs(stepped - plan).max() < 1e-9
+    assert np.abs(stepped[-1] - dmp.goal).max() < 5e-3  # and both are settling on the goal
+
+
 def test_parameters_round_trip() -> None:
     t, y = smooth_demo()
     dmp = JointDMP(3, n_bases=30, k=150.0).imitate(t, y)

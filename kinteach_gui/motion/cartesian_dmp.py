@@ -10,6 +10,11 @@ forcing term is scaled
 * ``"classical"`` (Ijspeert): per axis by (g − y₀)/(g_d − y₀,d), left at 1 where the demonstration
   did not move along an axis (where the classical formula divides by zero).
 
+Both are continuous in the new start and goal: as ‖g − y₀‖ → 0 the scaled path shrinks to
+nothing, and g = y₀ is that limit. A demonstration that ends (nearly) where it began gives no
+direction: its start-to-goal distance is under `NO_DIRECTION_FRACTION` of its extent (per axis
+for classical scaling), and its path is moved, not scaled (`scaling_note` says so).
+
 Orientation models:
 
 * ``"nonoscillating"`` (default; Koutras & Doulgeri): the orientation relative to the start,
@@ -34,6 +39,11 @@ from kinteach_gui.motion.demonstration import uniform_demo
 from kinteach_gui.motion.joint_dmp import ALPHA_X, JointDMP
 
 SCALINGS = ("global", "classical", "none")
+#: A demonstration whose start-to-goal distance is less than this fraction of its path's extent
+#: (its largest distance from the start) gives no direction to scale by: a new start and goal
+#: move its path, unscaled. Global scaling divides by that distance: a closed loop with 1 mm net
+#: travel would otherwise be blown up ×100 for a goal 10 cm away.
+NO_DIRECTION_FRACTION = 0.1
 ORIENTATIONS = ("nonoscillating", "ude")
 ROTATION_AXES = ("minimal", "normal")
 
@@ -117,6 +127,7 @@ class CartesianDMP:
         vectors = np.column_stack([poses_to_vectors(poses, self.q0_), extra])
         self.dmp.imitate(times, vectors)
         t, v, period, _ = uniform_demo(times, vectors)
+        self.extent_ = float(np.max(np.linalg.norm(v[:, :3] - v[0, :3], axis=1)))
         self.start_pose_ = vectors_to_poses(v[:1, :6], self.q0_)[0]
         self.goal_pose_ = vectors_to_poses(v[-1:, :6], self.q0_)[0]
         if self.orientation == "ude":
@@ -170,6 +181,30 @@ class CartesianDMP:
             raise InputError(f"{name} must be a pose x, y, z, qw, qx, qy, qz; got {np.asarray(value).tolist()}")
         return pose
 
+    @property
+    def gives_direction(self) -> bool:
+        """Whether the demonstration's start-to-goal travel is long enough to scale by (global scaling)."""
+        travel = float(np.linalg.norm(self.dmp.goal_[:3] - self.dmp.start_[:3]))
+        return travel > NO_DIRECTION_FRACTION * self.extent_ and travel > 0.0
+
+    @property
+    def scaling_note(self) -> str | None:
+        """What a user should know about how new starts and goals change this path; None if nothing."""
+        if self.scaling == "none":
+            return None
+        travel = float(np.linalg.norm(self.dmp.goal_[:3] - self.dmp.start_[:3]))
+        if self.scaling == "global" and not self.gives_direction:
+            return (f"the demonstration ends {travel * 1000:.1f} mm from where it started (its path reaches "
+                    f"{self.extent_ * 1000:.0f} mm from the start): it gives no direction to scale by, so a new start "
+                    "and goal move the path without scaling or turning it")
+        if self.scaling == "global":
+            new = float(np.linalg.norm(self.goal_pose[:3] - self.start_pose[:3]))
+            factor = new / travel
+            if factor < 0.5 or factor > 2.0:
+                return (f"global scaling makes the path {factor:.2g}× the demonstration's size (start to goal "
+                        f"{new * 1000:.1f} mm instead of {travel * 1000:.1f} mm)")
+        return None
+
     def _position_scaling(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
         demo = self.dmp.goal_[:3] - self.dmp.start_[:3]
         new = goal - start
@@ -177,12 +212,15 @@ class CartesianDMP:
             return np.eye(3)
         if self.scaling == "classical":
             ratio = np.ones(3)
-            moved = np.abs(demo) > 1e-9
+            moved = np.abs(demo) > NO_DIRECTION_FRACTION * self.extent_
             ratio[moved] = new[moved] / demo[moved]
             return np.diag(ratio)
-        if np.linalg.norm(demo) < 1e-9 or np.linalg.norm(new) < 1e-9:
-            return np.eye(3)  # a closed path (start = goal): nothing to scale by
-        return np.linalg.norm(new) / np.linalg.norm(demo) * rotation_between(demo, new, self.rotation_axis)
+        if not self.gives_direction:
+            return np.eye(3)
+        distance = np.linalg.norm(new)
+        if distance == 0.0:
+            return np.zeros((3, 3))  # the limit of the similarity below as the goal nears the start
+        return distance / np.linalg.norm(demo) * rotation_between(demo, new, self.rotation_axis)
 
     def open_loop(self, dt: float | None = None, duration: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Plan: times (N,) [s], poses (N, 7), extra channels (N, n_extra)."""
@@ -253,7 +291,8 @@ class CartesianDMP:
         params = self.dmp.get_params()
         params["formulation"] = self.formulation
         params["parameters"] |= {"scaling": self.scaling, "rotation_axis": self.rotation_axis, "orientation": self.orientation,
-                                 "n_extra": self.n_extra, "start_quaternion": self.q0_.tolist()}
+                                 "n_extra": self.n_extra, "start_quaternion": self.q0_.tolist(),
+                                 "path_extent": self.extent_}
         if self.orientation == "ude":
             params["parameters"]["ude_weights"] = self.ude_weights_.ravel().tolist()
         return params
@@ -272,6 +311,12 @@ class CartesianDMP:
             dmp.ude_weights_ = np.asarray(p["ude_weights"], dtype=float).reshape(3, -1)
         vectors = np.vstack([dmp.dmp.start_[:6], dmp.dmp.goal_[:6]])
         dmp.start_pose_, dmp.goal_pose_ = vectors_to_poses(vectors, dmp.q0_)
+        if "path_extent" in p:
+            dmp.extent_ = float(p["path_extent"])
+        else:  # a motion saved before the extent was kept: its own replay, unscaled, gives it
+            dmp.extent_ = 0.0
+            _, replay = dmp.dmp.configure().open_loop()
+            dmp.extent_ = float(np.max(np.linalg.norm(replay[:, :3] - replay[0, :3], axis=1)))
         dmp.configure()
         return dmp
 

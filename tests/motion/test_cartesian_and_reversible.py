@@ -89,6 +89,41 @@ def test_equal_start_and_goal_on_an_axis_still_generalises() -> None:
     assert np.ptp(global_path[:, 2]) > np.ptp(classical_path[:, 2]) - 1e-9
 
 
+@pytest.mark.parametrize("scaling", ["global", "classical"])
+def test_scaling_is_continuous_as_the_goal_nears_the_start(scaling: str) -> None:
+    """Goal = start is the limit of goals ever closer to it (it used to keep the full path there,
+    and shrink it to nothing 1 µm away)."""
+    poses = planar_poses()
+    dmp = CartesianDMP(scaling=scaling).imitate(T, poses)
+    sizes = []
+    for distance in (0.1, 1e-3, 1e-6, 0.0):
+        goal = poses[0].copy()
+        goal[:3] += distance * np.array([0.6, 0.8, 0.0])
+        _, out, _ = dmp.configure(goal=goal).open_loop()
+        sizes.append(np.max(np.linalg.norm(out[:, :3] - poses[0, :3], axis=1)))
+    assert sizes[3] == pytest.approx(sizes[2], abs=1e-5)  # 1 µm away and exactly there: the same path
+    if scaling == "global":  # a similarity transform: the path shrinks with the start-to-goal distance
+        assert sizes[0] > sizes[1] > sizes[2] and sizes[2] < 1e-4
+    else:  # per axis: the axis along which the demonstration ended where it began keeps its loop
+        assert sizes[2] == pytest.approx(np.ptp(poses[:, 1]) / 2, rel=0.05)
+
+
+def test_a_nearly_closed_demonstration_is_moved_not_blown_up() -> None:
+    """A loop that ends 1 mm from its start gives no direction: a goal 10 cm away moves it (it
+    used to be scaled ×100)."""
+    angle = 2 * np.pi * BLEND
+    loop = np.column_stack([0.05 * np.sin(angle) + 0.001 * BLEND, 0.05 * (1 - np.cos(angle)), np.full_like(angle, 0.2)])
+    poses = np.column_stack([loop, np.tile([1.0, 0.0, 0.0, 0.0], (len(loop), 1))])
+    dmp = CartesianDMP().imitate(T, poses)
+    assert not dmp.gives_direction and "no direction to scale" in dmp.scaling_note
+    goal = poses[-1].copy()
+    goal[:3] += [0.0, 0.1, 0.0]
+    _, out, _ = dmp.configure(goal=goal).open_loop(duration=2 * dmp.dmp.tau)
+    assert np.ptp(out[:, 0]) < 2 * np.ptp(loop[:, 0])  # the loop's size, not 100 times it
+    assert np.abs(out[-1, :3] - goal[:3]).max() < 1e-3
+    assert CartesianDMP().imitate(T, planar_poses()).scaling_note is None
+
+
 def test_the_non_oscillating_orientation_reaches_a_far_goal_monotonically() -> None:
     poses = planar_poses()  # turns +60° about z
     goal_angle = np.radians(-170)  # far, and the other way

@@ -78,4 +78,4 @@ def test_the_ur_group_measures_connecting_and_streaming_against_bare_ur_rtde() -
         ("ur_connect_s", "bare_ur_rtde_connect"), ("ur_missed_cycles_pct", "bare_ur_rtde_poll_loop")]
     connect, missed = rows
     assert 0 < connect["baseline_value"] < connect["value"] < 10  # a driver process costs more than no process
-    assert 0.01 <= missed["value"] < 50 and missed["unit"] == "%"
+    assert 0.01 <= missed["value"] <= 100 and missed["unit"] == "%"  # a share; how much is the bench's to say

@@ -273,12 +273,21 @@ def test_an_unvalidated_plan_never_reaches_the_ur_robot() -> None:
 
 
 # ----------------------------------------------------------------- connecting
-def _fails_fast(match: str, robot: str = "ur5", limit_s: float = 3.0) -> str:
+#: The connect timeout of these checks [s]: a guard answers long before it (under any load), a timeout never.
+GUARD_TIMEOUT_S = 30.0
+
+
+def _fails_fast(match: str, robot: str = "ur5") -> str:
+    """Connect, expecting the refusal ``match`` from a guard, not from running out the timeout.
+
+    The measure is the timeout itself, not a wall-clock figure: starting the driver process
+    takes 0.5 s on an idle machine and 3.5 s at a load of 8.
+    """
     started = time.monotonic()
     with pytest.raises(RobotConnectionError, match=match) as caught:
-        URBackend(robot, "127.0.0.1").connect(10.0)
+        URBackend(robot, "127.0.0.1").connect(GUARD_TIMEOUT_S)
     elapsed = time.monotonic() - started
-    assert elapsed < limit_s, f"took {elapsed:.1f} s"
+    assert elapsed < GUARD_TIMEOUT_S / 2, f"took {elapsed:.1f} s of the {GUARD_TIMEOUT_S:g} s timeout"
     return str(caught.value)
 
 

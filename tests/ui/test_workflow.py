@@ -136,8 +136,9 @@ def test_an_engine_fault_is_shown_and_the_app_recovers_to_a_safe_state(app: App,
     assert "acknowledge" in app.window.fault_text.text()
     assert not execute.can_execute and not app.record.record_button.isEnabled()
     app.window.acknowledge_button.click()
-    app.wait(lambda: app.engine.status.state is EngineState.IDLE and not app.window.fault_banner.isVisible())
-    assert app.record.record_button.isEnabled()
+    # The engine's state is read directly; the tabs follow when its queued event reaches the main thread.
+    app.wait(lambda: app.engine.status.state is EngineState.IDLE and not app.window.fault_banner.isVisible()
+             and app.record.record_button.isEnabled())
     assert not execute.can_execute  # the old check does not survive a fault
     app.check()
     assert execute.can_execute  # and a new one works

@@ -48,6 +48,8 @@ def run(args: argparse.Namespace) -> int:
     save_motion(result.motion, args.out, exclusive=True)  # motions are never overwritten
     print(f"learned a {result.motion.formulation} motion from {len(demo.times)} samples ({demo.duration:.3f} s) "
           f"in {result.learn_ms:.1f} ms")
-    print(f"reproduction error: RMS {result.rms_error * 1000:.2f} m{result.unit}, max {result.max_error * 1000:.2f}")
+    print(f"reproduction error: {result.summary()}")
+    for note in result.notes:
+        print(f"note: {note}")
     print(f"saved {args.out}")
     return 0

@@ -14,7 +14,7 @@ from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import default_scene, load_scene
 from kinteach_gui.storage.joint_csv import write_plan_csv
 from kinteach_gui.storage.motion_file import load_motion
-from kinteach_gui.teaching.planning import PlanRequest, plan_motion
+from kinteach_gui.teaching.planning import PlanRequest, plan_timed
 
 
 def _numbers(text: str) -> np.ndarray:
@@ -38,6 +38,8 @@ def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--reverse", action="store_true", help="run the motion backwards along the same path (to retract)")
     parser.add_argument("--robot", choices=ROBOT_IDS, help="robot for the Cartesian formulation's IK (default: the motion's)")
     parser.add_argument("--scene", type=Path, help="scene with the tool centre point (Cartesian formulation)")
+    parser.add_argument("--ik-seed", type=_numbers, metavar="Q,..",
+                        help="Cartesian: joints [rad] IK starts from (default: the demonstration's first joints)")
     return run
 
 
@@ -52,10 +54,17 @@ def run(args: argparse.Namespace) -> int:
                              f"give --robot (one of {', '.join(ROBOT_IDS)})")
         model = load_robot(robot_id)
         scene = load_scene(args.scene) if args.scene else default_scene()
+    if args.ik_seed is not None and motion.formulation != "cartesian":
+        raise InputError(f"{args.motion} is a {motion.formulation} motion: --ik-seed applies to Cartesian motions only")
+    request = PlanRequest(args.start, args.goal, args.tau, args.dt, args.reverse, args.ik_seed)
     try:
-        plan = plan_motion(motion, PlanRequest(args.start, args.goal, args.tau, args.dt, args.reverse), model, scene)
+        planned = plan_timed(motion, request, model, scene)
     except InputError as exc:
-        raise InputError(f"{args.motion}: {exc} (options --start, --goal, --tau, --dt)") from None
+        raise InputError(f"{args.motion}: {exc} (options --start, --goal, --tau, --dt"
+                         f"{', --ik-seed' if motion.formulation == 'cartesian' else ''})") from None
+    plan = planned.plan
     write_plan_csv(plan, args.out)
+    for note in planned.notes:
+        print(f"note: {note}")
     print(f"planned {len(plan.times)} samples over {plan.duration:.3f} s{' (reversed)' if args.reverse else ''} -> {args.out}")
     return 0

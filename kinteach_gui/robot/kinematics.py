@@ -158,6 +158,13 @@ def pose_error(world_T_current: np.ndarray, world_T_target: np.ndarray) -> np.nd
     return np.concatenate([position, rotation])
 
 
+#: When a pose counts as reached.
+REACH_POSITION_TOLERANCE_M, REACH_ROTATION_TOLERANCE_RAD = 1e-5, 1e-4
+#: How exactly a Cartesian path's samples are solved (see `IKSolver.cartesian_to_joint_path`).
+PATH_POSITION_TOLERANCE_M = 1e-10
+PATH_ROTATION_TOLERANCE_RAD = 1e-9
+
+
 @dataclass(frozen=True, slots=True)
 class IKResult:
     """Outcome of `solve_ik`: ``q`` (n_joints,) [rad] and the residual errors."""
@@ -205,8 +212,8 @@ class IKSolver:
         world_T_target: np.ndarray,
         q_seed: np.ndarray,
         *,
-        position_tolerance: float = 1e-5,
-        rotation_tolerance: float = 1e-4,
+        position_tolerance: float = REACH_POSITION_TOLERANCE_M,
+        rotation_tolerance: float = REACH_ROTATION_TOLERANCE_RAD,
         max_iterations: int = 200,
         damping: float = 1e-3,
         max_step: float = 0.2,
@@ -244,7 +251,15 @@ class IKSolver:
         out = np.empty((len(poses), self.model.dof))
         previous = np.asarray(q_seed, dtype=float)
         for index, target in enumerate(poses):
-            result = self.solve(target, previous)
+            # Solved far past the reach tolerance: each sample's leftover error is a joint offset
+            # that differs from its neighbour's, and divided by dt² it is acceleration (1e-4 rad
+            # at 2 ms: 25 rad/s², which no slower timing removes). From the previous sample a
+            # few more iterations get it to rounding.
+            result = self.solve(target, previous, position_tolerance=PATH_POSITION_TOLERANCE_M,
+                                rotation_tolerance=PATH_ROTATION_TOLERANCE_RAD, max_iterations=100)
+            if (not result.success and result.position_error_m < REACH_POSITION_TOLERANCE_M
+                    and result.rotation_error_rad < REACH_ROTATION_TOLERANCE_RAD):
+                result = IKResult(result.q, True, result.position_error_m, result.rotation_error_rad, result.iterations)
             if not result.success:
                 raise ValidationFailed(
                     f"pose {index} (x, y, z = {np.round(target[:3, 3], 4).tolist()} m) is unreachable: "

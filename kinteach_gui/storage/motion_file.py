@@ -18,6 +18,8 @@ Schema version 1::
     source: {path: recordings/pick, sha256: 3f2a...}
     created: '2026-12-14T14:36:24+00:00'
     notes: ''
+    start_joints: [...]            # optional, Cartesian: the demonstration's first joints [rad] in
+                                   # the robot's order; a plan's IK starts there (the taught branch)
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ import numpy as np
 import yaml
 
 from kinteach_gui.core.errors import InputError
-from kinteach_gui.core.plan import MAX_PLAN_TIME
+from kinteach_gui.core.plan import MAX_JOINT_RAD, MAX_PLAN_TIME
 from kinteach_gui.core.yaml_files import load_yaml
 from kinteach_gui.storage.atomic import atomic_write_text
 
@@ -40,8 +42,8 @@ SCHEMA_VERSION = 1
 KIND = "kinteach-motion"
 FORMULATIONS = ("joint", "cartesian", "rosdmp", "reversible")
 _KEYS = {"schema_version", "kind", "name", "version", "parent_version", "formulation", "robot", "joint_names",
-         "parameters", "weights", "start", "goal", "duration", "source", "created", "notes"}
-_REQUIRED = _KEYS - {"parent_version", "robot", "notes", "source", "version"}
+         "parameters", "weights", "start", "goal", "duration", "source", "created", "notes", "start_joints"}
+_REQUIRED = _KEYS - {"parent_version", "robot", "notes", "source", "version", "start_joints"}
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,6 +65,7 @@ class MotionFile:
     source_sha256: str = ""
     created: str = field(default_factory=lambda: dt.datetime.now(dt.UTC).isoformat(timespec="seconds"))
     notes: str = ""
+    start_joints: np.ndarray | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -72,7 +75,7 @@ class MotionFile:
             "weights": self.weights.tolist(), "start": self.start.tolist(), "goal": self.goal.tolist(),
             "duration": float(self.duration), "source": {"path": self.source_path, "sha256": self.source_sha256},
             "created": self.created, "notes": self.notes,
-        }
+        } | ({} if self.start_joints is None else {"start_joints": self.start_joints.tolist()})
 
     def to_yaml(self) -> str:
         return yaml.safe_dump(self.to_dict(), sort_keys=False, width=120, default_flow_style=None)
@@ -190,6 +193,11 @@ def motion_from_dict(data: Any) -> MotionFile:
     for key in ("name", "notes"):
         if data.get(key) is not None and not isinstance(data[key], str):
             raise _fail(key, f"expected text, got {type(data[key]).__name__}")
+    start_joints = data.get("start_joints")
+    if start_joints is not None:
+        start_joints = _numbers(start_joints, "start_joints")
+        if len(start_joints) > 64 or np.any(np.abs(start_joints) > MAX_JOINT_RAD):
+            raise _fail("start_joints", f"expected one joint position per robot joint, each within ±{MAX_JOINT_RAD:.1f} rad")
     created = data["created"]
     try:
         dt.datetime.fromisoformat(str(created))
@@ -197,7 +205,7 @@ def motion_from_dict(data: Any) -> MotionFile:
         raise _fail("created", f"expected an ISO 8601 time, got {created!r}") from None
     return MotionFile(str(data["name"]), data["formulation"], tuple(names), dict(parameters), np.vstack(rows), start, goal,
                       float(duration), robot, version, parent, str(source.get("path", "")), str(source.get("sha256", "")),
-                      str(created), str(data.get("notes") or ""))
+                      str(created), str(data.get("notes") or ""), start_joints)
 
 
 def load_motion(path: str | Path) -> MotionFile:

@@ -14,6 +14,7 @@ import numpy as np
 from kinteach_gui.core.errors import InputError, UnknownChoiceError
 from kinteach_gui.core.transforms import matrices_to_poses
 from kinteach_gui.motion import FORMULATIONS, CartesianDMP, JointDMP, ReversibleDMP, RosDMP
+from kinteach_gui.motion import quaternions as quat
 from kinteach_gui.motion.joint_dmp import ALPHA_X
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.model import RobotModel
@@ -112,6 +113,13 @@ class LearnResult:
     demonstrated_tcp, reproduced_tcp : (N, 3) arrays or None [m]
         TCP paths in the world (None when no robot model was given for a joint formulation).
     unit : "rad" or "m"
+    rms_error, max_error : float [rad or m]
+        Joint formulations: over every joint and sample. Cartesian: of the TCP's distance from
+        the demonstrated position (Euclidean).
+    orientation_rms_error, orientation_max_error : float or None [rad]
+        Cartesian: of the angle between the demonstrated and reproduced tool orientations.
+    notes : tuple of str
+        What the user should know about the learned motion (resampling, scaling).
     """
 
     motion: MotionFile
@@ -126,6 +134,20 @@ class LearnResult:
     rms_error: float
     max_error: float
     learn_ms: float
+    orientation_rms_error: float | None = None
+    orientation_max_error: float | None = None
+    notes: tuple[str, ...] = ()
+
+    def summary(self) -> str:
+        """The reproduction error in words, with units."""
+        if self.unit == "m":
+            text = f"position RMS {self.rms_error * 1000:.2f} mm, max {self.max_error * 1000:.2f} mm"
+            if self.orientation_rms_error is not None:
+                text += (f"; orientation RMS {self.orientation_rms_error * 1000:.2f} mrad "
+                         f"({np.degrees(self.orientation_rms_error):.3f}°), max {self.orientation_max_error * 1000:.2f} mrad "
+                         f"({np.degrees(self.orientation_max_error):.3f}°)")
+            return text
+        return f"RMS {self.rms_error * 1000:.2f} mrad, max {self.max_error * 1000:.2f} mrad (over every joint)"
 
 
 def learn(demo: Demonstration, parameters: LearnParameters, model: RobotModel | None = None, scene: Scene | None = None,
@@ -158,25 +180,38 @@ def learn(demo: Demonstration, parameters: LearnParameters, model: RobotModel | 
                         regularization=p.regularization).imitate(demo.times, demo.positions)
         names, values = demo.joint_names, demo.positions
     learn_ms = (time.perf_counter() - started) * 1000
-    notes = "; ".join([*demo.notes, *getattr(primitive, "notes_", [])])
+    learned_notes = [*demo.notes, *getattr(primitive, "notes_", [])]
+    scaling_note = getattr(primitive, "scaling_note", None) if p.formulation == "cartesian" else None
+    notes = "; ".join(learned_notes + ([scaling_note] if scaling_note else []))
+    start_joints = None
+    if p.formulation == "cartesian" and model is not None and tuple(demo.joint_names) == tuple(model.joint_names):
+        start_joints = demo.positions[0]  # the IK branch the person taught in
     motion = motion_from_primitive(primitive, name or demo.source.stem, names, model.id if model else demo.robot,
-                                   source_path=str(demo.source), source_sha256=demo.sha256, notes=notes)
+                                   source_path=str(demo.source), source_sha256=demo.sha256, notes=notes,
+                                   start_joints=start_joints)
     times = demo.times - demo.times[0]
     replay_t, replay = replay_motion(motion)
+    orientation_rms = orientation_max = None
     if p.formulation == "cartesian":
         demonstrated = values[:, :3]
         reproduced = _at(times, replay_t, replay[:, :3])
         reproduced_tcp = reproduced
+        distance = np.linalg.norm(reproduced - demonstrated, axis=1)
+        rms, worst = float(np.sqrt(np.mean(distance**2))), float(np.max(distance))
+        index = np.rint(np.interp(times, replay_t, np.arange(len(replay_t)))).astype(int)  # the nearest replay sample
+        angles = quat.angle_between(replay[index, 3:], values[:, 3:])
+        orientation_rms, orientation_max = float(np.sqrt(np.mean(angles**2))), float(np.max(angles))
     else:
         demonstrated = values
         reproduced = _at(times, replay_t, replay)
         reproduced_tcp = None if demo_tcp is None or model is None or scene is None else matrices_to_poses(
             tcp_poses(model, reproduced, scene.flange_T_tcp, scene.world_T_base))[:, :3]
-    error = reproduced - demonstrated
+        error = reproduced - demonstrated
+        rms, worst = float(np.sqrt(np.mean(error**2))), float(np.max(np.abs(error)))
     return LearnResult(motion, demo, tuple(names), times, demonstrated, reproduced,
                        None if demo_tcp is None else demo_tcp[:, :3], reproduced_tcp,
-                       "m" if p.formulation == "cartesian" else "rad", float(np.sqrt(np.mean(error**2))),
-                       float(np.max(np.abs(error))), learn_ms)
+                       "m" if p.formulation == "cartesian" else "rad", rms, worst, learn_ms,
+                       orientation_rms, orientation_max, tuple(learned_notes + ([scaling_note] if scaling_note else [])))
 
 
 def replay_motion(motion: MotionFile) -> tuple[np.ndarray, np.ndarray]:

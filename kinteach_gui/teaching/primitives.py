@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.motion import formulation_class
 from kinteach_gui.storage.motion_file import MotionFile
@@ -17,9 +19,11 @@ def primitive_from_motion(motion: MotionFile):
 
 
 def motion_from_primitive(primitive, name: str, joint_names: tuple[str, ...], robot: str | None,
-                          source_path: str = "", source_sha256: str = "", notes: str = "") -> MotionFile:
+                          source_path: str = "", source_sha256: str = "", notes: str = "",
+                          start_joints=None) -> MotionFile:
     params = primitive.get_params()
     return MotionFile(name=name, formulation=params["formulation"], joint_names=tuple(joint_names),
                       parameters=params["parameters"], weights=params["weights"], start=params["start"],
                       goal=params["goal"], duration=float(params["duration"]), robot=robot, source_path=source_path,
-                      source_sha256=source_sha256, notes=notes)
+                      source_sha256=source_sha256, notes=notes,
+                      start_joints=None if start_joints is None else np.array(start_joints, dtype=float))

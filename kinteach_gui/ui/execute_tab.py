@@ -15,6 +15,7 @@ from PySide6.QtWidgets import (
     QFormLayout,
     QGroupBox,
     QHBoxLayout,
+    QLabel,
     QProgressBar,
     QPushButton,
     QVBoxLayout,
@@ -32,7 +33,7 @@ from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.validation import ValidationReport
 from kinteach_gui.storage.motion_file import MotionFile, load_motion
 from kinteach_gui.storage.workspace import EntryKind
-from kinteach_gui.teaching.planning import PlanRequest, joints_for_pose, plan_motion
+from kinteach_gui.teaching.planning import PlanRequest, joints_for_pose, plan_timed
 from kinteach_gui.teaching.primitives import primitive_from_motion
 from kinteach_gui.ui.fields import ERROR_STYLE, CheckedField, format_vector, number_parser, vector_parser
 from kinteach_gui.ui.live_feed import FeedBatch
@@ -56,6 +57,7 @@ class CheckedPlan:
     plan: JointPlan
     verdict: Verdict
     q_at_check: np.ndarray
+    notes: tuple[str, ...] = ()
 
     @property
     def report(self) -> ValidationReport:
@@ -196,7 +198,18 @@ class ExecuteTab(QWidget):
         f.addRow("Speed scale", self.speed)
         self.reverse = QCheckBox("Reverse: run backwards along the same path (retract)")
         f.addRow(self.reverse)
+        self.ik_seed = QComboBox()
+        self.ik_seed.setObjectName("ikSeed")
+        self.ik_seed.addItem("As demonstrated (its first joints)", "demo")
+        self.ik_seed.addItem("As the robot stands now", "robot")
+        self.ik_seed.setToolTip("A Cartesian motion is turned into joints by inverse kinematics, starting here; "
+                                "a pose can often be reached with the elbow or wrist the other way")
+        self.ik_seed_label = QLabel("Arm posture")
+        f.addRow(self.ik_seed_label, self.ik_seed)
+        self.ik_seed.hide()  # for Cartesian motions only
+        self.ik_seed_label.hide()
         controls.addWidget(where)
+        self.ik_seed.currentIndexChanged.connect(lambda _: self.invalidate("the arm posture changed"))
         for field in (self.start.field, self.goal.field, self.tau):
             field.changed.connect(lambda: self.invalidate("an input changed"))
         for box in (self.start.mode, self.goal.mode):
@@ -286,6 +299,13 @@ class ExecuteTab(QWidget):
             if cartesian:
                 primitive = primitive_from_motion(m)
                 ends = (primitive.start_pose_, primitive.goal_pose_)
+            self.ik_seed.setVisible(cartesian)
+            self.ik_seed_label.setVisible(cartesian)
+            has_demo_joints = m.start_joints is not None and len(m.start_joints) == self.session.model.dof
+            self.ik_seed.model().item(0).setEnabled(has_demo_joints)
+            self.ik_seed.blockSignals(True)
+            self.ik_seed.setCurrentIndex(0 if has_demo_joints else 1)
+            self.ik_seed.blockSignals(False)
             for target, value in zip((self.start, self.goal), ends, strict=True):
                 target.mode.blockSignals(True)
                 target.mode.setCurrentIndex(1 if cartesian else 0)
@@ -303,7 +323,13 @@ class ExecuteTab(QWidget):
         cartesian = self.motion.formulation == "cartesian"
         start = self.start.pose() if cartesian else self.start.joints()
         goal = self.goal.pose() if cartesian else self.goal.joints()
-        return PlanRequest(start=start, goal=goal, tau=self.tau.value(), reverse=self.reverse.isChecked())
+        seed = None
+        if cartesian and self.ik_seed.currentData() == "robot":
+            if self.engine.status.q is None:
+                raise InputError("the robot's joints are not known yet: connect, or take the arm posture from the "
+                                 "demonstration")
+            seed = self.engine.status.q.copy()
+        return PlanRequest(start=start, goal=goal, tau=self.tau.value(), reverse=self.reverse.isChecked(), ik_seed=seed)
 
     @Slot()
     def check(self) -> None:
@@ -317,8 +343,9 @@ class ExecuteTab(QWidget):
         q_now = None if engine.status.q is None else engine.status.q.copy()
 
         def work() -> CheckedPlan:
-            plan = plan_motion(motion, request, session.model, session.scene, q_seed=q_now)
-            return CheckedPlan(plan, engine.validate(plan), q_now)  # the gate brings it into the robot's order
+            planned = plan_timed(motion, request, session.model, session.scene)
+            # the gate brings it into the robot's order
+            return CheckedPlan(planned.plan, engine.validate(planned.plan), q_now, planned.notes)
 
         self._job = Job(work, self)
         self._job.finished.connect(self._checked)
@@ -342,6 +369,7 @@ class ExecuteTab(QWidget):
         path_points = matrices_to_poses(tcp_poses(s.model, plan.in_order(s.model.joint_names).positions,
                                                   s.scene.flange_T_tcp, s.scene.world_T_base))[:, :3]
         self.view.set_path("plan", path_points)
+        notes = "".join(f"\nNote: {note[0].upper()}{note[1:]}." for note in result.notes)
         if report.ok:
             pair = " – ".join(report.min_clearance_pair) if report.min_clearance_pair else "—"
             text = (f"✔ Safe: {len(plan.times)} samples over {plan.duration:.2f} s, limits kept, no collision at any "
@@ -350,7 +378,7 @@ class ExecuteTab(QWidget):
             if offset > START_TOLERANCE:
                 text += (f"\nThe robot is {offset:.3f} rad from the start: Execute first moves there slowly "
                          "(that move is checked too), then runs the motion.")
-            self._show_verdict(True, text)
+            self._show_verdict(True, text + notes)
             self.view.set_markers(None)
             self.view.set_configuration(plan.in_order(s.model.joint_names).positions[-1])
         else:
@@ -358,7 +386,7 @@ class ExecuteTab(QWidget):
             where = f" at ({v.point[0]:.3f}, {v.point[1]:.3f}, {v.point[2]:.3f}) m" if v.point else ""
             kind = v.kind.value.replace("_", " ")
             self._show_verdict(False, f"✘ Not safe ({kind}): {v.message}{where}. Execute stays disabled; change the "
-                                      "goal, start or τ and check again.")
+                                      f"goal, start or τ and check again.{notes}")
             self.violation_line.setPos(v.time)
             self.violation_line.show()
             positions = plan.in_order(s.model.joint_names).positions

@@ -227,11 +227,11 @@ class LearnTab(QWidget):
         self.progress.setRange(0, 1)
         self.progress.setValue(1)
         self.result = result
-        unit = "mm" if result.unit == "m" else "mrad"
+        notes = "".join(f"\nNote: {note[0].upper()}{note[1:]}." for note in result.notes)
         self.result_label.setText(
             f"Learned: {FORMULATION_LABELS[result.motion.formulation]}, from {len(result.times)} samples "
             f"({result.times[-1]:.2f} s) in {result.learn_ms:.1f} ms.\n"
-            f"Reproduction error: RMS {result.rms_error * 1000:.2f} {unit}, max {result.max_error * 1000:.2f} {unit}.")
+            f"Reproduction error: {result.summary()}.{notes}")
         self.result_label.setStyleSheet(OK_STYLE)
         if not self.name_edit.text().strip():
             self.name_edit.setText(result.demonstration.source.name)

@@ -24,7 +24,11 @@ def test_learn_plan_check(tmp_path: Path, capsys: pytest.CaptureFixture[str], ba
     motion, plan = tmp_path / "m.yaml", tmp_path / "p.csv"
     assert cli.main(["learn", str(bag), "--robot", "ur3", "--formulation", formulation, "--out", str(motion)]) == 0
     out = capsys.readouterr().out
-    assert f"learned a {formulation} motion from 1237 samples" in out and "reproduction error: RMS" in out
+    assert f"learned a {formulation} motion from 1237 samples" in out
+    if formulation == "cartesian":  # the distance from the demonstrated path, and the tool's angle
+        assert "reproduction error: position RMS" in out and " mm, max " in out and "orientation RMS" in out and "°)" in out
+    else:
+        assert "reproduction error: RMS" in out and "mrad (over every joint)" in out
     stored = load_motion(motion)
     assert stored.formulation == formulation and stored.robot == "ur3" and len(stored.source_sha256) == 64
     assert cli.main(["plan", str(motion), "--out", str(plan)]) == 0
@@ -41,8 +45,8 @@ def test_plan_to_a_new_goal_and_reverse(tmp_path: Path, bag: Path) -> None:
     assert cli.main(["plan", str(motion), "--out", str(tmp_path / "a.csv"), "--goal=" + ",".join(map(str, goal)),
                      "--tau", "12", "--dt", "0.004"]) == 0
     forward = read_plan_csv(tmp_path / "a.csv")
-    # τ = 12 s, then on until settled at the goal (at most 2 τ)
-    assert 12.0 <= forward.duration <= 24.0 and np.abs(forward.positions[-1] - goal).max() <= 0.002
+    # τ is the duration: the plan arrives at the goal then (it used to creep on to 1.7 τ)
+    assert forward.duration == pytest.approx(12.0, rel=0.01) and np.abs(forward.positions[-1] - goal).max() <= 0.002
     assert cli.main(["plan", str(motion), "--out", str(tmp_path / "b.csv"), "--goal=" + ",".join(map(str, goal)),
                      "--tau", "12", "--dt", "0.004", "--reverse"]) == 0
     np.testing.assert_array_equal(read_plan_csv(tmp_path / "b.csv").positions, forward.positions[::-1])

@@ -34,6 +34,19 @@ def test_a_straight_line_becomes_a_smooth_joint_path(ik: IKSolver) -> None:
     np.testing.assert_allclose(reached[:, :3, 3], poses[:, :3, 3], atol=1e-5)
 
 
+def test_a_finely_sampled_path_has_no_acceleration_from_ik_leftovers(ik: IKSolver) -> None:
+    """Each sample solved only to the reach tolerance left a different joint offset, which at
+    2 ms was ~25 rad/s² of acceleration that no slower timing removes."""
+    dt = 0.002
+    s = np.linspace(0.0, 1.0, 1001)
+    blend = 10 * s**3 - 15 * s**4 + 6 * s**5  # 2 s, at rest at both ends
+    poses = np.stack([pose_from_xyz_rpy((0.45, -0.2 + 0.4 * b, 0.3), (np.pi, 0.3 * b, 0)) for b in blend])
+    q = ik.cartesian_to_joint_path(poses, SEED)
+    qdd = np.diff(q, 2, axis=0) / dt**2
+    coarse = np.diff(q[::4], 2, axis=0) / (4 * dt) ** 2
+    assert np.abs(qdd).max() < 1.2 * np.abs(coarse).max() + 0.05  # the path's own, not the solver's
+
+
 def test_the_first_unreachable_pose_is_named(ik: IKSolver) -> None:
     poses = line((0.45, 0.0, 0.3), (1.45, 0.0, 0.3), 201)  # 5 mm steps, out of the UR5's reach
     with pytest.raises(ValidationFailed) as error:

@@ -103,3 +103,32 @@ def test_a_recording_too_short_to_learn_says_why(app: App) -> None:
     learn_now(app)
     assert app.learn.result is None
     assert "Not learned" in app.learn.result_label.text() and "nothing is left after trimming" in app.learn.result_label.text()
+
+
+def test_a_cartesian_motion_is_checked_in_the_arm_posture_it_was_taught_in(app: App, recorded: Path) -> None:
+    """The Learn tab reports the position error in mm and the tool's angle; Execute plans IK from the
+    demonstration's first joints unless the user picks the robot's."""
+    tab = app.learn
+    tab.formulation_combo.setCurrentIndex(tab.formulation_combo.findData("cartesian"))
+    learn_now(app)
+    text = tab.result_label.text()
+    assert "position RMS" in text and " mm, max " in text and "orientation RMS" in text and "mrad (" in text, text
+    tab.name_edit.setText("cartesian curve")
+    path = tab.save_motion()
+    execute = app.execute
+    app.window.tabs.setCurrentWidget(execute)
+    app.wait(lambda: execute.motion_combo.findData(str(path)) >= 0)
+    execute.motion_combo.setCurrentIndex(execute.motion_combo.findData(str(path)))
+    assert execute.ik_seed.isVisibleTo(execute) and execute.ik_seed.currentData() == "demo"
+    app.hold_still()
+    app.check()
+    first = load_demonstration(recorded, app.engine.model.joint_names).positions[0]
+    planned = execute.checked.plan.in_order(app.engine.model.joint_names).positions[0]
+    assert np.abs(planned - first).max() < 0.05, execute.verdict.text()
+    execute.ik_seed.setCurrentIndex(execute.ik_seed.findData("robot"))
+    assert execute.checked is None and "the arm posture changed" in execute.verdict.text()
+    tab.formulation_combo.setCurrentIndex(tab.formulation_combo.findData("joint"))
+    joint_motion = app.learn_motion(recorded, "joint curve")
+    execute.motion_combo.setCurrentIndex(execute.motion_combo.findData(str(joint_motion)))
+    assert execute.motion.formulation == "joint", execute.motion_label.text()
+    assert not execute.ik_seed.isVisibleTo(execute)  # joints need no IK

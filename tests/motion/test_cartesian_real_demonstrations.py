@@ -1,0 +1,93 @@
+"""The Cartesian formulation on real UR3 demonstrations: the taught IK branch, the path, a moved
+goal, a turned goal, and τ as the duration."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from kinteach_gui.core.transforms import matrices_to_poses
+from kinteach_gui.motion import quaternions as quat
+from kinteach_gui.robot.kinematics import tcp_poses
+from kinteach_gui.robot.model import load_robot
+from kinteach_gui.robot.scene import default_scene
+from kinteach_gui.robot.validation import validate_plan
+from kinteach_gui.storage.demonstration import load_demonstration
+from kinteach_gui.storage.motion_file import load_motion, save_motion
+from kinteach_gui.teaching.learning import LearnParameters, learn
+from kinteach_gui.teaching.planning import PlanRequest, plan_timed
+from kinteach_gui.teaching.primitives import primitive_from_motion
+from tests.conftest import shared_fixture
+
+BAGS = ("Pick_and_place_1.bag", "polyscope_smooth_pick_place.bag")
+MODEL, SCENE = load_robot("ur3"), default_scene()
+
+
+def _tcp(q: np.ndarray) -> np.ndarray:
+    return matrices_to_poses(tcp_poses(MODEL, q, SCENE.flange_T_tcp, SCENE.world_T_base))
+
+
+@pytest.fixture(scope="module", params=BAGS)
+def learned(request):
+    demo = load_demonstration(shared_fixture(f"roy_dmp/{request.param}"), MODEL.joint_names)
+    return demo, learn(demo, LearnParameters("cartesian"), MODEL, SCENE).motion
+
+
+def test_the_motion_keeps_the_demonstrations_start_joints(learned, tmp_path) -> None:
+    demo, motion = learned
+    np.testing.assert_array_equal(motion.start_joints, demo.positions[0])
+    again = load_motion(save_motion(motion, tmp_path / "m.yaml"))
+    np.testing.assert_array_equal(again.start_joints, demo.positions[0])
+
+
+def test_a_plan_to_its_own_goal_starts_in_the_taught_branch_and_follows_the_demonstration(learned) -> None:
+    """IK used to start from the robot's home: 3.1–6.8 rad from the recorded start joints."""
+    demo, motion = learned
+    planned = plan_timed(motion, PlanRequest(), MODEL, SCENE)
+    plan = planned.plan
+    assert np.abs(plan.positions[0] - demo.positions[0]).max() < 0.05
+    demonstrated, planned_tcp = _tcp(demo.positions), _tcp(plan.positions)
+    at_demo_times = np.column_stack([np.interp(demo.times - demo.times[0], plan.times, planned_tcp[:, j]) for j in range(3)])
+    rms = np.sqrt(np.mean(np.sum((at_demo_times - demonstrated[:, :3]) ** 2, axis=1)))
+    assert rms < 3e-3
+    assert plan.duration == pytest.approx(motion.duration, abs=2 * motion.parameters["dt"]) and not planned.notes
+
+
+def test_a_goal_moved_10_cm_plans_checks_and_arrives(learned) -> None:
+    _, motion = learned
+    goal = primitive_from_motion(motion).goal_pose_.copy()
+    goal[0] -= 0.10
+    planned = plan_timed(motion, PlanRequest(goal=goal), MODEL, SCENE)
+    report = validate_plan(planned.plan, MODEL, SCENE)
+    assert report.ok, report.first_violation
+    end = _tcp(planned.plan.positions[-1:])[0]
+    assert np.linalg.norm(end[:3] - goal[:3]) < 1e-3
+    assert np.degrees(quat.angle_between(end[3:], goal[3:])) < 0.5
+
+
+@pytest.mark.parametrize("degrees", [20.0, 45.0])
+def test_a_turned_goal_is_reached_in_orientation_too_at_tau(learned, degrees: float) -> None:
+    """A plan used to end on position alone: 0.68° / 1.53° short of a goal turned 20° / 45°."""
+    _, motion = learned
+    goal = primitive_from_motion(motion).goal_pose_.copy()
+    half = np.radians(degrees) / 2
+    goal[3:] = quat.multiply([np.cos(half), 0.0, 0.0, np.sin(half)], goal[3:])
+    planned = plan_timed(motion, PlanRequest(goal=goal), MODEL, SCENE)
+    end = _tcp(planned.plan.positions[-1:])[0]
+    assert np.linalg.norm(end[:3] - goal[:3]) < 1e-3
+    assert np.degrees(quat.angle_between(end[3:], goal[3:])) < 0.5
+    # τ is the duration: the motion is run faster to arrive then, and the plan says so
+    assert planned.plan.duration == pytest.approx(motion.duration, rel=0.01)
+    assert planned.time_constant < planned.tau and "to arrive at τ" in planned.notes[0]
+
+
+def test_the_ik_seed_can_be_chosen(learned) -> None:
+    demo, motion = learned
+    other = demo.positions[0].copy()
+    other[5] += 2 * np.pi  # the same pose, the last wrist a turn further
+    if other[5] > MODEL.upper[5]:
+        other[5] -= 4 * np.pi
+    plan = plan_timed(motion, PlanRequest(ik_seed=other), MODEL, SCENE).plan
+    assert np.abs(plan.positions[0] - other).max() < 0.05
+    with pytest.raises(Exception, match="IK seed must be 6 joint positions"):
+        plan_timed(motion, PlanRequest(ik_seed=np.zeros(5)), MODEL, SCENE)

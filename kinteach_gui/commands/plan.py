@@ -35,7 +35,10 @@ def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--goal", type=_numbers, metavar="Q,..", help="goal joints [rad] (Cartesian: x,y,z,qw,qx,qy,qz)")
     parser.add_argument("--tau", type=float, metavar="S", help="duration [s] (default: the demonstration's)")
     parser.add_argument("--dt", type=float, metavar="S", help="sample period [s] (default: the demonstration's)")
-    parser.add_argument("--reverse", action="store_true", help="run the motion backwards along the same path (to retract)")
+    parser.add_argument("--reverse", action="store_true",
+                        help="run the motion backwards along the same path, from --goal to --start (to retract); "
+                             "the reversible formulation uses its backward DMP, so --goal may be where the robot "
+                             "stopped")
     parser.add_argument("--robot", choices=ROBOT_IDS, help="robot for the Cartesian formulation's IK (default: the motion's)")
     parser.add_argument("--scene", type=Path, help="scene with the tool centre point (Cartesian formulation)")
     parser.add_argument("--ik-seed", type=_numbers, metavar="Q,..",

@@ -198,21 +198,30 @@ class JointDMP(Primitive):
         terms[~self.forced(phase)] = 0.0
         return self.k * (self.goal + terms)
 
-    def open_loop(self, dt: float | None = None, duration: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Plan from the configured start: times (N,) [s] from 0 to τ (or ``duration``) and values (N, n_dims)."""
+    def open_loop(self, dt: float | None = None, duration: float | None = None, phase: float = 1.0,
+                  y: np.ndarray | None = None, yd: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Plan: times (N,) [s] from 0 to τ (or ``duration``) and values (N, n_dims).
+
+        By default from the configured start at rest, phase 1; a run resumed part-way starts at
+        ``phase`` (0, 1] with position ``y`` (n_dims,) and velocity ``yd`` (n_dims,) [/s].
+        """
         self._require()
         dt = self.period_ if dt is None else positive("dt", dt)
         horizon = self.tau if duration is None else positive("duration", duration)
+        if not (math.isfinite(phase) and 0.0 < phase <= 1.0):
+            raise InputError(f"the phase must be in (0, 1], got {phase!r}")
+        y0 = self.start if y is None else self._vector("y", y)
+        z0 = np.zeros(self.n_dims) if yd is None else self.tau * self._vector("yd", yd)
         steps = max(1, int(round(horizon / dt)))
         times = np.arange(steps + 1) * dt
-        drive = self._drive(np.exp(-self.alpha_x * times / self.tau))
+        drive = self._drive(phase * np.exp(-self.alpha_x * times / self.tau))
         dims = self.n_dims
         phi, gamma0, gamma1 = second_order_step(np.full(dims, self.k), np.full(dims, self.d), self.tau, dt)
         u = drive.T  # (n_dims, N + 1)
         hold = gamma0 - gamma1
         offsets = (hold[:, 0, None] * u[:, :-1] + gamma1[:, 0, None] * u[:, 1:],
                    hold[:, 1, None] * u[:, :-1] + gamma1[:, 1, None] * u[:, 1:])
-        positions, _ = affine_scan(phi, offsets, np.column_stack([self.start, np.zeros(dims)]))
+        positions, _ = affine_scan(phi, offsets, np.column_stack([y0, z0]))
         return times, positions.T
 
     # -------------------------------------------------------- closed loop

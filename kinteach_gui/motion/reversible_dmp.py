@@ -39,12 +39,28 @@ class ReversibleDMP:
         self.direction = 1
 
     def imitate(self, times: np.ndarray, values: np.ndarray) -> ReversibleDMP:
-        """Learn both directions from times (N,) [s] and values (N, n_dims)."""
-        values = np.asarray(values, dtype=float)
+        """Learn both directions from times (N,) [s] and values (N, n_dims).
+
+        The backward DMP is fit to the forward one's replay, reversed, not to the reversed
+        demonstration: each fit has its own error, and a switch puts one DMP's state into the
+        other, so two fits of the demonstration differ where they meet (on recorded
+        demonstrations, 25–70 mrad off the path after turning back half-way). Fit to the same
+        replay, they describe one path.
+        """
         self.forward.imitate(times, values)
-        self.backward.imitate(times, values[::-1])
+        self.fit_backward()
         self.configure()
         return self
+
+    def fit_backward(self) -> None:
+        """Re-fit the backward DMP to the forward one's replay (after the forward one has changed)."""
+        forward = self.forward
+        saved = (forward.start, forward.goal, forward.tau)
+        forward.configure()
+        times, replay = forward.open_loop()
+        self.backward.imitate(times, replay[::-1])
+        self.backward.start_, self.backward.goal_ = forward.goal_.copy(), forward.start_.copy()
+        forward.configure(*saved)
 
     def configure(self, start=None, goal=None, tau: float | None = None) -> ReversibleDMP:
         self.forward.configure(start, goal, tau)

@@ -95,6 +95,7 @@ def plan_timed(motion: MotionFile, request: PlanRequest, model: RobotModel | Non
         raise InputError(f"tau must be a positive number of seconds up to {MAX_TAU:g}, got {request.tau}")
     primitive = primitive_from_motion(motion)
     notes: list[str] = []
+    backward = motion.formulation == "reversible" and request.reverse
     if motion.formulation == "cartesian":
         if model is None or scene is None:
             raise InputError("a Cartesian motion is planned to joints by IK: choose the robot and the scene")
@@ -120,8 +121,11 @@ def plan_timed(motion: MotionFile, request: PlanRequest, model: RobotModel | Non
                              f"(IK from {seed_source}: closest {first.position_error_m * 1000:.1f} mm away)")
         plan = JointPlan(times, ik.cartesian_to_joint_path(poses_to_matrices(poses), first.q), model.joint_names)
     else:
-        dmp = primitive.forward if motion.formulation == "reversible" else primitive
-        dmp.configure(start=request.start, goal=request.goal, tau=request.tau)
+        if backward:
+            return _retrace(primitive, motion, request)
+        else:
+            dmp = primitive.forward if motion.formulation == "reversible" else primitive
+            dmp.configure(start=request.start, goal=request.goal, tau=request.tau)
         dt = request.dt if request.dt is not None else dmp.period_
         tau = time_constant = dmp.tau
         if motion.formulation == "rosdmp":  # its own end rule (goal_thresh), as the ROS server plans
@@ -135,9 +139,60 @@ def plan_timed(motion: MotionFile, request: PlanRequest, model: RobotModel | Non
 
             times, values, time_constant = _arrive_at_tau(run, tau, dt, notes)
         plan = JointPlan(times - times[0], values, motion.joint_names)
-    if request.reverse:
+    if request.reverse and not backward:  # the same samples in reverse order
         plan = JointPlan(plan.times, plan.positions[::-1], plan.joint_names)
     return PlannedMotion(plan, tau, time_constant, tuple(notes))
+
+
+#: How far from a reversible motion's path [rad, largest joint] the robot may be to retrace it.
+ON_PATH_RAD = 0.02
+#: A retrace starts from rest: its speed ν rises smoothly from 0 to 1 over this fraction of τ.
+RETRACE_RAMP = 0.1
+
+
+def _retrace(primitive, motion: MotionFile, request: PlanRequest) -> PlannedMotion:
+    """A reversible motion run back along its path with its backward DMP, from where the robot is.
+
+    ``request.goal`` is where the robot is (default: the path's end); it must be on the path
+    (the forward motion from ``request.start``, default the demonstration's, to the motion's
+    goal). The backward DMP takes over there as it does when the speed ν turns negative
+    (phase e^-α/s, the path's velocity reversed), so it runs on along the path; the robot is at
+    rest, so ν rises from 0 to 1 over `RETRACE_RAMP` τ (a DMP run at speed ν stays on its path).
+    """
+    forward, back = primitive.forward, primitive.backward
+    forward.configure(start=request.start, tau=request.tau)
+    back.configure(start=forward.goal, goal=forward.start, tau=forward.tau)
+    tau = forward.tau
+    dt = request.dt if request.dt is not None else forward.period_
+    check_sample_count(SETTLE_FACTOR * tau, dt, "the plan")
+    times, path = forward.open_loop(dt)
+    here = path[-1] if request.goal is None else back._vector("where the robot is", request.goal)
+    gaps = np.max(np.abs(path - here), axis=1)
+    nearest = int(np.argmin(gaps))
+    if gaps[nearest] > ON_PATH_RAD:
+        raise InputError(f"the robot is {gaps[nearest]:.3f} rad from the motion's path (at most {ON_PATH_RAD:g}): "
+                         "retracing runs back along the path from where the robot is on it; move it onto the "
+                         "path, or plan a motion from here")
+    done = float(times[nearest])  # how far along the forward run the robot is [s]
+    velocity = np.gradient(path, dt, axis=0)[nearest]
+    phase = min(1.0, math.exp(-forward.alpha_x * (tau - done) / tau))
+    run = back.open_loop(dt, duration=done + SETTLE_FACTOR * tau, phase=phase, y=here, yd=-velocity)[1]
+    arrived = _arrival(np.arange(len(run)) * dt, np.max(np.abs(run - back.goal), axis=1) / SETTLED_RAD, done)
+    if arrived is None:
+        raise InputError("the backward run does not settle at the start; plan the motion forward instead")
+    # The DMP's own time u against the plan's t: dν/dt eases in (smoothstep), then ν = 1.
+    ramp = RETRACE_RAMP * tau
+    needed = arrived * dt
+    total = needed + ramp / 2
+    t = np.arange(int(math.ceil(total / dt)) + 1) * dt
+    s = np.clip(t / ramp, 0.0, 1.0)
+    u = np.where(t < ramp, ramp * (s**3 - s**4 / 2), ramp / 2 + (t - ramp))
+    u[-1] = needed
+    grid = np.arange(arrived + 1) * dt
+    values = np.column_stack([np.interp(u, grid, run[: arrived + 1, j]) for j in range(run.shape[1])])
+    return PlannedMotion(JointPlan(t, values, motion.joint_names), tau, tau,
+                         (f"retraces the path from {done / tau:.0%} of the way back to the start, "
+                          f"easing in over {ramp:.2f} s from rest",))
 
 
 def _arrive_at_tau(run, tau: float, dt: float, notes: list[str]) -> tuple[np.ndarray, np.ndarray, float]:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from kinteach_gui.core.errors import InputError
 from kinteach_gui.core.transforms import matrices_to_poses
 from kinteach_gui.motion import quaternions as quat
 from kinteach_gui.robot.kinematics import tcp_poses
@@ -89,5 +90,49 @@ def test_the_ik_seed_can_be_chosen(learned) -> None:
         other[5] -= 4 * np.pi
     plan = plan_timed(motion, PlanRequest(ik_seed=other), MODEL, SCENE).plan
     assert np.abs(plan.positions[0] - other).max() < 0.05
-    with pytest.raises(Exception, match="IK seed must be 6 joint positions"):
+    with pytest.raises(InputError, match="IK seed must be 6 joint positions"):
         plan_timed(motion, PlanRequest(ik_seed=np.zeros(5)), MODEL, SCENE)
+
+
+def _distance_to_path(points: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Largest-joint distance [rad] of each point (M, n) from the nearest sample of ``path`` (N, n)."""
+    return np.array([np.min(np.max(np.abs(path - p), axis=1)) for p in points])
+
+
+@pytest.mark.parametrize("bag", BAGS)
+@pytest.mark.parametrize("turn_at", [0.3, 0.5])
+def test_turning_back_part_way_stays_on_the_demonstrated_path(bag: str, turn_at: float) -> None:
+    """The backward DMP is fit to the forward one's replay, so a switch lands on its own path
+    (fit to the reversed demonstration, it left the path by up to 3.6× the reproduction error)."""
+    from kinteach_gui.motion.reversible_dmp import ReversibleDMP
+
+    demo = load_demonstration(shared_fixture(f"roy_dmp/{bag}"), MODEL.joint_names)
+    dmp = ReversibleDMP(6).imitate(demo.times, demo.positions)
+    _, forward = dmp.forward.open_loop()
+    reproduction = _distance_to_path(forward[::4], demo.positions).max()
+    dt = dmp.forward.period_
+    steps = int(turn_at * dmp.forward.tau / dt)
+    for _ in range(steps):
+        dmp.step(dt)
+    back = np.array([dmp.step(dt, nu=-1.0)[0] for _ in range(int(1.6 * steps) + 200)])
+    assert _distance_to_path(back[::4], demo.positions).max() <= 1.5 * reproduction
+    assert np.abs(back[-1] - demo.positions[0]).max() < 2e-3
+
+
+def test_a_reversible_motion_retracts_with_its_backward_dmp_from_where_the_robot_stopped(tmp_path) -> None:
+    """``--reverse`` used to reverse the forward plan's samples: it needs the robot at the goal."""
+    demo = load_demonstration(shared_fixture("roy_dmp/polyscope_smooth_pick_place.bag"), MODEL.joint_names)
+    motion = learn(demo, LearnParameters("reversible"), MODEL, SCENE).motion
+    forward = plan_timed(motion, PlanRequest(), MODEL, SCENE).plan
+    stopped = forward.positions[len(forward.times) // 2]  # halfway
+    planned = plan_timed(motion, PlanRequest(goal=stopped, reverse=True), MODEL, SCENE)
+    back = planned.plan
+    assert "from 50% of the way" in planned.notes[0]
+    np.testing.assert_allclose(back.positions[0], stopped, atol=1e-12)
+    assert np.abs(back.positions[-1] - demo.positions[0]).max() <= 2e-3
+    assert _distance_to_path(back.positions[::8], forward.positions).max() < 0.02
+    assert not np.array_equal(back.positions, forward.positions[::-1])
+    report = validate_plan(back, MODEL, SCENE)
+    assert report.ok, report.first_violation  # from rest, within the limits
+    with pytest.raises(InputError, match=r"rad from the motion's path \(at most 0\.02\)"):
+        plan_timed(motion, PlanRequest(goal=stopped + np.array([0.1, 0, 0, 0, 0, 0]), reverse=True), MODEL, SCENE)

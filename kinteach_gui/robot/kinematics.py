@@ -158,6 +158,14 @@ def pose_error(world_T_current: np.ndarray, world_T_target: np.ndarray) -> np.nd
     return np.concatenate([position, rotation])
 
 
+class PoseUnreachable(ValidationFailed):
+    """A pose of a Cartesian path that IK cannot reach; ``index`` is its sample."""
+
+    def __init__(self, message: str, index: int) -> None:
+        super().__init__(message)
+        self.index = index
+
+
 #: When a pose counts as reached.
 REACH_POSITION_TOLERANCE_M, REACH_ROTATION_TOLERANCE_RAD = 1e-5, 1e-4
 #: How exactly a Cartesian path's samples are solved (see `IKSolver.cartesian_to_joint_path`).
@@ -237,6 +245,25 @@ class IKSolver:
         error = pose_error(current, world_T_target)
         return IKResult(q, False, float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:])), max_iterations)
 
+    def reach(self, world_T_tcp: np.ndarray, q_seed: np.ndarray, first_only: bool = False) -> np.ndarray:
+        """How far [m] each TCP pose (N, 4, 4) is from the arm's reach along a path, (N,); 0 where reached.
+
+        Each pose is solved from the previous answer, reached or not (the closest posture IK
+        found), so an out-of-reach stretch is followed to where the path comes back in reach.
+        Rotation errors count at 0.1 m per radian. ``first_only``: stop at the first pose out of
+        reach (the rest stay 0).
+        """
+        previous = np.asarray(q_seed, dtype=float)
+        out = np.zeros(len(world_T_tcp))
+        for index, target in enumerate(np.asarray(world_T_tcp, dtype=float)):
+            result = self.solve(target, previous, max_iterations=30)
+            if not result.success:
+                out[index] = max(result.position_error_m, 0.1 * result.rotation_error_rad)
+                if first_only:
+                    break
+            previous = result.q
+        return out
+
     def cartesian_to_joint_path(
         self, world_T_tcp: np.ndarray, q_seed: np.ndarray, max_joint_step: float = 0.25
     ) -> np.ndarray:
@@ -261,10 +288,10 @@ class IKSolver:
                     and result.rotation_error_rad < REACH_ROTATION_TOLERANCE_RAD):
                 result = IKResult(result.q, True, result.position_error_m, result.rotation_error_rad, result.iterations)
             if not result.success:
-                raise ValidationFailed(
+                raise PoseUnreachable(
                     f"pose {index} (x, y, z = {np.round(target[:3, 3], 4).tolist()} m) is unreachable: "
-                    f"closest {result.position_error_m * 1000:.1f} mm / {np.degrees(result.rotation_error_rad):.1f}° away"
-                )
+                    f"closest {result.position_error_m * 1000:.1f} mm / {np.degrees(result.rotation_error_rad):.1f}° away",
+                    index)
             jump = np.abs(result.q - previous)
             if index > 0 and np.max(jump) > max_joint_step:
                 joint = int(np.argmax(jump))

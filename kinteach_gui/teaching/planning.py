@@ -7,11 +7,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinteach_gui.core.errors import InputError
+from kinteach_gui.core.errors import InputError, ValidationFailed
 from kinteach_gui.core.plan import JointPlan, check_sample_count
 from kinteach_gui.core.transforms import poses_to_matrices
 from kinteach_gui.motion import quaternions as quat
-from kinteach_gui.robot.kinematics import IKSolver
+from kinteach_gui.robot.kinematics import IKSolver, PoseUnreachable
 from kinteach_gui.robot.model import RobotModel
 from kinteach_gui.robot.scene import Scene
 from kinteach_gui.storage.motion_file import MotionFile
@@ -99,27 +99,20 @@ def plan_timed(motion: MotionFile, request: PlanRequest, model: RobotModel | Non
     if motion.formulation == "cartesian":
         if model is None or scene is None:
             raise InputError("a Cartesian motion is planned to joints by IK: choose the robot and the scene")
-        primitive.configure(start=request.start, goal=request.goal, tau=request.tau)
-        if primitive.scaling_note:
-            notes.append(primitive.scaling_note)
-        goal = primitive.goal_pose
-
-        def run(time_constant: float, duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-            primitive.dmp.tau = time_constant  # the start and goal stay as configured
-            times, poses, _ = primitive.open_loop(request.dt, duration=duration)
-            far = np.maximum(np.linalg.norm(poses[:, :3] - goal[:3], axis=1) / SETTLED_M,
-                             quat.angle_between(poses[:, 3:], goal[3:]) / SETTLED_ORIENTATION_RAD)
-            return times, poses, far
-
-        tau = primitive.dmp.tau
-        times, poses, time_constant = _arrive_at_tau(run, tau, request.dt or primitive.dmp.period_, notes)
+        times, poses, time_constant = _cartesian_path(primitive, request.start, request.goal, request.tau, request.dt,
+                                                      notes)
+        tau = primitive.dmp.tau_ if request.tau is None else request.tau
         seed, seed_source = _ik_seed(motion, model, q_seed if q_seed is not None else request.ik_seed)
         ik = IKSolver(model, scene.flange_T_tcp, scene.world_T_base)
         first = ik.solve(poses_to_matrices(poses[:1])[0], seed)
-        if not first.success:
-            raise InputError(f"the start pose {np.round(poses[0], 4).tolist()} is out of the {model.id}'s reach "
-                             f"(IK from {seed_source}: closest {first.position_error_m * 1000:.1f} mm away)")
-        plan = JointPlan(times, ik.cartesian_to_joint_path(poses_to_matrices(poses), first.q), model.joint_names)
+        try:
+            if not first.success:
+                raise PoseUnreachable(f"the start pose is out of reach (IK from {seed_source}: closest "
+                                      f"{first.position_error_m * 1000:.1f} mm away)", 0)
+            joints = ik.cartesian_to_joint_path(poses_to_matrices(poses), first.q)
+        except PoseUnreachable:
+            raise _out_of_reach(primitive, request, ik, times, poses, seed, model.id) from None
+        plan = JointPlan(times, joints, model.joint_names)
     else:
         if backward:
             return _retrace(primitive, motion, request)
@@ -142,6 +135,96 @@ def plan_timed(motion: MotionFile, request: PlanRequest, model: RobotModel | Non
     if request.reverse and not backward:  # the same samples in reverse order
         plan = JointPlan(plan.times, plan.positions[::-1], plan.joint_names)
     return PlannedMotion(plan, tau, time_constant, tuple(notes))
+
+
+class PathOutOfReach(ValidationFailed):
+    """Part of a Cartesian plan's path is beyond the arm's reach.
+
+    Attributes
+    ----------
+    times : (N,) array [s]
+    poses : (N, 7) array
+        The whole TCP path (x, y, z [m], qw, qx, qy, qz), to draw.
+    first, last : int
+        The samples where the out-of-reach part begins and ends.
+    fitting_goal, fitting_start : (7,) arrays or None
+        A start and goal on the way from the motion's own to the requested ones whose path
+        stays within reach (the largest such shift found, to 1/32), or None. Only reach: Check
+        still decides on collisions and limits.
+    """
+
+    def __init__(self, message: str, times: np.ndarray, poses: np.ndarray, first: int, last: int,
+                 fitting_start: np.ndarray | None, fitting_goal: np.ndarray | None) -> None:
+        super().__init__(message)
+        self.times, self.poses, self.first, self.last = times, poses, first, last
+        self.fitting_start, self.fitting_goal = fitting_start, fitting_goal
+
+
+def _cartesian_path(primitive, start, goal, tau, dt, notes: list[str]) -> tuple[np.ndarray, np.ndarray, float]:
+    """Times (N,) [s], TCP poses (N, 7) and time constant [s] of a Cartesian motion arriving at τ."""
+    primitive.configure(start=start, goal=goal, tau=tau)
+    if primitive.scaling_note:
+        notes.append(primitive.scaling_note)
+    end = primitive.goal_pose
+
+    def run(time_constant: float, duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        primitive.dmp.tau = time_constant  # the start and goal stay as configured
+        times, poses, _ = primitive.open_loop(dt, duration=duration)
+        far = np.maximum(np.linalg.norm(poses[:, :3] - end[:3], axis=1) / SETTLED_M,
+                         quat.angle_between(poses[:, 3:], end[3:]) / SETTLED_ORIENTATION_RAD)
+        return times, poses, far
+
+    return _arrive_at_tau(run, primitive.dmp.tau, dt or primitive.dmp.period_, notes)
+
+
+#: Poses a reach check looks at along a path (every k-th sample), and the halvings of a fitting shift's search.
+REACH_SAMPLES, FIT_STEPS = 120, 5
+
+
+def _out_of_reach(primitive, request: PlanRequest, ik: IKSolver, times: np.ndarray, poses: np.ndarray,
+                  seed: np.ndarray, robot: str) -> PathOutOfReach:
+    """Which part of the path is out of reach, and the largest shift of start and goal that fits."""
+    stride = max(1, len(poses) // REACH_SAMPLES)
+    index = np.arange(0, len(poses), stride)
+    far = ik.reach(poses_to_matrices(poses[index]), seed)
+    outside = index[far > 0.0]
+    first, last = (int(outside[0]), int(outside[-1])) if outside.size else (0, 0)
+    own_start, own_goal = primitive.start_pose_, primitive.goal_pose_
+
+    def between(own: np.ndarray, asked: np.ndarray | None, share: float) -> np.ndarray | None:
+        if asked is None:
+            return None
+        q_asked = asked[3:] if asked[3:] @ own[3:] >= 0 else -asked[3:]
+        return np.concatenate([own[:3] + share * (asked[:3] - own[:3]), quat.normalise(own[3:] + share * (q_asked - own[3:]))])
+
+    def fits(share: float) -> bool:
+        _, path, _ = _cartesian_path(primitive, between(own_start, request.start, share),
+                                     between(own_goal, request.goal, share), request.tau, request.dt, [])
+        sampled = poses_to_matrices(path[:: max(1, len(path) // REACH_SAMPLES)])
+        return not np.any(ik.reach(sampled, seed, first_only=True) > 0.0)
+
+    fitting_start = fitting_goal = None
+    advice = " Nothing between the motion's own start and goal and the ones asked for stays within reach."
+    if request.start is None and request.goal is None:
+        advice = " It is the demonstration's own path: choose the arm posture it was taught in, or another robot."
+    elif fits(0.0):
+        low, high = 0.0, 1.0
+        for _ in range(FIT_STEPS):
+            middle = (low + high) / 2
+            low, high = (middle, high) if fits(middle) else (low, middle)
+        if low > 0.0:
+            fitting_start, fitting_goal = between(own_start, request.start, low), between(own_goal, request.goal, low)
+            moved = [f"the {name} {np.linalg.norm(asked[:3] - own[:3]) * low * 100:.1f} cm instead of "
+                     f"{np.linalg.norm(asked[:3] - own[:3]) * 100:.1f} cm"
+                     for name, own, asked in (("start", own_start, request.start), ("goal", own_goal, request.goal))
+                     if asked is not None and np.linalg.norm(asked[:3] - own[:3]) > 1e-4]
+            advice = (f" Going {low:.0%} of the way from the demonstration's start and goal to the ones asked for"
+                      + (f" ({' and '.join(moved)})" if moved else "") + " stays within reach (check it)"
+                      + (f": goal {np.round(fitting_goal, 4).tolist()}" if fitting_goal is not None else "") + ".")
+    return PathOutOfReach(
+        f"the path leaves the {robot}'s reach from {times[first]:.2f} s to {times[last]:.2f} s (samples {first}–{last}, "
+        f"up to {far.max() * 1000:.0f} mm beyond); a slower τ does not change the path.{advice}",
+        times, poses, first, last, fitting_start, fitting_goal)
 
 
 #: How far from a reversible motion's path [rad, largest joint] the robot may be to retrace it.

@@ -33,7 +33,7 @@ from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.validation import ValidationReport
 from kinteach_gui.storage.motion_file import MotionFile, load_motion
 from kinteach_gui.storage.workspace import EntryKind
-from kinteach_gui.teaching.planning import PlanRequest, joints_for_pose, plan_timed
+from kinteach_gui.teaching.planning import PathOutOfReach, PlanRequest, joints_for_pose, plan_timed
 from kinteach_gui.teaching.primitives import primitive_from_motion
 from kinteach_gui.ui.fields import ERROR_STYLE, CheckedField, format_vector, number_parser, vector_parser
 from kinteach_gui.ui.live_feed import FeedBatch
@@ -230,6 +230,12 @@ class ExecuteTab(QWidget):
         self.slower_button.hide()
         self.slower_button.clicked.connect(self._use_slower)
         c.addWidget(self.slower_button)
+        self.fit_button = QPushButton("Use the goal that stays within reach")
+        self.fit_button.setObjectName("fitGoalButton")
+        self.fit_button.hide()
+        self.fit_button.clicked.connect(self._use_fitting)
+        c.addWidget(self.fit_button)
+        self._fitting: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
         self.execute_button = QPushButton("Execute")
         self.execute_button.setObjectName("executeButton")
         self.execute_button.setEnabled(False)
@@ -342,8 +348,11 @@ class ExecuteTab(QWidget):
         motion, session, engine = self.motion, self.session, self.engine
         q_now = None if engine.status.q is None else engine.status.q.copy()
 
-        def work() -> CheckedPlan:
-            planned = plan_timed(motion, request, session.model, session.scene)
+        def work() -> CheckedPlan | PathOutOfReach:
+            try:
+                planned = plan_timed(motion, request, session.model, session.scene)
+            except PathOutOfReach as exc:
+                return exc  # drawn, not just said
             # the gate brings it into the robot's order
             return CheckedPlan(planned.plan, engine.validate(planned.plan), q_now, planned.notes)
 
@@ -361,7 +370,10 @@ class ExecuteTab(QWidget):
         return self._job is not None and self._job.running
 
     @Slot(object)
-    def _checked(self, result: CheckedPlan) -> None:
+    def _checked(self, result: CheckedPlan | PathOutOfReach) -> None:
+        if isinstance(result, PathOutOfReach):
+            self._out_of_reach(result)
+            return
         self.checked = result
         report, plan = result.report, result.plan
         self._plot_plan(plan)
@@ -397,6 +409,24 @@ class ExecuteTab(QWidget):
                 self.slower_button.show()
         self._update_buttons()
 
+    def _out_of_reach(self, problem: PathOutOfReach) -> None:
+        """Draw the path with its out-of-reach part, say so, and offer the shift that stays within reach."""
+        self.plan_plot.clear()
+        self.view.set_path("plan", problem.poses[:, :3])
+        self.view.set_path("unreachable", problem.poses[problem.first: problem.last + 1, :3])
+        self.view.set_markers(None)
+        self._show_verdict(False, f"✘ Not checked: {problem}")
+        self._fitting = (problem.fitting_start, problem.fitting_goal)
+        self.fit_button.setVisible(problem.fitting_goal is not None or problem.fitting_start is not None)
+        self._update_buttons()
+
+    def _use_fitting(self) -> None:
+        start, goal = self._fitting
+        for target, value in ((self.start, start), (self.goal, goal)):
+            if value is not None:
+                target.field.setText(format_vector(value))
+        self.check()
+
     def _plot_plan(self, plan: JointPlan) -> None:
         self.plan_plot.clear()
         positions = plan.in_order(self.session.model.joint_names).positions
@@ -430,6 +460,8 @@ class ExecuteTab(QWidget):
             self.view.set_markers(None)
             self.violation_line.hide()
         self.slower_button.hide()
+        self.fit_button.hide()
+        self.view.set_path("unreachable", None)
         self._update_buttons()
 
     @property

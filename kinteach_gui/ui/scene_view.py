@@ -21,12 +21,14 @@ from kinteach_gui.robot.model import RobotModel, hull_mesh, outward_faces
 from kinteach_gui.robot.scene import Scene, Shape
 
 NUDGE_M = 0.01
-PATH_LABELS = {"demo": "demonstration", "reproduction": "reproduction", "plan": "plan", "live": "TCP path"}
+PATH_LABELS = {"demo": "demonstration", "reproduction": "reproduction", "plan": "plan", "live": "TCP path",
+               "unreachable": "out of reach"}
 PATH_COLORS = {
     "demo": (0.20, 0.45, 0.85, 1.0),
     "reproduction": (0.95, 0.55, 0.10, 1.0),
     "plan": (0.15, 0.65, 0.30, 1.0),
     "live": (0.85, 0.20, 0.60, 1.0),
+    "unreachable": (0.90, 0.10, 0.10, 1.0),
 }
 ROBOT_COLOR = (0.72, 0.76, 0.80, 1.0)
 TOOL_COLOR = (0.35, 0.35, 0.40, 1.0)

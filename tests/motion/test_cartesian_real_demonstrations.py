@@ -16,7 +16,7 @@ from kinteach_gui.robot.validation import validate_plan
 from kinteach_gui.storage.demonstration import load_demonstration
 from kinteach_gui.storage.motion_file import load_motion, save_motion
 from kinteach_gui.teaching.learning import LearnParameters, learn
-from kinteach_gui.teaching.planning import PlanRequest, plan_timed
+from kinteach_gui.teaching.planning import PathOutOfReach, PlanRequest, plan_timed
 from kinteach_gui.teaching.primitives import primitive_from_motion
 from tests.conftest import shared_fixture
 
@@ -136,3 +136,19 @@ def test_a_reversible_motion_retracts_with_its_backward_dmp_from_where_the_robot
     assert report.ok, report.first_violation  # from rest, within the limits
     with pytest.raises(InputError, match=r"rad from the motion's path \(at most 0\.02\)"):
         plan_timed(motion, PlanRequest(goal=stopped + np.array([0.1, 0, 0, 0, 0, 0]), reverse=True), MODEL, SCENE)
+
+
+def test_a_goal_out_of_reach_names_the_part_of_the_path_and_a_shift_that_stays_within_reach(learned) -> None:
+    """+10 cm in x stretches the path past the UR3's edge (it used to name one intermediate pose)."""
+    _, motion = learned
+    own = primitive_from_motion(motion).goal_pose_
+    goal = own.copy()
+    goal[0] += 0.10
+    with pytest.raises(PathOutOfReach) as caught:
+        plan_timed(motion, PlanRequest(goal=goal), MODEL, SCENE)
+    problem = caught.value
+    assert 0 < problem.first <= problem.last < len(problem.poses) and problem.poses.shape[1] == 7
+    assert "leaves the ur3's reach from" in str(problem) and "a slower τ does not change the path" in str(problem)
+    shift = problem.fitting_goal[0] - own[0]
+    assert 0.0 < shift < 0.10 and f"the goal {shift * 100:.1f} cm instead of 10.0 cm" in str(problem)
+    plan_timed(motion, PlanRequest(goal=problem.fitting_goal), MODEL, SCENE)  # plans: within reach

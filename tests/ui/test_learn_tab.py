@@ -10,6 +10,7 @@ import pytest
 from kinteach_gui.storage.demonstration import load_demonstration
 from kinteach_gui.storage.motion_file import load_motion
 from kinteach_gui.teaching.learning import LearnParameters, learn
+from kinteach_gui.ui.fields import format_vector
 from tests.ui.workflow import App
 
 pytestmark = pytest.mark.slow
@@ -132,3 +133,27 @@ def test_a_cartesian_motion_is_checked_in_the_arm_posture_it_was_taught_in(app: 
     execute.motion_combo.setCurrentIndex(execute.motion_combo.findData(str(joint_motion)))
     assert execute.motion.formulation == "joint", execute.motion_label.text()
     assert not execute.ik_seed.isVisibleTo(execute)  # joints need no IK
+
+
+def test_a_goal_out_of_reach_is_drawn_and_a_goal_within_reach_offered(app: App, recorded: Path) -> None:
+    tab = app.learn
+    tab.formulation_combo.setCurrentIndex(tab.formulation_combo.findData("cartesian"))
+    learn_now(app)
+    tab.name_edit.setText("far curve")
+    path = tab.save_motion()
+    execute = app.execute
+    app.window.tabs.setCurrentWidget(execute)
+    app.wait(lambda: execute.motion_combo.findData(str(path)) >= 0)
+    execute.motion_combo.setCurrentIndex(execute.motion_combo.findData(str(path)))
+    goal = execute.goal.pose()
+    goal[0] += 0.6
+    execute.goal.field.setText(format_vector(goal))
+    app.hold_still()
+    app.check()
+    assert "leaves the ur5e's reach" in execute.verdict.text(), execute.verdict.text()
+    assert "unreachable" in execute.view.paths and "out of reach" in execute.view.legend.text()
+    assert execute.fit_button.isVisibleTo(execute) and not execute.can_execute
+    execute.fit_button.click()
+    app.wait(lambda: not execute.busy)
+    assert "leaves" not in execute.verdict.text() and "unreachable" not in execute.view.paths, execute.verdict.text()
+    assert execute.checked is not None  # planned and checked (whether it passes is the check's to say)

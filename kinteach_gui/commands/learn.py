@@ -26,6 +26,9 @@ def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--robot", choices=ROBOT_IDS, help="robot (default: the recording's); joints are taken in its order")
     parser.add_argument("--scene", type=Path, help="scene whose tool centre point the Cartesian formulation follows")
     parser.add_argument("--trim", type=float, metavar="RAD", help="trim the motionless start and end first")
+    parser.add_argument("--stamps", choices=("recorded", "index"), default="recorded",
+                        help="ROS-DMP: learn on the recorded time stamps (default) or on period × sample index, "
+                             "as the ROS DMP package's tutorial and the thesis did")
     parser.add_argument("--name", help="motion name (default: the recording's)")
     return run
 
@@ -39,11 +42,11 @@ def run(args: argparse.Namespace) -> int:
     model = load_robot(robot_id) if robot_id and robot_id in ROBOT_IDS else None
     demo = load_demonstration(args.recording, model.joint_names if model else None, trim_threshold=args.trim)
     scene = load_scene(args.scene) if args.scene else default_scene()
-    parameters = LearnParameters(args.formulation, n_bases=args.bases, k=args.k, d=args.d)
+    parameters = LearnParameters(args.formulation, n_bases=args.bases, k=args.k, d=args.d, stamps=args.stamps)
     try:
         parameters.check()
     except InputError as exc:
-        raise InputError(f"{exc} (options --bases, --k, --d)") from None
+        raise InputError(f"{exc} (options --bases, --k, --d, --stamps)") from None
     result = learn(demo, parameters, model, scene if model else None, name=args.name or demo.source.stem)
     save_motion(result.motion, args.out, exclusive=True)  # motions are never overwritten
     print(f"learned a {result.motion.formulation} motion from {len(demo.times)} samples ({demo.duration:.3f} s) "

@@ -24,12 +24,13 @@ from kinteach_gui.storage.motion_file import PARAMETER_RANGES, MotionFile
 from kinteach_gui.teaching.primitives import motion_from_primitive, primitive_from_motion
 
 CARTESIAN_NAMES = ("x", "y", "z", "ex", "ey", "ez")
+STAMPS = ("recorded", "index")
 #: Parameters each formulation uses (the others do not apply and are ignored).
 PARAMETERS_BY_FORMULATION = {
     "joint": ("n_bases", "k", "d", "width", "alpha_x", "dt", "regularization"),
     "reversible": ("n_bases", "k", "d", "width", "alpha_x", "dt", "regularization"),
     "cartesian": ("n_bases", "k", "d", "width", "alpha_x", "dt", "regularization"),
-    "rosdmp": ("n_bases", "k", "d", "dt"),
+    "rosdmp": ("n_bases", "k", "d", "dt", "stamps"),
 }
 FORMULATION_LABELS = {
     "joint": "Joint-space DMP",
@@ -59,6 +60,9 @@ class LearnParameters:
         Resample the demonstration to this period [s]; None keeps the recording's.
     regularization : float
         Ridge term of the weights' least squares.
+    stamps : {"recorded", "index"}
+        ROS-DMP: learn on the recorded time stamps, or on t = period × sample index as the ROS DMP
+        package's tutorial and the thesis did (its weights are then reproduced to 1e-10).
     """
 
     formulation: str = "joint"
@@ -69,6 +73,7 @@ class LearnParameters:
     alpha_x: float = ALPHA_X
     dt: float | None = None
     regularization: float = 1e-8
+    stamps: str = "recorded"
 
     @property
     def damping(self) -> float:
@@ -89,6 +94,11 @@ class LearnParameters:
                 raise InputError(f"{label} must be a number from {low:g} to {top:g}, got {value!r}")
         if self.d is not None and not (math.isfinite(self.d) and 0 < self.d <= PARAMETER_RANGES["D"][1]):
             raise InputError(f"D (damping) must be a positive number up to 10000 (or linked to K as 2√K), got {self.d!r}")
+        if self.stamps not in STAMPS:
+            raise UnknownChoiceError("time stamps", self.stamps, STAMPS)
+        if self.stamps == "index" and self.formulation != "rosdmp":
+            raise InputError("learning on sample indices (stamps 'index') is the ROS-DMP formulation's; the others "
+                             "learn on the recorded time stamps")
         if self.dt is not None and not (math.isfinite(self.dt) and 1e-4 <= self.dt <= 0.1):
             raise InputError(f"dt must be a period from 0.0001 to 0.1 s (or the recording's own), got {self.dt!r}")
         return self
@@ -172,7 +182,15 @@ def learn(demo: Demonstration, parameters: LearnParameters, model: RobotModel | 
                                  regularization=p.regularization).imitate(demo.times, poses)
         names, values = CARTESIAN_NAMES, poses
     elif p.formulation == "rosdmp":
-        primitive = RosDMP(len(demo.joint_names), n_bases=p.n_bases, k=p.k, d=p.damping).imitate(demo.times, demo.positions)
+        times = demo.times
+        if p.stamps == "index":
+            period = p.dt if p.dt is not None else round(float(np.median(np.diff(demo.times))), 4)
+            times = period * np.arange(len(demo.times))
+            index_note = (f"learned on t = {period * 1000:.3f} ms × sample index (as the ROS DMP package's tutorial), "
+                          "not on the recorded stamps")
+        primitive = RosDMP(len(demo.joint_names), n_bases=p.n_bases, k=p.k, d=p.damping).imitate(times, demo.positions)
+        if p.stamps == "index":
+            primitive.notes_ = [index_note]
         names, values = demo.joint_names, demo.positions
     else:
         cls = ReversibleDMP if p.formulation == "reversible" else JointDMP

@@ -124,6 +124,8 @@ def plan_timed(motion: MotionFile, request: PlanRequest, model: RobotModel | Non
         if motion.formulation == "rosdmp":  # its own end rule (goal_thresh), as the ROS server plans
             check_sample_count(SETTLE_FACTOR * dmp.tau, dt, "the plan")
             times, values = dmp.open_loop(dt)
+            # The server's first point is one step after the start: the robot is at the start at t = 0.
+            times, values = np.concatenate([[0.0], times]), np.vstack([dmp.start, values])
         else:
             def run(time_constant: float, duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
                 dmp.tau = time_constant

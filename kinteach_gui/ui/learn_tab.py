@@ -88,6 +88,12 @@ class LearnTab(QWidget):
                 self.link_d.toggled.connect(self._link_toggled)
                 p.addRow("", self.link_d)
         self.fields["k"].changed.connect(self._sync_d)
+        self.stamps_combo = QComboBox()
+        self.stamps_combo.setObjectName("param_stamps")
+        self.stamps_combo.addItem("as recorded", "recorded")
+        self.stamps_combo.addItem("period × sample index (ROS DMP tutorial, thesis)", "index")
+        self.stamps_combo.currentIndexChanged.connect(lambda _: self._parameters_edited())
+        p.addRow("Time stamps", self.stamps_combo)
         controls.addWidget(params)
 
         run = QGroupBox("3 · Learn and preview")
@@ -144,6 +150,10 @@ class LearnTab(QWidget):
         for key, field in self.fields.items():
             field.setEnabled(key in used and not (key == "d" and self.link_d.isChecked()))
             field.setToolTip("" if key in used else "not used by this formulation")
+        self.stamps_combo.setEnabled("stamps" in used)
+        if "stamps" not in used:
+            self.stamps_combo.setCurrentIndex(0)
+        self.stamps_combo.setToolTip("" if "stamps" in used else "the other formulations learn on the recorded stamps")
         self._invalidate("the formulation changed")
 
     @Slot(bool)
@@ -167,6 +177,9 @@ class LearnTab(QWidget):
         for key in used:
             if key == "d" and self.link_d.isChecked():
                 values["d"] = None
+                continue
+            if key == "stamps":
+                values["stamps"] = self.stamps_combo.currentData()
                 continue
             values[key] = self.fields[key].value()
         if "n_bases" in values:

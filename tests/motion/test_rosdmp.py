@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from kinteach_gui.core.errors import InputError
 from kinteach_gui.motion.joint_dmp import JointDMP
 from kinteach_gui.motion.rosdmp import RosDMP
 from kinteach_gui.storage.demonstration import load_demonstration
@@ -100,3 +101,29 @@ def test_goal_threshold_extends_the_plan() -> None:
     dmp.goal_thresh = np.array([1e-3])
     times, plan = dmp.open_loop(0.008)
     assert times[-1] > short_times[-1] and abs(plan[-1, 0] - 2.0) <= 1e-3
+
+
+def test_learning_on_sample_indices_is_offered_as_the_original(thesis) -> None:
+    """`learn --stamps index` is what the thesis did; the recorded stamps give other weights."""
+    from kinteach_gui.teaching.learning import LearnParameters, learn
+
+    _, motion, demo = thesis
+    index = learn(demo, LearnParameters("rosdmp", n_bases=50, k=100.0, d=20.0, stamps="index")).motion
+    np.testing.assert_allclose(index.weights, motion.weights, rtol=0, atol=1e-8)
+    assert "sample index" in index.notes
+    recorded = learn(demo, LearnParameters("rosdmp", n_bases=50, k=100.0, d=20.0)).motion
+    assert np.abs(recorded.weights - motion.weights).max() > 1e-3
+    with pytest.raises(InputError, match="ROS-DMP formulation's"):
+        LearnParameters("joint", stamps="index").check()
+
+
+def test_a_planned_thesis_motion_keeps_the_servers_timing(thesis) -> None:
+    """The server's first point is one step after the start: a plan used to label it t = 0 (8 ms early)."""
+    from kinteach_gui.teaching.planning import PlanRequest, plan_motion
+
+    _, motion, _ = thesis
+    server_times, server = replay(motion).open_loop(0.008)
+    plan = plan_motion(motion, PlanRequest(dt=0.008))
+    np.testing.assert_array_equal(plan.positions[0], motion.start)
+    np.testing.assert_allclose(plan.times[1:], server_times, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(plan.positions[1:], server)

@@ -83,6 +83,8 @@ def test_every_formulation_learns_from_the_tab(app: App, recorded: Path, formula
     tab.formulation_combo.setCurrentIndex(tab.formulation_combo.findData(formulation))
     if formulation == "rosdmp":
         assert not tab.fields["width"].isEnabled()  # not a parameter of that formulation
+        tab.stamps_combo.setCurrentIndex(tab.stamps_combo.findData("index"))  # as the ROS DMP tutorial learned
+    assert tab.stamps_combo.isEnabled() == (formulation == "rosdmp")
     learn_now(app)
     assert tab.result is not None and tab.result.motion.formulation == formulation, tab.result_label.text()
     unit = "mm" if formulation == "cartesian" else "mrad"

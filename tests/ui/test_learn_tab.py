@@ -108,20 +108,29 @@ def test_a_recording_too_short_to_learn_says_why(app: App) -> None:
     assert "Not learned" in app.learn.result_label.text() and "nothing is left after trimming" in app.learn.result_label.text()
 
 
-def test_a_cartesian_motion_is_checked_in_the_arm_posture_it_was_taught_in(app: App, recorded: Path) -> None:
-    """The Learn tab reports the position error in mm and the tool's angle; Execute plans IK from the
-    demonstration's first joints unless the user picks the robot's."""
+def _cartesian_motion_in_execute(app: App, name: str) -> str:
+    """Learn a Cartesian motion from the selected recording, save it as ``name`` and choose it in the
+    Execute tab; returns the Learn tab's result text."""
     tab = app.learn
     tab.formulation_combo.setCurrentIndex(tab.formulation_combo.findData("cartesian"))
     learn_now(app)
     text = tab.result_label.text()
-    assert "position RMS" in text and " mm, max " in text and "orientation RMS" in text and "mrad (" in text, text
-    tab.name_edit.setText("cartesian curve")
+    tab.name_edit.setText(name)
     path = tab.save_motion()
     execute = app.execute
     app.window.tabs.setCurrentWidget(execute)
     app.wait(lambda: execute.motion_combo.findData(str(path)) >= 0)
     execute.motion_combo.setCurrentIndex(execute.motion_combo.findData(str(path)))
+    return text
+
+
+def test_a_cartesian_motion_is_checked_in_the_arm_posture_it_was_taught_in(app: App, recorded: Path) -> None:
+    """The Learn tab reports the position error in mm and the tool's angle; Execute plans IK from the
+    demonstration's first joints unless the user picks the robot's."""
+    tab = app.learn
+    text = _cartesian_motion_in_execute(app, "cartesian curve")
+    assert "position RMS" in text and " mm, max " in text and "orientation RMS" in text and "mrad (" in text, text
+    execute = app.execute
     assert execute.ik_seed.isVisibleTo(execute) and execute.ik_seed.currentData() == "demo"
     app.hold_still()
     app.check()
@@ -138,15 +147,8 @@ def test_a_cartesian_motion_is_checked_in_the_arm_posture_it_was_taught_in(app: 
 
 
 def test_a_goal_out_of_reach_is_drawn_and_a_goal_within_reach_offered(app: App, recorded: Path) -> None:
-    tab = app.learn
-    tab.formulation_combo.setCurrentIndex(tab.formulation_combo.findData("cartesian"))
-    learn_now(app)
-    tab.name_edit.setText("far curve")
-    path = tab.save_motion()
+    _cartesian_motion_in_execute(app, "far curve")
     execute = app.execute
-    app.window.tabs.setCurrentWidget(execute)
-    app.wait(lambda: execute.motion_combo.findData(str(path)) >= 0)
-    execute.motion_combo.setCurrentIndex(execute.motion_combo.findData(str(path)))
     goal = execute.goal.pose()
     goal[0] += 0.6
     execute.goal.field.setText(format_vector(goal))

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from kinteach_gui.core.errors import InputError, ValidationFailed
-from kinteach_gui.core.plan import JointPlan, check_sample_count
+from kinteach_gui.core.plan import MAX_PLAN_SAMPLES, JointPlan, check_sample_count
 from kinteach_gui.core.transforms import poses_to_matrices
 from kinteach_gui.motion import quaternions as quat
 from kinteach_gui.robot.kinematics import IKSolver, PoseUnreachable
@@ -122,14 +122,14 @@ def plan_timed(motion: MotionFile, request: PlanRequest, model: RobotModel | Non
         dt = request.dt if request.dt is not None else dmp.period_
         tau = time_constant = dmp.tau
         if motion.formulation == "rosdmp":  # its own end rule (goal_thresh), as the ROS server plans
-            check_sample_count(SETTLE_FACTOR * dmp.tau, dt, "the plan")
+            check_sample_count(dmp.tau, dt, "the plan")
             times, values = dmp.open_loop(dt)
             # The server's first point is one step after the start: the robot is at the start at t = 0.
             times, values = np.concatenate([[0.0], times]), np.vstack([dmp.start, values])
         else:
-            def run(time_constant: float, duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            def run(time_constant: float, duration: float, step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
                 dmp.tau = time_constant
-                times, values = dmp.open_loop(dt, duration=duration)
+                times, values = dmp.open_loop(step, duration=duration)
                 return times, values, np.max(np.abs(values - dmp.goal), axis=1) / SETTLED_RAD
 
             times, values, time_constant = _arrive_at_tau(run, tau, dt, notes)
@@ -169,9 +169,9 @@ def _cartesian_path(primitive, start, goal, tau, dt, notes: list[str]) -> tuple[
         notes.append(primitive.scaling_note)
     end = primitive.goal_pose
 
-    def run(time_constant: float, duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def run(time_constant: float, duration: float, step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         primitive.dmp.tau = time_constant  # the start and goal stay as configured
-        times, poses, _ = primitive.open_loop(dt, duration=duration)
+        times, poses, _ = primitive.open_loop(step, duration=duration)
         far = np.maximum(np.linalg.norm(poses[:, :3] - end[:3], axis=1) / SETTLED_M,
                          quat.angle_between(poses[:, 3:], end[3:]) / SETTLED_ORIENTATION_RAD)
         return times, poses, far
@@ -249,7 +249,7 @@ def _retrace(primitive, motion: MotionFile, request: PlanRequest) -> PlannedMoti
     back.configure(start=forward.goal, goal=forward.start, tau=forward.tau)
     tau = forward.tau
     dt = request.dt if request.dt is not None else forward.period_
-    check_sample_count(SETTLE_FACTOR * tau, dt, "the plan")
+    check_sample_count(tau, dt, "the plan")
     times, path = forward.open_loop(dt)
     here = path[-1] if request.goal is None else back._vector("where the robot is", request.goal)
     gaps = np.max(np.abs(path - here), axis=1)
@@ -261,7 +261,8 @@ def _retrace(primitive, motion: MotionFile, request: PlanRequest) -> PlannedMoti
     done = float(times[nearest])  # how far along the forward run the robot is [s]
     velocity = np.gradient(path, dt, axis=0)[nearest]
     phase = min(1.0, math.exp(-forward.alpha_x * (tau - done) / tau))
-    run = back.open_loop(dt, duration=done + SETTLE_FACTOR * tau, phase=phase, y=here, yd=-velocity)[1]
+    horizon = min(done + SETTLE_FACTOR * tau, (MAX_PLAN_SAMPLES - 1) * dt)
+    run = back.open_loop(dt, duration=horizon, phase=phase, y=here, yd=-velocity)[1]
     arrived = _arrival(np.arange(len(run)) * dt, np.max(np.abs(run - back.goal), axis=1) / SETTLED_RAD, done)
     if arrived is None:
         raise InputError("the backward run does not settle at the start; plan the motion forward instead")
@@ -283,24 +284,31 @@ def _retrace(primitive, motion: MotionFile, request: PlanRequest) -> PlannedMoti
 def _arrive_at_tau(run, tau: float, dt: float, notes: list[str]) -> tuple[np.ndarray, np.ndarray, float]:
     """Samples of a DMP run that reaches the goal at ``tau``, and the time constant that does it.
 
-    ``run(time_constant, duration)`` gives times (N,) [s], values (N, ...) and each sample's
-    distance from the goal in units of the settle tolerance (N,). A DMP's phase has decayed to
+    ``run(time_constant, duration, dt)`` gives times (N,) [s], values (N, ...) and each sample's
+    distance from the goal in units of the settle tolerance (N,). The arrival is looked for at
+    ``dt``, or coarser where 3 τ at ``dt`` would be more samples than a plan may have. A DMP's phase has decayed to
     1 % at its time constant, but after a new goal its spring is still closing the last few
     percent of the way. A plan ends at the first sample from τ on that is within the tolerance
     (the robot holds it after). One that gets there only at T > τ is run again with the time
     constant τ²/T: the same motion, faster by T/τ (a DMP scales exactly in time), there at τ.
     """
-    check_sample_count(SETTLE_FACTOR * tau, dt, "the plan")
-    times, values, far = run(tau, SETTLE_FACTOR * tau)
+    check_sample_count(tau, dt, "the plan")
+    search = max(dt, SETTLE_FACTOR * tau / (MAX_PLAN_SAMPLES - 1))
+    times, values, far = run(tau, SETTLE_FACTOR * tau, search)
     end = _arrival(times, far, tau)
     if end is None:
         raise InputError(f"the motion does not settle at its goal within {SETTLE_FACTOR:g} τ "
                          f"({SETTLE_FACTOR * tau:.2f} s); choose a goal nearer the demonstration's")
     late = float(times[end])
-    if late <= tau * (1.0 + 1e-9) + dt:
+    longest = (MAX_PLAN_SAMPLES - 1) * dt
+    if late <= tau * (1.0 + 1e-9) + search:
+        if search == dt:
+            return times[: end + 1], values[: end + 1], tau
+        times, values, far = run(tau, min(late + search, longest), dt)
+        end = _arrival(times, far, tau) or len(times) - 1
         return times[: end + 1], values[: end + 1], tau
     time_constant = tau * tau / late
-    times, values, far = run(time_constant, 1.5 * tau)
+    times, values, far = run(time_constant, min(1.5 * tau, longest), dt)
     end = _arrival(times, far, time_constant) or len(times) - 1
     notes.append(f"a new goal leaves the DMP still closing on it at its own time constant: it arrives "
                  f"{late / tau:.2f}× later, so the plan runs it {late / tau:.2f}× faster to arrive at "

@@ -52,6 +52,20 @@ def test_plan_to_a_new_goal_and_reverse(tmp_path: Path, bag: Path) -> None:
     np.testing.assert_array_equal(read_plan_csv(tmp_path / "b.csv").positions, forward.positions[::-1])
 
 
+def test_a_long_plan_finds_its_arrival_at_a_coarser_step_and_keeps_its_own(tmp_path: Path, bag: Path) -> None:
+    """τ = 150 s at 2 ms: 3 τ of search would be 225,000 samples, more than a plan may have; the plan
+    itself (75,000) is fine."""
+    from kinteach_gui.teaching.planning import PlanRequest, plan_timed
+
+    motion = tmp_path / "m.yaml"
+    assert cli.main(["learn", str(bag), "--robot", "ur3", "--out", str(motion)]) == 0
+    learned = load_motion(motion)
+    planned = plan_timed(learned, PlanRequest(goal=learned.goal + 0.1, tau=150.0, dt=0.002))
+    assert planned.plan.duration == pytest.approx(150.0, rel=0.01)
+    assert np.allclose(np.diff(planned.plan.times), 0.002)
+    assert np.abs(planned.plan.positions[-1] - (learned.goal + 0.1)).max() <= 0.002
+
+
 @pytest.mark.parametrize(
     ("args", "problem"),
     [

@@ -37,8 +37,9 @@ def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--dt", type=float, metavar="S", help="sample period [s] (default: the demonstration's)")
     parser.add_argument("--reverse", action="store_true",
                         help="run the motion backwards along the same path, from --goal to --start (to retract); "
-                             "the reversible formulation uses its backward DMP, so --goal may be where the robot "
-                             "stopped")
+                             "the reversible formulation uses its backward DMP")
+    parser.add_argument("--retrace-from", type=_numbers, metavar="Q,..",
+                        help="reversible, with --reverse: where the robot stopped on the path [rad] (default: its end)")
     parser.add_argument("--robot", choices=ROBOT_IDS, help="robot for the Cartesian formulation's IK (default: the motion's)")
     parser.add_argument("--scene", type=Path, help="scene with the tool centre point (Cartesian formulation)")
     parser.add_argument("--ik-seed", type=_numbers, metavar="Q,..",
@@ -59,7 +60,10 @@ def run(args: argparse.Namespace) -> int:
         scene = load_scene(args.scene) if args.scene else default_scene()
     if args.ik_seed is not None and motion.formulation != "cartesian":
         raise InputError(f"{args.motion} is a {motion.formulation} motion: --ik-seed applies to Cartesian motions only")
-    request = PlanRequest(args.start, args.goal, args.tau, args.dt, args.reverse, args.ik_seed)
+    if args.retrace_from is not None and not (motion.formulation == "reversible" and args.reverse):
+        raise InputError(f"--retrace-from applies to reversible motions with --reverse; {args.motion} is a "
+                         f"{motion.formulation} motion" + ("" if args.reverse else " and --reverse is not given"))
+    request = PlanRequest(args.start, args.goal, args.tau, args.dt, args.reverse, args.ik_seed, args.retrace_from)
     try:
         planned = plan_timed(motion, request, model, scene)
     except InputError as exc:

@@ -70,6 +70,15 @@ def rotation_vectors(q: np.ndarray) -> np.ndarray:
     norm = np.linalg.norm(v, axis=1)
     angle = 2.0 * np.arctan2(norm, q[:, 0])  # [0, 2π]: the signs are continuous, not folded
     axis = np.divide(v, norm[:, None], out=np.zeros_like(v), where=norm[:, None] > 1e-12)
+    # At exactly no rotation or a whole turn the axis is undefined: take the one before it, so a
+    # sample that lands on a whole turn keeps its turns (2π·axis, not 0).
+    known = norm > 1e-12
+    if not np.all(known) and np.any(known):
+        index = np.where(known, np.arange(len(q)), 0)
+        np.maximum.accumulate(index, out=index)
+        first = int(np.argmax(known))
+        index[:first] = first  # before any axis is known: the first one
+        axis = axis[index]
     # The axis of a rotation by a whole turn is undefined, and −axis with −angle is the same
     # vector: flip wherever the axis reverses, then unwrap the signed angle.
     if len(q) > 1:

@@ -114,7 +114,7 @@ MAX_WEIGHT = 1e9
 PARAMETER_RANGES: dict[str, tuple[float, float, bool]] = {
     "K": (1e-6, 1e5, False), "D": (0.0, 1e4, False), "n_bases": (1, 1000, True), "alpha_x": (1e-6, 100.0, False),
     "width": (1e-6, 100.0, False), "regularization": (0.0, 1e3, False), "dt": (1e-4, 1.0, False),
-    "integrate_iter": (1, 100, True),
+    "integrate_iter": (1, 100, True), "path_extent": (0.0, MAX_POSE_VALUE, False),
 }
 
 

@@ -11,6 +11,7 @@ from kinteach_gui.core.errors import InputError, ValidationFailed
 from kinteach_gui.core.plan import MAX_PLAN_SAMPLES, JointPlan, check_sample_count
 from kinteach_gui.core.transforms import poses_to_matrices
 from kinteach_gui.motion import quaternions as quat
+from kinteach_gui.motion.joint_dmp import JointDMP
 from kinteach_gui.robot.kinematics import IKSolver, PoseUnreachable
 from kinteach_gui.robot.model import RobotModel
 from kinteach_gui.robot.scene import Scene
@@ -41,6 +42,9 @@ class PlanRequest:
         Sample period [s]; None keeps the demonstration's.
     reverse : bool
         Run the motion backwards along the same path (to retract).
+    retrace_from : (n_joints,) array or None [rad]
+        Reversible motions with ``reverse``: where the robot is on the forward path (it stopped
+        part-way); None: the forward plan's end.
     ik_seed : (n_joints,) array or None [rad]
         Cartesian: the joints IK starts from. None: the demonstration's first joints (the branch
         the person taught in), or the robot's home for a motion that does not have them.
@@ -52,6 +56,7 @@ class PlanRequest:
     dt: float | None = None
     reverse: bool = False
     ik_seed: np.ndarray | None = None
+    retrace_from: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,7 +107,9 @@ def plan_timed(motion: MotionFile, request: PlanRequest, model: RobotModel | Non
         times, poses, time_constant = _cartesian_path(primitive, request.start, request.goal, request.tau, request.dt,
                                                       notes)
         tau = primitive.dmp.tau_ if request.tau is None else request.tau
-        seed, seed_source = _ik_seed(motion, model, q_seed if q_seed is not None else request.ik_seed)
+        seed, seed_source, taught = _ik_seed(motion, model, q_seed if q_seed is not None else request.ik_seed)
+        if not taught:
+            notes.append(f"IK starts from {seed_source}: the arm posture may differ from the demonstration's")
         ik = IKSolver(model, scene.flange_T_tcp, scene.world_T_base)
         first = ik.solve(poses_to_matrices(poses[:1])[0], seed)
         try:
@@ -113,12 +120,11 @@ def plan_timed(motion: MotionFile, request: PlanRequest, model: RobotModel | Non
         except PoseUnreachable:
             raise _out_of_reach(primitive, request, ik, times, poses, seed, model.id) from None
         plan = JointPlan(times, joints, model.joint_names)
+    elif backward:
+        return _retrace(primitive, motion, request)
     else:
-        if backward:
-            return _retrace(primitive, motion, request)
-        else:
-            dmp = primitive.forward if motion.formulation == "reversible" else primitive
-            dmp.configure(start=request.start, goal=request.goal, tau=request.tau)
+        dmp = primitive.forward if motion.formulation == "reversible" else primitive
+        dmp.configure(start=request.start, goal=request.goal, tau=request.tau)
         dt = request.dt if request.dt is not None else dmp.period_
         tau = time_constant = dmp.tau
         if motion.formulation == "rosdmp":  # its own end rule (goal_thresh), as the ROS server plans
@@ -127,12 +133,7 @@ def plan_timed(motion: MotionFile, request: PlanRequest, model: RobotModel | Non
             # The server's first point is one step after the start: the robot is at the start at t = 0.
             times, values = np.concatenate([[0.0], times]), np.vstack([dmp.start, values])
         else:
-            def run(time_constant: float, duration: float, step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-                dmp.tau = time_constant
-                times, values = dmp.open_loop(step, duration=duration)
-                return times, values, np.max(np.abs(values - dmp.goal), axis=1) / SETTLED_RAD
-
-            times, values, time_constant = _arrive_at_tau(run, tau, dt, notes)
+            times, values, time_constant = _arrive_at_tau(_joint_run(dmp), tau, dt, notes)
         plan = JointPlan(times - times[0], values, motion.joint_names)
     if request.reverse and not backward:  # the same samples in reverse order
         plan = JointPlan(plan.times, plan.positions[::-1], plan.joint_names)
@@ -235,39 +236,54 @@ ON_PATH_RAD = 0.02
 RETRACE_RAMP = 0.1
 
 
-def _retrace(primitive, motion: MotionFile, request: PlanRequest) -> PlannedMotion:
-    """A reversible motion run back along its path with its backward DMP, from where the robot is.
+def _joint_run(dmp):
+    """`_arrive_at_tau`'s ``run`` for a joint-space DMP (its start and goal as configured)."""
+    def run(time_constant: float, duration: float, step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        dmp.tau = time_constant
+        times, values = dmp.open_loop(step, duration=duration)
+        return times, values, np.max(np.abs(values - dmp.goal), axis=1) / SETTLED_RAD
 
-    ``request.goal`` is where the robot is (default: the path's end); it must be on the path
-    (the forward motion from ``request.start``, default the demonstration's, to the motion's
-    goal). The backward DMP takes over there as it does when the speed ν turns negative
-    (phase e^-α/s, the path's velocity reversed), so it runs on along the path; the robot is at
-    rest, so ν rises from 0 to 1 over `RETRACE_RAMP` τ (a DMP run at speed ν stays on its path).
+    return run
+
+
+def _retrace(primitive, motion: MotionFile, request: PlanRequest) -> PlannedMotion:
+    """A reversible motion run back along its path by a backward DMP, from where the robot is.
+
+    The path is the forward plan of ``request`` (start, goal, τ); ``request.retrace_from`` is
+    where the robot is on it (default: its end). A backward DMP fit to that path reversed takes
+    over there as it does when the speed ν turns negative (phase e^-α/s, the path's velocity
+    reversed), so it runs on along the path; the robot is at rest, so ν rises from 0 to 1 over
+    `RETRACE_RAMP` τ (a DMP run at speed ν stays on its path).
     """
-    forward, back = primitive.forward, primitive.backward
-    forward.configure(start=request.start, tau=request.tau)
-    back.configure(start=forward.goal, goal=forward.start, tau=forward.tau)
+    forward = primitive.forward
+    forward.configure(start=request.start, goal=request.goal, tau=request.tau)
     tau = forward.tau
     dt = request.dt if request.dt is not None else forward.period_
-    check_sample_count(tau, dt, "the plan")
-    times, path = forward.open_loop(dt)
-    here = path[-1] if request.goal is None else back._vector("where the robot is", request.goal)
+    times, path, _ = _arrive_at_tau(_joint_run(forward), tau, dt, [])
+    # Re-fit to this plan's own path, reversed (SPEC: or the two directions drift apart): the
+    # stored backward DMP generalises to a new start and goal along another path (0.12 rad away).
+    back = JointDMP(forward.n_dims, forward.n_bases, forward.k, forward.d, forward.alpha_x, forward.width,
+                    forward.regularization).imitate(times, path[::-1])
+    time_constant = back.tau
+    here = path[-1] if request.retrace_from is None else back._vector("where the robot is", request.retrace_from)
     gaps = np.max(np.abs(path - here), axis=1)
     nearest = int(np.argmin(gaps))
     if gaps[nearest] > ON_PATH_RAD:
         raise InputError(f"the robot is {gaps[nearest]:.3f} rad from the motion's path (at most {ON_PATH_RAD:g}): "
                          "retracing runs back along the path from where the robot is on it; move it onto the "
                          "path, or plan a motion from here")
+    if nearest == 0:
+        raise InputError("the robot is at the start of the motion's path: there is nothing to retrace")
     done = float(times[nearest])  # how far along the forward run the robot is [s]
     velocity = np.gradient(path, dt, axis=0)[nearest]
-    phase = min(1.0, math.exp(-forward.alpha_x * (tau - done) / tau))
+    phase = min(1.0, math.exp(-forward.alpha_x * (time_constant - done) / time_constant))
     horizon = min(done + SETTLE_FACTOR * tau, (MAX_PLAN_SAMPLES - 1) * dt)
     run = back.open_loop(dt, duration=horizon, phase=phase, y=here, yd=-velocity)[1]
     arrived = _arrival(np.arange(len(run)) * dt, np.max(np.abs(run - back.goal), axis=1) / SETTLED_RAD, done)
     if arrived is None:
         raise InputError("the backward run does not settle at the start; plan the motion forward instead")
     # The DMP's own time u against the plan's t: dν/dt eases in (smoothstep), then ν = 1.
-    ramp = RETRACE_RAMP * tau
+    ramp = max(RETRACE_RAMP * tau, 5 * dt)
     needed = arrived * dt
     total = needed + ramp / 2
     t = np.arange(int(math.ceil(total / dt)) + 1) * dt
@@ -277,7 +293,7 @@ def _retrace(primitive, motion: MotionFile, request: PlanRequest) -> PlannedMoti
     grid = np.arange(arrived + 1) * dt
     values = np.column_stack([np.interp(u, grid, run[: arrived + 1, j]) for j in range(run.shape[1])])
     return PlannedMotion(JointPlan(t, values, motion.joint_names), tau, tau,
-                         (f"retraces the path from {done / tau:.0%} of the way back to the start, "
+                         (f"retraces the path from {done / float(times[-1]):.0%} of the way back to the start, "
                           f"easing in over {ramp:.2f} s from rest",))
 
 
@@ -308,12 +324,21 @@ def _arrive_at_tau(run, tau: float, dt: float, notes: list[str]) -> tuple[np.nda
         end = _arrival(times, far, tau) or len(times) - 1
         return times[: end + 1], values[: end + 1], tau
     time_constant = tau * tau / late
-    times, values, far = run(time_constant, min(1.5 * tau, longest), dt)
-    end = _arrival(times, far, time_constant) or len(times) - 1
-    notes.append(f"a new goal leaves the DMP still closing on it at its own time constant: it arrives "
-                 f"{late / tau:.2f}× later, so the plan runs it {late / tau:.2f}× faster to arrive at "
-                 f"τ = {tau:.3f} s (time constant {time_constant:.3f} s); the path is the same")
-    return times[: end + 1], values[: end + 1], time_constant
+    fast_times, fast_values, far = run(time_constant, min(1.5 * tau, longest), dt)
+    fast_end = _arrival(fast_times, far, time_constant)
+    # Run faster, it must arrive at τ to within a sample or 2 %; a step too coarse for that
+    # (τ of a few steps) keeps the slower plan and says when it arrives.
+    if fast_end is not None and abs(fast_times[fast_end] - tau) <= max(2 * dt, 0.02 * tau):
+        notes.append(f"the DMP is still closing on its goal at its own time constant and arrives {late / tau:.2f}× "
+                     f"later, so the plan runs it {late / tau:.2f}× faster to arrive at τ = {tau:.3f} s (time "
+                     f"constant {time_constant:.3f} s); the path is the same")
+        return fast_times[: fast_end + 1], fast_values[: fast_end + 1], time_constant
+    if search != dt:
+        times, values, far = run(tau, min(late + search, longest), dt)
+        end = _arrival(times, far, tau) or len(times) - 1
+    notes.append(f"the plan arrives at its goal at {float(times[end]):.3f} s, later than τ = {tau:.3f} s: at a "
+                 f"{dt:g} s step it cannot be timed to arrive at τ (a shorter step can)")
+    return times[: end + 1], values[: end + 1], tau
 
 
 def _arrival(times: np.ndarray, far: np.ndarray, time_constant: float) -> int | None:
@@ -323,17 +348,26 @@ def _arrival(times: np.ndarray, far: np.ndarray, time_constant: float) -> int | 
     return None if inside.size == 0 else at_tau + int(inside[0])
 
 
-def _ik_seed(motion: MotionFile, model: RobotModel, chosen: np.ndarray | None) -> tuple[np.ndarray, str]:
-    """The joints IK starts from (n_joints,) [rad], and where they come from (for messages)."""
+def _ik_seed(motion: MotionFile, model: RobotModel, chosen: np.ndarray | None) -> tuple[np.ndarray, str, bool]:
+    """The joints IK starts from (n_joints,) [rad], where they come from (for messages), and whether
+    they are the chosen or the demonstration's (not a fallback)."""
     if chosen is not None:
         seed = np.asarray(chosen, dtype=float).reshape(-1)
         if seed.shape != (model.dof,) or not np.all(np.isfinite(seed)):
             raise InputError(f"the IK seed must be {model.dof} joint positions [rad] for the {model.id} "
                              f"({', '.join(model.joint_names)}), got {np.asarray(chosen).tolist()}")
-        return seed, "the chosen joints"
+        outside = np.flatnonzero((seed < model.lower - 1e-9) | (seed > model.upper + 1e-9))
+        if outside.size:
+            j = int(outside[0])
+            raise InputError(f"the IK seed's {model.joint_names[j]} is {seed[j]:g} rad, outside the {model.id}'s limits "
+                             f"[{model.lower[j]:g}, {model.upper[j]:g}]")
+        return seed, "the chosen joints", True
     if motion.start_joints is not None and len(motion.start_joints) == model.dof:
-        return motion.start_joints, "the demonstration's first joints"
-    return model.home, f"the {model.id}'s home (the motion does not keep its demonstration's joints)"
+        return motion.start_joints, "the demonstration's first joints", True
+    if motion.start_joints is not None:
+        return model.home, (f"the {model.id}'s home (the motion keeps {len(motion.start_joints)} start joints, "
+                            f"the {model.id} has {model.dof})"), False
+    return model.home, f"the {model.id}'s home (the motion does not keep its demonstration's joints)", False
 
 
 def joints_for_pose(model: RobotModel, scene: Scene, pose: np.ndarray, q_seed: np.ndarray) -> np.ndarray:

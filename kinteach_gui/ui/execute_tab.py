@@ -331,10 +331,11 @@ class ExecuteTab(QWidget):
         goal = self.goal.pose() if cartesian else self.goal.joints()
         seed = None
         if cartesian and self.ik_seed.currentData() == "robot":
-            if self.engine.status.q is None:
+            if self.engine.status.q is None and self.ik_seed.model().item(0).isEnabled():
                 raise InputError("the robot's joints are not known yet: connect, or take the arm posture from the "
                                  "demonstration")
-            seed = self.engine.status.q.copy()
+            # A motion without its demonstration's joints and no robot yet: IK from the home (the plan says so).
+            seed = None if self.engine.status.q is None else self.engine.status.q.copy()
         return PlanRequest(start=start, goal=goal, tau=self.tau.value(), reverse=self.reverse.isChecked(), ik_seed=seed)
 
     @Slot()

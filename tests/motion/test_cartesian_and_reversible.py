@@ -52,8 +52,9 @@ def test_a_demonstration_turning_past_half_a_turn_is_reproduced(orientation: str
     assert np.degrees(quat.angle_between(out[-1, 3:], goal[3:])) < 0.1
 
 
-def test_continuous_rotation_vectors_unwrap_several_turns() -> None:
-    angle = np.linspace(0.0, 5 * np.pi, 400)  # two and a half turns about x
+@pytest.mark.parametrize("count", [400, 401])  # 401: samples land exactly on whole turns
+def test_continuous_rotation_vectors_unwrap_several_turns(count: int) -> None:
+    angle = np.linspace(0.0, 4 * np.pi if count == 401 else 5 * np.pi, count)  # two (and a half) turns about x
     q = np.column_stack([np.cos(angle / 2), np.sin(angle / 2), np.zeros_like(angle), np.zeros_like(angle)])
     q[1::2] *= -1.0  # signs as a sensor may send them
     vectors = quat.rotation_vectors(q)

@@ -125,7 +125,7 @@ def test_a_reversible_motion_retracts_with_its_backward_dmp_from_where_the_robot
     motion = learn(demo, LearnParameters("reversible"), MODEL, SCENE).motion
     forward = plan_timed(motion, PlanRequest(), MODEL, SCENE).plan
     stopped = forward.positions[len(forward.times) // 2]  # halfway
-    planned = plan_timed(motion, PlanRequest(goal=stopped, reverse=True), MODEL, SCENE)
+    planned = plan_timed(motion, PlanRequest(retrace_from=stopped, reverse=True), MODEL, SCENE)
     back = planned.plan
     assert "from 50% of the way" in planned.notes[0]
     np.testing.assert_allclose(back.positions[0], stopped, atol=1e-12)
@@ -135,7 +135,16 @@ def test_a_reversible_motion_retracts_with_its_backward_dmp_from_where_the_robot
     report = validate_plan(back, MODEL, SCENE)
     assert report.ok, report.first_violation  # from rest, within the limits
     with pytest.raises(InputError, match=r"rad from the motion's path \(at most 0\.02\)"):
-        plan_timed(motion, PlanRequest(goal=stopped + np.array([0.1, 0, 0, 0, 0, 0]), reverse=True), MODEL, SCENE)
+        plan_timed(motion, PlanRequest(retrace_from=stopped + np.array([0.1, 0, 0, 0, 0, 0]), reverse=True), MODEL, SCENE)
+    # From the end of a forward plan to a new start and goal (it runs faster to arrive at τ): back on that path.
+    start, goal = demo.positions[0] + 0.2, demo.positions[-1] - 0.1
+    moved = plan_timed(motion, PlanRequest(start=start, goal=goal), MODEL, SCENE).plan
+    back = plan_timed(motion, PlanRequest(start=start, goal=goal, reverse=True), MODEL, SCENE).plan
+    np.testing.assert_allclose(back.positions[0], moved.positions[-1], atol=1e-12)
+    assert np.abs(back.positions[-1] - start).max() <= 2e-3
+    assert _distance_to_path(back.positions[::8], moved.positions).max() < 0.02
+    with pytest.raises(InputError, match="nothing to retrace"):
+        plan_timed(motion, PlanRequest(retrace_from=forward.positions[0], reverse=True), MODEL, SCENE)
 
 
 def test_a_goal_out_of_reach_names_the_part_of_the_path_and_a_shift_that_stays_within_reach(learned) -> None:
@@ -152,3 +161,16 @@ def test_a_goal_out_of_reach_names_the_part_of_the_path_and_a_shift_that_stays_w
     shift = problem.fitting_goal[0] - own[0]
     assert 0.0 < shift < 0.10 and f"the goal {shift * 100:.1f} cm instead of 10.0 cm" in str(problem)
     plan_timed(motion, PlanRequest(goal=problem.fitting_goal), MODEL, SCENE)  # plans: within reach
+
+
+def test_a_motion_without_its_demonstrations_joints_says_where_ik_starts(learned) -> None:
+    _, motion = learned
+    from dataclasses import replace
+
+    old = replace(motion, start_joints=None)  # a motion file from before they were kept
+    planned = plan_timed(old, PlanRequest(), MODEL, SCENE)
+    assert any("IK starts from the ur3's home" in note for note in planned.notes)
+    wrong = replace(motion, start_joints=motion.start_joints[:5])
+    assert any("keeps 5 start joints, the ur3 has 6" in note for note in plan_timed(wrong, PlanRequest(), MODEL, SCENE).notes)
+    with pytest.raises(InputError, match="IK seed's shoulder_pan_joint is 100 rad, outside the ur3's limits"):
+        plan_timed(motion, PlanRequest(ik_seed=np.array([100.0, 0, 0, 0, 0, 0])), MODEL, SCENE)

@@ -66,6 +66,18 @@ def test_a_long_plan_finds_its_arrival_at_a_coarser_step_and_keeps_its_own(tmp_p
     assert np.abs(planned.plan.positions[-1] - (learned.goal + 0.1)).max() <= 0.002
 
 
+def test_a_step_too_coarse_to_time_the_arrival_keeps_the_slower_plan_and_says_so(tmp_path: Path, bag: Path) -> None:
+    from kinteach_gui.teaching.planning import PlanRequest, plan_timed
+
+    motion = tmp_path / "m.yaml"
+    assert cli.main(["learn", str(bag), "--robot", "ur3", "--out", str(motion)]) == 0
+    learned = load_motion(motion)
+    goal = learned.goal + np.array([0.2, 0, 0, 0, 0, 0])
+    planned = plan_timed(learned, PlanRequest(goal=goal, tau=0.5, dt=1.0))  # a step twice τ
+    assert planned.plan.duration > 0.5 and "later than τ = 0.500 s" in planned.notes[-1]
+    assert np.abs(planned.plan.positions[-1] - goal).max() <= 0.002  # it still arrives
+
+
 @pytest.mark.parametrize(
     ("args", "problem"),
     [

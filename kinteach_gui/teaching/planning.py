@@ -133,7 +133,7 @@ def plan_timed(motion: MotionFile, request: PlanRequest, model: RobotModel | Non
             # The server's first point is one step after the start: the robot is at the start at t = 0.
             times, values = np.concatenate([[0.0], times]), np.vstack([dmp.start, values])
         else:
-            times, values, time_constant = _arrive_at_tau(_joint_run(dmp), tau, dt, notes)
+            times, values, time_constant = _arrive_at_tau(_joint_run(dmp), tau, dt, notes, request.tau is not None)
         plan = JointPlan(times - times[0], values, motion.joint_names)
     if request.reverse and not backward:  # the same samples in reverse order
         plan = JointPlan(plan.times, plan.positions[::-1], plan.joint_names)
@@ -177,7 +177,7 @@ def _cartesian_path(primitive, start, goal, tau, dt, notes: list[str]) -> tuple[
                          quat.angle_between(poses[:, 3:], end[3:]) / SETTLED_ORIENTATION_RAD)
         return times, poses, far
 
-    return _arrive_at_tau(run, primitive.dmp.tau, dt or primitive.dmp.period_, notes)
+    return _arrive_at_tau(run, primitive.dmp.tau, dt or primitive.dmp.period_, notes, tau is not None)
 
 
 #: Poses a reach check looks at along a path (every k-th sample), and the halvings of a fitting shift's search.
@@ -259,7 +259,7 @@ def _retrace(primitive, motion: MotionFile, request: PlanRequest) -> PlannedMoti
     forward.configure(start=request.start, goal=request.goal, tau=request.tau)
     tau = forward.tau
     dt = request.dt if request.dt is not None else forward.period_
-    times, path, _ = _arrive_at_tau(_joint_run(forward), tau, dt, [])
+    times, path, _ = _arrive_at_tau(_joint_run(forward), tau, dt, [], request.tau is not None)
     # Re-fit to this plan's own path, reversed (SPEC: or the two directions drift apart): the
     # stored backward DMP generalises to a new start and goal along another path (0.12 rad away).
     back = JointDMP(forward.n_dims, forward.n_bases, forward.k, forward.d, forward.alpha_x, forward.width,
@@ -297,8 +297,12 @@ def _retrace(primitive, motion: MotionFile, request: PlanRequest) -> PlannedMoti
                           f"easing in over {ramp:.2f} s from rest",))
 
 
-def _arrive_at_tau(run, tau: float, dt: float, notes: list[str]) -> tuple[np.ndarray, np.ndarray, float]:
+def _arrive_at_tau(run, tau: float, dt: float, notes: list[str], asked: bool = True) -> tuple[np.ndarray, np.ndarray, float]:
     """Samples of a DMP run that reaches the goal at ``tau``, and the time constant that does it.
+
+    ``asked``: τ was asked for, so it is the duration. Otherwise (the demonstration's duration by
+    default) a plan that arrives later keeps the DMP's own pace and says when it arrives: a new
+    goal alone never makes the motion faster than demonstrated.
 
     ``run(time_constant, duration, dt)`` gives times (N,) [s], values (N, ...) and each sample's
     distance from the goal in units of the settle tolerance (N,). The arrival is looked for at
@@ -322,6 +326,14 @@ def _arrive_at_tau(run, tau: float, dt: float, notes: list[str]) -> tuple[np.nda
             return times[: end + 1], values[: end + 1], tau
         times, values, far = run(tau, min(late + search, longest), dt)
         end = _arrival(times, far, tau) or len(times) - 1
+        return times[: end + 1], values[: end + 1], tau
+    if not asked:
+        if search != dt:
+            times, values, far = run(tau, min(late + search, longest), dt)
+            end = _arrival(times, far, tau) or len(times) - 1
+        notes.append(f"the DMP is still closing on its goal at its own time constant: the plan arrives at "
+                     f"{float(times[end]):.3f} s, {float(times[end]) / tau:.2f}× the demonstration's {tau:.3f} s "
+                     "(give τ to make it that long)")
         return times[: end + 1], values[: end + 1], tau
     time_constant = tau * tau / late
     fast_times, fast_values, far = run(time_constant, min(1.5 * tau, longest), dt)

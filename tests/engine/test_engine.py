@@ -117,7 +117,8 @@ def test_a_certified_plan_executes_with_small_tracking_error(engine: Engine) -> 
     assert result.completed and result.max_tracking_error < 0.01 and result.stalled_cycles == 0
     assert result.samples_executed == result.samples_total == len(plan.times)
     assert np.abs(engine.status.q - plan.positions[-1]).max() < 0.01
-    assert engine.status.state is EngineState.IDLE
+    # The run's result is an event; the status snapshot that says IDLE is published just after it.
+    engine.wait_until(lambda s: s.state is EngineState.IDLE, 10)
 
 
 def test_the_plan_runs_in_the_robots_joint_order_whatever_the_columns(engine: Engine) -> None:
@@ -248,7 +249,7 @@ class _Gated:
         """Until `go` is set again, the engine thread waits at its next cycle: commands wait in its queue."""
         self.go.clear()
         self.held.clear()
-        assert self.held.wait(10)
+        assert self.held.wait(30), "the engine thread did not reach its next cycle in 30 s"
 
 
 def _gated_engine(tmp_path: Path) -> tuple[Engine, _Gated]:

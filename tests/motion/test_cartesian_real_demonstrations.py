@@ -73,11 +73,15 @@ def test_a_turned_goal_is_reached_in_orientation_too_at_tau(learned, degrees: fl
     goal = primitive_from_motion(motion).goal_pose_.copy()
     half = np.radians(degrees) / 2
     goal[3:] = quat.multiply([np.cos(half), 0.0, 0.0, np.sin(half)], goal[3:])
-    planned = plan_timed(motion, PlanRequest(goal=goal), MODEL, SCENE)
-    end = _tcp(planned.plan.positions[-1:])[0]
-    assert np.linalg.norm(end[:3] - goal[:3]) < 1e-3
-    assert np.degrees(quat.angle_between(end[3:], goal[3:])) < 0.5
-    # τ is the duration: the motion is run faster to arrive then, and the plan says so
+    # Without τ it keeps the demonstration's pace and arrives later, and says when.
+    own_pace = plan_timed(motion, PlanRequest(goal=goal), MODEL, SCENE)
+    assert own_pace.plan.duration > 1.05 * motion.duration and "give τ to make it that long" in own_pace.notes[0]
+    # With τ, τ is the duration: the motion is run faster to arrive then, and the plan says so.
+    planned = plan_timed(motion, PlanRequest(goal=goal, tau=motion.duration), MODEL, SCENE)
+    for plan in (own_pace.plan, planned.plan):
+        end = _tcp(plan.positions[-1:])[0]
+        assert np.linalg.norm(end[:3] - goal[:3]) < 1e-3
+        assert np.degrees(quat.angle_between(end[3:], goal[3:])) < 0.5
     assert planned.plan.duration == pytest.approx(motion.duration, rel=0.01)
     assert planned.time_constant < planned.tau and "to arrive at τ" in planned.notes[0]
 

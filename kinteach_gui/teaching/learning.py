@@ -198,14 +198,13 @@ def learn(demo: Demonstration, parameters: LearnParameters, model: RobotModel | 
                         regularization=p.regularization).imitate(demo.times, demo.positions)
         names, values = demo.joint_names, demo.positions
     learn_ms = (time.perf_counter() - started) * 1000
-    learned_notes = [*demo.notes, *getattr(primitive, "notes_", [])]
     scaling_note = getattr(primitive, "scaling_note", None) if p.formulation == "cartesian" else None
-    notes = "; ".join(learned_notes + ([scaling_note] if scaling_note else []))
+    notes = (*demo.notes, *getattr(primitive, "notes_", []), *([scaling_note] if scaling_note else []))
     start_joints = None
     if p.formulation == "cartesian" and model is not None and tuple(demo.joint_names) == tuple(model.joint_names):
         start_joints = demo.positions[0]  # the IK branch the person taught in
     motion = motion_from_primitive(primitive, name or demo.source.stem, names, model.id if model else demo.robot,
-                                   source_path=str(demo.source), source_sha256=demo.sha256, notes=notes,
+                                   source_path=str(demo.source), source_sha256=demo.sha256, notes="; ".join(notes),
                                    start_joints=start_joints)
     times = demo.times - demo.times[0]
     replay_t, replay = replay_motion(motion)
@@ -229,7 +228,7 @@ def learn(demo: Demonstration, parameters: LearnParameters, model: RobotModel | 
     return LearnResult(motion, demo, tuple(names), times, demonstrated, reproduced,
                        None if demo_tcp is None else demo_tcp[:, :3], reproduced_tcp,
                        "m" if p.formulation == "cartesian" else "rad", rms, worst, learn_ms,
-                       orientation_rms, orientation_max, tuple(learned_notes + ([scaling_note] if scaling_note else [])))
+                       orientation_rms, orientation_max, notes)
 
 
 def replay_motion(motion: MotionFile) -> tuple[np.ndarray, np.ndarray]:

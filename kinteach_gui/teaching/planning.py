@@ -306,9 +306,9 @@ def _arrive_at_tau(run, tau: float, dt: float, notes: list[str], asked: bool = T
 
     ``run(time_constant, duration, dt)`` gives times (N,) [s], values (N, ...) and each sample's
     distance from the goal in units of the settle tolerance (N,). The arrival is looked for at
-    ``dt``, or coarser where 3 τ at ``dt`` would be more samples than a plan may have. A DMP's phase has decayed to
-    1 % at its time constant, but after a new goal its spring is still closing the last few
-    percent of the way. A plan ends at the first sample from τ on that is within the tolerance
+    ``dt``, or coarser where 3 τ at ``dt`` would be more samples than a plan may have. A DMP's
+    phase has decayed to 1 % at its time constant, but after a new goal its spring is still
+    closing the last few percent of the way. A plan ends at the first sample from τ on that is within the tolerance
     (the robot holds it after). One that gets there only at T > τ is run again with the time
     constant τ²/T: the same motion, faster by T/τ (a DMP scales exactly in time), there at τ.
     """
@@ -321,20 +321,23 @@ def _arrive_at_tau(run, tau: float, dt: float, notes: list[str], asked: bool = T
                          f"({SETTLE_FACTOR * tau:.2f} s); choose a goal nearer the demonstration's")
     late = float(times[end])
     longest = (MAX_PLAN_SAMPLES - 1) * dt
-    if late <= tau * (1.0 + 1e-9) + search:
+
+    def own_pace() -> tuple[np.ndarray, np.ndarray, float]:
+        """The run at the DMP's own time constant, at ``dt``, up to its arrival."""
         if search == dt:
             return times[: end + 1], values[: end + 1], tau
-        times, values, far = run(tau, min(late + search, longest), dt)
-        end = _arrival(times, far, tau) or len(times) - 1
-        return times[: end + 1], values[: end + 1], tau
+        fine_times, fine_values, fine_far = run(tau, min(late + search, longest), dt)
+        fine_end = _arrival(fine_times, fine_far, tau) or len(fine_times) - 1
+        return fine_times[: fine_end + 1], fine_values[: fine_end + 1], tau
+
+    if late <= tau * (1.0 + 1e-9) + search:
+        return own_pace()
     if not asked:
-        if search != dt:
-            times, values, far = run(tau, min(late + search, longest), dt)
-            end = _arrival(times, far, tau) or len(times) - 1
+        planned = own_pace()
         notes.append(f"the DMP is still closing on its goal at its own time constant: the plan arrives at "
-                     f"{float(times[end]):.3f} s, {float(times[end]) / tau:.2f}× the demonstration's {tau:.3f} s "
+                     f"{planned[0][-1]:.3f} s, {planned[0][-1] / tau:.2f}× the demonstration's {tau:.3f} s "
                      "(give τ to make it that long)")
-        return times[: end + 1], values[: end + 1], tau
+        return planned
     time_constant = tau * tau / late
     fast_times, fast_values, far = run(time_constant, min(1.5 * tau, longest), dt)
     fast_end = _arrival(fast_times, far, time_constant)
@@ -345,12 +348,10 @@ def _arrive_at_tau(run, tau: float, dt: float, notes: list[str], asked: bool = T
                      f"later, so the plan runs it {late / tau:.2f}× faster to arrive at τ = {tau:.3f} s (time "
                      f"constant {time_constant:.3f} s); the path is the same")
         return fast_times[: fast_end + 1], fast_values[: fast_end + 1], time_constant
-    if search != dt:
-        times, values, far = run(tau, min(late + search, longest), dt)
-        end = _arrival(times, far, tau) or len(times) - 1
-    notes.append(f"the plan arrives at its goal at {float(times[end]):.3f} s, later than τ = {tau:.3f} s: at a "
+    planned = own_pace()
+    notes.append(f"the plan arrives at its goal at {planned[0][-1]:.3f} s, later than τ = {tau:.3f} s: at a "
                  f"{dt:g} s step it cannot be timed to arrive at τ (a shorter step can)")
-    return times[: end + 1], values[: end + 1], tau
+    return planned
 
 
 def _arrival(times: np.ndarray, far: np.ndarray, time_constant: float) -> int | None:

@@ -14,6 +14,9 @@ PYTEST := $(BIN)/python -m pytest
 OFFSCREEN := QT_QPA_PLATFORM=offscreen
 XVFB := xvfb-run -a -s "-screen 0 1600x1000x24"
 ARGS ?=
+# Test workers (pytest-xdist): one per core; a file stays on one worker, so module fixtures are built once.
+JOBS ?= auto
+PARALLEL := -n $(JOBS) --dist loadfile
 
 .PHONY: help setup run test test-fast bench demo package install-system-deps clean
 
@@ -43,12 +46,12 @@ install-system-deps:
 	@bash packaging/system-deps.sh
 
 test: $(STAMP) install-system-deps
-	$(OFFSCREEN) $(PYTEST) -m "not xvfb" $(ARGS)
+	$(OFFSCREEN) $(PYTEST) -m "not xvfb" $(PARALLEL) $(ARGS)
 	QT_QPA_PLATFORM=xcb $(XVFB) $(PYTEST) -m xvfb $(ARGS)
 
 # Everything but the bundle build, for quick iterations.
 test-fast: $(STAMP)
-	$(OFFSCREEN) $(PYTEST) -m "not xvfb and not packaging" $(ARGS)
+	$(OFFSCREEN) $(PYTEST) -m "not xvfb and not packaging" $(PARALLEL) $(ARGS)
 
 bench: $(STAMP)
 	$(OFFSCREEN) $(BIN)/python -m kinteach_gui.bench $(ARGS)

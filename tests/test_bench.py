@@ -44,8 +44,11 @@ def test_the_storage_group_reports_the_real_time_margin() -> None:
 
 def test_the_motion_group_compares_with_per_sample_python() -> None:
     rows = run_group("motion", "--quick")
-    assert [row["name"] for row in rows] == ["learn_ms", "plan_1001_points_ms"]
+    assert [row["name"] for row in rows] == ["learn_ms", "plan_1001_points_ms", "cartesian_nonoscillating_plan_1001_points_ms",
+                                             "cartesian_ude_plan_1001_points_ms"]
     assert rows[0]["params"]["relative_weight_difference"] < 1e-10  # the baseline computes the same weights
+    assert [row["baseline"] for row in rows[2:]] == ["per_sample_python", "numpy_rk4_same_nodes"]
+    assert rows[3]["params"]["baseline_difference_rad"] < 1e-6  # the baseline integrates the same system
 
 
 def test_the_sim_group_measures_the_engine_loop() -> None:

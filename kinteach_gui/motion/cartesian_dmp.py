@@ -35,6 +35,7 @@ import numpy as np
 
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.motion import quaternions as quat
+from kinteach_gui.motion import ude_orientation as ude
 from kinteach_gui.motion.demonstration import uniform_demo
 from kinteach_gui.motion.joint_dmp import ALPHA_X, JointDMP
 
@@ -242,28 +243,39 @@ class CartesianDMP:
         vector, _ = self.dmp.step(dt, tracking_error, error_limit)
         pose = vectors_to_poses(vector[None, :6], self.q_start)[0]
         if self.orientation == "ude":
+            # The time the phase advanced by (less than dt while the arm is held back).
             h = self.dmp.tau * np.log(before / self.dmp.phase) / self.dmp.alpha_x if self.dmp.phase < before else 0.0
-            q, eta, error = self._ude_state
             if h > 0:
-                forcing = self._ude_forcing(np.array([before]))
-                q, eta, error = self._ude_advance(q, eta, error, forcing[0], h, 10)
-                self._ude_state = (q, eta, error)
-            pose[3:] = q
+                self._ude_state = self._ude_run(*self._ude_state, before, h)[3:]
+            pose[3:] = self._ude_state[0]
         return pose, vector[6:]
 
-    def _ude_advance(self, q: np.ndarray, eta: np.ndarray, error: np.ndarray, forcing: np.ndarray, duration: float,
-                     substeps: int):
-        """Integrate Ude's system over ``duration`` [s]; ``error`` (3,) is the rotation to go, kept
-        continuous (the goal may be more than half a turn away, as demonstrated)."""
-        tau, k, d = self.dmp.tau, self.dmp.k, self.dmp.d
+    def _ude_run(self, q: np.ndarray, eta: np.ndarray, error: np.ndarray, phase: float, duration: float):
+        """Ude's system from ``phase`` on for ``duration`` [s].
+
+        Returns node times (n+1,) [s], orientations (n+1, 4), η (n+1, 3), and the end state
+        (q, η, rotation to go). The forcing stops at τ (`JointDMP.forced`): a node there keeps the
+        integrator's order across the switch.
+        """
+        tau, alpha = self.dmp.tau, self.dmp.alpha_x
+        per_tau = ude.nodes_per_tau(self.dmp.k, self.dmp.n_bases)
+        forced_for = min(duration, max(0.0, tau * (math.log(phase) + alpha) / alpha))
         goal = quat.normalise(self.goal_pose[3:])
-        h = duration / substeps
-        for _ in range(substeps):
-            short = 2.0 * quat.log(quat.multiply(goal, quat.conjugate(q)))
-            error = short if error @ error < (0.5 * np.pi) ** 2 else quat.nearest_turn(short, error)
-            eta = eta + h / tau * (k * error - d * eta + k * forcing)
-            q = quat.normalise(quat.multiply(quat.exp(h / (2.0 * tau) * eta), q))
-        return q, eta, error
+        times, qs, etas = [np.zeros(1)], [np.asarray(q, dtype=float)[None]], [np.asarray(eta, dtype=float)[None]]
+        for begin, end in ((0.0, forced_for), (forced_for, duration)):
+            if end - begin <= 1e-12 * tau:
+                continue
+            n = max(1, math.ceil((end - begin) * per_tau / tau))
+            h = (end - begin) / n
+            half_steps = begin + np.arange(2 * n + 1) * (0.5 * h)
+            forcing = (self._ude_forcing(phase * np.exp(-alpha * half_steps / tau)) if begin < forced_for
+                       else np.zeros((2 * n + 1, 3)))
+            nodes_q, nodes_eta, error = ude.integrate(q, eta, error, goal, forcing, h, tau, self.dmp.k, self.dmp.d)
+            q, eta = nodes_q[-1], nodes_eta[-1]
+            times.append(half_steps[2::2])
+            qs.append(nodes_q[1:])
+            etas.append(nodes_eta[1:])
+        return np.concatenate(times), np.vstack(qs), np.vstack(etas), q, eta, error
 
     def _ude_forcing(self, phase: np.ndarray) -> np.ndarray:
         """Ude's orientation forcing term (N, 3) at phases (N,); off past τ, as the position's phase terms.
@@ -275,16 +287,12 @@ class CartesianDMP:
         forcing[~self.dmp.forced(phase)] = 0.0
         return forcing
 
-    def _ude_orientation(self, times: np.ndarray, substeps: int = 10) -> np.ndarray:
-        """Integrate Ude's orientation system along ``times`` (exponential map, ``substeps`` per step)."""
-        forcing = self._ude_forcing(np.exp(-self.dmp.alpha_x * times / self.dmp.tau))
-        q, eta, error = self.q_start.copy(), np.zeros(3), self.e_goal.copy()
-        out = np.empty((len(times), 4))
-        out[0] = q
-        for i in range(1, len(times)):
-            q, eta, error = self._ude_advance(q, eta, error, forcing[i - 1], times[i] - times[i - 1], substeps)
-            out[i] = q
-        return quat.continuous(out)
+    def _ude_orientation(self, times: np.ndarray) -> np.ndarray:
+        """Ude's orientation (N, 4) at ``times`` (N,) [s from the start], by `ude_orientation`."""
+        if times[-1] <= 0.0:
+            return np.repeat(self.q_start[None], len(times), axis=0)
+        nodes, qs, etas, *_ = self._ude_run(self.q_start, np.zeros(3), self.e_goal, 1.0, float(times[-1]))
+        return quat.continuous(ude.dense(times, nodes, qs, etas, self.dmp.tau))
 
     # ------------------------------------------------------ serialisation
     def get_params(self) -> dict[str, Any]:

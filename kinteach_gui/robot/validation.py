@@ -395,8 +395,10 @@ class PlanValidator:
         kind = ViolationKind.SELF_COLLISION if pair.is_self else ViolationKind.SCENE_COLLISION
         need = self.options.clearance_for(pair)
         required = (need + self.options.resolution_m) * 1000
+        # Enough digits that the distance and the requirement never print as the same number.
+        digits = 2 if round(d * 1000, 2) < round(required, 2) else 3
         what = (f"penetrate by {-d * 1000:.1f} mm" if d < 0
-                else f"come within {d * 1000:.2f} mm of each other (more than {required:.1f} mm required)")
+                else f"come within {d * 1000:.{digits}f} mm of each other (more than {required:.{digits}f} mm required)")
         where = f"between samples {sample} and {sample + 1}" if between else f"at sample {sample}"
         after = ""
         if deepest is not None and deepest < d - 1e-4:

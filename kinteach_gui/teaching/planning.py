@@ -45,6 +45,11 @@ class PlanRequest:
     retrace_from : (n_joints,) array or None [rad]
         Reversible motions with ``reverse``: where the robot is on the forward path (it stopped
         part-way); None: the forward plan's end.
+    end_when_off_path : bool
+        With ``retrace_from``: when the robot is not on the path (or at its start), retrace from
+        the path's end, with a note, instead of refusing. The Execute tab passes where the robot
+        stands: after a stop part-way it backs out from there; from elsewhere it is a retract
+        from the end, which the approach moves to first.
     ik_seed : (n_joints,) array or None [rad]
         Cartesian: the joints IK starts from. None: the demonstration's first joints (the branch
         the person taught in), or the robot's home for a motion that does not have them.
@@ -57,6 +62,7 @@ class PlanRequest:
     reverse: bool = False
     ik_seed: np.ndarray | None = None
     retrace_from: np.ndarray | None = None
+    end_when_off_path: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -221,9 +227,11 @@ def _out_of_reach(primitive, request: PlanRequest, ik: IKSolver, times: np.ndarr
                      f"{np.linalg.norm(asked[:3] - own[:3]) * 100:.1f} cm"
                      for name, own, asked in (("start", own_start, request.start), ("goal", own_goal, request.goal))
                      if asked is not None and np.linalg.norm(asked[:3] - own[:3]) > 1e-4]
+            named = [f"{name} {np.round(pose, 4).tolist()}" for name, pose in (("start", fitting_start), ("goal", fitting_goal))
+                     if pose is not None]
             advice = (f" Going {low:.0%} of the way from the demonstration's start and goal to the ones asked for"
-                      + (f" ({' and '.join(moved)})" if moved else "") + " stays within reach (check it)"
-                      + (f": goal {np.round(fitting_goal, 4).tolist()}" if fitting_goal is not None else "") + ".")
+                      + (f" ({' and '.join(moved)})" if moved else "") + " stays within reach (check it): "
+                      + ", ".join(named) + ".")
     return PathOutOfReach(
         f"the path leaves the {robot}'s reach from {times[first]:.2f} s to {times[last]:.2f} s (samples {first}–{last}, "
         f"up to {far.max() * 1000:.0f} mm beyond); a slower τ does not change the path.{advice}",
@@ -268,7 +276,12 @@ def _retrace(primitive, motion: MotionFile, request: PlanRequest) -> PlannedMoti
     here = path[-1] if request.retrace_from is None else back._vector("where the robot is", request.retrace_from)
     gaps = np.max(np.abs(path - here), axis=1)
     nearest = int(np.argmin(gaps))
-    if gaps[nearest] > ON_PATH_RAD:
+    notes = []
+    if request.retrace_from is not None and request.end_when_off_path and (gaps[nearest] > ON_PATH_RAD or nearest == 0):
+        where = "at the path's start" if gaps[nearest] <= ON_PATH_RAD else f"{gaps[nearest]:.3f} rad from the path"
+        notes.append(f"the robot is {where}: the retrace starts at the path's end (the approach moves there first)")
+        here, nearest = path[-1], len(path) - 1
+    elif gaps[nearest] > ON_PATH_RAD:
         raise InputError(f"the robot is {gaps[nearest]:.3f} rad from the motion's path (at most {ON_PATH_RAD:g}): "
                          "retracing runs back along the path from where the robot is on it; move it onto the "
                          "path, or plan a motion from here")
@@ -294,7 +307,7 @@ def _retrace(primitive, motion: MotionFile, request: PlanRequest) -> PlannedMoti
     values = np.column_stack([np.interp(u, grid, run[: arrived + 1, j]) for j in range(run.shape[1])])
     return PlannedMotion(JointPlan(t, values, motion.joint_names), tau, tau,
                          (f"retraces the path from {done / float(times[-1]):.0%} of the way back to the start, "
-                          f"easing in over {ramp:.2f} s from rest",))
+                          f"easing in over {ramp:.2f} s from rest", *notes))
 
 
 def _arrive_at_tau(run, tau: float, dt: float, notes: list[str], asked: bool = True) -> tuple[np.ndarray, np.ndarray, float]:

@@ -336,7 +336,15 @@ class ExecuteTab(QWidget):
                                  "demonstration")
             # A motion without its demonstration's joints and no robot yet: IK from the home (the plan says so).
             seed = None if self.engine.status.q is None else self.engine.status.q.copy()
-        return PlanRequest(start=start, goal=goal, tau=self.tau.value(), reverse=self.reverse.isChecked(), ik_seed=seed)
+        retrace_from = None
+        names = self.session.model.joint_names
+        if (self.reverse.isChecked() and self.motion.formulation == "reversible" and self.engine.status.q is not None
+                and set(self.motion.joint_names) == set(names)):
+            # Back out from where the robot stands when it is on the path (stopped part-way);
+            # from anywhere else the planner retraces from the end (the approach goes there).
+            retrace_from = self.engine.status.q[[names.index(n) for n in self.motion.joint_names]]
+        return PlanRequest(start=start, goal=goal, tau=self.tau.value(), reverse=self.reverse.isChecked(), ik_seed=seed,
+                           retrace_from=retrace_from, end_when_off_path=True)
 
     @Slot()
     def check(self) -> None:

@@ -167,6 +167,18 @@ def test_a_goal_out_of_reach_names_the_part_of_the_path_and_a_shift_that_stays_w
     plan_timed(motion, PlanRequest(goal=problem.fitting_goal), MODEL, SCENE)  # plans: within reach
 
 
+def test_a_start_out_of_reach_gets_a_start_that_stays_within_reach(learned) -> None:
+    _, motion = learned
+    start = primitive_from_motion(motion).start_pose_.copy()
+    start[0] -= 0.20
+    with pytest.raises(PathOutOfReach) as caught:
+        plan_timed(motion, PlanRequest(start=start), MODEL, SCENE)
+    problem = caught.value
+    assert problem.fitting_goal is None and problem.fitting_start is not None
+    assert f"start {np.round(problem.fitting_start, 4).tolist()}" in str(problem)  # the advice names it
+    plan_timed(motion, PlanRequest(start=problem.fitting_start), MODEL, SCENE)
+
+
 def test_a_motion_without_its_demonstrations_joints_says_where_ik_starts(learned) -> None:
     _, motion = learned
     from dataclasses import replace

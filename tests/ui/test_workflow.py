@@ -111,6 +111,38 @@ def test_stop_during_execution_halts_the_robot(app: App, motion: Path) -> None:
     assert not execute.can_execute
 
 
+def test_reverse_after_a_stop_backs_out_from_where_the_robot_stands(app: App) -> None:
+    """A reversible motion stopped part-way: Reverse retraces from there (it used to plan from the
+    path's end, which the approach would have driven the robot to first)."""
+    path = app.learn_motion(app.import_demo("pick"), "pick-reversible", formulation="reversible")
+    app.hold_still()
+    app.window.tabs.setCurrentWidget(app.execute)
+    execute = app.execute
+    execute.select_motion(path)
+    execute.reverse.setChecked(True)
+    app.check()  # at the path's start: a retract from the end, and it says so
+    assert "the retrace starts at the path's end" in execute.verdict.text(), execute.verdict.text()
+    execute.reverse.setChecked(False)
+    execute.speed.setValue(0.3)
+    app.check()
+    forward = execute.checked.plan
+    execute.execute_button.click()
+    app.wait(lambda: app.engine.status.state is EngineState.EXECUTING and app.engine.status.progress > 0.4, timeout_s=60)
+    app.window.stop_action.trigger()
+    app.wait(lambda: app.engine.status.state is EngineState.IDLE and "Last run stopped" in execute.run_label.text())
+    held = app.engine.status.q.copy()
+    execute.reverse.setChecked(True)
+    app.check()
+    assert execute.can_execute, execute.verdict.text()
+    back = execute.checked.plan
+    verdict = execute.verdict.text().lower()
+    assert "retraces the path from" in verdict and "path's end" not in verdict
+    np.testing.assert_allclose(back.positions[0], held, atol=1e-12)
+    gaps = np.max(np.abs(back.positions[:, None, :] - forward.positions[None, ::10, :]), axis=2).min(axis=1)
+    assert gaps.max() < 0.02  # on the forward path all the way back
+    np.testing.assert_allclose(back.positions[-1], forward.positions[0], atol=2e-3)
+
+
 def test_stop_while_idle_voids_a_passed_check(app: App, motion: Path) -> None:
     """STOP voids every certificate issued before it: the green check must be run again."""
     execute = app.execute

@@ -79,12 +79,15 @@ class App:
         self.idle_library()
         return path
 
-    def learn_motion(self, recording: Path, name: str = "motion") -> Path:
-        """Learn the default joint DMP from ``recording`` and save it; returns the motion file."""
+    def learn_motion(self, recording: Path, name: str = "motion", formulation: str | None = None) -> Path:
+        """Learn a DMP (the default joint one, or ``formulation``) from ``recording`` and save it;
+        returns the motion file."""
         learn = self.learn
         self.window.tabs.setCurrentWidget(learn)
         self.wait(lambda: learn.recording_combo.findData(str(recording)) >= 0)
         learn.select_recording(recording)
+        if formulation is not None:
+            learn.formulation_combo.setCurrentIndex(learn.formulation_combo.findData(formulation))
         learn.start_learning()
         self.wait(lambda: learn.result is not None)
         learn.name_edit.setText(name)

@@ -364,8 +364,9 @@ def test_a_killed_driver_is_a_fault_and_the_watchdog_stops_the_robot() -> None:
 
 @pytest.mark.parametrize(("host", "match"), [
     ("no-such-robot.invalid", "could not be resolved"),
-    # Nothing routes there: no answer, no route, or (behind a proxy that accepts everything) no greeting.
-    ("10.255.255.1", "unreachable|sent no dashboard greeting|no answer from the robot"),
+    # Nothing routes there: no answer, no route, or (behind a proxy that accepts everything) no greeting;
+    # on a loaded machine the driver process may not even have started within the timeout, and says so.
+    ("10.255.255.1", "unreachable|sent no dashboard greeting|no answer from the robot|driver process did not start"),
 ])
 def test_an_unknown_or_unreachable_host_fails_within_the_timeout(host, match) -> None:
     started = time.monotonic()

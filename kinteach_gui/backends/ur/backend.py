@@ -28,6 +28,7 @@ from kinteach_gui.backends.protocol import (
     WrenchSource,
     states_after,
 )
+from kinteach_gui.backends.ur.dashboard import check_resolves
 from kinteach_gui.backends.ur.driver import DriverConfig, run_driver
 from kinteach_gui.backends.ur.shared_state import Cycle, DriverMode, SharedState
 from kinteach_gui.core.errors import ConnectionCancelled, RobotConnectionError
@@ -60,6 +61,9 @@ def is_loopback(host: str) -> bool:
 _MODES = {DriverMode.HOLD: Mode.HOLD, DriverMode.FREEDRIVE: Mode.FREEDRIVE, DriverMode.TRACKING: Mode.TRACKING,
           DriverMode.FAULT: Mode.FAULT}
 
+
+#: The connect step before the driver process has reported anything.
+STARTING = "starting the driver process"
 
 class URBackend:
     """Parameters
@@ -115,6 +119,7 @@ class URBackend:
         return None  # a real robot is moved by a real person
 
     def connect(self, timeout_s: float = 10.0, cancel: threading.Event | None = None) -> BackendInfo:
+        check_resolves(self._requested.host, 0.5 * timeout_s)
         context = multiprocessing.get_context("spawn")  # no fork: the app has threads (and maybe Qt)
         # Each network step gives up well before the whole connect does, so the driver names the step that failed.
         self.config = dataclasses.replace(self._requested, timeout_s=min(self._requested.timeout_s, 0.6 * timeout_s))
@@ -128,7 +133,7 @@ class URBackend:
         self._process.start()
         sender.close()
         deadline = time.monotonic() + timeout_s
-        step = "starting the driver process"
+        step = STARTING
         while True:
             reply = self._reply(max(0.01, min(0.2, deadline - time.monotonic())))
             if cancel is not None and cancel.is_set():
@@ -141,6 +146,9 @@ class URBackend:
                     raise RobotConnectionError(f"the UR driver process ended while {step}") from None
                 if time.monotonic() > deadline:
                     self._teardown()
+                    if step == STARTING:  # nothing was sent yet: not the robot's fault
+                        raise RobotConnectionError(f"the UR driver process did not start within {timeout_s:g} s (is this "
+                                                   "computer overloaded?); nothing was sent to the robot") from None
                     raise RobotConnectionError(f"no answer from the robot at {self.config.host} within {timeout_s:g} s "
                                                f"while {step}") from None
                 continue

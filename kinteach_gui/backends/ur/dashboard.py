@@ -8,11 +8,41 @@ from __future__ import annotations
 
 import re
 import socket
+import threading
 
 from kinteach_gui.core.errors import RobotConnectionError
 
 PORT = 29999
 GREETING = "Connected: Universal Robots Dashboard Server"
+
+
+def unresolved(host: str, exc: socket.gaierror) -> RobotConnectionError:
+    return RobotConnectionError(f"the robot address {host!r} could not be resolved ({exc.strerror}); "
+                                "check the host name or use the robot's IP address")
+
+
+def check_resolves(host: str, timeout_s: float) -> None:
+    """Raise `RobotConnectionError` at once when ``host`` does not resolve.
+
+    Done before the driver process is started, so the message does not depend on how fast a
+    busy machine starts a process. A lookup still running after ``timeout_s`` [s] is left to the
+    driver (its own steps are timed); getaddrinfo cannot be cancelled, so it runs in a daemon thread.
+    """
+    failure: list[socket.gaierror] = []
+
+    def lookup() -> None:
+        try:
+            socket.getaddrinfo(host, PORT)
+        except socket.gaierror as exc:
+            failure.append(exc)
+        except OSError:
+            pass  # the connection itself will say what is wrong
+
+    thread = threading.Thread(target=lookup, name="kinteach-ur-resolve", daemon=True)
+    thread.start()
+    thread.join(timeout_s)
+    if failure:
+        raise unresolved(host, failure[0])
 
 
 class DashboardClient:
@@ -36,8 +66,7 @@ class DashboardClient:
         try:
             self._sock = socket.create_connection((self.host, self.port), timeout=self.timeout_s)
         except socket.gaierror as exc:
-            raise RobotConnectionError(f"the robot address {self.host!r} could not be resolved ({exc.strerror}); "
-                                       "check the host name or use the robot's IP address") from None
+            raise unresolved(self.host, exc) from None
         except ConnectionRefusedError:
             raise RobotConnectionError(f"nothing answers on {where} (connection refused): is the robot switched on, "
                                        "and is this the robot's address?") from None

@@ -101,6 +101,15 @@ def integrate(q, eta, error, goal, forcing: np.ndarray, h: float, tau: float, k:
     ex, ey, ez = (float(v) for v in error)
     kt, dt, it, half, sixth = k / tau, d / tau, 1.0 / tau, 0.5 * h, h / 6.0
     qs, etas = [(w, x, y, z)], [(nx, ny, nz)]
+
+    def stage(step, rx, ry, rz, ax, ay, az, fx, fy, fz):
+        """(ṙ, η̇) at r = step·ṙ_prev, η = ηₙ + step·η̇_prev from the node (w, x, y, z), (nx, ny, nz)."""
+        sx, sy, sz = step * rx, step * ry, step * rz
+        mx, my, mz = nx + step * ax, ny + step * ay, nz + step * az
+        ux, uy, uz = _to_goal(gw, gx, gy, gz, *_rotate(sx, sy, sz, w, x, y, z), ex, ey, ez)
+        return (*_dexp_inv(sx, sy, sz, mx * it, my * it, mz * it),
+                kt * (ux + fx) - dt * mx, kt * (uy + fy) - dt * my, kt * (uz + fz) - dt * mz)
+
     for i in range(n):
         (fax, fay, faz), (fbx, fby, fbz), (fcx, fcy, fcz) = f[2 * i], f[2 * i + 1], f[2 * i + 2]
         # Stage derivatives in (r, η): ṙ = dexp⁻¹_r(η/τ), η̇ = (K e − D η + K f)/τ; r = 0 at the node.
@@ -108,23 +117,9 @@ def integrate(q, eta, error, goal, forcing: np.ndarray, h: float, tau: float, k:
         r1x, r1y, r1z = nx * it, ny * it, nz * it
         a1x, a1y, a1z = kt * (e1x + fax) - dt * nx, kt * (e1y + fay) - dt * ny, kt * (e1z + faz) - dt * nz
 
-        sx, sy, sz = half * r1x, half * r1y, half * r1z
-        mx, my, mz = nx + half * a1x, ny + half * a1y, nz + half * a1z
-        e2x, e2y, e2z = _to_goal(gw, gx, gy, gz, *_rotate(sx, sy, sz, w, x, y, z), ex, ey, ez)
-        r2x, r2y, r2z = _dexp_inv(sx, sy, sz, mx * it, my * it, mz * it)
-        a2x, a2y, a2z = kt * (e2x + fbx) - dt * mx, kt * (e2y + fby) - dt * my, kt * (e2z + fbz) - dt * mz
-
-        sx, sy, sz = half * r2x, half * r2y, half * r2z
-        mx, my, mz = nx + half * a2x, ny + half * a2y, nz + half * a2z
-        e3x, e3y, e3z = _to_goal(gw, gx, gy, gz, *_rotate(sx, sy, sz, w, x, y, z), ex, ey, ez)
-        r3x, r3y, r3z = _dexp_inv(sx, sy, sz, mx * it, my * it, mz * it)
-        a3x, a3y, a3z = kt * (e3x + fbx) - dt * mx, kt * (e3y + fby) - dt * my, kt * (e3z + fbz) - dt * mz
-
-        sx, sy, sz = h * r3x, h * r3y, h * r3z
-        mx, my, mz = nx + h * a3x, ny + h * a3y, nz + h * a3z
-        e4x, e4y, e4z = _to_goal(gw, gx, gy, gz, *_rotate(sx, sy, sz, w, x, y, z), ex, ey, ez)
-        r4x, r4y, r4z = _dexp_inv(sx, sy, sz, mx * it, my * it, mz * it)
-        a4x, a4y, a4z = kt * (e4x + fcx) - dt * mx, kt * (e4y + fcy) - dt * my, kt * (e4z + fcz) - dt * mz
+        r2x, r2y, r2z, a2x, a2y, a2z = stage(half, r1x, r1y, r1z, a1x, a1y, a1z, fbx, fby, fbz)
+        r3x, r3y, r3z, a3x, a3y, a3z = stage(half, r2x, r2y, r2z, a2x, a2y, a2z, fbx, fby, fbz)
+        r4x, r4y, r4z, a4x, a4y, a4z = stage(h, r3x, r3y, r3z, a3x, a3y, a3z, fcx, fcy, fcz)
 
         w, x, y, z = _rotate(sixth * (r1x + 2.0 * (r2x + r3x) + r4x), sixth * (r1y + 2.0 * (r2y + r3y) + r4y),
                              sixth * (r1z + 2.0 * (r2z + r3z) + r4z), w, x, y, z)

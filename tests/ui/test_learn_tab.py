@@ -146,6 +146,22 @@ def test_a_cartesian_motion_is_checked_in_the_arm_posture_it_was_taught_in(app: 
     assert not execute.ik_seed.isVisibleTo(execute)  # joints need no IK
 
 
+def test_the_slower_timing_offered_for_a_cartesian_motion_passes_at_once(app: App, recorded: Path) -> None:
+    """It used to say ~1.6× more on every click (τ 5.87 → 46.4 s after four, still failing)."""
+    _cartesian_motion_in_execute(app, "fast curve")
+    execute = app.execute
+    app.hold_still()
+    execute.tau.setText(f"{0.25 * execute.motion.duration:.3f}")  # four times as fast as demonstrated
+    app.check()
+    assert not execute.can_execute and "acceleration" in execute.verdict.text(), execute.verdict.text()
+    assert execute.slower_button.isVisibleTo(execute)
+    asked = execute.checked.report.time_scale * execute.checked.plan.duration
+    execute.slower_button.click()
+    app.wait(lambda: not execute.busy)
+    assert execute.can_execute, execute.verdict.text()
+    assert execute.checked.plan.duration == pytest.approx(1.02 * asked, rel=0.01)  # the duration it offered
+
+
 def test_a_goal_out_of_reach_is_drawn_and_a_goal_within_reach_offered(app: App, recorded: Path) -> None:
     _cartesian_motion_in_execute(app, "far curve")
     execute = app.execute

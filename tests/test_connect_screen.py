@@ -136,3 +136,27 @@ def test_nonsense_in_the_settings_file_falls_back_to_defaults(qtbot, _scratch_se
     widget.restore(open_settings())
     assert (widget.robot_id(), widget.backend_id()) == ("ur5e", "sim")
     assert (widget.width(), widget.height()) == (760, 600)
+
+
+def test_enter_connects_then_starts(qtbot, screen: ConnectScreen) -> None:
+    """Enter used to do nothing: a default button only works in a dialog."""
+    from PySide6.QtCore import Qt
+
+    screen.workspace_edit.setFocus()
+    with qtbot.waitSignal(screen.connectRequested, timeout=2000):
+        qtbot.keyClick(screen.workspace_edit, Qt.Key.Key_Return)
+    screen.show_connected("Connected to the simulated UR5e")
+    with qtbot.waitSignal(screen.startRequested, timeout=2000):
+        qtbot.keyClick(screen.start_button, Qt.Key.Key_Enter)
+
+
+def test_every_mnemonic_on_the_screen_is_its_own(screen: ConnectScreen) -> None:
+    """Alt+C used to be both "&Connect" and "S&cene"."""
+    import re
+
+    from PySide6.QtWidgets import QAbstractButton, QLabel
+
+    texts = [w.text() for w in screen.findChildren(QLabel) + screen.findChildren(QAbstractButton)]
+    keys = [m.group(1).lower() for text in texts for m in re.finditer(r"&([^&\s])", text)]
+    assert len(keys) >= 6 and len(keys) == len(set(keys)), keys
+

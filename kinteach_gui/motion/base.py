@@ -17,6 +17,34 @@ def positive(name: str, value: float) -> float:
     return float(value)
 
 
+def ridge_weights(phi: np.ndarray, target: np.ndarray, regularization: float) -> np.ndarray:
+    """Weights (n_out, n_bases) minimising ‖Φ w − target‖² + λ ‖w‖².
+
+    phi : (N, n_bases) basis activations; target : (N, n_out); regularization : λ ≥ 0.
+    Raises `InputError` when the bases outnumber what the samples can determine (a basis with
+    no samples under it and λ = 0), instead of numpy's singular-matrix error or huge weights.
+    """
+    n_samples, n_bases = phi.shape
+    support = np.einsum("ij,ij->j", phi, phi)
+    gram = phi.T @ phi + regularization * np.eye(n_bases)
+    problem = None
+    if regularization <= 0 and support.min() <= 1e-12 * support.max():
+        problem = f"{int(np.sum(support <= 1e-12 * support.max()))} of them have no samples under them"
+    elif regularization <= 0 and n_bases > n_samples:
+        problem = "there are more bases than samples"
+    else:
+        try:
+            weights = np.linalg.solve(gram, phi.T @ target).T
+        except np.linalg.LinAlgError:
+            problem = "the fit is singular"
+        else:
+            if np.all(np.isfinite(weights)):
+                return weights
+            problem = "the fit is not finite"
+    raise InputError(f"{n_bases} basis functions cannot be fitted to {n_samples} samples with regularisation "
+                     f"{regularization:g}: {problem}; use fewer bases or a regularisation above 0 (the default is 1e-8)")
+
+
 class Primitive:
     """Base of the DMP classes; subclasses set ``n_dims`` and ``weights_``."""
 

@@ -36,6 +36,7 @@ import numpy as np
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.motion import quaternions as quat
 from kinteach_gui.motion import ude_orientation as ude
+from kinteach_gui.motion.base import ridge_weights
 from kinteach_gui.motion.demonstration import uniform_demo
 from kinteach_gui.motion.joint_dmp import ALPHA_X, JointDMP
 
@@ -148,8 +149,7 @@ class CartesianDMP:
         target = (tau * eta_dot + self.dmp.d * eta) / self.dmp.k - error
         phase = np.exp(-self.dmp.alpha_x * t / tau)
         phi = self.dmp.features(phase)
-        gram = phi.T @ phi + self.dmp.regularization * np.eye(self.dmp.n_bases)
-        self.ude_weights_ = np.linalg.solve(gram, phi.T @ target).T  # (3, n_bases)
+        self.ude_weights_ = ridge_weights(phi, target, self.dmp.regularization)  # (3, n_bases)
 
     # ----------------------------------------------------------- planning
     def configure(self, start: np.ndarray | None = None, goal: np.ndarray | None = None, tau: float | None = None,

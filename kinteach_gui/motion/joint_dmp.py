@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from kinteach_gui.core.errors import InputError
-from kinteach_gui.motion.base import Primitive, positive
+from kinteach_gui.motion.base import Primitive, positive, ridge_weights
 from kinteach_gui.motion.demonstration import uniform_demo
 from kinteach_gui.motion.linear import affine_scan, second_order_step
 
@@ -163,8 +163,7 @@ class JointDMP(Primitive):
         phase = np.exp(-self.alpha_x * t / tau)
         target = (tau**2 * ydd + self.d * tau * yd) / self.k - (goal - y) + (goal - start) * phase[:, None]
         phi = self.features(phase)
-        gram = phi.T @ phi + self.regularization * np.eye(self.n_bases)
-        self.weights_ = np.linalg.solve(gram, phi.T @ target).T
+        self.weights_ = ridge_weights(phi, target, self.regularization)
         self.start_, self.goal_, self.tau_, self.period_ = start.copy(), goal.copy(), tau, period
         self.notes_ = [note] if note else []
         self.configure()

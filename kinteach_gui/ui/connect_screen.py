@@ -11,7 +11,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from PySide6.QtCore import QSettings, Qt, Signal, Slot
-from PySide6.QtGui import QFont, QKeySequence
+from PySide6.QtGui import QFont, QKeyEvent, QKeySequence
 from PySide6.QtWidgets import (
     QComboBox,
     QFileDialog,
@@ -154,7 +154,7 @@ class ConnectScreen(QWidget):
         self.scene_browse = QPushButton("Browse…")
         self.scene_error = _error_label()
         form.addRow(
-            self._buddy("S&cene", self.scene_edit), self._field(self.scene_edit, self.scene_browse, self.scene_error)
+            self._buddy("Sc&ene", self.scene_edit), self._field(self.scene_edit, self.scene_browse, self.scene_error)
         )
         self._form = form
         layout.addLayout(form)
@@ -397,6 +397,19 @@ class ConnectScreen(QWidget):
         self.cancel_button.setEnabled(True)
         self._revalidate()
         self._set_status("error", f"Not connected: {reason}")
+
+    def keyPressEvent(self, event: QKeyEvent) -> None:  # noqa: N802 (Qt's name)
+        """Enter presses what comes next: Connect while editing, Start once connected.
+
+        (A default button only works in a dialog; the line edits pass Enter on to here.)
+        """
+        if event.key() in (Qt.Key.Key_Return, Qt.Key.Key_Enter):
+            for button in (self.start_button, self.connect_button):
+                if button.isEnabled() and button.isVisible():
+                    button.click()
+                    event.accept()
+                    return
+        super().keyPressEvent(event)
 
     @Slot()
     def _request_start(self) -> None:

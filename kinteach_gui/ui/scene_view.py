@@ -21,6 +21,9 @@ from kinteach_gui.robot.model import RobotModel, hull_mesh, outward_faces
 from kinteach_gui.robot.scene import Scene, Shape
 
 NUDGE_M = 0.01
+#: The keys that nudge the hand, and the direction each moves it (world x, y, z).
+NUDGE_STEPS = {Qt.Key.Key_Left: (-1, 0, 0), Qt.Key.Key_Right: (1, 0, 0), Qt.Key.Key_Up: (0, 1, 0),
+               Qt.Key.Key_Down: (0, -1, 0), Qt.Key.Key_PageUp: (0, 0, 1), Qt.Key.Key_PageDown: (0, 0, -1)}
 PATH_LABELS = {"demo": "demonstration", "reproduction": "reproduction", "plan": "plan", "live": "TCP path",
                "unreachable": "out of reach"}
 PATH_COLORS = {
@@ -166,10 +169,12 @@ class SceneView(QWidget):
         self.set_hand(target)
         self.handMoved.emit(self.hand_target.copy())
 
+    def nudges(self, event: QKeyEvent) -> bool:
+        """Whether ``event`` is a key that nudges the hand (the 3D view must not also orbit on it)."""
+        return self.hand_enabled and Qt.Key(event.key()) in NUDGE_STEPS
+
     def keyPressEvent(self, event: QKeyEvent) -> None:  # noqa: N802 (Qt override)
-        steps = {Qt.Key.Key_Left: (-1, 0, 0), Qt.Key.Key_Right: (1, 0, 0), Qt.Key.Key_Up: (0, 1, 0),
-                 Qt.Key.Key_Down: (0, -1, 0), Qt.Key.Key_PageUp: (0, 0, 1), Qt.Key.Key_PageDown: (0, 0, -1)}
-        step = steps.get(Qt.Key(event.key())) if self.hand_enabled else None
+        step = NUDGE_STEPS.get(Qt.Key(event.key())) if self.hand_enabled else None
         if step is None:
             super().keyPressEvent(event)
             return
@@ -255,6 +260,20 @@ def _gl_scene_class():
             self.hand_item.setVisible(target is not None)
             if target is not None:
                 self.hand_item.setData(pos=target[None])
+
+        # With a simulated hand the arrow and page keys nudge it; pyqtgraph would orbit on them too.
+        def keyPressEvent(self, event) -> None:  # noqa: N802
+            if self.owner.nudges(event):
+                self.owner.keyPressEvent(event)
+                event.accept()
+                return
+            super().keyPressEvent(event)
+
+        def keyReleaseEvent(self, event) -> None:  # noqa: N802
+            if self.owner.nudges(event):
+                event.accept()
+                return
+            super().keyReleaseEvent(event)
 
         # Ctrl+drag pulls the hand in the plane facing the camera; everything else orbits/zooms.
         def mousePressEvent(self, event) -> None:  # noqa: N802

@@ -153,6 +153,23 @@ def test_bad_hyperparameters(kwargs: dict, problem: str) -> None:
         JointDMP(2, **kwargs)
 
 
+@pytest.mark.parametrize(("samples", "problem"), [(121, "have no samples under them"), (600, "more bases than samples")])
+def test_more_bases_than_the_samples_determine_is_refused_with_the_remedies(samples: int, problem: str) -> None:
+    """1,000 bases and no regularisation used to end in numpy's LinAlgError (an "internal error")."""
+    from kinteach_gui.motion.cartesian_dmp import CartesianDMP
+    from kinteach_gui.motion import quaternions as quat
+
+    t = np.linspace(0.0, 6.0, samples)
+    y = np.column_stack([np.sin(t), np.cos(t), 0.1 * t])
+    expected = rf"1000 basis functions cannot be fitted to {samples} samples with regularisation 0: .*{problem}; use fewer bases or a regularisation above 0"
+    with pytest.raises(InputError, match=expected):
+        JointDMP(3, n_bases=1000, regularization=0.0).imitate(t, y)
+    poses = np.column_stack([y, quat.exp(np.column_stack([0.1 * t, 0 * t, 0 * t]))])
+    with pytest.raises(InputError, match=expected):
+        CartesianDMP(n_bases=1000, regularization=0.0, orientation="ude").imitate(t, poses)
+    JointDMP(3, n_bases=1000).imitate(t, y)  # the default regularisation determines every weight
+
+
 def test_planning_before_learning_says_so() -> None:
     with pytest.raises(InputError, match="has not learned anything yet"):
         JointDMP(2).open_loop()

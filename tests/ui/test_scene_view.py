@@ -134,6 +134,34 @@ def test_under_x_ctrl_drag_moves_the_hand_the_way_the_pointer_goes(qtbot) -> Non
     assert delta[0] > 0.02 and delta[2] > 0.02 and abs(delta[1]) < 1e-6  # right and up, in the camera plane
 
 
+@pytest.mark.xvfb
+def test_under_x_arrow_keys_nudge_the_hand_without_turning_the_camera(qtbot) -> None:
+    """They used to do both."""
+    view = SceneView(load_robot("ur5e"), default_scene(), hand=True)
+    qtbot.addWidget(view)
+    view.resize(640, 420)
+    view.show()
+    qtbot.waitExposed(view)
+    gl = view._impl
+    gl.setFocus()
+    camera = (gl.opts["azimuth"], gl.opts["elevation"])
+    with qtbot.waitSignal(view.handMoved) as moved:
+        qtbot.keyClick(gl, Qt.Key.Key_Left)
+    qtbot.wait(100)  # pyqtgraph's key timer would have turned the camera by now
+    np.testing.assert_allclose(moved.args[0], view.tcp + NUDGE_M * np.array([-1.0, 0.0, 0.0]))
+    assert (gl.opts["azimuth"], gl.opts["elevation"]) == camera
+    plain = SceneView(load_robot("ur5e"), default_scene())  # no simulated hand: the keys turn the camera
+    qtbot.addWidget(plain)
+    plain.resize(640, 420)
+    plain.show()
+    qtbot.waitExposed(plain)
+    before = plain._impl.opts["azimuth"]
+    qtbot.keyPress(plain._impl, Qt.Key.Key_Left)
+    qtbot.wait(50)
+    qtbot.keyRelease(plain._impl, Qt.Key.Key_Left)
+    assert plain._impl.opts["azimuth"] != before
+
+
 def _difference(a: QImage, b: QImage) -> float:
     """Fraction of pixels that differ between two same-sized images."""
     def pixels(image: QImage) -> np.ndarray:

@@ -49,6 +49,7 @@ def test_the_motion_group_compares_with_per_sample_python() -> None:
     assert rows[0]["params"]["relative_weight_difference"] < 1e-10  # the baseline computes the same weights
     assert [row["baseline"] for row in rows[2:]] == ["per_sample_python", "numpy_rk4_same_nodes"]
     assert rows[3]["params"]["baseline_difference_rad"] < 1e-6  # the baseline integrates the same system
+    assert rows[2]["params"]["baseline_difference_m"] < 2e-3  # the same motion, to within Euler's step
 
 
 def test_the_sim_group_measures_the_engine_loop() -> None:

@@ -7,8 +7,8 @@
   68 ms for 10,001 points.
 * ``cartesian_<orientation>_plan_10001_points_ms``: a Cartesian DMP's 10,001-point plan over τ,
   to a goal 10 cm and 30° away, for both orientation models. Baselines: the non-oscillating model
-  against the per-sample Python integration above on its 6 channels; Ude's against the same
-  integration scheme (RK4 on the same nodes) written with numpy quaternion arrays.
+  against the per-sample Python integration above on its 6 channels; Ude's against an RK4 on
+  the same nodes in the embedding (quaternion arrays in numpy, renormalised), the same system.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ def plan_per_sample(dmp: JointDMP, dt: float, steps: int) -> np.ndarray:
     for i in range(steps):
         x = np.exp(-dmp.alpha_x * i * dt / dmp.tau)
         psi = np.exp(-dmp._widths * (x - dmp._centres) ** 2)
-        f = (psi @ dmp.weights_.T) / psi.sum() * x
+        f = (psi @ dmp.weights_.T) / psi.sum() * x @ dmp.scaling.T
         zd = (dmp.k * (dmp.goal - y) - dmp.d * z - dmp.k * (dmp.goal - dmp.start) * x + dmp.k * f) / dmp.tau
         z = z + zd * dt
         y = y + z / dmp.tau * dt
@@ -125,12 +125,15 @@ def run(repeat: int, quick: bool = False) -> Iterator[BenchResult]:
             times = np.arange(points) * dt
             name, baseline = "numpy_rk4_same_nodes", _best(lambda: ude_per_node_numpy(dmp, times), max(1, repeat // 2))
             nodes = ude_per_node_numpy(dmp, times)
-            plan = dmp.open_loop(dt=dt)[1][:: (points - 1) // (len(nodes) - 1), 3:]
+            plan = dmp.open_loop(dt=times[-1] / (len(nodes) - 1))[1][:, 3:]  # sampled at the nodes
             extra["baseline_difference_rad"] = float(quat.angle_between(plan, nodes).max())
         else:
             name = "per_sample_python"
             baseline = _best(lambda: vectors_to_poses(plan_per_sample(dmp.dmp, dt, points - 1)[:, :6], dmp.q_start),
                              max(1, repeat // 2))
+            # Semi-implicit Euler against the exact discretisation: the same motion to within its step.
+            same = plan_per_sample(dmp.dmp, dt, points - 1)[:, :3] - dmp.open_loop(dt=dt)[1][:, :3]
+            extra["baseline_difference_m"] = float(np.abs(same).max())
         yield BenchResult(f"cartesian_{orientation}_plan_{points}_points_ms", value, "ms", name, baseline,
                           {"points": points, "bases": 50, "goal_shift_m": 0.1, "goal_turn_deg": 30.0,
                            "issue_target_ms": 30.0, "statistic": "best"} | extra)

@@ -38,7 +38,7 @@ from kinteach_gui.motion import quaternions as quat
 from kinteach_gui.motion import ude_orientation as ude
 from kinteach_gui.motion.base import ridge_weights
 from kinteach_gui.motion.demonstration import uniform_demo
-from kinteach_gui.motion.joint_dmp import ALPHA_X, JointDMP
+from kinteach_gui.motion.joint_dmp import ALPHA_X, JointDMP, phase_rate
 
 SCALINGS = ("global", "classical", "none")
 #: A demonstration whose start-to-goal distance is less than this fraction of its path's extent
@@ -243,8 +243,8 @@ class CartesianDMP:
         vector, _ = self.dmp.step(dt, tracking_error, error_limit)
         pose = vectors_to_poses(vector[None, :6], self.q_start)[0]
         if self.orientation == "ude":
-            # The time the phase advanced by (less than dt while the arm is held back).
-            h = self.dmp.tau * np.log(before / self.dmp.phase) / self.dmp.alpha_x if self.dmp.phase < before else 0.0
+            # The time the phase advanced by: less than dt while the arm is held back (as JointDMP.step).
+            h = dt * phase_rate(tracking_error, error_limit)
             if h > 0:
                 self._ude_state = self._ude_run(*self._ude_state, before, h)[3:]
             pose[3:] = self._ude_state[0]
@@ -259,7 +259,8 @@ class CartesianDMP:
         """
         tau, alpha = self.dmp.tau, self.dmp.alpha_x
         per_tau = ude.nodes_per_tau(self.dmp.k, self.dmp.n_bases)
-        forced_for = min(duration, max(0.0, tau * (math.log(phase) + alpha) / alpha))
+        # (The phase underflows to 0 some 160 τ on: long past the forcing.)
+        forced_for = min(duration, max(0.0, tau * (math.log(phase) + alpha) / alpha)) if phase > 0.0 else 0.0
         goal = quat.normalise(self.goal_pose[3:])
         times, qs, etas = [np.zeros(1)], [np.asarray(q, dtype=float)[None]], [np.asarray(eta, dtype=float)[None]]
         for begin, end in ((0.0, forced_for), (forced_for, duration)):

@@ -22,14 +22,16 @@ import numpy as np
 
 from kinteach_gui.motion import quaternions as quat
 
-#: Integration nodes per τ at least; more for stiff gains (20 √K: ω h ≤ 0.5) and narrow bases
-#: (4 per basis). Error against 20,000 nodes per τ: test_ude_orientation.py.
+#: Integration nodes per τ at least; more for stiff gains (20 √K: ωₙ h = 0.05, ωₙ = √K / τ) and
+#: narrow bases (4 per basis). Error against an independent integrator: test_ude_orientation.py.
 STEPS_PER_TAU = 200
 
 
 def nodes_per_tau(k: float, n_bases: int) -> int:
     """Integration nodes per τ for stiffness ``k`` and ``n_bases`` basis functions."""
     return max(STEPS_PER_TAU, math.ceil(20.0 * math.sqrt(k)), 4 * n_bases)
+
+
 _HALF_TURN_SQ = (0.5 * math.pi) ** 2
 
 

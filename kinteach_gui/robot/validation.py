@@ -396,7 +396,7 @@ class PlanValidator:
         need = self.options.clearance_for(pair)
         required = (need + self.options.resolution_m) * 1000
         # Enough digits that the distance and the requirement never print as the same number.
-        digits = 2 if round(d * 1000, 2) < round(required, 2) else 3
+        digits = next((n for n in range(2, 7) if f"{d * 1000:.{n}f}" != f"{required:.{n}f}"), 6)
         what = (f"penetrate by {-d * 1000:.1f} mm" if d < 0
                 else f"come within {d * 1000:.{digits}f} mm of each other (more than {required:.{digits}f} mm required)")
         where = f"between samples {sample} and {sample + 1}" if between else f"at sample {sample}"

@@ -227,8 +227,10 @@ def _out_of_reach(primitive, request: PlanRequest, ik: IKSolver, times: np.ndarr
                      f"{np.linalg.norm(asked[:3] - own[:3]) * 100:.1f} cm"
                      for name, own, asked in (("start", own_start, request.start), ("goal", own_goal, request.goal))
                      if asked is not None and np.linalg.norm(asked[:3] - own[:3]) > 1e-4]
-            named = [f"{name} {np.round(pose, 4).tolist()}" for name, pose in (("start", fitting_start), ("goal", fitting_goal))
-                     if pose is not None]
+            named = [f"{name} {np.round(pose, 4).tolist()}" for name, pose, own in
+                     (("start", fitting_start, own_start), ("goal", fitting_goal, own_goal))
+                     if pose is not None and (np.linalg.norm(pose[:3] - own[:3]) > 1e-4
+                                              or quat.angle_between(pose[3:], own[3:]) > 1e-4)]
             advice = (f" Going {low:.0%} of the way from the demonstration's start and goal to the ones asked for"
                       + (f" ({' and '.join(moved)})" if moved else "") + " stays within reach (check it): "
                       + ", ".join(named) + ".")
@@ -276,16 +278,19 @@ def _retrace(primitive, motion: MotionFile, request: PlanRequest) -> PlannedMoti
     here = path[-1] if request.retrace_from is None else back._vector("where the robot is", request.retrace_from)
     gaps = np.max(np.abs(path - here), axis=1)
     nearest = int(np.argmin(gaps))
+    # Within the settle tolerance of the start is at the start: the path starts from rest, so its
+    # first samples are nearly one point, and a finished retrace leaves the robot a few µrad off.
+    at_start = gaps[0] <= SETTLED_RAD
     notes = []
-    if request.retrace_from is not None and request.end_when_off_path and (gaps[nearest] > ON_PATH_RAD or nearest == 0):
-        where = "at the path's start" if gaps[nearest] <= ON_PATH_RAD else f"{gaps[nearest]:.3f} rad from the path"
+    if request.retrace_from is not None and request.end_when_off_path and (gaps[nearest] > ON_PATH_RAD or at_start):
+        where = "at the path's start" if at_start else f"{gaps[nearest]:.3f} rad from the path"
         notes.append(f"the robot is {where}: the retrace starts at the path's end (the approach moves there first)")
         here, nearest = path[-1], len(path) - 1
     elif gaps[nearest] > ON_PATH_RAD:
         raise InputError(f"the robot is {gaps[nearest]:.3f} rad from the motion's path (at most {ON_PATH_RAD:g}): "
                          "retracing runs back along the path from where the robot is on it; move it onto the "
                          "path, or plan a motion from here")
-    if nearest == 0:
+    elif at_start:
         raise InputError("the robot is at the start of the motion's path: there is nothing to retrace")
     done = float(times[nearest])  # how far along the forward run the robot is [s]
     velocity = np.gradient(path, dt, axis=0)[nearest]
@@ -306,7 +311,7 @@ def _retrace(primitive, motion: MotionFile, request: PlanRequest) -> PlannedMoti
     grid = np.arange(arrived + 1) * dt
     values = np.column_stack([np.interp(u, grid, run[: arrived + 1, j]) for j in range(run.shape[1])])
     return PlannedMotion(JointPlan(t, values, motion.joint_names), tau, tau,
-                         (f"retraces the path from {done / float(times[-1]):.0%} of the way back to the start, "
+                         (f"retraces the path back to the start from {done / float(times[-1]):.0%} of the way along, "
                           f"easing in over {ramp:.2f} s from rest", *notes))
 
 

@@ -375,6 +375,25 @@ def test_an_unknown_or_unreachable_host_fails_within_the_timeout(host, match) ->
     assert time.monotonic() - started < 4.0
 
 
+def test_a_slow_name_lookup_is_left_behind_when_connecting_is_cancelled(monkeypatch: pytest.MonkeyPatch) -> None:
+    """getaddrinfo cannot be cancelled: Cancel returns within a moment and starts nothing."""
+    import multiprocessing
+
+    from kinteach_gui.core.errors import ConnectionCancelled
+
+    released = threading.Event()
+    monkeypatch.setattr(socket, "getaddrinfo", lambda *args, **kwargs: released.wait(5.0) and [])
+    cancel = threading.Event()
+    threading.Timer(0.2, cancel.set).start()
+    started = time.monotonic()
+    try:
+        with pytest.raises(ConnectionCancelled, match="before anything was started"):
+            URBackend("ur5", "slow-dns.example").connect(10.0, cancel)
+        assert time.monotonic() - started < 3.0 and not multiprocessing.active_children()  # the lookup blocks 5 s
+    finally:
+        released.set()  # the lookup thread ends
+
+
 def test_connecting_replaces_a_program_left_running_by_another_client() -> None:
     import rtde_control
 

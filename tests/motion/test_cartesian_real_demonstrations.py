@@ -131,7 +131,7 @@ def test_a_reversible_motion_retracts_with_its_backward_dmp_from_where_the_robot
     stopped = forward.positions[len(forward.times) // 2]  # halfway
     planned = plan_timed(motion, PlanRequest(retrace_from=stopped, reverse=True), MODEL, SCENE)
     back = planned.plan
-    assert "from 50% of the way" in planned.notes[0]
+    assert "from 50% of the way along" in planned.notes[0]
     np.testing.assert_allclose(back.positions[0], stopped, atol=1e-12)
     assert np.abs(back.positions[-1] - demo.positions[0]).max() <= 2e-3
     assert _distance_to_path(back.positions[::8], forward.positions).max() < 0.02
@@ -149,6 +149,20 @@ def test_a_reversible_motion_retracts_with_its_backward_dmp_from_where_the_robot
     assert _distance_to_path(back.positions[::8], moved.positions).max() < 0.02
     with pytest.raises(InputError, match="nothing to retrace"):
         plan_timed(motion, PlanRequest(retrace_from=forward.positions[0], reverse=True), MODEL, SCENE)
+
+
+def test_a_robot_a_hair_from_the_start_retracts_from_the_end_or_is_told_there_is_nothing_to_retrace() -> None:
+    """A finished retrace leaves the robot a few µrad from the start, on sample 2–40 of a path that
+    starts from rest: that used to plan a 'retrace' that did not move."""
+    demo = load_demonstration(shared_fixture("roy_dmp/polyscope_smooth_pick_place.bag"), MODEL.joint_names)
+    motion = learn(demo, LearnParameters("reversible"), MODEL, SCENE).motion
+    forward = plan_timed(motion, PlanRequest(), MODEL, SCENE).plan
+    near_start = forward.positions[0] + 1e-5
+    planned = plan_timed(motion, PlanRequest(retrace_from=near_start, reverse=True, end_when_off_path=True), MODEL, SCENE)
+    assert "the retrace starts at the path's end" in planned.notes[-1]
+    np.testing.assert_allclose(planned.plan.positions[0], forward.positions[-1], atol=1e-12)
+    with pytest.raises(InputError, match="nothing to retrace"):
+        plan_timed(motion, PlanRequest(retrace_from=near_start, reverse=True), MODEL, SCENE)
 
 
 def test_a_goal_out_of_reach_names_the_part_of_the_path_and_a_shift_that_stays_within_reach(learned) -> None:

@@ -98,3 +98,13 @@ def test_the_rotation_to_go_keeps_its_turn_past_half_a_turn() -> None:
     about_z = np.degrees(2 * np.unwrap(np.arctan2(out[:, 6], out[:, 3])))
     assert about_z[-1] == pytest.approx(270.0, abs=0.6)
     assert np.all(np.diff(about_z) > -0.05)  # it turned forward all along, never back the short way
+
+
+def test_stepping_on_long_after_tau_holds_the_goal() -> None:
+    """The phase underflows to 0 some 160 τ on; `step` used to divide by it."""
+    poses = turning_poses()
+    dmp = CartesianDMP(orientation="ude").imitate(T, poses).configure(tau=0.01)
+    for _ in range(600):  # 240 τ
+        pose, _ = dmp.step(0.004)
+    assert dmp.dmp.phase == 0.0
+    assert quat.angle_between(pose[None, 3:], dmp.goal_pose[None, 3:])[0] < 1e-6

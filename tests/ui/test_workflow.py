@@ -136,7 +136,7 @@ def test_reverse_after_a_stop_backs_out_from_where_the_robot_stands(app: App) ->
     assert execute.can_execute, execute.verdict.text()
     back = execute.checked.plan
     verdict = execute.verdict.text().lower()
-    assert "retraces the path from" in verdict and "path's end" not in verdict
+    assert "retraces the path back to the start from" in verdict and "path's end" not in verdict
     np.testing.assert_allclose(back.positions[0], held, atol=1e-12)
     gaps = np.max(np.abs(back.positions[:, None, :] - forward.positions[None, ::10, :]), axis=2).min(axis=1)
     assert gaps.max() < 0.02  # on the forward path all the way back

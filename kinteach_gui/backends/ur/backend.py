@@ -119,7 +119,10 @@ class URBackend:
         return None  # a real robot is moved by a real person
 
     def connect(self, timeout_s: float = 10.0, cancel: threading.Event | None = None) -> BackendInfo:
-        check_resolves(self._requested.host, 0.5 * timeout_s)
+        deadline = time.monotonic() + timeout_s
+        check_resolves(self._requested.host, 0.5 * timeout_s, cancel)
+        if cancel is not None and cancel.is_set():
+            raise ConnectionCancelled(f"connecting to {self._requested.host} was cancelled before anything was started")
         context = multiprocessing.get_context("spawn")  # no fork: the app has threads (and maybe Qt)
         # Each network step gives up well before the whole connect does, so the driver names the step that failed.
         self.config = dataclasses.replace(self._requested, timeout_s=min(self._requested.timeout_s, 0.6 * timeout_s))
@@ -132,7 +135,6 @@ class URBackend:
                                         args=(self.config, self._shared.name, self._commands, sender))
         self._process.start()
         sender.close()
-        deadline = time.monotonic() + timeout_s
         step = STARTING
         while True:
             reply = self._reply(max(0.01, min(0.2, deadline - time.monotonic())))

@@ -9,6 +9,7 @@ from __future__ import annotations
 import re
 import socket
 import threading
+import time
 
 from kinteach_gui.core.errors import RobotConnectionError
 
@@ -21,12 +22,13 @@ def unresolved(host: str, exc: socket.gaierror) -> RobotConnectionError:
                                 "check the host name or use the robot's IP address")
 
 
-def check_resolves(host: str, timeout_s: float) -> None:
+def check_resolves(host: str, timeout_s: float, cancel: threading.Event | None = None) -> None:
     """Raise `RobotConnectionError` at once when ``host`` does not resolve.
 
     Done before the driver process is started, so the message does not depend on how fast a
-    busy machine starts a process. A lookup still running after ``timeout_s`` [s] is left to the
-    driver (its own steps are timed); getaddrinfo cannot be cancelled, so it runs in a daemon thread.
+    busy machine starts a process. A lookup still running after ``timeout_s`` [s], or when
+    ``cancel`` is set, is left to the driver (its own steps are timed); getaddrinfo cannot be
+    cancelled, so it runs in a daemon thread.
     """
     failure: list[socket.gaierror] = []
 
@@ -40,7 +42,9 @@ def check_resolves(host: str, timeout_s: float) -> None:
 
     thread = threading.Thread(target=lookup, name="kinteach-ur-resolve", daemon=True)
     thread.start()
-    thread.join(timeout_s)
+    deadline = time.monotonic() + timeout_s
+    while thread.is_alive() and time.monotonic() < deadline and not (cancel is not None and cancel.is_set()):
+        thread.join(0.05)
     if failure:
         raise unresolved(host, failure[0])
 

@@ -203,6 +203,8 @@ def _out_of_reach(primitive, request: PlanRequest, ik: IKSolver, times: np.ndarr
     def between(own: np.ndarray, asked: np.ndarray | None, share: float) -> np.ndarray | None:
         if asked is None:
             return None
+        if np.linalg.norm(asked[:3] - own[:3]) <= 1e-4 and quat.angle_between(asked[3:], own[3:]) <= 1e-4:
+            return asked  # not moved (a field's rounding): kept as it was asked
         q_asked = asked[3:] if asked[3:] @ own[3:] >= 0 else -asked[3:]
         return np.concatenate([own[:3] + share * (asked[:3] - own[:3]), quat.normalise(own[3:] + share * (q_asked - own[3:]))])
 
@@ -232,8 +234,8 @@ def _out_of_reach(primitive, request: PlanRequest, ik: IKSolver, times: np.ndarr
                      if pose is not None and (np.linalg.norm(pose[:3] - own[:3]) > 1e-4
                                               or quat.angle_between(pose[3:], own[3:]) > 1e-4)]
             advice = (f" Going {low:.0%} of the way from the demonstration's start and goal to the ones asked for"
-                      + (f" ({' and '.join(moved)})" if moved else "") + " stays within reach (check it): "
-                      + ", ".join(named) + ".")
+                      + (f" ({' and '.join(moved)})" if moved else "") + " stays within reach (check it)"
+                      + (": " + ", ".join(named) if named else "") + ".")
     return PathOutOfReach(
         f"the path leaves the {robot}'s reach from {times[first]:.2f} s to {times[last]:.2f} s (samples {first}–{last}, "
         f"up to {far.max() * 1000:.0f} mm beyond); a slower τ does not change the path.{advice}",

@@ -173,6 +173,7 @@ def test_a_goal_out_of_reach_is_drawn_and_a_goal_within_reach_offered(app: App, 
     assert "leaves the ur5e's reach" in execute.verdict.text(), execute.verdict.text()
     assert "unreachable" in execute.view.paths and "out of reach" in execute.view.legend.text()
     assert execute.fit_button.isVisibleTo(execute) and not execute.can_execute
+    assert execute.fit_button.text() == "Use the goal that stays within reach"  # the start was not moved
     execute.fit_button.click()
     app.wait(lambda: not execute.busy)
     assert "leaves" not in execute.verdict.text() and "unreachable" not in execute.view.paths, execute.verdict.text()

@@ -499,6 +499,11 @@ class ExecuteTab(QWidget):
     def _update_buttons(self) -> None:
         state = self.engine.status.state
         idle = state in (EngineState.IDLE, EngineState.FREEDRIVE)
+        # What defines the plan is fixed while it is checked or runs: an edit then would change nothing
+        # that moves (the running plan is the certified one) and only ask for another check.
+        locked = self.busy or self._executing
+        for widget in (self.motion_combo, self.start, self.goal, self.tau, self.speed, self.reverse, self.ik_seed):
+            widget.setEnabled(not locked)
         self.check_button.setEnabled(self.motion is not None and not self.busy and not self._executing)
         passed = self.checked is not None and self.checked.verdict.ok
         if passed and self.checked.verdict.certified.epoch != self.engine.epoch:

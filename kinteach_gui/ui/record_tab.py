@@ -232,9 +232,20 @@ class RecordTab(QWidget):
         else:
             self.start_recording()
 
+    def _refuse_without_freedrive(self) -> bool:
+        """Say so and return True when the arm is not in freedrive: it holds still, so a hand-guided
+        recording would not move (one used to be saved like that)."""
+        if self.engine.status.state is EngineState.FREEDRIVE:
+            return False
+        self.record_state.setText("Turn freedrive on first: the arm holds still without it, and the recording "
+                                  "would not move. Nothing was recorded.")
+        return True
+
     def start_recording(self) -> None:
         if not self._check_name():
             self.record_state.setText("Choose another name first.")
+            return
+        if self._refuse_without_freedrive():
             return
         if self.countdown_spin.value() > 0:
             self._countdown = self.countdown_spin.value()
@@ -251,6 +262,9 @@ class RecordTab(QWidget):
             self.record_state.setText(f"Recording starts in {self._countdown} s…")
             return
         self._countdown_timer.stop()
+        if self._refuse_without_freedrive():  # switched off during the countdown
+            self._update_controls(self.engine.status)
+            return
         self._begin(self._writer(notes="hand-guided"))
 
     def _writer(self, notes: str) -> RecordingWriter:

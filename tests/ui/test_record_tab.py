@@ -55,8 +55,20 @@ def test_guiding_needs_freedrive(app: App, qtbot) -> None:
     assert record.view.hand_target is None
 
 
+def test_recording_by_hand_needs_freedrive(app: App) -> None:
+    """A recording started with freedrive off used to be saved, motionless."""
+    record = app.record
+    record.countdown_spin.setValue(0)
+    record.name_edit.setText("held")
+    record.record_button.click()
+    assert "Turn freedrive on first" in record.record_state.text() and "Nothing was recorded" in record.record_state.text()
+    assert not app.engine.status.recording and record.recordings.count() == 0
+
+
 def test_a_countdown_delays_the_start_and_can_be_cancelled(app: App, qtbot) -> None:
     record = app.record
+    record.freedrive_button.setChecked(True)
+    app.wait(lambda: app.engine.status.state is EngineState.FREEDRIVE)
     record.countdown_spin.setValue(2)
     record.name_edit.setText("counted")
     record.record_button.click()

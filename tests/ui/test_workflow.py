@@ -101,9 +101,12 @@ def test_stop_during_execution_halts_the_robot(app: App, motion: Path) -> None:
     app.check()
     execute.execute_button.click()
     app.wait(lambda: app.engine.status.state is EngineState.EXECUTING and app.engine.status.progress > 0.1, timeout_s=60)
+    # What defines the plan is locked while it runs (an edit used to do nothing but ask for a check).
+    assert not any(w.isEnabled() for w in (execute.goal, execute.start, execute.speed, execute.tau, execute.motion_combo))
     app.window.stop_action.trigger()
     app.wait(lambda: "Last run stopped" in execute.run_label.text())
     app.wait(lambda: app.engine.status.state is EngineState.IDLE, timeout_s=5)
+    assert all(w.isEnabled() for w in (execute.goal, execute.start, execute.speed, execute.tau, execute.motion_combo))
     held = app.engine.status.q.copy()
     app.qtbot.wait(300)
     assert np.max(np.abs(app.engine.status.q - held)) < 5e-3  # at rest, and holding

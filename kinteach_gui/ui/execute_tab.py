@@ -80,6 +80,7 @@ class CheckedPlan:
         return self.verdict.report
 
 
+
 class TargetField(QWidget):
     """A start or goal: joints [rad] or a TCP pose (x, y, z [m], qw, qx, qy, qz), with "take from robot"."""
 
@@ -225,13 +226,13 @@ class ExecuteTab(QWidget):
         self.ik_seed.hide()  # for Cartesian motions only
         self.ik_seed_label.hide()
         controls.addWidget(where)
-        self.ik_seed.currentIndexChanged.connect(lambda _: self.invalidate("the arm posture changed"))
+        self.ik_seed.currentIndexChanged.connect(lambda _: self.invalidate("the arm posture changed", edited=True))
         for field in (self.start.field, self.goal.field, self.tau):
-            field.changed.connect(lambda: self.invalidate("an input changed"))
+            field.changed.connect(lambda: self.invalidate("an input changed", edited=True))
         for box in (self.start.mode, self.goal.mode):
-            box.currentIndexChanged.connect(lambda _: self.invalidate("an input changed"))
-        self.speed.valueChanged.connect(lambda _: self.invalidate("the speed changed"))
-        self.reverse.toggled.connect(lambda _: self.invalidate("the direction changed"))
+            box.currentIndexChanged.connect(lambda _: self.invalidate("an input changed", edited=True))
+        self.speed.valueChanged.connect(lambda _: self.invalidate("the speed changed", edited=True))
+        self.reverse.toggled.connect(lambda _: self.invalidate("the direction changed", edited=True))
 
         check = QGroupBox("3 · Check, then execute")
         c = QVBoxLayout(check)
@@ -335,7 +336,7 @@ class ExecuteTab(QWidget):
                 target._set_parser()
                 target.field.setText(format_vector(value))
             self.speed.setValue(1.0 if str(path) in self._runs else FIRST_RUN_SPEED)
-        self.invalidate("another motion is selected")
+        self.invalidate("another motion is selected", edited=True)
 
     # ---------------------------------------------------------------- check
     def request(self) -> PlanRequest:
@@ -365,6 +366,11 @@ class ExecuteTab(QWidget):
     @Slot()
     def check(self) -> None:
         self.invalidate("checking again")
+        # The last run's result belongs to the last plan: a red "Not executed" under a new green
+        # verdict, or "Last run completed" under a failed one, read as this plan's.
+        self.run_label.setText("")
+        self.run_label.setStyleSheet("")
+        self.progress.setValue(0)
         try:
             request = self.request()
         except KinTeachError as exc:
@@ -479,14 +485,18 @@ class ExecuteTab(QWidget):
             return float("inf")
         return float(np.max(np.abs(plan.in_order(self.session.model.joint_names).positions[0] - q)))
 
-    def invalidate(self, why: str) -> None:
-        """Any edit: what was checked is no longer what would run."""
+    def invalidate(self, why: str, edited: bool = False) -> None:
+        """What was checked is no longer what would run. ``edited``: the inputs changed, so the plan
+        drawn is another motion's (after STOP, a fault or a run it stays on screen)."""
         if self.checked is not None:
             self.checked = None
             self.verdict.setText(f"Check again: {why} since the last check.")
             self.verdict.setStyleSheet(NEUTRAL_STYLE)
             self.view.set_markers(None)
             self.violation_line.hide()
+        if edited:  # the drawn plan is not what these inputs plan any more
+            self.view.set_path("plan", None)
+            self.plan_plot.clear()
         self.slower_button.hide()
         self.fit_button.hide()
         self.view.set_path("unreachable", None)

@@ -49,6 +49,8 @@ def test_record_learn_check_execute_reaches_the_goal(app: App) -> None:
     assert np.max(np.abs(q - goal)) < 0.01  # the robot is at the new goal
     assert app.engine.last_result.completed and app.engine.last_result.max_tracking_error < 0.02
     assert not execute.can_execute  # a plan runs once per check
+    app.check()  # a new check: the last run's result is not this plan's (it used to stay under the verdict)
+    assert execute.run_label.text() == "" and execute.progress.value() == 0
 
 
 def test_a_goal_inside_the_table_fails_the_check_and_is_shown(app: App, motion: Path) -> None:
@@ -74,9 +76,11 @@ def test_editing_the_goal_after_a_pass_disables_execute(app: App, motion: Path) 
     execute = app.execute
     app.check()
     assert execute.can_execute, execute.verdict.text()
+    assert "plan" in execute.view.paths
     execute.goal.field.setText(execute.goal.field.text().replace(",", ", ", 1) + "1")  # one more digit at the end
     assert not execute.can_execute and execute.checked is None
     assert "Check again" in execute.verdict.text()
+    assert "plan" not in execute.view.paths  # the old path used to stay drawn for the new inputs
 
 
 @pytest.mark.parametrize(("text", "problem"), [("abc", "'abc' is not a number"), ("9, 0, 0, 0, 0, 0", "outside its limits")])

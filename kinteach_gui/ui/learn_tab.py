@@ -201,6 +201,9 @@ class LearnTab(QWidget):
             self.result = None
             self.result_label.setText(f"The preview is out of date ({why}); press Learn again.")
             self.result_label.setStyleSheet(STALE_STYLE)
+        # "Saved … v001" was said of the last preview; under another it reads as this one's.
+        self.save_label.setText("")
+        self.save_label.setStyleSheet("")
         self._update_learn_button()
         self._check_save()
 

@@ -306,6 +306,7 @@ class RecordTab(QWidget):
         self.freedrive_button.setChecked(True)  # the engine turns freedrive on for the simulated hand
         self.freedrive_button.blockSignals(False)
         self._toggle_label(True)
+        self.view.set_hand(None)  # the simulated operator's hand takes over from the one pulled here
         self.engine.run_demo(name, self.demo_seconds.value(), self._demo_seed, writer)
         self._demo_seed += 1  # the next run trembles differently
         self._start_counters()
@@ -538,6 +539,9 @@ class RecordTab(QWidget):
             return
         self.undo_button.setEnabled(True)
         self.library_message.setText(f"Moved {path.name} to the trash. Undo brings it back.")
+        if self._showing_recording:  # its plots, under a list that no longer has it
+            self._show_live()
+        self.trim_label.setText("")
         self.session.refresh_library()
 
     @Slot()

@@ -50,6 +50,9 @@ def test_the_preview_matches_an_independent_replay_and_saves_with_metadata(app: 
     assert motion.formulation == "joint" and motion.robot == "ur5e" and motion.parameters["K"] == 100.0
     assert motion.source_path == str(recorded) and len(motion.source_sha256) == 64
     assert motion.parameters["D"] == pytest.approx(20.0)  # linked: 2√K
+    assert "Saved curve motion v002" in tab.save_label.text()
+    tab.formulation_combo.setCurrentIndex(tab.formulation_combo.findData("cartesian"))
+    assert tab.save_label.text() == ""  # it used to still say "Saved … v002" of the joint motion
 
 
 @pytest.mark.parametrize(("field", "text", "problem"), [

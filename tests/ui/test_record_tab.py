@@ -55,6 +55,19 @@ def test_guiding_needs_freedrive(app: App, qtbot) -> None:
     assert record.view.hand_target is None
 
 
+def test_a_scripted_demonstration_takes_the_hand_marker_away(app: App) -> None:
+    """The yellow dot of a hand pulled before used to stay after the simulated operator's demo."""
+    record = app.record
+    record.freedrive_button.setChecked(True)
+    app.wait(lambda: app.engine.status.state is EngineState.FREEDRIVE)
+    record.view.pull_hand(record.view.tcp + np.array([0.0, 0.0, 0.02]))
+    assert record.view.hand_target is not None
+    record.release_hand()
+    record.view.pull_hand(record.view.tcp + np.array([0.0, 0.0, 0.02]))  # held again, then a demo
+    app.record_demo("scripted", seconds=2.0)
+    assert record.view.hand_target is None
+
+
 def test_recording_by_hand_needs_freedrive(app: App) -> None:
     """A recording started with freedrive off used to be saved, motionless."""
     record = app.record
@@ -101,8 +114,10 @@ def test_rename_delete_undo_export_and_import(app: App, tmp_path: Path) -> None:
     exported = tmp_path / "out.csv"
     record.export_selected(exported)
     assert exported.exists() and "Exported" in record.library_message.text()
+    app.wait(lambda: record._showing_recording)  # its plots are on screen
     record.delete_selected()
     assert not renamed.exists() and "trash" in record.library_message.text()
+    assert not record._showing_recording and not record.live_button.isVisibleTo(record)  # live, not the deleted one's plots
     app.wait(lambda: record.recordings.count() == 0)
     record.undo_delete()
     assert renamed.exists()

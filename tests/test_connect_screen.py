@@ -55,9 +55,12 @@ def test_address_only_for_real_robots_and_validated_inline(screen: ConnectScreen
     assert screen.host_error.isVisible()
     assert "'192.168.1.300' is not a valid IPv4 address" in screen.host_error.text()
     assert not screen.connect_button.isEnabled()
+    # The status names the field, and the field itself is marked (it said "the highlighted field" of none).
+    assert "Correct the robot address (marked in red)" in screen.status_label.text()
+    assert "b3261e" in screen.host_edit.styleSheet() and screen.workspace_edit.styleSheet() == ""
 
     screen.host_edit.setText("192.168.1.30")
-    assert not screen.host_error.isVisible()
+    assert not screen.host_error.isVisible() and screen.host_edit.styleSheet() == ""
     assert screen.connect_button.isEnabled()
     assert screen.current_settings().host == "192.168.1.30"
 

@@ -31,6 +31,7 @@ from kinteach_gui.core.errors import InputError
 from kinteach_gui.engine.connection import ConnectionSettings, check_scene, check_workspace
 from kinteach_gui.robot.catalog import ROBOT_IDS, ROBOTS
 from kinteach_gui.storage.locations import default_workspace
+from kinteach_gui.ui.fields import INVALID_EDIT_STYLE
 from kinteach_gui.ui.icons import app_icon
 from kinteach_gui.ui.settings import read_bytes, read_choice, read_str
 
@@ -270,14 +271,17 @@ class ConnectScreen(QWidget):
 
     # ----------------------------------------------------------- validation
     @staticmethod
-    def _check(field_error: QLabel, check: Callable[[], object]) -> bool:
+    def _check(field_error: QLabel, check: Callable[[], object], edit: QLineEdit) -> bool:
+        """Show the field's problem under it and mark the field itself; True if it is valid."""
         try:
             check()
         except InputError as exc:
             field_error.setText(str(exc))
             field_error.show()
+            edit.setStyleSheet(INVALID_EDIT_STYLE)
             return False
         field_error.hide()
+        edit.setStyleSheet("")
         return True
 
     @Slot()
@@ -286,13 +290,15 @@ class ConnectScreen(QWidget):
         self._form.setRowVisible(self._host_row, backend.needs_host)
         self.notice_label.setText(backend.notice)
         self._form.setRowVisible(self._notice_row, bool(backend.notice))
-        fields_ok = all(
-            [
-                not backend.needs_host or self._check(self.host_error, lambda: validate_host(self.host_edit.text())),
-                self._check(self.workspace_error, lambda: check_workspace(self.workspace_edit.text())),
-                self._check(self.scene_error, lambda: check_scene(self.scene_edit.text())),
-            ]
-        )
+        checks = {
+            "robot address": not backend.needs_host or self._check(self.host_error, lambda: validate_host(self.host_edit.text()),
+                                                                   self.host_edit),
+            "workspace": self._check(self.workspace_error, lambda: check_workspace(self.workspace_edit.text()),
+                                     self.workspace_edit),
+            "scene": self._check(self.scene_error, lambda: check_scene(self.scene_edit.text()), self.scene_edit),
+        }
+        wrong = [name for name, ok in checks.items() if not ok]
+        fields_ok = not wrong
         reason = self._unavailable_reason(backend.id)
         mismatch = None
         if fields_ok:
@@ -304,7 +310,7 @@ class ConnectScreen(QWidget):
             if reason is not None:
                 self._set_status("warn", reason)
             elif not fields_ok:
-                self._set_status("info", "Correct the highlighted field to connect.")
+                self._set_status("info", f"Correct the {' and the '.join(wrong)} (marked in red) to connect.")
             elif mismatch is not None:
                 self._set_status("warn", mismatch)
             else:

@@ -25,7 +25,14 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m kinteach_gui.ui.demo", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("demo-output"), help="folder for the PNG files")
     parser.add_argument("--seconds", type=float, default=6.0, help="length of the scripted demonstration")
+    parser.add_argument("--size", default="1360x860", help="main window size in pixels, WIDTHxHEIGHT")
     args = parser.parse_args(argv)
+    try:
+        args.size = tuple(int(v) for v in args.size.lower().split("x"))
+        if len(args.size) != 2 or min(args.size) < 320:
+            raise ValueError
+    except ValueError:
+        parser.error(f"--size must be WIDTHxHEIGHT in pixels, each at least 320 (e.g. 1280x720), got {args.size!r}")
     args.out.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
     from kinteach_gui.ui.settings import SETTINGS_ENV
@@ -90,7 +97,7 @@ def _run(args: argparse.Namespace) -> int:
         screen.start_button.click()
         settle(lambda: controller.main_window is not None)
         window = controller.main_window
-        window.resize(1360, 860)
+        window.resize(*args.size)
         record, learn, execute = controller.record_tab, controller.learn_tab, controller.execute_tab
 
         # Record: the simulated operator demonstrates a pick-and-place.

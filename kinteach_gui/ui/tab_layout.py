@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from PySide6.QtCore import Qt
-from PySide6.QtWidgets import QComboBox, QLabel, QLayout, QSplitter, QVBoxLayout, QWidget
+from PySide6.QtWidgets import QComboBox, QFrame, QLabel, QLayout, QScrollArea, QSplitter, QVBoxLayout, QWidget
 
 from kinteach_gui.core.errors import InputError
 
@@ -23,14 +23,23 @@ def lay_out_tab(tab: QWidget, controls: QLayout, views: list[QWidget], sizes: li
     in a vertical splitter with heights ``sizes``; the views take the rest of the tab."""
     left = QWidget()
     left.setLayout(controls)
-    left.setMinimumWidth(width[0])
-    left.setMaximumWidth(width[1])
+    # On a short window the column scrolls instead of squashing its fields and buttons to a few
+    # pixels (seen at 1280×720).
+    column = QScrollArea()
+    column.setWidget(left)
+    column.setWidgetResizable(True)
+    column.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
+    column.setFrameShape(QFrame.Shape.NoFrame)
+    scrollbar = column.verticalScrollBar().sizeHint().width()
+    left.setMinimumWidth(width[0] - scrollbar)
+    column.setMinimumWidth(width[0])
+    column.setMaximumWidth(width[1] + scrollbar)
     right = QSplitter(Qt.Orientation.Vertical)
     for view in views:
         right.addWidget(view)
     right.setSizes(sizes)
     split = QSplitter(Qt.Orientation.Horizontal)
-    split.addWidget(left)
+    split.addWidget(column)
     split.addWidget(right)
     split.setStretchFactor(1, 1)
     outer = QVBoxLayout(tab)

@@ -22,14 +22,17 @@ def make_plot(title: str, left: str, left_units: str | None = None, bottom: str 
     plot.setTitle(title, color="#34434d", size="10pt")
     plot.setLabel("left", left, units=left_units)
     plot.setLabel("bottom", bottom, units=bottom_units)
+    for side in ("left", "bottom"):  # fixed units: a force axis used to flip between mN and N with the data
+        plot.getAxis(side).enableAutoSIPrefix(False)
     if grid:
         plot.showGrid(x=True, y=True, alpha=0.2)
     plot.setDownsampling(auto=True, mode="peak")
     plot.setClipToView(True)
     plot.setMinimumHeight(150)
     if legend:
-        plot.addLegend(offset=(5, 2), labelTextSize="7pt", colCount=7, brush=(255, 255, 255, 110), pen=None,
-                       verSpacing=-6)
+        # Dark text (it was 7 pt light grey); small, in one row, so it covers little of the curves.
+        plot.addLegend(offset=(5, 2), labelTextSize="8pt", labelTextColor="#222222", colCount=7,
+                       brush=(255, 255, 255, 150), pen=None, verSpacing=-6)
     return plot
 
 

@@ -187,6 +187,8 @@ class RecordTab(QWidget):
         self.joint_plot = RollingPlot(joints, self.session.model.joint_names)
         forces = make_plot("Force on the tool — live", "force", "N", grid=False)
         self.wrench_plot = RollingPlot(forces, tuple(f"F{a}" for a in AXIS_NAMES))
+        torques = make_plot("Torque on the tool — live", "torque", "N·m", grid=False)
+        self.torque_plot = RollingPlot(torques, tuple(f"T{a}" for a in AXIS_NAMES))
         self.live_button = QPushButton("Show the live robot")
         self.live_button.clicked.connect(self._show_live)
         self.live_button.hide()
@@ -195,7 +197,12 @@ class RecordTab(QWidget):
         column.setContentsMargins(0, 0, 0, 0)
         column.addWidget(self.live_button, 0, Qt.AlignmentFlag.AlignRight)
         column.addWidget(joints)
-        lay_out_tab(self, controls, [self.view, plots, forces], [420, 200, 160], (340, 460))
+        wrench = QWidget()  # force and torque side by side: the 3D view keeps its height
+        row = QHBoxLayout(wrench)
+        row.setContentsMargins(0, 0, 0, 0)
+        row.addWidget(forces)
+        row.addWidget(torques)
+        lay_out_tab(self, controls, [self.view, plots, wrench], [420, 200, 160], (340, 460))
 
         shortcut = QShortcut(QKeySequence(RECORD_HOTKEY), self)
         shortcut.setContext(Qt.ShortcutContext.WidgetWithChildrenShortcut)
@@ -283,7 +290,7 @@ class RecordTab(QWidget):
         self._show_live()
         self._missing = 0
         self._path = []
-        for plot in (self.joint_plot, self.wrench_plot):
+        for plot in (self.joint_plot, self.wrench_plot, self.torque_plot):
             plot.clear()
             plot.set_window(LIVE_WINDOW_S)
 
@@ -343,6 +350,7 @@ class RecordTab(QWidget):
             self._show_live()
         self.joint_plot.append(batch.t, batch.q)
         self.wrench_plot.append(batch.t, batch.wrench[:, :3])
+        self.torque_plot.append(batch.t, batch.wrench[:, 3:6])
         recording = status.recording
         if recording:
             self._path.append(batch.tcp[::LIVE_PATH_STRIDE])
@@ -352,6 +360,7 @@ class RecordTab(QWidget):
             self.joint_plot.redraw()
         elif self._frame == 1:
             self.wrench_plot.redraw()
+            self.torque_plot.redraw()
         else:
             if status.q is not None:
                 self.view.set_configuration(status.q)
@@ -480,10 +489,13 @@ class RecordTab(QWidget):
         self.live_button.show()
         self.joint_plot.plot.setTitle(f"Joint positions — recording “{path.name}”", color="#34434d", size="10pt")
         self.wrench_plot.plot.setTitle(f"Force on the tool — recording “{path.name}”", color="#34434d", size="10pt")
-        for plot, values in ((self.joint_plot, demo.positions), (self.wrench_plot, demo.wrench)):
+        self.torque_plot.plot.setTitle(f"Torque on the tool — recording “{path.name}”", color="#34434d", size="10pt")
+        wrench = demo.wrench
+        for plot, values in ((self.joint_plot, demo.positions), (self.wrench_plot, None if wrench is None else wrench[:, :3]),
+                             (self.torque_plot, None if wrench is None else wrench[:, 3:6])):
             plot.clear()
             if values is not None:
-                plot.append(demo.times - demo.times[0], values[:, :len(plot.names)])
+                plot.append(demo.times - demo.times[0], values)
             plot.set_window(demo.duration + 0.01, live=False)
             plot.redraw()
         if demo.tcp_pose is not None:
@@ -501,7 +513,8 @@ class RecordTab(QWidget):
         self.live_button.hide()
         self.joint_plot.plot.setTitle("Joint positions — live", color="#34434d", size="10pt")
         self.wrench_plot.plot.setTitle("Force on the tool — live", color="#34434d", size="10pt")
-        for plot in (self.joint_plot, self.wrench_plot):
+        self.torque_plot.plot.setTitle("Torque on the tool — live", color="#34434d", size="10pt")
+        for plot in (self.joint_plot, self.wrench_plot, self.torque_plot):
             plot.clear()
             plot.set_window(LIVE_WINDOW_S)
         self.view.set_path("live", None)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from PySide6.QtCore import Qt
+from PySide6.QtCore import QEvent, QObject, Qt
 from PySide6.QtWidgets import QComboBox, QFrame, QLabel, QLayout, QScrollArea, QSplitter, QVBoxLayout, QWidget
 
 from kinteach_gui.core.errors import InputError
@@ -18,20 +18,45 @@ def note_label(text: str = "", style: str = HINT_STYLE) -> QLabel:
     return label
 
 
+class StepsColumn(QScrollArea):
+    """A tab's column of steps: it scrolls when the window is too short for it at its minimum
+    height, instead of squashing fields and buttons to a few pixels (seen at 1280×720).
+
+    Not `setWidgetResizable`: for a layout with word-wrapped labels that gives the column its
+    preferred height, so it would scroll on any window; here it gets the viewport's height, or its
+    minimum height for the viewport's width when that is more.
+    """
+
+    def __init__(self, inner: QWidget) -> None:
+        super().__init__()
+        self.setWidget(inner)
+        self.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
+        self.setFrameShape(QFrame.Shape.NoFrame)
+        inner.installEventFilter(self)
+
+    def eventFilter(self, watched: QObject, event: QEvent) -> bool:  # noqa: N802 (Qt's name)
+        if watched is self.widget() and event.type() == QEvent.Type.LayoutRequest:
+            self._fit()
+        return super().eventFilter(watched, event)
+
+    def resizeEvent(self, event) -> None:  # noqa: N802
+        super().resizeEvent(event)
+        self._fit()
+
+    def _fit(self) -> None:
+        inner, width = self.widget(), self.viewport().width()
+        layout = inner.layout()
+        needed = layout.minimumHeightForWidth(width) if layout.hasHeightForWidth() else inner.minimumSizeHint().height()
+        inner.resize(width, max(self.viewport().height(), needed))
+
+
 def lay_out_tab(tab: QWidget, controls: QLayout, views: list[QWidget], sizes: list[int], width: tuple[int, int]) -> None:
     """Put ``controls`` (a column of steps, ``width`` = (min, max) pixels) left of ``views`` stacked
     in a vertical splitter with heights ``sizes``; the views take the rest of the tab."""
     left = QWidget()
     left.setLayout(controls)
-    # On a short window the column scrolls instead of squashing its fields and buttons to a few
-    # pixels (seen at 1280×720).
-    column = QScrollArea()
-    column.setWidget(left)
-    column.setWidgetResizable(True)
-    column.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
-    column.setFrameShape(QFrame.Shape.NoFrame)
+    column = StepsColumn(left)
     scrollbar = column.verticalScrollBar().sizeHint().width()
-    left.setMinimumWidth(width[0] - scrollbar)
     column.setMinimumWidth(width[0])
     column.setMaximumWidth(width[1] + scrollbar)
     right = QSplitter(Qt.Orientation.Vertical)

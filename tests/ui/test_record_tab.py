@@ -157,10 +157,29 @@ def test_plots_show_the_selected_recording_and_go_back_to_live(app: App) -> None
     app.wait(lambda: "recording" in record.joint_plot.plot.getPlotItem().titleLabel.text)
     assert path.name in record.joint_plot.plot.getPlotItem().titleLabel.text
     assert record.live_button.isVisibleTo(record)
+    # Torques too (only forces were shown), all the recording's samples drawn.
+    for plot in (record.wrench_plot, record.torque_plot):
+        assert path.name in plot.plot.getPlotItem().titleLabel.text
+        assert [c.name() for c in plot.curves][-1] in ("Fz", "Tz") and len(plot.curves[2].xData) > 100
     record.live_button.click()
     assert "live" in record.joint_plot.plot.getPlotItem().titleLabel.text
     curve = record.joint_plot.curves[0]
     app.wait(lambda: curve.xData is not None and len(curve.xData) > 10 and curve.xData[0] < 0)
     x = curve.xData  # what was handed to setData (getData is the clipped, downsampled view)
     assert x[-1] == pytest.approx(0.0) and x[0] >= -5.0  # the last five seconds, newest at 0
+
+
+def test_plot_axes_keep_their_units_whatever_the_data(qtbot) -> None:
+    """A force axis used to switch between mN and N as the values changed (pyqtgraph's SI prefixes)."""
+    from kinteach_gui.ui.plots import RollingPlot, make_plot
+
+    widget = make_plot("Force on the tool", "force", "N")
+    qtbot.addWidget(widget)
+    plot = RollingPlot(widget, ("Fx", "Fy", "Fz"))
+    t = np.linspace(0.0, 1.0, 100)
+    for scale in (1e-3, 1.0, 50.0):
+        plot.append(t + plot._count, scale * np.column_stack([np.sin(t)] * 3))
+        plot.redraw()
+        axis = widget.getAxis("left")
+        assert axis.autoSIPrefixScale == 1.0 and "(N)" in axis.labelString()
 

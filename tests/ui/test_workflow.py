@@ -144,7 +144,9 @@ def test_reverse_after_a_stop_backs_out_from_where_the_robot_stands(app: App) ->
     back = execute.checked.plan
     verdict = execute.verdict.text().lower()
     assert "retraces the path back to the start from" in verdict and "path's end" not in verdict
-    np.testing.assert_allclose(back.positions[0], held, atol=1e-12)
+    # From where the robot stands when checked (it may still settle by a fraction of a mrad after held was read).
+    np.testing.assert_allclose(back.positions[0], execute.checked.q_at_check, atol=2e-3)
+    np.testing.assert_allclose(back.positions[0], held, atol=2e-3)
     gaps = np.max(np.abs(back.positions[:, None, :] - forward.positions[None, ::10, :]), axis=2).min(axis=1)
     assert gaps.max() < 0.02  # on the forward path all the way back
     np.testing.assert_allclose(back.positions[-1], forward.positions[0], atol=2e-3)

@@ -14,7 +14,7 @@ from kinteach_gui.core.errors import InputError
 from kinteach_gui.core.files import check_name, check_output_path
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.model import load_robot
-from kinteach_gui.storage.demonstration import load_demonstration, write_demonstration_csv
+from kinteach_gui.storage.demonstration import check_resample_period, load_demonstration, write_demonstration_csv
 from kinteach_gui.storage.motion_file import MotionFile, save_motion
 from kinteach_gui.storage.recording import write_recording
 from kinteach_gui.storage.thesis_motion import load_thesis_motion
@@ -45,6 +45,8 @@ def run(args: argparse.Namespace) -> int:
         check_name(name, f"the name taken from the file name {source.name!r} (give another with --name)")
     if args.out is not None:
         check_output_path(args.out, "import")
+    if args.resample is not None:
+        check_resample_period(args.resample)  # before the bag is read, however long that takes
     if source.suffix.lower() in (".yaml", ".yml"):
         motion = load_thesis_motion(source)
         if args.robot:

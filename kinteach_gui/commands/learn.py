@@ -37,16 +37,17 @@ def run(args: argparse.Namespace) -> int:
     check_output_path(args.out, "motion file")
     if args.name is not None:
         check_name(args.name, "--name")
-    probe = load_demonstration(args.recording)
-    robot_id = args.robot or probe.robot
-    model = load_robot(robot_id) if robot_id and robot_id in ROBOT_IDS else None
-    demo = load_demonstration(args.recording, model.joint_names if model else None, trim_threshold=args.trim)
-    scene = load_scene(args.scene) if args.scene else default_scene()
+    # Options first: a bad value is refused before the recording is read (seconds for a long bag on a busy machine).
     parameters = LearnParameters(args.formulation, n_bases=args.bases, k=args.k, d=args.d, stamps=args.stamps)
     try:
         parameters.check()
     except InputError as exc:
         raise InputError(f"{exc} (options --bases, --k, --d, --stamps)") from None
+    probe = load_demonstration(args.recording)
+    robot_id = args.robot or probe.robot
+    model = load_robot(robot_id) if robot_id and robot_id in ROBOT_IDS else None
+    demo = load_demonstration(args.recording, model.joint_names if model else None, trim_threshold=args.trim)
+    scene = load_scene(args.scene) if args.scene else default_scene()
     result = learn(demo, parameters, model, scene if model else None, name=args.name or demo.source.stem)
     save_motion(result.motion, args.out, exclusive=True)  # motions are never overwritten
     print(f"learned a {result.motion.formulation} motion from {len(demo.times)} samples ({demo.duration:.3f} s) "

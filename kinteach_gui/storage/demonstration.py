@@ -350,10 +350,16 @@ def _align(rows: list[tuple[int, np.ndarray]], start_ns: int, times: np.ndarray)
     return values[index]
 
 
-def resample(demo: Demonstration, period: float) -> Demonstration:
-    """The demonstration on a uniform grid of ``period`` [s] (linear interpolation)."""
+def check_resample_period(period: float) -> float:
+    """``period`` [s] if it is a resampling period KinTeach accepts; raises `InputError` otherwise."""
     if not (math.isfinite(period) and 1e-4 <= period <= 1.0):
         raise InputError(f"the resampling period must be from 0.0001 to 1 s, got {period!r}")
+    return period
+
+
+def resample(demo: Demonstration, period: float) -> Demonstration:
+    """The demonstration on a uniform grid of ``period`` [s] (linear interpolation)."""
+    check_resample_period(period)
     count = demo.times[-1] / period + 1
     if count > MAX_SAMPLES:
         raise InputError(f"{demo.source}: resampling {demo.times[-1]:g} s at {period:g} s gives {count:,.0f} samples; "

@@ -114,13 +114,19 @@ def test_under_x_the_view_is_opengl_and_shows_the_robot(qtbot) -> None:
     assert _difference(empty, gl.grabFramebuffer()) > 0.01  # and it is drawn where FK puts it
 
 
-@pytest.mark.xvfb
-def test_under_x_ctrl_drag_moves_the_hand_the_way_the_pointer_goes(qtbot) -> None:
-    view = SceneView(load_robot("ur5e"), default_scene(), hand=True)
+def _shown(qtbot, hand: bool) -> SceneView:
+    """A 640×420 view of the UR5e, exposed (with a simulated hand or not)."""
+    view = SceneView(load_robot("ur5e"), default_scene(), hand=hand)
     qtbot.addWidget(view)
     view.resize(640, 420)
     view.show()
     qtbot.waitExposed(view)
+    return view
+
+
+@pytest.mark.xvfb
+def test_under_x_ctrl_drag_moves_the_hand_the_way_the_pointer_goes(qtbot) -> None:
+    view = _shown(qtbot, hand=True)
     gl = view._impl
     gl.setCameraPosition(distance=2.0, elevation=0, azimuth=-90)  # looking along +y: screen right is +x
     start = QPoint(300, 200)
@@ -137,11 +143,7 @@ def test_under_x_ctrl_drag_moves_the_hand_the_way_the_pointer_goes(qtbot) -> Non
 @pytest.mark.xvfb
 def test_under_x_arrow_keys_nudge_the_hand_without_turning_the_camera(qtbot) -> None:
     """They used to do both."""
-    view = SceneView(load_robot("ur5e"), default_scene(), hand=True)
-    qtbot.addWidget(view)
-    view.resize(640, 420)
-    view.show()
-    qtbot.waitExposed(view)
+    view = _shown(qtbot, hand=True)
     gl = view._impl
     gl.setFocus()
     camera = (gl.opts["azimuth"], gl.opts["elevation"])
@@ -150,11 +152,7 @@ def test_under_x_arrow_keys_nudge_the_hand_without_turning_the_camera(qtbot) -> 
     qtbot.wait(100)  # pyqtgraph's key timer would have turned the camera by now
     np.testing.assert_allclose(moved.args[0], view.tcp + NUDGE_M * np.array([-1.0, 0.0, 0.0]))
     assert (gl.opts["azimuth"], gl.opts["elevation"]) == camera
-    plain = SceneView(load_robot("ur5e"), default_scene())  # no simulated hand: the keys turn the camera
-    qtbot.addWidget(plain)
-    plain.resize(640, 420)
-    plain.show()
-    qtbot.waitExposed(plain)
+    plain = _shown(qtbot, hand=False)  # no simulated hand: the keys turn the camera
     before = plain._impl.opts["azimuth"]
     qtbot.keyPress(plain._impl, Qt.Key.Key_Left)
     qtbot.wait(50)

@@ -25,8 +25,9 @@ def ridge_weights(phi: np.ndarray, target: np.ndarray, regularization: float) ->
     no samples under it and λ = 0), instead of numpy's singular-matrix error or huge weights.
     """
     n_samples, n_bases = phi.shape
-    support = np.einsum("ij,ij->j", phi, phi)
-    gram = phi.T @ phi + regularization * np.eye(n_bases)
+    gram = phi.T @ phi
+    support = np.diag(gram).copy()  # how much of the samples lies under each basis
+    gram[np.diag_indices(n_bases)] += regularization
     problem = None
     if regularization <= 0 and support.min() <= 1e-12 * support.max():
         problem = f"{int(np.sum(support <= 1e-12 * support.max()))} of them have no samples under them"

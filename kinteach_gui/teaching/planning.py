@@ -158,8 +158,8 @@ class PathOutOfReach(ValidationFailed):
         The samples where the out-of-reach part begins and ends.
     fitting_goal, fitting_start : (7,) arrays or None
         A start and goal on the way from the motion's own to the requested ones whose path
-        stays within reach (the largest such shift found, to 1/32), or None. Only reach: Check
-        still decides on collisions and limits.
+        stays within reach (the largest such shift found, to 1/32); None when none fits or that
+        one was left as the motion's own. Only reach: Check still decides on collisions and limits.
     """
 
     def __init__(self, message: str, times: np.ndarray, poses: np.ndarray, first: int, last: int,
@@ -200,11 +200,16 @@ def _out_of_reach(primitive, request: PlanRequest, ik: IKSolver, times: np.ndarr
     first, last = (int(outside[0]), int(outside[-1])) if outside.size else (0, 0)
     own_start, own_goal = primitive.start_pose_, primitive.goal_pose_
 
+    def moved(own: np.ndarray, asked: np.ndarray | None) -> bool:
+        """Whether a start or goal was asked away from the motion's own (not a field's rounding)."""
+        return asked is not None and bool(np.linalg.norm(asked[:3] - own[:3]) > 1e-4
+                                          or quat.angle_between(asked[3:], own[3:]) > 1e-4)
+
     def between(own: np.ndarray, asked: np.ndarray | None, share: float) -> np.ndarray | None:
         if asked is None:
             return None
-        if np.linalg.norm(asked[:3] - own[:3]) <= 1e-4 and quat.angle_between(asked[3:], own[3:]) <= 1e-4:
-            return asked  # not moved (a field's rounding): kept as it was asked
+        if not moved(own, asked):
+            return asked  # kept as it was asked
         q_asked = asked[3:] if asked[3:] @ own[3:] >= 0 else -asked[3:]
         return np.concatenate([own[:3] + share * (asked[:3] - own[:3]), quat.normalise(own[3:] + share * (q_asked - own[3:]))])
 
@@ -224,17 +229,17 @@ def _out_of_reach(primitive, request: PlanRequest, ik: IKSolver, times: np.ndarr
             middle = (low + high) / 2
             low, high = (middle, high) if fits(middle) else (low, middle)
         if low > 0.0:
-            fitting_start, fitting_goal = between(own_start, request.start, low), between(own_goal, request.goal, low)
-            moved = [f"the {name} {np.linalg.norm(asked[:3] - own[:3]) * low * 100:.1f} cm instead of "
-                     f"{np.linalg.norm(asked[:3] - own[:3]) * 100:.1f} cm"
-                     for name, own, asked in (("start", own_start, request.start), ("goal", own_goal, request.goal))
-                     if asked is not None and np.linalg.norm(asked[:3] - own[:3]) > 1e-4]
-            named = [f"{name} {np.round(pose, 4).tolist()}" for name, pose, own in
-                     (("start", fitting_start, own_start), ("goal", fitting_goal, own_goal))
-                     if pose is not None and (np.linalg.norm(pose[:3] - own[:3]) > 1e-4
-                                              or quat.angle_between(pose[3:], own[3:]) > 1e-4)]
+            # Only what was moved is offered: a start or goal left as it was stays None.
+            fitting_start = between(own_start, request.start, low) if moved(own_start, request.start) else None
+            fitting_goal = between(own_goal, request.goal, low) if moved(own_goal, request.goal) else None
+            shifts = [f"the {name} {np.linalg.norm(asked[:3] - own[:3]) * low * 100:.1f} cm instead of "
+                      f"{np.linalg.norm(asked[:3] - own[:3]) * 100:.1f} cm"
+                      for name, own, asked in (("start", own_start, request.start), ("goal", own_goal, request.goal))
+                      if asked is not None and np.linalg.norm(asked[:3] - own[:3]) > 1e-4]
+            named = [f"{name} {np.round(pose, 4).tolist()}" for name, pose in (("start", fitting_start), ("goal", fitting_goal))
+                     if pose is not None]
             advice = (f" Going {low:.0%} of the way from the demonstration's start and goal to the ones asked for"
-                      + (f" ({' and '.join(moved)})" if moved else "") + " stays within reach (check it)"
+                      + (f" ({' and '.join(shifts)})" if shifts else "") + " stays within reach (check it)"
                       + (": " + ", ".join(named) if named else "") + ".")
     return PathOutOfReach(
         f"the path leaves the {robot}'s reach from {times[first]:.2f} s to {times[last]:.2f} s (samples {first}–{last}, "

@@ -29,7 +29,6 @@ from kinteach_gui.engine.engine import START_TOLERANCE
 from kinteach_gui.engine.events import EngineEvent, EventKind, RunKind, RunResult
 from kinteach_gui.engine.gate import Verdict
 from kinteach_gui.engine.states import EngineState
-from kinteach_gui.motion import quaternions as quat
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.validation import ValidationReport
 from kinteach_gui.storage.motion_file import MotionFile, load_motion
@@ -51,21 +50,6 @@ NEUTRAL_STYLE = "background: #eef1f4; color: #34434d; border: 1px solid #c8d0d6;
 FIRST_RUN_SPEED = 0.5
 
 
-def _moved(pose: np.ndarray, other: np.ndarray) -> bool:
-    """Whether two TCP poses (7,) differ (q and −q are one orientation); NaNs differ from anything."""
-    if not np.all(np.isfinite(other)):
-        return True
-    return bool(np.linalg.norm(pose[:3] - other[:3]) > 1e-6 or quat.angle_between(pose[3:], other[3:]) > 1e-6)
-
-
-def _pose_or_none(field) -> np.ndarray:
-    """The field's TCP pose (7,), or NaNs while it does not hold a valid one."""
-    try:
-        return field.pose()
-    except InputError:
-        return np.full(7, np.nan)
-
-
 @dataclass(frozen=True, eq=False)
 class CheckedPlan:
     """A plan, the gate's verdict on it and the robot joints [rad] when it was checked."""
@@ -78,7 +62,6 @@ class CheckedPlan:
     @property
     def report(self) -> ValidationReport:
         return self.verdict.report
-
 
 
 class TargetField(QWidget):
@@ -448,8 +431,7 @@ class ExecuteTab(QWidget):
         self.view.set_markers(None)
         self._show_verdict(False, f"✘ Not checked: {problem}")
         self._fitting = (problem.fitting_start, problem.fitting_goal)
-        moved = [name for name, field, value in (("start", self.start, problem.fitting_start), ("goal", self.goal, problem.fitting_goal))
-                 if value is not None and _moved(value, _pose_or_none(field))]
+        moved = [name for name, value in (("start", problem.fitting_start), ("goal", problem.fitting_goal)) if value is not None]
         self.fit_button.setText(f"Use the {' and '.join(moved) or 'goal'} that stay{'s' if len(moved) < 2 else ''} within reach")
         self.fit_button.setVisible(bool(moved))
         self._update_buttons()

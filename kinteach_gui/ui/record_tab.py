@@ -239,6 +239,10 @@ class RecordTab(QWidget):
         else:
             self.start_recording()
 
+    @property
+    def _plots(self) -> tuple[RollingPlot, ...]:
+        return self.joint_plot, self.wrench_plot, self.torque_plot
+
     def _refuse_without_freedrive(self) -> bool:
         """Say so and return True when the arm is not in freedrive: it holds still, so a hand-guided
         recording would not move (one used to be saved like that)."""
@@ -290,7 +294,7 @@ class RecordTab(QWidget):
         self._show_live()
         self._missing = 0
         self._path = []
-        for plot in (self.joint_plot, self.wrench_plot, self.torque_plot):
+        for plot in self._plots:
             plot.clear()
             plot.set_window(LIVE_WINDOW_S)
 
@@ -514,7 +518,7 @@ class RecordTab(QWidget):
         self.joint_plot.plot.setTitle("Joint positions — live", color="#34434d", size="10pt")
         self.wrench_plot.plot.setTitle("Force on the tool — live", color="#34434d", size="10pt")
         self.torque_plot.plot.setTitle("Torque on the tool — live", color="#34434d", size="10pt")
-        for plot in (self.joint_plot, self.wrench_plot, self.torque_plot):
+        for plot in self._plots:
             plot.clear()
             plot.set_window(LIVE_WINDOW_S)
         self.view.set_path("live", None)

@@ -481,12 +481,25 @@ class _ScaledSimulation:
     def __init__(self, backend) -> None:
         self._backend = backend
         self.scaling = 1.0
+        self.syncs = 0
 
     def __getattr__(self, name):
         return getattr(self._backend, name)
 
     def sync(self):
-        return dataclasses.replace(self._backend.sync(), speed_scaling=self.scaling)
+        state = dataclasses.replace(self._backend.sync(), speed_scaling=self.scaling)
+        self.syncs += 1
+        return state
+
+    def set_scaling(self, scaling: float) -> None:
+        """Set the scaling and wait until the engine has read it: like a real controller's report, the state the
+        engine holds when a command arrives is one cycle old."""
+        self.scaling = scaling
+        seen = self.syncs
+        deadline = time.monotonic() + 10.0
+        while self.syncs < seen + 2:
+            assert time.monotonic() < deadline, "the engine stopped reading the robot's state"
+            time.sleep(0.001)
 
 
 def test_the_plan_time_advances_with_the_controllers_speed_scaling(tmp_path: Path) -> None:
@@ -507,7 +520,7 @@ def test_the_plan_time_advances_with_the_controllers_speed_scaling(tmp_path: Pat
         plan = away_and_back(engine, [0.3, 0, 0, 0, 0, 0], duration=1.0)
         backend.scaling = 0.5
         half = engine.wait_for_run(engine.execute(certify(engine, plan)), 60, heartbeat=False).cycles
-        backend.scaling = 0.0  # slider at 0: the plan's time stands still, no reference jumps ahead
+        backend.set_scaling(0.0)  # slider at 0: the plan's time stands still, no reference jumps ahead
         run_id = engine.execute(certify(engine, plan))
         engine.wait_until(lambda s: s.state is EngineState.EXECUTING, 5, heartbeat=False)
         time.sleep(0.3)

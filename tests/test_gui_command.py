@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -102,17 +103,23 @@ def test_smoke_reports_an_unwritable_screenshot(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_make_demo_writes_a_screenshot_of_every_screen(tmp_path: Path) -> None:
-    result = subprocess.run([sys.executable, "-m", "kinteach_gui.ui.demo", "--out", str(tmp_path), "--seconds", "3"],
-                            capture_output=True, text=True, timeout=300)
+    result = subprocess.run([sys.executable, "-m", "kinteach_gui.ui.demo", "--out", str(tmp_path), "--seconds", "3",
+                             "--sizes", "1600x1000,1280x720"], capture_output=True, text=True, timeout=400)
     assert result.returncode == 0, result.stderr
+    window_screens = ["04-record-live", "05-record-finished", "06-learn-preview", "07-execute-check-passed",
+                      "08-execute-running", "09-execute-completed", "10-execute-check-failed", "11-move-jogged"]
+    expected = ["01-connect-simulation.png", "02-connect-ur-rtde-bad-address.png", "03-connected.png"]
+    expected += [f"{name}-{size}.png" for name in window_screens for size in ("1280x720", "1600x1000")]
     shots = sorted(p.name for p in tmp_path.glob("*.png"))
-    assert shots == ["01-connect-simulation.png", "02-connect-ur-rtde-bad-address.png", "03-connected.png",
-                     "04-record-live.png", "05-record-finished.png", "06-learn-preview.png", "07-execute-check-passed.png",
-                     "08-execute-running.png", "09-execute-completed.png", "10-execute-check-failed.png"]
+    assert shots == sorted(expected)
     assert "goal inside the table refused" in result.stdout and "tracking error max" in result.stdout
-    for name in shots:
-        _w, _h, colours = image_facts(tmp_path / name)
-        assert colours > 20
+    index = json.loads((tmp_path / "index.json").read_text())
+    assert sorted(entry["file"] for entry in index) == sorted(expected)
+    for entry in index:
+        width, height, colours = image_facts(tmp_path / entry["file"])
+        assert (width, height) == (entry["width"], entry["height"]) and colours > 20, entry
+        if "-1280x720" in entry["file"]:
+            assert (width, height) == (1280, 720) and entry["screen"] in {n[3:] for n in window_screens}
 
 
 def test_the_app_collects_python_garbage_only_in_the_gui_thread() -> None:

@@ -51,6 +51,7 @@ class Capability(str, enum.Enum):
 
     FREEDRIVE = "freedrive"  # hand-guiding (gravity-compensated, compliant)
     SIMULATED_OPERATOR = "simulated_operator"  # `RobotBackend.operator`: a scripted hand moves the arm
+    RESET_CELL = "reset_cell"  # `RobotBackend.reset_cell`: the simulated cell starts over (no motion: a restart)
 
 
 class WrenchSource(str, enum.Enum):
@@ -301,3 +302,7 @@ class RobotBackend(Protocol):
 
     def acknowledge_fault(self) -> None:
         """The operator has seen the fault; return to holding (never automatic)."""
+
+    def reset_cell(self, q: np.ndarray) -> None:
+        """Start the simulated cell over with the arm at rest at ``q`` (n_joints,) [rad], holding, the hand
+        let go. Only with `Capability.RESET_CELL`; a real robot raises `EngineRefused` (it cannot jump)."""

@@ -46,7 +46,7 @@ from kinteach_gui.backends.protocol import (
     WrenchSource,
     states_after,
 )
-from kinteach_gui.core.errors import ConnectionCancelled, RobotConnectionError
+from kinteach_gui.core.errors import ConnectionCancelled, InputError, RobotConnectionError
 from kinteach_gui.robot.mjcf import build_mjcf
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import Scene, default_scene
@@ -140,7 +140,7 @@ class SimulationBackend:
         self._operator = HandOperator(self.scene, 1.0 / TIMESTEP)
         self._info = BackendInfo(self.model.id, self.model.joint_names, self.model.lower.copy(), self.model.upper.copy(),
                                  self.model.velocity_limits.copy(), 1.0 / TIMESTEP, self.CONTROL_MODES,
-                                 frozenset({Capability.FREEDRIVE, Capability.SIMULATED_OPERATOR}), WrenchSource.SENSOR,
+                                 frozenset({Capability.FREEDRIVE, Capability.SIMULATED_OPERATOR, Capability.RESET_CELL}), WrenchSource.SENSOR,
                                  paced=self.realtime)
         self._latest = self._measure(_ZERO3)
         self._buffer.append(self._latest)
@@ -329,6 +329,23 @@ class SimulationBackend:
             self._faults = ()
             self._hold = self._data.qpos.copy()
             self._mode = Mode.HOLD
+
+    def reset_cell(self, q: np.ndarray) -> None:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.model.dof,) or not np.all(np.isfinite(q)):
+            raise InputError(f"a reset of the {self.model.id} needs {self.model.dof} finite joint positions [rad]")
+        data = self._data
+        self._operator.stop()
+        data.qpos[:] = q
+        data.qvel[:] = 0.0
+        data.qacc[:] = 0.0
+        data.qfrc_applied[:] = 0.0
+        data.xfrc_applied[:] = 0.0
+        mujoco.mj_forward(self._mj, data)
+        self._last_tcp = data.site_xpos[self._tcp_site].copy()
+        self._hold = q.copy()
+        self._target = JointTarget.of(q)
+        self._mode = Mode.FAULT if self._mode is Mode.FAULT else Mode.HOLD  # a fault still needs its acknowledge
 
 
 def _sqrt_psd(matrix: np.ndarray) -> np.ndarray:

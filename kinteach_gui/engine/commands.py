@@ -28,6 +28,9 @@ class CommandKind(str, enum.Enum):
     DEMO = "demo"
     HAND = "hand"
     RUN = "run"
+    SPEED = "speed"
+    RELEASE = "release"
+    RESET_CELL = "reset_cell"
     RESET_FAULT = "reset_fault"
 
 

@@ -65,6 +65,15 @@ from kinteach_gui.engine.events import (
     RunResult,
 )
 from kinteach_gui.engine.gate import CertifiedPlan, CompliantLimits, Gate, Verdict
+from kinteach_gui.engine.jogging import (
+    HOLD_REACH_JOINT_RAD,
+    HOLD_REACH_TOOL_M,
+    HOLD_REACH_TOOL_RAD,
+    JogFrame,
+    joint_jog_path,
+    timed_path,
+    tool_jog_path,
+)
 from kinteach_gui.engine.recorder import Recorder, Sink
 from kinteach_gui.engine.states import Action, EngineState, next_state
 from kinteach_gui.engine.tracker import CompliantTracker, JointTracker, TrackingLimits
@@ -87,6 +96,9 @@ RECENT_SAMPLES = 5000  # 10 s at 500 Hz: what the screens' live plots can ask fo
 RECORDING_CLOSE_S = 5.0  # at disconnect, recordings get this long to finish their bags
 MIN_MOVE_SPEED = 0.01  # the slowest jog or approach, as a fraction of the velocity limits
 RESULTS_KEPT = 64  # finished runs whose results `wait_for_run` can still return
+#: A live speed change, or a jog's release, adds at most this share of each joint's acceleration limit.
+RAMP_ACCELERATION_SHARE = 0.5
+MAX_RAMP_PER_S = 10.0  # the fastest speed change [1/s]: from full speed to rest in 0.1 s at the least
 EVENTS_KEPT = 1024
 
 
@@ -380,6 +392,79 @@ class Engine:
         self._queue_runs([_QueuedRun(run_id, RunKind.MOVE, move, 1.0)], epoch)
         return run_id
 
+    def jog_joint(self, joint: int, delta: float, speed: float = APPROACH_SPEED) -> int:
+        """Turn joint ``joint`` (its index in `info.joint_names`) by ``delta`` [rad], stopping short of its limit
+        by the joint margin. A slow move, checked by the gate; returns its run id."""
+        q = self._require_state().q
+        path = joint_jog_path(self._model, q, int(joint), float(delta), self._gate_margin())
+        return self._run_jog(timed_path(self._model, path, self._jog_speed(speed)))
+
+    def jog_joint_held(self, joint: int, direction: int, speed: float = APPROACH_SPEED) -> int:
+        """A held jog button: turn ``joint`` in ``direction`` (+1 or −1) until `release` (or 90°, or the
+        limit less its margin, whichever is first). Checked by the gate; returns its run id."""
+        if direction not in (-1, 1):
+            raise InputError(f"a held jog turns a joint in direction +1 or -1, got {direction}")
+        return self.jog_joint(joint, direction * HOLD_REACH_JOINT_RAD, speed)
+
+    def jog_tool(self, axis: str, delta: float, frame: JogFrame = JogFrame.BASE, speed: float = APPROACH_SPEED,
+                 held: bool = False) -> int:
+        """Move the TCP by ``delta`` along (x, y, z [m]) or about (rx, ry, rz [rad]) ``axis`` of ``frame``, on a
+        straight line (or a turn about the TCP). ``held``: a held button, which ends the path where the arm's
+        reach ends and runs until `release`. A slow move, checked by the gate; returns its run id."""
+        frame = JogFrame(frame)
+        q = self._require_state().q
+        path, covered = tool_jog_path(self._model, self._scene, q, axis, float(delta), frame, partial=held)
+        rotation = axis.startswith("r")
+        plan = timed_path(self._model, path, self._jog_speed(speed),
+                          tool_distance=(0.0, covered) if rotation else (covered, 0.0))
+        return self._run_jog(plan)
+
+    def jog_tool_held(self, axis: str, direction: int, frame: JogFrame = JogFrame.BASE,
+                      speed: float = APPROACH_SPEED) -> int:
+        """`jog_tool` for a held button: ``direction`` +1 or −1 along or about ``axis`` until `release`."""
+        if direction not in (-1, 1):
+            raise InputError(f"a held jog moves in direction +1 or -1, got {direction}")
+        reach = HOLD_REACH_TOOL_RAD if str(axis).startswith("r") else HOLD_REACH_TOOL_M
+        return self.jog_tool(axis, direction * reach, frame, speed, held=True)
+
+    def release(self, run_id: int) -> None:
+        """The jog button of move ``run_id`` was let go: the jog slows to a halt on its path and ends as
+        `RunOutcome.RELEASED` (not a fault). A jog that has ended already is left as it is."""
+        self._commands.put(CommandKind.RELEASE, int(run_id))
+
+    def set_speed(self, run_id: int, speed: float) -> None:
+        """A live speed override of run ``run_id``, running or queued: ``speed`` in [0.01, 1] of its certified
+        timing. Reached within a fraction of a second (`RAMP_ACCELERATION_SHARE`); the path stays the
+        certified one, only its timing stretches."""
+        if not (isinstance(speed, (int, float)) and np.isfinite(speed) and 0.01 <= speed <= 1.0):
+            raise InputError(f"the speed scale must be in [0.01, 1], got {speed}")
+        self._commands.put(CommandKind.SPEED, (int(run_id), float(speed)))
+
+    def reset_cell(self, q: np.ndarray | None = None) -> None:
+        """Start the simulated cell over with the arm at rest at ``q`` (n_joints,) [rad] (default: home).
+        Needs `Capability.RESET_CELL` and an idle robot; no motion is streamed (the simulation restarts)."""
+        self._require_capability(Capability.RESET_CELL, "only a simulation can be reset")
+        q = self._model.home.copy() if q is None else np.array(q, dtype=float)
+        if q.shape != (self._model.dof,) or not np.all(np.isfinite(q)):
+            raise InputError(f"a reset of the {self._model.id} needs {self._model.dof} finite joint positions [rad]")
+        self._commands.put(CommandKind.RESET_CELL, q, moves=True)
+
+    def _jog_speed(self, speed: float) -> float:
+        if not (isinstance(speed, (int, float)) and MIN_MOVE_SPEED <= speed <= APPROACH_SPEED):
+            raise InputError(f"a jog runs at {MIN_MOVE_SPEED:g} to {APPROACH_SPEED:g} of the velocity limits "
+                             f"(slow, as the safety rules require), got {speed}")
+        return float(speed)
+
+    def _gate_margin(self) -> float:
+        return self._require_gate().validator.options.joint_margin_rad
+
+    def _run_jog(self, plan: JointPlan) -> int:
+        epoch = self._commands.epoch
+        jog = self._certified_move(plan, epoch, "the jog", RunKind.MOVE)
+        run_id = next(self._run_ids)
+        self._queue_runs([_QueuedRun(run_id, RunKind.MOVE, jog, 1.0)], epoch)
+        return run_id
+
     def execute_compliant(self, certified: CertifiedPlan, speed: float = 1.0) -> int:
         """`execute`, for a plan that must be held compliantly: refuses one that was checked as a stiff motion."""
         if isinstance(certified, CertifiedPlan) and certified.kind is not RunKind.COMPLIANT:
@@ -494,11 +579,15 @@ class Engine:
         if not (isinstance(speed, (int, float)) and MIN_MOVE_SPEED <= speed <= APPROACH_SPEED):
             raise InputError(f"a move to {what} runs at {MIN_MOVE_SPEED:g} to {APPROACH_SPEED:g} of the velocity limits "
                              f"(slow, as the safety rules require), got {speed}")
-        gate = self._require_gate()
         move = point_to_point(self._model, self._require_state().q, q_to, speed)
+        return self._certified_move(move, epoch, f"the move to {what}", kind)
+
+    def _certified_move(self, move: JointPlan, epoch: int, what: str, kind: RunKind) -> JointPlan:
+        """The engine's copy of ``move`` once the gate has certified it; raises `ValidationFailed` saying why not."""
+        gate = self._require_gate()
         verdict = gate.check(move, epoch, kind)
         if not verdict.ok:
-            raise ValidationFailed(f"the move to {what} is not safe: {verdict.report.first_violation.message}")
+            raise ValidationFailed(f"{what} is not safe: {verdict.report.first_violation.message}")
         return gate.admit(verdict.certified, epoch)[0]
 
     def _queue_runs(self, runs: list[_QueuedRun], epoch: int) -> None:
@@ -729,6 +818,24 @@ class Engine:
             if self._demo:
                 raise EngineRefused("a scripted demonstration is moving the hand; wait for its end or press STOP")
             self._operator.hold(target, stiffness, on_tool)
+        elif kind is CommandKind.SPEED:
+            run_id, speed = arg
+            if self._tracker is not None and self._tracker.run_id == run_id:
+                self._tracker.set_speed(speed)
+            self._next_runs = collections.deque(dataclasses.replace(r, speed=speed) if r.run_id == run_id else r
+                                                for r in self._next_runs)
+        elif kind is CommandKind.RELEASE:
+            if self._tracker is not None and self._tracker.run_id == arg:
+                if self._tracker.kind is not RunKind.MOVE:
+                    raise EngineRefused("only a jog can be released; a plan stops with STOP")
+                self._tracker.release()
+        elif kind is CommandKind.RESET_CELL:
+            if self._state is not EngineState.IDLE or self._recorder is not None:
+                busy = "recording" if self._recorder is not None else self._state.value
+                raise EngineRefused(f"the cell can be reset only while the robot is idle; it is {busy}")
+            backend.reset_cell(arg)
+            self._publish(message="the simulated cell was reset")
+            self._event(EventKind.AT_REST, "the simulated cell was reset")
         elif kind is CommandKind.RUN:
             self._go(Action.RUN, message="executing", progress=0.0, tracking_error=0.0)
             self._next_runs.extend(arg)
@@ -746,12 +853,22 @@ class Engine:
             validator = self._monitor
             self._tracker = CompliantTracker(queued.run_id, queued.plan, queued.tcp_path, queued.limits,
                                              queued.speed, rate, validator.clearance_at, validator.options.clearance_m,
-                                             self.limits.settle_timeout, self.limits.hold_timeout)
+                                             self.limits.settle_timeout, self.limits.hold_timeout,
+                                             self._ramp_rate(queued.plan))
         else:
-            self._tracker = JointTracker(queued.run_id, queued.kind, queued.plan, queued.speed, rate, self.limits)
+            self._tracker = JointTracker(queued.run_id, queued.kind, queued.plan, queued.speed, rate, self.limits,
+                                         self._ramp_rate(queued.plan))
         self._publish(run_id=queued.run_id, run_kind=queued.kind, progress=0.0, tracking_error=0.0,
                       message="moving to the start" if queued.kind is RunKind.APPROACH else "executing")
         self._event(EventKind.RUN_STARTED, queued.kind.value, run_id=queued.run_id)
+
+    def _ramp_rate(self, plan: JointPlan) -> float:
+        """How fast [1/s] the speed factor of ``plan`` may change: d(speed)/dt × |q̇| adds to the acceleration,
+        held below `RAMP_ACCELERATION_SHARE` of each joint's limit at the plan's fastest."""
+        fastest = np.max(np.abs(np.diff(plan.positions, axis=0)) / np.diff(plan.times)[:, None], axis=0)
+        with np.errstate(divide="ignore"):
+            rates = RAMP_ACCELERATION_SHARE * self._model.acceleration_limits / fastest
+        return float(min(MAX_RAMP_PER_S, np.min(rates)))
 
     def _stream(self, backend: RobotBackend, measured: RobotState) -> None:
         tracker = self._tracker
@@ -769,11 +886,16 @@ class Engine:
         backend.stop()
         outcome = tracker.outcome
         self._tracker = None
-        self._finish(tracker, () if outcome is RunOutcome.COMPLETED else (tracker.reason,))
-        if outcome is RunOutcome.COMPLETED:
-            if self._next_runs:
-                return  # the next motion of the sequence starts in the next cycle, from this state
-            self._go(Action.RUN_ENDED, progress=1.0, message="execution finished", run_id=None, run_kind=None)
+        ended = outcome in (RunOutcome.COMPLETED, RunOutcome.RELEASED)
+        self._finish(tracker, () if ended else (tracker.reason,))
+        if outcome is RunOutcome.COMPLETED and self._next_runs:
+            return  # the next motion of the sequence starts in the next cycle, from this state
+        if ended:
+            while self._next_runs:
+                self._record_result(self._next_runs.popleft(), RunOutcome.CANCELLED, "not run: the jog was released")
+            self._go(Action.RUN_ENDED, progress=1.0 if outcome is RunOutcome.COMPLETED else tracker.progress,
+                     message="execution finished" if outcome is RunOutcome.COMPLETED else "jog released",
+                     run_id=None, run_kind=None)
         else:
             self._fault(tracker.reason, None)
 

@@ -36,6 +36,7 @@ class RunKind(str, enum.Enum):
 
 class RunOutcome(str, enum.Enum):
     COMPLETED = "completed"
+    RELEASED = "released"  # a jog whose button was let go: halted on its path (not a fault)
     STOPPED = "stopped"  # STOP
     FOLLOWING_ERROR = "following_error"  # the arm could not follow its reference
     HELD_TOO_LONG = "held_too_long"  # the arm was held longer than allowed

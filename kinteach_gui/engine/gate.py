@@ -32,6 +32,9 @@ from kinteach_gui.robot.validation import Certificate, PlanValidator, Validation
 MAX_TUBE_M = 0.1
 #: Rule 7: TCP speed limit while a person may be in contact [m/s].
 MAX_CONTACT_SPEED = 0.25
+#: Moves that start where the arm stands and may lead it out of a tight spot (`ValidationOptions.escape_start`):
+#: a pair closer than the clearance, or a joint inside its margin, there may move only away. A plan may not.
+ESCAPING_KINDS = frozenset({RunKind.APPROACH, RunKind.MOVE})
 
 
 @dataclass(frozen=True, slots=True)
@@ -117,6 +120,7 @@ class Gate:
         self.model = model
         self.scene = scene
         self.validator = PlanValidator(model, scene, options)
+        self._escaping = PlanValidator(model, scene, dataclasses.replace(self.validator.options, escape_start=True))
         self._secret = os.urandom(32)
         self._lock = threading.Lock()
 
@@ -131,12 +135,13 @@ class Gate:
         if (kind is RunKind.COMPLIANT) != (limits is not None):
             raise InputError("a compliant motion needs its limits, and only a compliant motion has them")
         ordered = plan.in_order(self.model.joint_names)
-        options = self._options(limits)
+        options = self._options(limits, kind)
         if limits is not None:
             report = PlanValidator(self.model, self.scene, options).validate(ordered)
         else:
             with self._lock:
-                report = self.validator.validate(ordered)
+                validator = self.validator if options == self.validator.options else self._escaping
+                report = validator.validate(ordered)
         if not report.ok:
             return Verdict(report, None)
         seal = self._seal(report.certificate, kind, epoch, limits)
@@ -169,13 +174,16 @@ class Gate:
         digest = JointPlan.digest_of(names, times, positions)
         if digest != certified.certificate.plan_sha256:
             raise ValidationFailed("the plan changed after it was checked; check it again")
-        expected = Certificate(digest, self.model.id, self.model.digest, self.scene.digest, self._options(limits))
+        expected = Certificate(digest, self.model.id, self.model.digest, self.scene.digest,
+                               self._options(limits, certified.kind))
         if not hmac.compare_digest(self._seal(expected, certified.kind, epoch, limits), str(certified.seal)):
             raise ValidationFailed("this plan was not certified by this robot's gate; check it again")
         return JointPlan(times, positions, names), limits
 
-    def _options(self, limits: CompliantLimits | None) -> ValidationOptions:
+    def _options(self, limits: CompliantLimits | None, kind: RunKind) -> ValidationOptions:
         options = self.validator.options
+        if kind in ESCAPING_KINDS:
+            options = dataclasses.replace(options, escape_start=True)
         if limits is None:
             return options
         return dataclasses.replace(options, tool_clearance_m=options.clearance_m + limits.tube_m)

@@ -11,6 +11,12 @@ resumes when released). Every wait is bounded (docs/safety.md, rule 6):
   the controller's speed scaling near 0) is a fault;
 * an arm that has not reached the goal ``settle_timeout`` after the plan's end is a fault.
 
+The speed may change while a motion runs (`_Run.set_speed`, a live override) and a jog may be
+released (`JointTracker.release`: the plan's time slows to a halt on the certified path). Either
+way the speed factor moves toward its new value at ``ramp_per_s``, chosen by the engine so that
+the change adds at most a share of the acceleration limits: the samples streamed stay those of
+the certified path, only their timing stretches, and never beyond the certified timing (factor ≤ 1).
+
 `CompliantTracker` streams a certified path as Cartesian impedance references and ends the
 motion at any excursion from its tube, its force, torque and speed limits, or when any link
 comes closer to the scene or to the robot itself than the clearance (rule 7): a compliant arm
@@ -74,11 +80,14 @@ CLEARANCE_EVERY = 10
 class _Run:
     """What every tracker shares: plan time, progress, error sums, the outcome."""
 
-    def __init__(self, run_id: int, kind: RunKind, plan: JointPlan, speed: float, rate_hz: float) -> None:
+    def __init__(self, run_id: int, kind: RunKind, plan: JointPlan, speed: float, rate_hz: float,
+                 ramp_per_s: float = np.inf) -> None:
         self.run_id = run_id
         self.kind = kind
         self.plan = plan
-        self.speed = float(speed)
+        self.speed = float(speed)  # the factor on the plan's timing this cycle, in [0, 1]
+        self.speed_target = self.speed
+        self.ramp_per_s = float(ramp_per_s)
         self.dt = 1.0 / rate_hz
         self.t_plan = float(plan.times[0])
         self.cycles = 0
@@ -93,6 +102,15 @@ class _Run:
         self.last_q: np.ndarray | None = None
         self.last_reference = plan.positions[0]
         self.tracking_error = 0.0  # the last cycle's worst error [rad, or m for a compliant motion]
+
+    def set_speed(self, speed: float) -> None:
+        """A new speed factor in (0, 1] for the rest of the run; reached at ``ramp_per_s``."""
+        self.speed_target = float(speed)
+
+    def _ramp(self) -> None:
+        step = self.ramp_per_s * self.dt
+        self.speed = min(self.speed + step, self.speed_target) if self.speed < self.speed_target else \
+            max(self.speed - step, self.speed_target)
 
     @property
     def commanded(self) -> np.ndarray | None:
@@ -145,12 +163,19 @@ class JointTracker(_Run):
     """Streams a joint plan (`RunKind.PLAN`, `APPROACH` or `MOVE`)."""
 
     def __init__(self, run_id: int, kind: RunKind, plan: JointPlan, speed: float, rate_hz: float,
-                 limits: TrackingLimits) -> None:
-        super().__init__(run_id, kind, plan, speed, rate_hz)
+                 limits: TrackingLimits, ramp_per_s: float = np.inf) -> None:
+        super().__init__(run_id, kind, plan, speed, rate_hz, ramp_per_s)
         self.limits = limits
         self._over_since: float | None = None
         self._held_since: float | None = None
         self._end_reached_at: float | None = None
+        self.released = False
+        self._halted_at: float | None = None
+
+    def release(self) -> None:
+        """The jog button was let go: slow to a halt on the path, then end as `RunOutcome.RELEASED`."""
+        self.released = True
+        self.speed_target = 0.0
 
     def step(self, measured: RobotState) -> JointTarget | None:
         """The reference for the next cycle, or None when the run has ended (see `outcome`)."""
@@ -173,6 +198,9 @@ class JointTracker(_Run):
             self._over_since = None
         rate = 1.0 - min(1.0, worst / limits.phase_stop_error)
         end = float(self.plan.times[-1])
+        self._ramp()
+        if self.released and self.speed == 0.0 and self.t_plan < end:
+            return self._halt(reference, measured)
         if rate * measured.speed_scaling < STALLED_RATE and self.t_plan < end:
             self.stalled += 1
             self._held_since = now if self._held_since is None else self._held_since
@@ -206,6 +234,21 @@ class JointTracker(_Run):
                 return None
         return JointTarget(target, velocity)
 
+    def _halt(self, reference: np.ndarray, measured: RobotState) -> JointTarget | None:
+        """Released and the plan's time has stopped: hold the reference until the arm is there."""
+        self._halted_at = measured.t if self._halted_at is None else self._halted_at
+        offset = np.abs(reference - measured.q)
+        if np.max(offset) < self.limits.settle_tolerance:
+            self.end(RunOutcome.RELEASED, f"released at plan time {self.t_plan - self.plan.times[0]:.2f} s", measured)
+            return None
+        if measured.t - self._halted_at >= self.limits.settle_timeout:
+            joint = int(np.argmax(offset))
+            self.end(RunOutcome.NOT_SETTLED,
+                     f"the arm did not come to rest where the jog was released: {self.plan.joint_names[joint]} is "
+                     f"{offset[joint]:.3f} rad away {self.limits.settle_timeout:g} s later", measured)
+            return None
+        return JointTarget(reference, np.zeros_like(reference))
+
 
 class CompliantTracker(_Run):
     """Streams a certified path as Cartesian impedance references (`RunKind.COMPLIANT`).
@@ -222,8 +265,8 @@ class CompliantTracker(_Run):
 
     def __init__(self, run_id: int, plan: JointPlan, tcp_path: np.ndarray, limits: CompliantLimits, speed: float,
                  rate_hz: float, clearance_at, clearance_m: float, settle_timeout: float = 2.0,
-                 hold_timeout: float = 10.0) -> None:
-        super().__init__(run_id, RunKind.COMPLIANT, plan, speed, rate_hz)
+                 hold_timeout: float = 10.0, ramp_per_s: float = np.inf) -> None:
+        super().__init__(run_id, RunKind.COMPLIANT, plan, speed, rate_hz, ramp_per_s)
         self.limits = limits
         self.hold_timeout = hold_timeout
         self._still_since: float | None = None
@@ -299,6 +342,7 @@ class CompliantTracker(_Run):
                 return None
         else:
             self._still_since = None
+        self._ramp()
         self.t_plan = min(end, self.t_plan + self.dt * self.speed * measured.speed_scaling)
         pose = self._pose(self.t_plan)
         twist = np.zeros(6)

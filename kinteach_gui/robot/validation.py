@@ -55,6 +55,11 @@ class ValidationOptions:
         forever [m].
     find_all : bool
         Report the first violation of every joint/pair and kind, not only the first overall.
+    escape_start : bool
+        The plan starts where the arm stands (a jog, the approach to a plan): a pair already closer
+        than its clearance at the first sample, or a joint already inside its margin, passes if it
+        never comes any closer (to within `ESCAPE_SLACK_M`) than it starts. The way out of a tight
+        spot; every other pair and joint keeps its full clearance and margin.
     """
 
     joint_margin_rad: float = 0.01
@@ -62,11 +67,16 @@ class ValidationOptions:
     resolution_m: float = 1e-4
     find_all: bool = False
     tool_clearance_m: float | None = None
+    escape_start: bool = False
 
     def clearance_for(self, pair: CollisionPair) -> float:
         """The gap ``pair`` must keep [m]."""
         tool_to_scene = pair.a.kind == "tool" and pair.b.kind == "scene"
         return self.tool_clearance_m if tool_to_scene and self.tool_clearance_m is not None else self.clearance_m
+
+
+#: How much closer than it started a pair may come on an escaping move [m] (rounding of the distance solver).
+ESCAPE_SLACK_M = 1e-6
 
 
 @dataclass(frozen=True)
@@ -220,6 +230,8 @@ class PlanValidator:
     def _limits(self, t: np.ndarray, q: np.ndarray) -> list[Violation]:
         margin = self.options.joint_margin_rad
         low, high = self.model.lower + margin, self.model.upper - margin
+        if self.options.escape_start:  # a joint inside its margin may move only away from its limit
+            low, high = np.minimum(low, q[0]), np.maximum(high, q[0])
         out = []
         for j, name in enumerate(self.model.joint_names):
             outside = (q[:, j] < low[j]) | (q[:, j] > high[j])
@@ -348,11 +360,13 @@ class PlanValidator:
                 clearance[:] = [d, pair.names, float(t[i])]
             if previous is None:
                 prove(d, float(t[i]))
+                if self.options.escape_start and d <= need + self.options.resolution_m:
+                    need = d - self.options.resolution_m - ESCAPE_SLACK_M  # no closer than it starts
             else:
                 j, d_j, lead = previous  # from sample j (or a point `lead` before i) to here
                 prove(min(d, d_j, (d + d_j - (travelled[i] - travelled[j] - lead)) / 2), float(t[i]))
             if d <= need + self.options.resolution_m:
-                return self._collision(pair, i, float(t[i]), d, point, False)
+                return self._collision(pair, i, float(t[i]), d, point, False, need=need)
             if i == last:
                 return None
             reach = int(np.searchsorted(travelled, travelled[i] + (d - need), side="left")) - 1
@@ -385,20 +399,24 @@ class PlanValidator:
                 if deepest < clearance[0]:
                     clearance[:] = [deepest, pair.names, when]
                 prove(deepest, when)
-                return self._collision(pair, i, when, value, where, True, deepest)
+                return self._collision(pair, i, when, value, where, True, deepest, need=need)
             # The rest of the segment after the last point measured in it leads to sample i + 1.
             previous = (i, last_value, float(bound[i]) * last_s)
             i += 1
 
     def _collision(self, pair: CollisionPair, sample: int, when: float, d: float, point, between: bool,
-                   deepest: float | None = None) -> Violation:
+                   deepest: float | None = None, need: float | None = None) -> Violation:
         kind = ViolationKind.SELF_COLLISION if pair.is_self else ViolationKind.SCENE_COLLISION
-        need = self.options.clearance_for(pair)
+        need = self.options.clearance_for(pair) if need is None else need
         required = (need + self.options.resolution_m) * 1000
         # Enough digits that the distance and the requirement never print as the same number.
         digits = next((n for n in range(2, 7) if f"{d * 1000:.{n}f}" != f"{required:.{n}f}"), 6)
+        escaping = need < self.options.clearance_for(pair)
+        demand = (f"they start {required:.{digits}f} mm apart, closer than the "
+                  f"{self.options.clearance_for(pair) * 1000:g} mm clearance: a move out of a tight spot may not bring "
+                  f"them closer" if escaping else f"more than {required:.{digits}f} mm required")
         what = (f"penetrate by {-d * 1000:.1f} mm" if d < 0
-                else f"come within {d * 1000:.{digits}f} mm of each other (more than {required:.{digits}f} mm required)")
+                else f"come within {d * 1000:.{digits}f} mm of each other ({demand})")
         where = f"between samples {sample} and {sample + 1}" if between else f"at sample {sample}"
         after = ""
         if deepest is not None and deepest < d - 1e-4:

@@ -1,9 +1,12 @@
 """``make demo``: the whole workflow, headless, with a screenshot of every screen and tab.
 
 Connects to the simulation, records a scripted demonstration, learns it, checks and executes
-it for a new goal, then shows a check that fails (a goal inside the table). Usage:
-``python -m kinteach_gui.ui.demo [--out demo-output]``; exits 0 when every step worked and
-every screenshot was written. Settings go to a scratch file inside the output folder.
+it for a new goal, shows a check that fails (a goal inside the table), then jogs the arm in the
+Move tab and saves a named position. Usage:
+``python -m kinteach_gui.ui.demo [--out demo-output] [--sizes 1600x1000,1280x720]``; exits 0
+when every step worked and every screenshot was written. The main window is shot at every
+size (``NAME-WxH.png``); ``index.json`` lists each file with its screen, width and height.
+Settings go to a scratch file inside the output folder.
 Under an X server (``xvfb-run``) the 3D view is OpenGL; on the offscreen platform it shows
 the 2D projections.
 """
@@ -11,6 +14,7 @@ the 2D projections.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
@@ -25,14 +29,16 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m kinteach_gui.ui.demo", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("demo-output"), help="folder for the PNG files")
     parser.add_argument("--seconds", type=float, default=6.0, help="length of the scripted demonstration")
-    parser.add_argument("--size", default="1360x860", help="main window size in pixels, WIDTHxHEIGHT")
+    parser.add_argument("--sizes", default="1600x1000,1280x720",
+                        help="main window sizes in pixels, WIDTHxHEIGHT, comma-separated: each screen is shot at each")
     args = parser.parse_args(argv)
     try:
-        args.size = tuple(int(v) for v in args.size.lower().split("x"))
-        if len(args.size) != 2 or min(args.size) < 320:
+        args.sizes = [tuple(int(v) for v in size.lower().split("x")) for size in args.sizes.split(",")]
+        if not args.sizes or any(len(size) != 2 or min(size) < 320 for size in args.sizes):
             raise ValueError
     except ValueError:
-        parser.error(f"--size must be WIDTHxHEIGHT in pixels, each at least 320 (e.g. 1280x720), got {args.size!r}")
+        parser.error(f"--sizes must be WIDTHxHEIGHT in pixels, each at least 320, comma-separated "
+                     f"(e.g. 1600x1000,1280x720), got {args.sizes!r}")
     args.out.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
     from kinteach_gui.ui.settings import SETTINGS_ENV
@@ -48,6 +54,7 @@ def main(argv: list[str] | None = None) -> int:
 def _run(args: argparse.Namespace) -> int:
     import shutil
 
+    from kinteach_gui.engine.events import RunKind
     from kinteach_gui.engine.states import EngineState
     from kinteach_gui.ui.app import (
         AppController,
@@ -80,9 +87,24 @@ def _run(args: argparse.Namespace) -> int:
         for _ in range(10):
             app.processEvents()
 
+    index: list[dict] = []
+
     def shoot(widget, name: str) -> None:
-        take_screenshot(widget, args.out / name)
-        print(args.out / name, flush=True)
+        """The connect screen as it is; the main window at each size (then back to the first)."""
+        sizes = [None] if widget is screen else args.sizes
+        for size in sizes:
+            file = name if size is None else f"{name[:-4]}-{size[0]}x{size[1]}.png"
+            if size is not None:
+                widget.resize(*size)
+                settle()
+                time.sleep(0.05)  # the 3D view draws on its own timer
+                settle()
+            take_screenshot(widget, args.out / file)
+            index.append({"file": file, "screen": name[3:-4], "width": widget.width(), "height": widget.height()})
+            print(args.out / file, flush=True)
+        if widget is not screen:
+            widget.resize(*args.sizes[0])
+            settle()
 
     try:
         screen.set_choices(backend="ur-rtde", host="192.168.1.300")
@@ -97,7 +119,7 @@ def _run(args: argparse.Namespace) -> int:
         screen.start_button.click()
         settle(lambda: controller.main_window is not None)
         window = controller.main_window
-        window.resize(*args.size)
+        window.resize(*args.sizes[0])
         record, learn, execute = controller.record_tab, controller.learn_tab, controller.execute_tab
 
         # Record: the simulated operator demonstrates a pick-and-place.
@@ -146,7 +168,8 @@ def _run(args: argparse.Namespace) -> int:
                what="execution to start")
         if "Not executed" in execute.run_label.text():
             raise DemoFailed(execute.run_label.text())
-        settle(lambda: execute.progress.value() > 500, timeout=120, what="half of the execution")
+        settle(lambda: engine.status.run_kind is RunKind.PLAN and execute.progress.value() > 500, timeout=120,
+               what="half of the execution (after the approach to its start)")
         shoot(window, "08-execute-running.png")
         settle(lambda: "Last run" in execute.run_label.text(), timeout=180, what="the execution to finish")
         if "Last run completed" not in execute.run_label.text():
@@ -166,6 +189,21 @@ def _run(args: argparse.Namespace) -> int:
         print(f"workflow: {engine.last_result.cycles} cycles executed, tracking error max "
               f"{engine.last_result.max_tracking_error * 1000:.2f} mrad; goal inside the table refused: "
               f"{execute.checked.report.first_violation.message}", flush=True)
+
+        # Move: a joint step, then the position saved under a name.
+        move = controller.move_tab
+        window.tabs.setCurrentWidget(move)
+        move._joint_step(0, -1)
+        settle(lambda: "Done" in move.move_label.text() or "Not moved" in move.move_label.text(), timeout=60,
+               what="the jog")
+        if "Done" not in move.move_label.text():
+            raise DemoFailed(f"the jog did not run: {move.move_label.text()}")
+        move.position_name.setText("after the demo")
+        move.save_position()
+        if move.positions.findData("after the demo") < 0:
+            raise DemoFailed(f"the position was not saved: {move.move_label.text()}")
+        shoot(window, "11-move-jogged.png")
+        (args.out / "index.json").write_text(json.dumps(index, indent=1) + "\n")
         window.close()
         app.processEvents()
     finally:

@@ -160,6 +160,8 @@ class ExecuteTab(QWidget):
         self._job: Job | None = None
         self._executing = False
         self._runs_in_flight: set[int] = set()  # run ids of the motion handed to the engine (approach, plan)
+        self._freedrive_stopped = False  # Execute turned freedrive off (said if the run is then refused)
+        self._run_speed = FIRST_RUN_SPEED  # the speed the running motion was handed over with
         self._frame = 0
         self._runs: set[str] = set()  # motions run at least once this session (later runs may go faster)
         self._build()
@@ -194,7 +196,10 @@ class ExecuteTab(QWidget):
         self.speed.setRange(0.05, 1.0)
         self.speed.setSingleStep(0.05)
         self.speed.setValue(FIRST_RUN_SPEED)
-        self.speed.setToolTip("Fraction of the planned speed; a new motion runs at 0.5 first")
+        self.speed.setObjectName("executeSpeed")
+        self.speed.setToolTip("Fraction of the planned speed; a new motion runs at 0.5 first. While the motion "
+                              "runs, a change slows or speeds it at once, on the same path (never faster than "
+                              "the checked timing)")
         f.addRow("Speed scale", self.speed)
         self.reverse = QCheckBox("Reverse: run backwards along the same path (retract)")
         f.addRow(self.reverse)
@@ -214,7 +219,7 @@ class ExecuteTab(QWidget):
             field.changed.connect(lambda: self.invalidate("an input changed", edited=True))
         for box in (self.start.mode, self.goal.mode):
             box.currentIndexChanged.connect(lambda _: self.invalidate("an input changed", edited=True))
-        self.speed.valueChanged.connect(lambda _: self.invalidate("the speed changed", edited=True))
+        self.speed.valueChanged.connect(self._speed_changed)  # not part of the check: any speed ≤ 1 keeps it valid
         self.reverse.toggled.connect(lambda _: self.invalidate("the direction changed", edited=True))
 
         check = QGroupBox("3 · Check, then execute")
@@ -494,7 +499,7 @@ class ExecuteTab(QWidget):
         # What defines the plan is fixed while it is checked or runs: an edit then would change nothing
         # that moves (the running plan is the certified one) and only ask for another check.
         locked = self.busy or self._executing
-        for widget in (self.motion_combo, self.start, self.goal, self.tau, self.speed, self.reverse, self.ik_seed):
+        for widget in (self.motion_combo, self.start, self.goal, self.tau, self.reverse, self.ik_seed):
             widget.setEnabled(not locked)
         self.check_button.setEnabled(self.motion is not None and not self.busy and not self._executing)
         passed = self.checked is not None and self.checked.verdict.ok
@@ -523,7 +528,9 @@ class ExecuteTab(QWidget):
         plan, certified, speed = self.checked.plan, self.checked.verdict.certified, self.speed.value()
         engine = self.engine
         approach_needed = self._start_offset(plan) > START_TOLERANCE
-        if engine.status.state is EngineState.FREEDRIVE:
+        self._run_speed = speed
+        self._freedrive_stopped = engine.status.state is EngineState.FREEDRIVE
+        if self._freedrive_stopped:
             engine.set_freedrive(False)
 
         def start() -> tuple[str, set[int]]:
@@ -550,10 +557,22 @@ class ExecuteTab(QWidget):
         text, runs = started
         self._runs_in_flight |= runs
         self.run_label.setText(text)
+        if self.speed.value() != self._run_speed:  # changed while the engine was checking the plan
+            self._speed_changed(self.speed.value())
+
+    @Slot(float)
+    def _speed_changed(self, speed: float) -> None:
+        """During a run: a live override of the running motion (and of the plan after its approach)."""
+        if not self._executing:
+            return
+        for run_id in tuple(self._runs_in_flight):
+            self.engine.set_speed(run_id, float(speed))
 
     @Slot(str)
     def _refused(self, message: str) -> None:
         self._executing = False
+        if self._freedrive_stopped:
+            message += ". Freedrive was turned off for the run and stays off: the arm holds (jog it clear in the Move tab)"
         self.run_label.setText(f"Not executed: {message}")
         self.run_label.setStyleSheet(ERROR_STYLE)
         self.invalidate("the engine refused the plan")
@@ -582,8 +601,10 @@ class ExecuteTab(QWidget):
             self.view.set_configuration(status.q)
         elif self._frame == 2 and self._executing:
             self.progress.setValue(int(1000 * status.progress))
-            self.run_label.setText(f"{'Executing' if status.progress > 0 else 'Moving to the start'}: "
-                                   f"{100 * status.progress:.0f} %, tracking error {status.tracking_error * 1000:.1f} mrad")
+            # The bar shows the running part: the approach to the start, then the motion itself.
+            what = "Moving to the start" if status.run_kind is RunKind.APPROACH else "Executing"
+            self.run_label.setText(f"{what}: {100 * status.progress:.0f} %, tracking error "
+                                   f"{status.tracking_error * 1000:.1f} mrad")
 
     @Slot(object)
     def _on_status(self, status) -> None:

@@ -30,9 +30,12 @@ def make_plot(title: str, left: str, left_units: str | None = None, bottom: str 
     plot.setClipToView(True)
     plot.setMinimumHeight(150)
     if legend:
-        # Dark text (it was 7 pt light grey); small, in one row, so it covers little of the curves.
-        plot.addLegend(offset=(5, 2), labelTextSize="8pt", labelTextColor="#222222", colCount=7,
-                       brush=(255, 255, 255, 150), pen=None, verSpacing=-6)
+        # In a row of its own under the time axis (the plot item's layout row 4), not over the data: it covered
+        # the curves' tops. Dark 8 pt text (it was 7 pt light grey), one row.
+        item = plot.getPlotItem()
+        item.legend = pg.LegendItem(labelTextSize="8pt", labelTextColor="#222222", colCount=7, pen=None,
+                                    verSpacing=-6, horSpacing=12)
+        item.layout.addItem(item.legend, 4, 1)
     return plot
 
 

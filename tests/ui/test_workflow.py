@@ -105,8 +105,10 @@ def test_stop_during_execution_halts_the_robot(app: App, motion: Path) -> None:
     app.check()
     execute.execute_button.click()
     app.wait(lambda: app.engine.status.state is EngineState.EXECUTING and app.engine.status.progress > 0.1, timeout_s=60)
-    # What defines the plan is locked while it runs (an edit used to do nothing but ask for a check).
-    assert not any(w.isEnabled() for w in (execute.goal, execute.start, execute.speed, execute.tau, execute.motion_combo))
+    # What defines the plan is locked while it runs (an edit used to do nothing but ask for a check); the speed
+    # is a live override (test_the_speed_changes_the_running_motion).
+    assert not any(w.isEnabled() for w in (execute.goal, execute.start, execute.tau, execute.motion_combo))
+    assert execute.speed.isEnabled()
     app.window.stop_action.trigger()
     app.wait(lambda: "Last run stopped" in execute.run_label.text())
     app.wait(lambda: app.engine.status.state is EngineState.IDLE, timeout_s=5)
@@ -116,6 +118,33 @@ def test_stop_during_execution_halts_the_robot(app: App, motion: Path) -> None:
     assert np.max(np.abs(app.engine.status.q - held)) < 5e-3  # at rest, and holding
     assert np.max(np.abs(app.engine.status.q - goal)) > 0.05  # it did not carry on to the goal
     assert not execute.can_execute
+
+
+def _progress_rate(app: App, robot_seconds: float) -> float:
+    """d(progress)/d(robot time) over ``robot_seconds`` of the robot's own clock (a loaded machine slows both)."""
+    first = app.engine.status
+    app.wait(lambda: app.engine.status.t >= first.t + robot_seconds)
+    last = app.engine.status
+    return (last.progress - first.progress) / (last.t - first.t)
+
+
+def test_the_speed_changes_the_running_motion(app: App, motion: Path) -> None:
+    execute = app.execute
+    goal = execute.goal.joints()
+    goal[0] += 0.8
+    execute.goal.set_joints(goal)
+    execute.speed.setValue(1.0)
+    app.check()
+    execute.execute_button.click()
+    app.wait(lambda: app.engine.status.state is EngineState.EXECUTING and app.engine.status.progress > 0.1, timeout_s=60)
+    fast = _progress_rate(app, 0.3)
+    execute.speed.setValue(0.25)  # a live override, not an edit: the check stays, the run goes on slower
+    app.qtbot.wait(200)
+    slow = _progress_rate(app, 0.3)
+    assert 0.15 < slow / fast < 0.4, (fast, slow)
+    app.wait(lambda: "Last run" in execute.run_label.text(), timeout_s=120)
+    assert "Last run completed" in execute.run_label.text(), execute.run_label.text()
+    assert np.max(np.abs(app.engine.status.q - goal)) < 0.01
 
 
 def test_reverse_after_a_stop_backs_out_from_where_the_robot_stands(app: App) -> None:
@@ -194,6 +223,9 @@ def test_the_approach_to_a_distant_start_is_offered_and_checked(app: App, motion
     assert "moves there slowly" in execute.verdict.text()
     assert execute.execute_button.text() == "Move to the start, then execute"
     execute.execute_button.click()
+    # The bar and its label say which part runs (the approach used to be called "Executing: 52 %").
+    app.wait(lambda: execute.run_label.text().startswith("Moving to the start:"), timeout_s=60)
+    app.wait(lambda: execute.run_label.text().startswith("Executing:"), timeout_s=60)
     app.wait(lambda: "Last run" in execute.run_label.text(), timeout_s=120)
     assert "completed" in execute.run_label.text()
     assert np.max(np.abs(app.engine.status.q - execute.goal.joints())) < 0.01

@@ -44,6 +44,10 @@ class App:
     def execute(self):
         return self.controller.execute_tab
 
+    @property
+    def move(self):
+        return self.controller.move_tab
+
     def wait(self, condition, timeout_s: float = 30.0) -> None:
         self.qtbot.waitUntil(condition, timeout=int(timeout_s * 1000))
 

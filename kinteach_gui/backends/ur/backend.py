@@ -31,7 +31,7 @@ from kinteach_gui.backends.protocol import (
 from kinteach_gui.backends.ur.dashboard import check_resolves
 from kinteach_gui.backends.ur.driver import DriverConfig, run_driver
 from kinteach_gui.backends.ur.shared_state import Cycle, DriverMode, SharedState
-from kinteach_gui.core.errors import ConnectionCancelled, RobotConnectionError
+from kinteach_gui.core.errors import ConnectionCancelled, EngineRefused, RobotConnectionError
 from kinteach_gui.core.logs import log_folder
 from kinteach_gui.core.transforms import matrices_to_poses
 from kinteach_gui.robot.kinematics import tcp_poses
@@ -292,6 +292,9 @@ class URBackend:
     def stop(self) -> None:
         if self._shared is not None:
             self._shared.request_stop()
+
+    def reset_cell(self, q: np.ndarray) -> None:
+        raise EngineRefused("a real UR cannot be reset to a configuration; jog it there (Move tab) or guide it by hand")
 
     def acknowledge_fault(self, timeout_s: float = 15.0) -> None:
         """Ask the driver to recover; waits for its answer and raises `RobotConnectionError` saying what still blocks."""

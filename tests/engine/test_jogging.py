@@ -1,0 +1,209 @@
+"""Jogging, a released jog, the way out of a tight spot, a live speed override and the cell reset."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kinteach_gui.backends.registry import create_backend
+from kinteach_gui.core.errors import EngineRefused, InputError, ValidationFailed
+from kinteach_gui.engine.connection import ConnectionSettings
+from kinteach_gui.engine.engine import Engine
+from kinteach_gui.engine.events import EventKind, RunOutcome
+from kinteach_gui.engine.jogging import HOLD_REACH_JOINT_RAD, JogFrame, timed_path
+from kinteach_gui.engine.states import EngineState
+from kinteach_gui.robot.kinematics import IKSolver
+from kinteach_gui.robot.model import load_robot
+from kinteach_gui.robot.scene import default_scene
+from kinteach_gui.robot.validation import PlanValidator
+from tests.engine.test_engine import away_and_back, certify
+
+UR5 = load_robot("ur5")
+SCENE = default_scene()
+
+
+@pytest.fixture
+def engine(tmp_path: Path):
+    made = Engine(lambda s: create_backend(s, realtime=False), require_heartbeat=False)
+    made.connect(ConnectionSettings("ur5", "sim", workspace=tmp_path))
+    yield made
+    made.shutdown()
+
+
+def tcp(q: np.ndarray) -> np.ndarray:
+    return IKSolver(UR5, SCENE.flange_T_tcp, SCENE.world_T_base).tcp_pose(q)
+
+
+def near_the_table(gap_m: float) -> np.ndarray:
+    """A configuration (from home, the tool lowered straight down) whose fingers are ``gap_m`` above the table."""
+    ik, validator = IKSolver(UR5, SCENE.flange_T_tcp, SCENE.world_T_base), PlanValidator(UR5, SCENE)
+    start = ik.tcp_pose(UR5.home)
+
+    def lowered(dz: float) -> tuple[np.ndarray, float]:
+        target = start.copy()
+        target[2, 3] -= dz
+        q = ik.solve(target, UR5.home).q
+        return q, validator.clearance_at(q)[0]
+
+    low, high = 0.0, 0.5  # the tool above, then into the table
+    for _ in range(40):
+        middle = (low + high) / 2
+        low, high = (middle, high) if lowered(middle)[1] > gap_m else (low, middle)
+    q, gap = lowered(low)
+    assert abs(gap - gap_m) < 2e-4 and validator.clearance_at(q)[1] == ("tool:gripper_fingers", "table")
+    return q
+
+
+def test_a_joint_step_turns_that_joint_by_the_step_and_no_other(engine: Engine) -> None:
+    q0 = engine.status.q.copy()
+    result = engine.wait_for_run(engine.jog_joint(0, np.radians(5.0)), 30, heartbeat=False)
+    assert result.outcome is RunOutcome.COMPLETED
+    moved = result.final_q - q0
+    assert abs(np.degrees(moved[0]) - 5.0) < 0.3 and np.abs(moved[1:]).max() < 0.005
+    assert engine.status.state is EngineState.IDLE
+
+
+@pytest.mark.parametrize(("axis", "frame"), [("z", JogFrame.BASE), ("x", JogFrame.TOOL)])
+def test_a_tool_step_moves_the_tcp_straight_along_the_axis(engine: Engine, axis: str, frame: JogFrame) -> None:
+    q0 = engine.status.q.copy()
+    before = tcp(q0)
+    run_id = engine.jog_tool(axis, 0.02, frame)
+    result = engine.wait_for_run(run_id, 30, heartbeat=False)
+    assert result.outcome is RunOutcome.COMPLETED
+    after = tcp(result.final_q)
+    k = "xyz".index(axis)
+    direction = before[:3, k] if frame is JogFrame.TOOL else (SCENE.world_T_base[:3, :3] @ np.eye(3)[k])
+    moved = after[:3, 3] - before[:3, 3]
+    along = moved @ direction
+    assert abs(along - 0.02) < 0.002 and np.linalg.norm(moved - along * direction) < 0.001
+    turned = np.degrees(np.arccos(np.clip((np.trace(before[:3, :3].T @ after[:3, :3]) - 1) / 2, -1, 1)))
+    assert turned < 0.3
+
+
+def test_a_tool_turn_keeps_the_tcp_where_it_is(engine: Engine) -> None:
+    before = tcp(engine.status.q)
+    result = engine.wait_for_run(engine.jog_tool("rz", np.radians(10.0), JogFrame.TOOL), 30, heartbeat=False)
+    after = tcp(result.final_q)
+    assert result.outcome is RunOutcome.COMPLETED
+    assert np.linalg.norm(after[:3, 3] - before[:3, 3]) < 0.002
+    turned = np.degrees(np.arccos(np.clip((np.trace(before[:3, :3].T @ after[:3, :3]) - 1) / 2, -1, 1)))
+    assert abs(turned - 10.0) < 0.5
+
+
+def test_a_released_jog_halts_on_its_path_and_is_no_fault(engine: Engine) -> None:
+    q0 = engine.status.q.copy()
+    run_id = engine.jog_joint_held(0, +1)
+    engine.wait_until(lambda s: s.state is EngineState.EXECUTING and s.progress > 0.1, 30, heartbeat=False)
+    engine.release(run_id)
+    result = engine.wait_for_run(run_id, 30, heartbeat=False)
+    assert result.outcome is RunOutcome.RELEASED and result.faults == ()
+    assert engine.wait_until(lambda s: s.state is EngineState.IDLE, 5, heartbeat=False).faults == ()
+    moved = result.final_q - q0
+    assert 0.05 < moved[0] < HOLD_REACH_JOINT_RAD * 0.9  # stopped well before the held jog's end
+    assert np.abs(moved[1:]).max() < 0.01  # on the path: only that joint turned
+    engine.release(run_id)  # a second release of an ended jog changes nothing
+    assert engine.wait_for_run(engine.jog_joint(0, -0.05), 30, heartbeat=False).completed
+
+
+def test_only_a_jog_can_be_released(engine: Engine) -> None:
+    plan = away_and_back(engine, [0.3, 0, 0, 0, 0, 0], duration=3.0)
+    run_id = engine.execute(certify(engine, plan))
+    engine.wait_until(lambda s: s.progress > 0.05, 30, heartbeat=False)
+    since = engine.event_count
+    engine.release(run_id)
+    refused = engine.wait_for_event(lambda e: e.kind is EventKind.REFUSED, 10, since=since, heartbeat=False)
+    assert "only a jog can be released" in refused.detail
+    assert engine.wait_for_run(run_id, 60, heartbeat=False).completed
+
+
+def test_a_joint_at_its_limit_jogs_only_away_from_it(engine: Engine) -> None:
+    q = UR5.home.copy()
+    q[0] = UR5.upper[0] - 0.004  # inside the 0.01 rad margin, as freedrive can leave it
+    engine.reset_cell(q)
+    engine.wait_until(lambda s: abs(s.q[0] - q[0]) < 1e-6, 10, heartbeat=False)
+    with pytest.raises(InputError, match="at its upper limit"):
+        engine.jog_joint(0, 0.05)
+    result = engine.wait_for_run(engine.jog_joint(0, -0.05), 30, heartbeat=False)
+    assert result.completed and result.final_q[0] < q[0] - 0.04
+
+
+def test_a_jog_out_of_a_tight_spot_passes_and_one_further_in_does_not(engine: Engine) -> None:
+    q = near_the_table(0.003)  # the fingers 3 mm above the table: closer than the 5 mm clearance
+    engine.reset_cell(q)
+    engine.wait_until(lambda s: np.abs(s.q - q).max() < 1e-6, 10, heartbeat=False)
+    with pytest.raises(ValidationFailed, match="may not bring them closer"):
+        engine.jog_tool("z", -0.002, JogFrame.BASE)
+    verdict = engine.validate(away_and_back(engine, [0.0, -0.1, 0, 0, 0, 0]))  # a plan from here: full clearance
+    assert not verdict.ok and verdict.report.first_violation.sample == 0
+    assert "more than 5.1" in verdict.report.first_violation.message
+    result = engine.wait_for_run(engine.jog_tool("z", 0.02, JogFrame.BASE), 30, heartbeat=False)
+    assert result.completed
+    assert PlanValidator(UR5, SCENE).clearance_at(result.final_q)[0] > 0.01
+    # Sideways along the table is no way out either: the fingers would not get closer, but a plan that does
+    # (down and back up) is refused even as a move.
+    engine.reset_cell(q)
+    engine.wait_until(lambda s: np.abs(s.q - q).max() < 1e-6, 10, heartbeat=False)
+    down_up = np.array([q, q, q])
+    down_up[1, 1] += 0.01  # shoulder down: the fingers toward the table
+    with pytest.raises(ValidationFailed, match="may not bring them closer"):
+        engine._run_jog(timed_path(UR5, down_up, 0.2))
+
+
+def test_a_live_speed_override_slows_the_running_plan_on_its_path(engine: Engine) -> None:
+    plan = away_and_back(engine, [0.4, -0.2, 0, 0, 0, 0], duration=2.0)
+    certified = certify(engine, plan)
+    fast = engine.wait_for_run(engine.execute(certified), 60, heartbeat=False)
+    run_id = engine.execute(certify(engine, plan))
+    engine.wait_until(lambda s: s.progress > 0.2, 30, heartbeat=False)
+    engine.set_speed(run_id, 0.25)
+    slow = engine.wait_for_run(run_id, 60, heartbeat=False)
+    assert fast.completed and slow.completed
+    # The rest (< 80 %) at a quarter of the speed: at least 2.2× longer in all; the arm stays on the path.
+    assert slow.duration_s > 2.2 * fast.duration_s
+    assert slow.max_tracking_error < 0.01
+    with pytest.raises(InputError, match=r"\[0.01, 1\]"):
+        engine.set_speed(run_id, 1.5)
+
+
+def test_the_cell_resets_only_an_idle_simulation(engine: Engine) -> None:
+    engine.wait_for_run(engine.jog_joint(1, -0.1), 30, heartbeat=False)
+    plan = away_and_back(engine, [0.3, 0, 0, 0, 0, 0], duration=3.0)
+    run_id = engine.execute(certify(engine, plan))
+    engine.wait_until(lambda s: s.progress > 0.05, 30, heartbeat=False)
+    since = engine.event_count
+    engine.reset_cell()
+    refused = engine.wait_for_event(lambda e: e.kind is EventKind.REFUSED, 10, since=since, heartbeat=False)
+    assert "only while the robot is idle" in refused.detail and "executing" in refused.detail
+    engine.wait_for_run(run_id, 60, heartbeat=False)
+    engine.reset_cell()
+    engine.wait_until(lambda s: np.abs(s.q - UR5.home).max() < 1e-9, 10, heartbeat=False)
+    with pytest.raises(InputError, match="6 finite joint positions"):
+        engine.reset_cell(np.zeros(5))
+
+
+def test_a_jog_is_slow_and_refuses_a_faster_speed(engine: Engine) -> None:
+    with pytest.raises(InputError, match="slow, as the safety rules require"):
+        engine.jog_joint(0, 0.1, speed=0.5)
+    with pytest.raises(InputError, match="direction"):
+        engine.jog_joint_held(0, 2)
+    with pytest.raises(InputError, match="one of x, y, z, rx, ry, rz"):
+        engine.jog_tool("w", 0.01)
+
+
+def test_stop_during_a_held_jog_holds_the_arm_and_voids_it(engine: Engine) -> None:
+    run_id = engine.jog_tool_held("z", +1, JogFrame.BASE)
+    engine.wait_until(lambda s: s.progress > 0.05, 30, heartbeat=False)
+    engine.stop()
+    result = engine.wait_for_run(run_id, 10, heartbeat=False)
+    assert result.outcome is RunOutcome.STOPPED
+    engine.release(run_id)  # the button let go after STOP: nothing happens
+    engine.wait_until(lambda s: s.state is EngineState.IDLE, 10, heartbeat=False)
+
+
+def test_a_real_robot_cannot_be_reset() -> None:
+    from kinteach_gui.backends.ur.backend import URBackend
+
+    with pytest.raises(EngineRefused, match="cannot be reset"):
+        URBackend.reset_cell(object.__new__(URBackend), UR5.home)

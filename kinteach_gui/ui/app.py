@@ -168,6 +168,7 @@ class AppController(QObject):
         window.add_screen(self.execute_tab, "3 · Execute")
         window.add_screen(self.move_tab, "Move")
         window.restore_tab(self._settings)
+        self.execute_tab.restore_state(self._settings)
         window.faultAcknowledged.connect(self._link.reset_fault)
         session.feed.updated.connect(self._show_status)
         session.events.status.connect(self._show_fault)
@@ -211,12 +212,16 @@ class AppController(QObject):
         QThreadPool.globalInstance().waitForDone(10_000)  # learning/checking jobs finish before the engine goes
         if self.main_window is not None:
             self.main_window.save(self._settings)
+        if self.session is not None:
+            self.execute_tab.save_state(self._settings)
         self._settings.sync()
 
     def save(self) -> None:
         """Persist the last choices and window geometry."""
         if self.main_window is not None and self.main_window.isVisible():
             self.main_window.save(self._settings)
+            if self.session is not None:
+                self.execute_tab.save_state(self._settings)
         elif self.main_window is None:
             self.connect_screen.save(self._settings)
         self._settings.sync()

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import Slot
+from PySide6.QtCore import QSettings, Slot
 from PySide6.QtWidgets import (
     QCheckBox,
     QComboBox,
@@ -40,6 +40,7 @@ from kinteach_gui.ui.live_feed import FeedBatch
 from kinteach_gui.ui.plots import RollingPlot, make_plot, pen
 from kinteach_gui.ui.scene_view import SceneView
 from kinteach_gui.ui.session import Session
+from kinteach_gui.ui.settings import read_str
 from kinteach_gui.ui.tab_layout import lay_out_tab, note_label, refill_combo, select_data
 from kinteach_gui.ui.worker import Job
 
@@ -162,6 +163,7 @@ class ExecuteTab(QWidget):
         self._runs_in_flight: set[int] = set()  # run ids of the motion handed to the engine (approach, plan)
         self._freedrive_stopped = False  # Execute turned freedrive off (said if the run is then refused)
         self._run_speed = FIRST_RUN_SPEED  # the speed the running motion was handed over with
+        self._restore: dict[str, str] | None = None  # the last session's choices, until the library has the motion
         self._frame = 0
         self._runs: set[str] = set()  # motions run at least once this session (later runs may go faster)
         self._build()
@@ -191,6 +193,12 @@ class ExecuteTab(QWidget):
         f.addRow("Start", self.start)
         f.addRow("Goal", self.goal)
         self.tau = CheckedField(number_parser("τ", 0.1, 600, blank=None), "", "the demonstration's duration")
+        self.tau.edit.setToolTip("The plan's time constant [s], 0.1 to 600: the motion arrives about then; "
+                                 "blank: the demonstration's own duration")
+        self.start.field.edit.setToolTip("Where the motion starts: joint positions [rad], or a TCP pose "
+                                         "(x, y, z [m] in the world, then the unit quaternion qw, qx, qy, qz)")
+        self.goal.field.edit.setToolTip("Where the motion ends: joint positions [rad], or a TCP pose "
+                                        "(x, y, z [m] in the world, then the unit quaternion qw, qx, qy, qz)")
         f.addRow("τ (duration) [s]", self.tau)
         self.speed = QDoubleSpinBox()
         self.speed.setRange(0.05, 1.0)
@@ -278,6 +286,41 @@ class ExecuteTab(QWidget):
         seed = self.engine.status.q if self.engine.status.q is not None else self.session.model.home
         return joints_for_pose(self.session.model, self.session.scene, pose, seed)
 
+    # ------------------------------------------------------- session state
+    def save_state(self, settings: QSettings) -> None:
+        """Remember the motion and what was typed for it (start, goal, τ, direction) for the next session."""
+        settings.setValue("execute/motion", str(self.motion_combo.currentData() or ""))
+        for key, target in (("start", self.start), ("goal", self.goal)):
+            settings.setValue(f"execute/{key}_mode", str(target.mode.currentData()))
+            settings.setValue(f"execute/{key}", target.field.text())
+        settings.setValue("execute/tau", self.tau.text())
+        settings.setValue("execute/reverse", "1" if self.reverse.isChecked() else "0")
+
+    def restore_state(self, settings: QSettings) -> None:
+        """What `save_state` kept, applied once the saved motion is in the library (a motion gone since is
+        simply not chosen). The speed is not restored: a new session runs each motion at 0.5 first."""
+        self._restore = {key: read_str(settings, f"execute/{key}") for key in
+                         ("motion", "start_mode", "start", "goal_mode", "goal", "tau", "reverse")}
+        self.refresh_motions()
+
+    def _apply_restore(self) -> None:
+        saved, self._restore = self._restore, None
+        if not saved or not saved["motion"] or self.motion_combo.findData(saved["motion"]) < 0:
+            return
+        self.motion_combo.setCurrentIndex(self.motion_combo.findData(saved["motion"]))  # fills the motion's own values
+        if self.motion is None:
+            return
+        for key, target in (("start", self.start), ("goal", self.goal)):
+            if saved[f"{key}_mode"] in (JOINTS, POSE) and saved[key]:
+                target.mode.blockSignals(True)
+                target.mode.setCurrentIndex(target.mode.findData(saved[f"{key}_mode"]))
+                target.mode.blockSignals(False)
+                target._set_parser()
+                target.field.setText(saved[key])  # shown as typed; a value no longer valid is marked on the field
+        self.tau.setText(saved["tau"])
+        self.reverse.setChecked(saved["reverse"] == "1")
+        self.invalidate("restored from the last session", edited=True)
+
     # -------------------------------------------------------------- motions
     @Slot()
     def refresh_motions(self) -> None:
@@ -287,6 +330,8 @@ class ExecuteTab(QWidget):
                    if e.kind is EntryKind.MOTION and e.damaged is None and e.summary.get("robot") in (None, robot)]
         if refill_combo(self.motion_combo, motions):
             self._motion_changed()
+        if self._restore is not None and motions:
+            self._apply_restore()
         self._update_buttons()
 
     def select_motion(self, path: Path) -> None:

@@ -35,6 +35,20 @@ OK_STYLE = "color: #1b5e20;"
 STALE_STYLE = "color: #8a5a00;"
 
 
+#: What each parameter is, its unit and its range (the fields refuse values outside it).
+PARAMETER_TIPS = {
+    "k": "Stiffness of the DMP's spring toward the goal [1/s²], 0.01 to 100000: higher pulls harder",
+    "d": "Damping of the DMP [1/s], 0.01 to 10000; critically damped at D = 2√K (linked by default)",
+    "n_bases": "Gaussian basis functions of the forcing term, 1 to 1000: more follow finer detail "
+               "(and more of the demonstration's noise)",
+    "width": "Width of each basis function relative to their spacing, 0.01 to 100",
+    "alpha_x": "Decay rate of the phase [per τ], 0.01 to 100; ln 100 = 4.605: the phase is 1 % at τ",
+    "dt": "Resampling period of the demonstration [s], 0.0001 to 0.1; blank: the recording's own period",
+    "regularization": "Ridge regularisation of the weights' fit (no unit), 0 to 1000; raise it when the fit "
+                      "is ill-conditioned (many bases, a short demonstration)",
+}
+
+
 class LearnTab(QWidget):
     """Choose a recording and a formulation, set the parameters, learn in the background, preview, save."""
 
@@ -76,11 +90,13 @@ class LearnTab(QWidget):
             "dt": CheckedField(number_parser("dt", 0.0001, 0.1, blank=None), "", "the recording's period"),
             "regularization": CheckedField(number_parser("regularisation", 0.0, 1e3), "1e-8"),
         }
-        labels = {"k": "K (stiffness)", "d": "D (damping)", "n_bases": "Basis functions", "width": "Basis width",
-                  "alpha_x": "α_x (phase decay)", "dt": "dt [s]", "regularization": "Regularisation"}
+        labels = {"k": "K (stiffness) [1/s²]", "d": "D (damping) [1/s]", "n_bases": "Basis functions",
+                  "width": "Basis width", "alpha_x": "α_x (phase decay)", "dt": "dt [s]", "regularization": "Regularisation"}
+        self._defaults = {key: field.text() for key, field in self.fields.items()}
         for key, field in self.fields.items():
             field.setObjectName(f"param_{key}")
             field.changed.connect(self._parameters_edited)
+            field.edit.setToolTip(PARAMETER_TIPS[key])
             p.addRow(labels[key], field)
             if key == "d":
                 self.link_d = QCheckBox("linked to K: D = 2√K")
@@ -93,7 +109,15 @@ class LearnTab(QWidget):
         self.stamps_combo.addItem("as recorded", "recorded")
         self.stamps_combo.addItem("period × sample index (ROS DMP tutorial, thesis)", "index")
         self.stamps_combo.currentIndexChanged.connect(lambda _: self._parameters_edited())
+        self.stamps_combo.setToolTip("The time of each sample: as the recorder stamped it, or the period times the "
+                                     "sample index (how the ROS DMP tutorial and the thesis learned)")
         p.addRow("Time stamps", self.stamps_combo)
+        self.defaults_button = QPushButton("Reset to defaults")
+        self.defaults_button.setObjectName("learnDefaults")
+        self.defaults_button.setToolTip("K 100, D 20 (linked: 2√K), 50 basis functions of width 1, α_x = ln 100, "
+                                        "the recording's period, regularisation 1e-8, time stamps as recorded")
+        self.defaults_button.clicked.connect(self.reset_parameters)
+        p.addRow("", self.defaults_button)
         controls.addWidget(params)
 
         run = QGroupBox("3 · Learn and preview")
@@ -128,11 +152,21 @@ class LearnTab(QWidget):
         controls.addStretch(1)
 
         self.joint_plot = make_plot("Demonstration (solid) vs reproduction (dashed)", "q", "rad")
+        # Where the two curves lie on each other (they do, within a few mrad) the error shows what the eye cannot.
+        self.error_plot = make_plot("Reproduction − demonstration", "error", "mrad")
         self.view = SceneView(self.session.model, self.session.scene)
-        lay_out_tab(self, controls, [self.joint_plot, self.view], [330, 380], (340, 440))
+        lay_out_tab(self, controls, [self.joint_plot, self.error_plot, self.view], [300, 190, 330], (340, 440))
         self._check_save()
 
     # ------------------------------------------------------------ inputs
+    @Slot()
+    def reset_parameters(self) -> None:
+        """Every parameter back to its default (the preview is then out of date)."""
+        self.link_d.setChecked(True)
+        for key, field in self.fields.items():
+            field.setText(self._defaults[key])
+        self.stamps_combo.setCurrentIndex(0)
+
     @Slot()
     def refresh_recordings(self) -> None:
         recordings = [(e.name, str(e.path)) for e in self.session.entries
@@ -267,9 +301,13 @@ class LearnTab(QWidget):
         plot = self.joint_plot
         plot.clear()
         plot.setLabel("left", "TCP position" if result.unit == "m" else "q", units=result.unit)
+        errors = self.error_plot
+        errors.clear()
+        errors.setLabel("left", "error", units="mm" if result.unit == "m" else "mrad")
         for i, name in enumerate(result.value_names[: result.demonstrated.shape[1]]):
             plot.plot(result.times, result.demonstrated[:, i], pen=pen(i), name=name)
             plot.plot(result.times, result.reproduced[:, i], pen=pen(i, dashed=True, width=2.2))
+            errors.plot(result.times, 1000.0 * (result.reproduced[:, i] - result.demonstrated[:, i]), pen=pen(i), name=name)
         self.view.set_path("demo", result.demonstrated_tcp)
         self.view.set_path("reproduction", result.reproduced_tcp)
         self.view.set_configuration(result.demonstrated[0] if result.unit == "rad" else self.session.model.home)

@@ -41,6 +41,12 @@ def test_the_preview_matches_an_independent_replay_and_saves_with_metadata(app: 
     assert result.rms_error == pytest.approx(expected.rms_error, rel=1e-9)
     assert f"RMS {expected.rms_error * 1000:.2f} mrad" in tab.result_label.text()
     assert len(tab.joint_plot.getPlotItem().listDataItems()) == 2 * app.engine.model.dof  # demo and replay per joint
+    errors = tab.error_plot.getPlotItem().listDataItems()  # their difference, which the eye cannot see there
+    assert len(errors) == app.engine.model.dof
+    for i, curve in enumerate(errors):
+        _, shown = curve.getOriginalDataset()
+        assert np.allclose(shown, 1000 * (result.reproduced[:, i] - result.demonstrated[:, i]))
+    assert tab.error_plot.getPlotItem().getAxis("left").labelUnits == "mrad"
     assert "demonstration" in tab.view.legend.text() and "reproduction" in tab.view.legend.text()
     tab.name_edit.setText("curve motion")
     first = tab.save_motion()
@@ -181,3 +187,21 @@ def test_a_goal_out_of_reach_is_drawn_and_a_goal_within_reach_offered(app: App, 
     app.wait(lambda: not execute.busy)
     assert "leaves" not in execute.verdict.text() and "unreachable" not in execute.view.paths, execute.verdict.text()
     assert execute.checked is not None  # planned and checked (whether it passes is the check's to say)
+
+
+def test_every_parameter_explains_itself_and_resets_to_its_default(app: App, recorded: Path) -> None:
+    tab = app.learn
+    defaults = {key: field.text() for key, field in tab.fields.items()}
+    for key, field in tab.fields.items():
+        tip = field.edit.toolTip()
+        assert " to " in tip and len(tip) > 40, (key, tip)  # what it is and its range
+    tab.fields["k"].setText("5")
+    tab.link_d.setChecked(False)
+    tab.fields["d"].setText("3")
+    tab.fields["n_bases"].setText("abc")
+    tab.stamps_combo.setCurrentIndex(1)
+    assert not tab.learn_button.isEnabled()
+    tab.defaults_button.click()
+    assert {key: field.text() for key, field in tab.fields.items()} == defaults
+    assert tab.link_d.isChecked() and tab.stamps_combo.currentData() == "recorded"
+    assert tab.learn_button.isEnabled()

@@ -230,3 +230,30 @@ def test_the_approach_to_a_distant_start_is_offered_and_checked(app: App, motion
     assert "completed" in execute.run_label.text()
     assert np.max(np.abs(app.engine.status.q - execute.goal.joints())) < 0.01
     assert START_TOLERANCE == 0.01
+
+
+def test_the_next_session_opens_with_the_last_motion_goal_and_tab(qtbot, tmp_path: Path) -> None:
+    from tests.ui.workflow import close_app, open_app
+
+    workspace = tmp_path / "workspace"
+    first = open_app(qtbot, workspace)
+    try:
+        path = _learned(first, first.import_demo("pick"))
+        goal = first.execute.goal.joints()
+        goal[0] += 0.2
+        first.execute.goal.set_joints(goal)
+        first.execute.tau.setText("7.5")
+        typed_goal = first.execute.goal.field.text()
+        first.window.tabs.setCurrentWidget(first.execute)
+    finally:
+        close_app(first)
+    second = open_app(qtbot, workspace)
+    try:
+        execute = second.execute
+        second.wait(lambda: execute.motion_combo.currentData() == str(path))
+        assert second.window.tabs.currentWidget() is execute
+        assert execute.goal.field.text() == typed_goal and execute.tau.text() == "7.5"
+        assert execute.speed.value() == 0.5  # not restored: a motion's first run in a session is at half speed
+        assert execute.checked is None and not execute.can_execute  # restored inputs still need a Check
+    finally:
+        close_app(second)

@@ -64,7 +64,7 @@ from kinteach_gui.engine.events import (
     RunOutcome,
     RunResult,
 )
-from kinteach_gui.engine.gate import CertifiedPlan, CompliantLimits, Gate, Verdict
+from kinteach_gui.engine.gate import ESCAPING_KINDS, CertifiedPlan, CompliantLimits, Gate, Verdict
 from kinteach_gui.engine.jogging import (
     HOLD_REACH_JOINT_RAD,
     HOLD_REACH_TOOL_M,
@@ -76,7 +76,7 @@ from kinteach_gui.engine.jogging import (
 )
 from kinteach_gui.engine.recorder import Recorder, Sink
 from kinteach_gui.engine.states import Action, EngineState, next_state
-from kinteach_gui.engine.tracker import CompliantTracker, JointTracker, TrackingLimits
+from kinteach_gui.engine.tracker import CompliantTracker, JointTracker, TrackingLimits, SpeedRamp
 from kinteach_gui.motion.quaternions import continuous
 from kinteach_gui.robot.catalog import robot_choice
 from kinteach_gui.robot.kinematics import tcp_poses
@@ -96,9 +96,7 @@ RECENT_SAMPLES = 5000  # 10 s at 500 Hz: what the screens' live plots can ask fo
 RECORDING_CLOSE_S = 5.0  # at disconnect, recordings get this long to finish their bags
 MIN_MOVE_SPEED = 0.01  # the slowest jog or approach, as a fraction of the velocity limits
 RESULTS_KEPT = 64  # finished runs whose results `wait_for_run` can still return
-#: A live speed change, or a jog's release, adds at most this share of each joint's acceleration limit.
-RAMP_ACCELERATION_SHARE = 0.5
-MAX_RAMP_PER_S = 10.0  # the fastest speed change [1/s]: from full speed to rest in 0.1 s at the least
+HELD_SHORTEN, HELD_TRIES = 0.8, 4  # a held jog the gate refuses ends at 80 % of the way to what it refused
 EVENTS_KEPT = 1024
 
 
@@ -395,29 +393,50 @@ class Engine:
     def jog_joint(self, joint: int, delta: float, speed: float = APPROACH_SPEED) -> int:
         """Turn joint ``joint`` (its index in `info.joint_names`) by ``delta`` [rad], stopping short of its limit
         by the joint margin. A slow move, checked by the gate; returns its run id."""
+        return self._jog_joint(joint, delta, speed, held=False)
+
+    def _jog_joint(self, joint: int, delta: float, speed: float, held: bool) -> int:
+        if isinstance(joint, bool) or not isinstance(joint, (int, np.integer)):
+            raise InputError(f"a joint is given by its index 0 to {self._model.dof - 1} "
+                             f"({', '.join(self._model.joint_names)}), got {joint!r}")
+        if isinstance(delta, bool) or not isinstance(delta, (int, float, np.floating)):
+            raise InputError(f"a jog step is a number of radians, got {delta!r}")
+        speed = self._jog_speed(speed)
         q = self._require_state().q
         path = joint_jog_path(self._model, q, int(joint), float(delta), self._gate_margin())
-        return self._run_jog(timed_path(self._model, path, self._jog_speed(speed)))
+        if held:  # a held button: in 1° samples, so that the path can end before what the gate refuses
+            n = int(np.ceil(abs(path[1, joint] - path[0, joint]) / np.radians(1.0))) + 1
+            path = path[0] + np.linspace(0.0, 1.0, max(n, 2))[:, None] * (path[1] - path[0])
+        return self._run_jog(path, lambda p: timed_path(self._model, p, speed), held)
 
     def jog_joint_held(self, joint: int, direction: int, speed: float = APPROACH_SPEED) -> int:
         """A held jog button: turn ``joint`` in ``direction`` (+1 or −1) until `release` (or 90°, or the
         limit less its margin, whichever is first). Checked by the gate; returns its run id."""
         if direction not in (-1, 1):
             raise InputError(f"a held jog turns a joint in direction +1 or -1, got {direction}")
-        return self.jog_joint(joint, direction * HOLD_REACH_JOINT_RAD, speed)
+        return self._jog_joint(joint, direction * HOLD_REACH_JOINT_RAD, speed, held=True)
 
     def jog_tool(self, axis: str, delta: float, frame: JogFrame = JogFrame.BASE, speed: float = APPROACH_SPEED,
                  held: bool = False) -> int:
         """Move the TCP by ``delta`` along (x, y, z [m]) or about (rx, ry, rz [rad]) ``axis`` of ``frame``, on a
         straight line (or a turn about the TCP). ``held``: a held button, which ends the path where the arm's
         reach ends and runs until `release`. A slow move, checked by the gate; returns its run id."""
-        frame = JogFrame(frame)
+        try:
+            frame = JogFrame(frame)
+        except ValueError:
+            raise InputError(f"a tool jog's frame is one of {', '.join(f.value for f in JogFrame)}, got {frame!r}") from None
+        if isinstance(delta, bool) or not isinstance(delta, (int, float, np.floating)):
+            raise InputError(f"a tool jog's step is a number (metres, or radians for a turn), got {delta!r}")
+        speed = self._jog_speed(speed)
         q = self._require_state().q
-        path, covered = tool_jog_path(self._model, self._scene, q, axis, float(delta), frame, partial=held)
-        rotation = axis.startswith("r")
-        plan = timed_path(self._model, path, self._jog_speed(speed),
-                          tool_distance=(0.0, covered) if rotation else (covered, 0.0))
-        return self._run_jog(plan)
+        path, covered = tool_jog_path(self._model, self._scene, q, str(axis), float(delta), frame, partial=held)
+        turn = str(axis).startswith("r")
+
+        def timed(p: np.ndarray) -> JointPlan:
+            share = covered * (len(p) - 1) / (len(path) - 1)  # what this (maybe shortened) path covers
+            return timed_path(self._model, p, speed, tool_distance=(0.0, share) if turn else (share, 0.0))
+
+        return self._run_jog(path, timed, held)
 
     def jog_tool_held(self, axis: str, direction: int, frame: JogFrame = JogFrame.BASE,
                       speed: float = APPROACH_SPEED) -> int:
@@ -434,7 +453,7 @@ class Engine:
 
     def set_speed(self, run_id: int, speed: float) -> None:
         """A live speed override of run ``run_id``, running or queued: ``speed`` in [0.01, 1] of its certified
-        timing. Reached within a fraction of a second (`RAMP_ACCELERATION_SHARE`); the path stays the
+        timing. Reached as fast as the plan's acceleration headroom allows (`tracker.SpeedRamp`); the path stays the
         certified one, only its timing stretches."""
         if not (isinstance(speed, (int, float)) and np.isfinite(speed) and 0.01 <= speed <= 1.0):
             raise InputError(f"the speed scale must be in [0.01, 1], got {speed}")
@@ -444,10 +463,32 @@ class Engine:
         """Start the simulated cell over with the arm at rest at ``q`` (n_joints,) [rad] (default: home).
         Needs `Capability.RESET_CELL` and an idle robot; no motion is streamed (the simulation restarts)."""
         self._require_capability(Capability.RESET_CELL, "only a simulation can be reset")
-        q = self._model.home.copy() if q is None else np.array(q, dtype=float)
-        if q.shape != (self._model.dof,) or not np.all(np.isfinite(q)):
-            raise InputError(f"a reset of the {self._model.id} needs {self._model.dof} finite joint positions [rad]")
+        model = self._model
+        try:
+            q = model.home.copy() if q is None else np.array(q, dtype=float)
+        except (TypeError, ValueError):
+            q = np.zeros(0)
+        if q.shape != (model.dof,) or not np.all(np.isfinite(q)):
+            raise InputError(f"a reset of the {model.id} needs {model.dof} finite joint positions [rad]")
+        outside = np.flatnonzero((q < model.lower) | (q > model.upper))
+        if outside.size:
+            j = int(outside[0])
+            raise InputError(f"{model.joint_names[j]} at {q[j]:g} rad is outside its limits [{model.lower[j]:g}, "
+                             f"{model.upper[j]:g}]")
+        gap, pair = self._require_gate().clearance_at(q)
+        if gap < 0:
+            raise InputError(f"there {pair[0]} and {pair[1]} would be {-gap * 1000:.1f} mm inside each other; "
+                             "choose a configuration clear of the cell")
         self._commands.put(CommandKind.RESET_CELL, q, moves=True)
+
+    def clearance_at(self, q: np.ndarray) -> tuple[float, tuple[str, str] | None]:
+        """The smallest gap [m] between any pair that must keep apart at ``q`` (n_joints,) [rad], and that pair."""
+        return self._require_gate().clearance_at(np.asarray(q, dtype=float))
+
+    @property
+    def gate_options(self):
+        """The gate's `ValidationOptions` (clearance, joint margin) for plans."""
+        return self._require_gate().validator.options
 
     def _jog_speed(self, speed: float) -> float:
         if not (isinstance(speed, (int, float)) and MIN_MOVE_SPEED <= speed <= APPROACH_SPEED):
@@ -456,11 +497,29 @@ class Engine:
         return float(speed)
 
     def _gate_margin(self) -> float:
-        return self._require_gate().validator.options.joint_margin_rad
+        return self.gate_options.joint_margin_rad
 
-    def _run_jog(self, plan: JointPlan) -> int:
+    def _run_jog(self, path: np.ndarray, timed: Callable[[np.ndarray], JointPlan], held: bool) -> int:
+        """Certify and queue the jog along ``path`` (N, n_joints) timed by ``timed``. A held jog whose reach the
+        gate refuses is shortened to `HELD_SHORTEN` of the way to the first violation, up to `HELD_TRIES` times:
+        it moves until close, as a pendant does, instead of not at all."""
         epoch = self._commands.epoch
-        jog = self._certified_move(plan, epoch, "the jog", RunKind.MOVE)
+        gate = self._require_gate()
+        for _ in range(HELD_TRIES if held else 1):
+            plan = timed(path)
+            verdict = gate.check(plan, epoch, RunKind.MOVE)
+            if verdict.ok:
+                break
+            violation = verdict.report.first_violation
+            at = plan.positions[min(violation.sample, len(plan.positions) - 1)]
+            reached = int(np.argmin(np.max(np.abs(path - at), axis=1)))  # the path sample nearest the violation
+            keep = int(reached * HELD_SHORTEN)
+            if keep < 1:
+                break
+            path = path[: keep + 1]
+        if not verdict.ok:
+            raise ValidationFailed(f"the jog is not safe: {verdict.report.first_violation.message}")
+        jog = gate.admit(verdict.certified, epoch)[0]
         run_id = next(self._run_ids)
         self._queue_runs([_QueuedRun(run_id, RunKind.MOVE, jog, 1.0)], epoch)
         return run_id
@@ -551,6 +610,8 @@ class Engine:
             raise ValidationFailed(f"the robot is in a fault ({'; '.join(status.faults) or status.message}); "
                                    "acknowledge it before running anything")
         plan, limits = self._require_gate().admit(certified, self._commands.epoch)
+        if certified.kind in ESCAPING_KINDS:  # checked with the escape rule: only ever run as the move it was
+            raise ValidationFailed("this certificate is for a jog or an approach, not a plan; check the plan itself")
         tcp_path = None
         if limits is not None:
             self._require_mode(ControlMode.CARTESIAN_IMPEDANCE)
@@ -829,6 +890,11 @@ class Engine:
                 if self._tracker.kind is not RunKind.MOVE:
                     raise EngineRefused("only a jog can be released; a plan stops with STOP")
                 self._tracker.release()
+            for queued in [r for r in self._next_runs if r.run_id == arg]:  # let go before it started: it never does
+                if queued.kind is not RunKind.MOVE:
+                    raise EngineRefused("only a jog can be released; a plan stops with STOP")
+                self._next_runs.remove(queued)
+                self._record_result(queued, RunOutcome.RELEASED, "released before it started")
         elif kind is CommandKind.RESET_CELL:
             if self._state is not EngineState.IDLE or self._recorder is not None:
                 busy = "recording" if self._recorder is not None else self._state.value
@@ -862,13 +928,8 @@ class Engine:
                       message="moving to the start" if queued.kind is RunKind.APPROACH else "executing")
         self._event(EventKind.RUN_STARTED, queued.kind.value, run_id=queued.run_id)
 
-    def _ramp_rate(self, plan: JointPlan) -> float:
-        """How fast [1/s] the speed factor of ``plan`` may change: d(speed)/dt × |q̇| adds to the acceleration,
-        held below `RAMP_ACCELERATION_SHARE` of each joint's limit at the plan's fastest."""
-        fastest = np.max(np.abs(np.diff(plan.positions, axis=0)) / np.diff(plan.times)[:, None], axis=0)
-        with np.errstate(divide="ignore"):
-            rates = RAMP_ACCELERATION_SHARE * self._model.acceleration_limits / fastest
-        return float(min(MAX_RAMP_PER_S, np.min(rates)))
+    def _ramp_rate(self, plan: JointPlan) -> SpeedRamp:
+        return SpeedRamp(plan, self._model.acceleration_limits)
 
     def _stream(self, backend: RobotBackend, measured: RobotState) -> None:
         tracker = self._tracker

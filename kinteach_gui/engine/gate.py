@@ -147,6 +147,11 @@ class Gate:
         seal = self._seal(report.certificate, kind, epoch, limits)
         return Verdict(report, CertifiedPlan(ordered, report.certificate, kind, epoch, limits, seal))
 
+    def clearance_at(self, q: np.ndarray) -> tuple[float, tuple[str, str] | None]:
+        """`PlanValidator.clearance_at` of the gate's validator (one query at a time)."""
+        with self._lock:
+            return self.validator.clearance_at(q)
+
     def admit(self, certified: CertifiedPlan, epoch: int) -> tuple[JointPlan, CompliantLimits | None]:
         """The engine's private copies of ``certified``'s samples and limits, verified against its seal.
 

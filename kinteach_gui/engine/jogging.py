@@ -25,6 +25,8 @@ from kinteach_gui.robot.scene import Scene
 RAMP_S = 0.3
 #: A jog uses at most this share of each joint's acceleration limit.
 ACCELERATION_SHARE = 0.25
+#: A jog moves some joint at least this far [rad].
+MIN_JOG_RAD = 1e-5
 #: What the samples' own accelerations may reach (the gate allows 1) [× the acceleration limits].
 GUARD_SHARE = 0.9
 #: The time law is computed at this many points along the path (and at every sample of it).
@@ -143,6 +145,8 @@ def timed_path(model: RobotModel, path: np.ndarray, speed: float, dt: float = 0.
         raise InputError(f"a jog path needs at least 2 finite samples of the {model.id}'s {model.dof} joints")
     if not (0.0 < speed <= 1.0):
         raise InputError(f"the jog's speed must be a fraction in (0, 1] of the velocity limits, got {speed}")
+    if float(np.max(np.abs(path - path[0]))) < MIN_JOG_RAD:
+        raise InputError(f"a jog must move some joint by at least {MIN_JOG_RAD:g} rad; this one does not move")
     u_path = np.linspace(0.0, 1.0, len(path))
     u = np.unique(np.concatenate([u_path, np.linspace(0.0, 1.0, NODES)]))  # fine enough for the ramps
     du = np.diff(u)
@@ -172,8 +176,7 @@ def timed_path(model: RobotModel, path: np.ndarray, speed: float, dt: float = 0.
         v[i + 1] = min(node_limit[i + 1], np.sqrt(v[i] ** 2 + 2 * a_limit[i] * du[i]))
     for i in range(len(du) - 1, -1, -1):
         v[i] = min(v[i], np.sqrt(v[i + 1] ** 2 + 2 * a_limit[i] * du[i]))
-    t_nodes = np.concatenate([[0.0], np.cumsum(2 * du / (v[:-1] + v[1:]))])  # constant acceleration per segment
-    plan = _sampled(model, path, u_path, u, t_nodes, dt)
+    plan, stretch = _sampled(model, path, u_path, u, v, dt), 1.0
     # What the gate measures (finite differences of the samples) may still come near the limit where the
     # path bends sharply between its samples (near a singularity): then stretch the whole time law until the
     # samples keep `GUARD_SHARE` of it (a uniform stretch k divides the acceleration by k²).
@@ -181,8 +184,8 @@ def timed_path(model: RobotModel, path: np.ndarray, speed: float, dt: float = 0.
         ratio = _acceleration_ratio(model, plan) / GUARD_SHARE
         if ratio <= 1.0:
             break
-        t_nodes = t_nodes * np.sqrt(ratio) * 1.01
-        plan = _sampled(model, path, u_path, u, t_nodes, dt)
+        stretch *= np.sqrt(ratio) * 1.01
+        plan = _sampled(model, path, u_path, u, v / stretch, dt)
     return plan
 
 
@@ -195,15 +198,23 @@ def _acceleration_ratio(model: RobotModel, plan: JointPlan) -> float:
     return float(np.max(np.abs(acceleration) / model.acceleration_limits))
 
 
-def _sampled(model: RobotModel, path: np.ndarray, u_path: np.ndarray, u: np.ndarray, t_nodes: np.ndarray,
+def _sampled(model: RobotModel, path: np.ndarray, u_path: np.ndarray, u: np.ndarray, v: np.ndarray,
              dt: float) -> JointPlan:
-    """The plan through ``path`` (at ``u_path``) reaching path parameter ``u`` at times ``t_nodes``, every ``dt``."""
+    """The plan through ``path`` (at parameters ``u_path``) with path speed ``v`` = du/dt at the nodes ``u``
+    (0 at both ends), sampled every ``dt``: constant acceleration within each node segment, so the path
+    speed is continuous (sampled as u = uᵢ + vᵢ τ + ½ aᵢ τ², not linearly between the nodes)."""
+    du = np.diff(u)
+    t_nodes = np.concatenate([[0.0], np.cumsum(2 * du / (v[:-1] + v[1:]))])
+    a = (v[1:] ** 2 - v[:-1] ** 2) / (2 * du)  # d²u/dt² per node segment
     duration = float(t_nodes[-1])
     t = np.arange(0.0, duration + dt / 2, dt)
     if t[-1] < duration - 1e-9:
         t = np.append(t, duration)
     t[-1] = duration
-    positions = _through(path, u_path, np.interp(t, t_nodes, u))
+    k = np.clip(np.searchsorted(t_nodes, t, side="right") - 1, 0, len(du) - 1)
+    tau = t - t_nodes[k]
+    s = np.minimum(u[k] + v[k] * tau + 0.5 * a[k] * tau**2, u[k + 1])
+    positions = _through(path, u_path, s)
     positions[0], positions[-1] = path[0], path[-1]
     return JointPlan(t, positions, model.joint_names)
 

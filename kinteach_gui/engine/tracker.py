@@ -13,9 +13,10 @@ resumes when released). Every wait is bounded (docs/safety.md, rule 6):
 
 The speed may change while a motion runs (`_Run.set_speed`, a live override) and a jog may be
 released (`JointTracker.release`: the plan's time slows to a halt on the certified path). Either
-way the speed factor moves toward its new value at ``ramp_per_s``, chosen by the engine so that
-the change adds at most a share of the acceleration limits: the samples streamed stay those of
-the certified path, only their timing stretches, and never beyond the certified timing (factor ≤ 1).
+way the speed factor s moves toward its new value at the rate `SpeedRamp` allows where the
+plan is: the joints' acceleration is then s² q̈ + ṡ q̇, which stays within the acceleration limits
+the gate certified against (where the plan itself is at its limit, s waits until it has passed). The samples streamed stay those of the certified path, only their timing stretches,
+and never beyond the certified timing (s ≤ 1).
 
 `CompliantTracker` streams a certified path as Cartesian impedance references and ends the
 motion at any excursion from its tube, its force, torque and speed limits, or when any link
@@ -77,17 +78,56 @@ SETTLE_DISTANCE_M = 0.005
 CLEARANCE_EVERY = 10
 
 
+#: A speed change may bring the joints' acceleration to this share of their limits (those the gate certifies).
+RAMP_ACCELERATION_SHARE = 0.9
+#: The fastest speed change [1/s]: from full speed to rest in 0.1 s at the least.
+MAX_RAMP_PER_S = 10.0
+
+
+class SpeedRamp:
+    """How fast the speed factor s of one plan may change where the plan is.
+
+    With the plan's time advancing at s, the joints' acceleration is s² q̈ + ṡ q̇, so |ṡ| may be
+    (share × limit − s² |q̈|) / |q̇| at each joint (0 where there is no headroom left: then s waits,
+    and as it falls s² frees headroom), capped at `MAX_RAMP_PER_S`. q̇ and q̈ are the finite
+    differences of the samples, as the gate measures them; between two samples the larger counts.
+    """
+
+    def __init__(self, plan: JointPlan, acceleration_limits: np.ndarray) -> None:
+        t, q = plan.times, plan.positions
+        self.limits = RAMP_ACCELERATION_SHARE * np.asarray(acceleration_limits, dtype=float)
+        if len(t) < 3:
+            self.acceleration = self.speed = np.zeros((len(t), q.shape[1]))
+            return
+        velocity = np.diff(q, axis=0) / np.diff(t)[:, None]  # (N-1, n) per segment
+        inner = np.abs(np.diff(velocity, axis=0)) / ((t[2:] - t[:-2]) / 2)[:, None]  # (N-2, n) at inner samples
+        self.acceleration = np.vstack([inner[:1], inner, inner[-1:]])
+        speed = np.abs(velocity)
+        self.speed = np.vstack([speed[:1], np.maximum(speed[:-1], speed[1:]), speed[-1:]])
+
+    def rate(self, i: int, s: float) -> float:
+        """The largest |ṡ| [1/s] between samples i and i + 1 at speed factor ``s``."""
+        acceleration = np.maximum(self.acceleration[i], self.acceleration[i + 1])
+        speed = np.maximum(self.speed[i], self.speed[i + 1])
+        headroom = np.maximum(self.limits - s * s * acceleration, 0.0)
+        moving = speed > 1e-9
+        if not np.any(moving):
+            return MAX_RAMP_PER_S
+        return float(min(MAX_RAMP_PER_S, np.min(headroom[moving] / speed[moving])))
+
+
 class _Run:
     """What every tracker shares: plan time, progress, error sums, the outcome."""
 
     def __init__(self, run_id: int, kind: RunKind, plan: JointPlan, speed: float, rate_hz: float,
-                 ramp_per_s: float = np.inf) -> None:
+                 ramp: SpeedRamp | None = None) -> None:
         self.run_id = run_id
         self.kind = kind
         self.plan = plan
         self.speed = float(speed)  # the factor on the plan's timing this cycle, in [0, 1]
         self.speed_target = self.speed
-        self.ramp_per_s = float(ramp_per_s)
+        self.ramp = ramp  # how fast the speed factor may change; None: at once
+        self.released = False
         self.dt = 1.0 / rate_hz
         self.t_plan = float(plan.times[0])
         self.cycles = 0
@@ -104,11 +144,19 @@ class _Run:
         self.tracking_error = 0.0  # the last cycle's worst error [rad, or m for a compliant motion]
 
     def set_speed(self, speed: float) -> None:
-        """A new speed factor in (0, 1] for the rest of the run; reached at ``ramp_per_s``."""
-        self.speed_target = float(speed)
+        """A new speed factor in (0, 1] for the rest of the run; a released jog keeps slowing to its halt."""
+        if not self.released:
+            self.speed_target = float(speed)
 
     def _ramp(self) -> None:
-        step = self.ramp_per_s * self.dt
+        if self.speed == self.speed_target:
+            return
+        if self.ramp is None:
+            self.speed = self.speed_target
+            return
+        times = self.plan.times
+        i = int(np.clip(np.searchsorted(times, self.t_plan, side="right") - 1, 0, len(times) - 2))
+        step = self.ramp.rate(i, self.speed) * self.dt
         self.speed = min(self.speed + step, self.speed_target) if self.speed < self.speed_target else \
             max(self.speed - step, self.speed_target)
 
@@ -163,13 +211,12 @@ class JointTracker(_Run):
     """Streams a joint plan (`RunKind.PLAN`, `APPROACH` or `MOVE`)."""
 
     def __init__(self, run_id: int, kind: RunKind, plan: JointPlan, speed: float, rate_hz: float,
-                 limits: TrackingLimits, ramp_per_s: float = np.inf) -> None:
-        super().__init__(run_id, kind, plan, speed, rate_hz, ramp_per_s)
+                 limits: TrackingLimits, ramp: SpeedRamp | None = None) -> None:
+        super().__init__(run_id, kind, plan, speed, rate_hz, ramp)
         self.limits = limits
         self._over_since: float | None = None
         self._held_since: float | None = None
         self._end_reached_at: float | None = None
-        self.released = False
         self._halted_at: float | None = None
 
     def release(self) -> None:
@@ -265,8 +312,8 @@ class CompliantTracker(_Run):
 
     def __init__(self, run_id: int, plan: JointPlan, tcp_path: np.ndarray, limits: CompliantLimits, speed: float,
                  rate_hz: float, clearance_at, clearance_m: float, settle_timeout: float = 2.0,
-                 hold_timeout: float = 10.0, ramp_per_s: float = np.inf) -> None:
-        super().__init__(run_id, RunKind.COMPLIANT, plan, speed, rate_hz, ramp_per_s)
+                 hold_timeout: float = 10.0, ramp: SpeedRamp | None = None) -> None:
+        super().__init__(run_id, RunKind.COMPLIANT, plan, speed, rate_hz, ramp)
         self.limits = limits
         self.hold_timeout = hold_timeout
         self._still_since: float | None = None

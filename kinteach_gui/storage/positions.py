@@ -54,6 +54,8 @@ class PositionBook:
             for name, joints in entries.items():
                 where = f"position {name!r} of the {robot} in {self.path}"
                 if robot == self.robot:
+                    if str(name).strip().lower() == HOME:
+                        raise InputError(f"{where}: 'home' is the robot's own home position; rename this entry")
                     out[str(name)] = self._joints(joints, where)
                 elif not isinstance(joints, (list, tuple)):
                     raise InputError(f"{where}: expected a list of joint positions [rad], got {joints!r}")

@@ -56,14 +56,15 @@ class JogButton(QPushButton):
         self._timer = QTimer(self)
         self._timer.setSingleShot(True)
         self._timer.setInterval(HOLD_MS)
-        self._held = False
+        self._held = self._was_held = False
         self._timer.timeout.connect(self._start_hold)
         self.pressed.connect(self._pressed)
         self.released.connect(self._released)
+        self.clicked.connect(self._clicked)
         self._step, self._hold, self._let_go = step, hold, let_go
 
     def _pressed(self) -> None:
-        self._held = False
+        self._held = self._was_held = False
         self._timer.start()
 
     def _start_hold(self) -> None:
@@ -72,12 +73,17 @@ class JogButton(QPushButton):
             self._hold()
 
     def _released(self) -> None:
+        # Any end of the press: let go over the button, the pointer dragged off it, the focus lost.
         self._timer.stop()
         if self._held:
-            self._held = False
+            self._held, self._was_held = False, True
             self._let_go()
-        else:
+
+    def _clicked(self) -> None:
+        # Only a press let go over the button (Qt's click); the end of a hold is no extra step.
+        if not self._was_held:
             self._step()
+        self._was_held = False
 
 
 class MoveTab(QWidget):
@@ -91,6 +97,7 @@ class MoveTab(QWidget):
         self.book = PositionBook(session.workspace.root, model.id, model.dof)
         self._job: Job | None = None
         self._run_id: int | None = None
+        self._early: dict[int, object] = {}  # results of runs that ended before their id came back to the tab
         self._release_pending = False
         self._frame = 0
         self._build()
@@ -296,7 +303,12 @@ class MoveTab(QWidget):
             return
         self.position_name.clear()
         self.refresh_positions(select=name.strip())
-        self._say(f"Saved the position “{name.strip()}”.")
+        gap, pair = self.engine.clearance_at(q)
+        clearance = self.engine.gate_options.clearance_m
+        tight = (f" Note: here {pair[0]} and {pair[1]} are {gap * 1000:.1f} mm apart, closer than the "
+                 f"{clearance * 1000:g} mm clearance: Go there will refuse it until you move it clear."
+                 if pair is not None and gap < clearance else "")
+        self._say(f"Saved the position “{name.strip()}”.{tight}", error=bool(tight))
 
     @Slot()
     def delete_position(self) -> None:
@@ -355,6 +367,11 @@ class MoveTab(QWidget):
 
     @Slot(object)
     def _started(self, run_id: int) -> None:
+        early = self._early.pop(int(run_id), None)
+        self._early.clear()
+        if early is not None:  # it ended (refused, stopped) before its id came back from the check
+            self._ended(early)
+            return
         self._run_id = int(run_id)
         self._say(f"Moving: {self._what}.")
         if self._release_pending:
@@ -364,10 +381,15 @@ class MoveTab(QWidget):
 
     @Slot(object)
     def _on_event(self, event: EngineEvent) -> None:
-        if event.kind is not EventKind.RUN_ENDED or event.run_id != self._run_id:
+        if event.kind is not EventKind.RUN_ENDED:
             return
+        if event.run_id == self._run_id:
+            self._ended(event.result)
+        elif self._run_id is None and self._job is not None and self._job.running and len(self._early) < 16:
+            self._early[event.run_id] = event.result  # maybe this jog's, whose id the check has not returned yet
+
+    def _ended(self, result) -> None:
         self._run_id = None
-        result = event.result
         if result.outcome in (RunOutcome.COMPLETED, RunOutcome.RELEASED):
             self._say(f"Done: {self._what}." if result.completed else f"Stopped where you let go: {self._what}.")
         else:

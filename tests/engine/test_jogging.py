@@ -148,7 +148,7 @@ def test_a_jog_out_of_a_tight_spot_passes_and_one_further_in_does_not(engine: En
     down_up = np.array([q, q, q])
     down_up[1, 1] += 0.01  # shoulder down: the fingers toward the table
     with pytest.raises(ValidationFailed, match="may not bring them closer"):
-        engine._run_jog(timed_path(UR5, down_up, 0.2))
+        engine._run_jog(down_up, lambda path: timed_path(UR5, path, 0.2), held=False)
 
 
 def test_a_live_speed_override_slows_the_running_plan_on_its_path(engine: Engine) -> None:
@@ -207,3 +207,73 @@ def test_a_real_robot_cannot_be_reset() -> None:
 
     with pytest.raises(EngineRefused, match="cannot be reset"):
         URBackend.reset_cell(object.__new__(URBackend), UR5.home)
+
+
+def test_a_held_jog_toward_the_table_moves_until_close_instead_of_not_at_all(engine: Engine) -> None:
+    """Held down from home the 0.3 m reach goes into the table: the jog is shortened, not refused."""
+    before = tcp(engine.status.q)
+    run_id = engine.jog_tool_held("z", -1, JogFrame.BASE)
+    result = engine.wait_for_run(run_id, 60, heartbeat=False)  # never let go: it ends where it was shortened to
+    assert result.completed
+    assert before[2, 3] - tcp(result.final_q)[2, 3] > 0.15
+    assert PlanValidator(UR5, SCENE).clearance_at(result.final_q)[0] > 0.005
+
+
+def test_a_certificate_of_a_jog_cannot_be_executed_as_a_plan(engine: Engine) -> None:
+    from kinteach_gui.engine.events import RunKind
+
+    plan = timed_path(UR5, np.array([engine.status.q, engine.status.q + [0.1, 0, 0, 0, 0, 0]]), 0.2)
+    certified = engine._require_gate().check(plan, engine.epoch, RunKind.MOVE).certified
+    with pytest.raises(ValidationFailed, match="for a jog or an approach, not a plan"):
+        engine.execute(certified)
+
+
+def test_releasing_a_queued_plan_is_refused(engine: Engine) -> None:
+    plan = away_and_back(engine, [0.2, 0, 0, 0, 0, 0], duration=2.0)
+    certified = certify(engine, plan)
+    engine.wait_for_run(engine.jog_joint(0, -0.2), 30, heartbeat=False)  # away from the plan's start
+    ticket = engine.move_to_start(certified)
+    since = engine.event_count
+    engine.release(ticket.plan_id)  # queued behind its approach, and not a jog
+    refused = engine.wait_for_event(lambda e: e.kind is EventKind.REFUSED, 10, since=since, heartbeat=False)
+    assert "only a jog can be released" in refused.detail
+    assert engine.wait_for_run(ticket.plan_id, 60, heartbeat=False).completed
+
+
+@pytest.mark.parametrize(("q", "problem"), [(UR5.upper + 0.1, "outside its limits"), (None, "inside each other")])
+def test_the_cell_is_never_reset_into_an_impossible_configuration(engine: Engine, q, problem: str) -> None:
+    if q is None:  # the tool 10 mm into the table
+        ik = IKSolver(UR5, SCENE.flange_T_tcp, SCENE.world_T_base)
+        target = ik.tcp_pose(near_the_table(0.003))
+        target[2, 3] -= 0.013
+        q = ik.solve(target, UR5.home).q
+    with pytest.raises(InputError, match=problem):
+        engine.reset_cell(q)
+
+
+@pytest.mark.parametrize(("call", "problem"), [
+    (lambda e: e.jog_joint("x", 0.1), "by its index 0 to 5"),
+    (lambda e: e.jog_joint(0, "a"), "number of radians"),
+    (lambda e: e.jog_tool("x", 0.01, "BASE"), "one of base, tool"),
+    (lambda e: e.jog_tool("x", float("nan")), "non-zero finite"),
+])
+def test_bad_jog_arguments_are_explained(engine: Engine, call, problem: str) -> None:
+    with pytest.raises(InputError, match=problem):
+        call(engine)
+
+
+def test_the_jog_time_law_keeps_its_acceleration_share_and_starts_and_ends_at_rest() -> None:
+    from kinteach_gui.engine.jogging import ACCELERATION_SHARE, joint_jog_path, tool_jog_path
+
+    paths = [(joint_jog_path(UR5, UR5.home, 0, np.radians(90), 0.01), (0.0, 0.0)),
+             (joint_jog_path(UR5, UR5.home, 2, np.radians(5), 0.01), (0.0, 0.0))]
+    paths += [(tool_jog_path(UR5, SCENE, UR5.home, axis, 0.1, JogFrame.BASE)[0], (0.1, 0.0)) for axis in ("x", "z")]
+    for path, tool in paths:
+        plan = timed_path(UR5, path, 0.2, tool_distance=tool)
+        velocity = np.diff(plan.positions, axis=0) / np.diff(plan.times)[:, None]
+        acceleration = np.diff(velocity, axis=0) / ((plan.times[2:] - plan.times[:-2]) / 2)[:, None]
+        assert np.max(np.abs(acceleration) / UR5.acceleration_limits) < ACCELERATION_SHARE * 1.1  # was 0.72–0.86
+        assert np.max(np.abs(velocity[[0, -1]]) / UR5.velocity_limits) < 0.01  # from rest, to rest
+        assert np.max(np.abs(velocity) / UR5.velocity_limits) <= 0.2 + 1e-9
+    with pytest.raises(InputError, match="does not move"):
+        timed_path(UR5, np.array([UR5.home, UR5.home]), 0.2)

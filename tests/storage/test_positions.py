@@ -47,6 +47,7 @@ def test_bad_joints_are_refused(tmp_path: Path, joints, problem: str) -> None:
     ("ur5: {a: !!python/object/apply:os.system [echo]}\n", "tag that is not allowed"),
     ("[1, 2]\n", "expected robot ids mapping names"),
     ("ur5: {a: [1, 2, 3, 4, 5, 6]}\nur3: {b: 7}\n", "of the ur3"),
+    ("ur5: {Home: [1, 2, 3, 4, 5, 6]}\n", "robot's own home position; rename"),
     ("a: &a [1,1,1,1,1,1,1,1,1]\nb: &b [*a,*a,*a,*a,*a,*a,*a,*a,*a]\nc: &c [*b,*b,*b,*b,*b,*b,*b,*b,*b]\n"
      "d: &d [*c,*c,*c,*c,*c,*c,*c,*c,*c]\ne: &e [*d,*d,*d,*d,*d,*d,*d,*d,*d]\nf: [*e,*e,*e,*e,*e,*e,*e,*e,*e]\n", "refused"),
 ])

@@ -129,6 +129,9 @@ def test_the_arm_too_close_to_the_table_is_jogged_clear_and_the_cell_reset(app: 
     assert 0.002 < validator.clearance_at(near)[0] < 0.005
     app.engine.reset_cell(near)
     app.wait(lambda: np.abs(app.engine.status.q - near).max() < 1e-6)
+    app.move.position_name.setText("too close")
+    app.move.save_button.click()  # saved, with a warning: Go there would refuse it
+    assert "closer than the 5 mm clearance" in app.move.move_label.text()
     app.move.tool_step.setCurrentIndex(app.move.tool_step.findData(1.0))
     app.qtbot.mouseClick(_button(app, "jogToolzMinus"), Qt.MouseButton.LeftButton)
     app.wait(lambda: "Not moved" in app.move.move_label.text(), 30)

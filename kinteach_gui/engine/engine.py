@@ -113,6 +113,12 @@ class _QueuedRun:
     tcp_path: np.ndarray | None = None  # (N, 7) of a compliant motion, computed before it is queued
 
 
+def _run_id(run_id) -> int:
+    if isinstance(run_id, bool) or not isinstance(run_id, (int, np.integer)):
+        raise InputError(f"a run is named by the id its start returned (a whole number), got {run_id!r}")
+    return int(run_id)
+
+
 @dataclass(frozen=True, slots=True)
 class Ticket:
     """What `move_to_start` queued: the approach, then the plan."""
@@ -449,15 +455,15 @@ class Engine:
     def release(self, run_id: int) -> None:
         """The jog button of move ``run_id`` was let go: the jog slows to a halt on its path and ends as
         `RunOutcome.RELEASED` (not a fault). A jog that has ended already is left as it is."""
-        self._commands.put(CommandKind.RELEASE, int(run_id))
+        self._commands.put(CommandKind.RELEASE, _run_id(run_id))
 
     def set_speed(self, run_id: int, speed: float) -> None:
         """A live speed override of run ``run_id``, running or queued: ``speed`` in [0.01, 1] of its certified
         timing. Reached as fast as the plan's acceleration headroom allows (`tracker.SpeedRamp`); the path stays the
         certified one, only its timing stretches."""
-        if not (isinstance(speed, (int, float)) and np.isfinite(speed) and 0.01 <= speed <= 1.0):
-            raise InputError(f"the speed scale must be in [0.01, 1], got {speed}")
-        self._commands.put(CommandKind.SPEED, (int(run_id), float(speed)))
+        if isinstance(speed, bool) or not (isinstance(speed, (int, float)) and np.isfinite(speed) and 0.01 <= speed <= 1.0):
+            raise InputError(f"the speed scale must be in [0.01, 1], got {speed!r}")
+        self._commands.put(CommandKind.SPEED, (_run_id(run_id), float(speed)))
 
     def reset_cell(self, q: np.ndarray | None = None) -> None:
         """Start the simulated cell over with the arm at rest at ``q`` (n_joints,) [rad] (default: home).
@@ -476,14 +482,15 @@ class Engine:
             raise InputError(f"{model.joint_names[j]} at {q[j]:g} rad is outside its limits [{model.lower[j]:g}, "
                              f"{model.upper[j]:g}]")
         gap, pair = self._require_gate().clearance_at(q)
-        if gap < 0:
+        if pair is not None and gap < 0:
             raise InputError(f"there {pair[0]} and {pair[1]} would be {-gap * 1000:.1f} mm inside each other; "
                              "choose a configuration clear of the cell")
         self._commands.put(CommandKind.RESET_CELL, q, moves=True)
 
-    def clearance_at(self, q: np.ndarray) -> tuple[float, tuple[str, str] | None]:
-        """The smallest gap [m] between any pair that must keep apart at ``q`` (n_joints,) [rad], and that pair."""
-        return self._require_gate().clearance_at(np.asarray(q, dtype=float))
+    def clearance_at(self, q: np.ndarray, wait_s: float | None = None) -> tuple[float, tuple[str, str] | None] | None:
+        """The smallest gap [m] between any pair that must keep apart at ``q`` (n_joints,) [rad], and that pair;
+        with ``wait_s`` [s], None when a check is using the gate longer than that (a GUI need not wait)."""
+        return self._require_gate().clearance_at(np.asarray(q, dtype=float), wait_s)
 
     @property
     def gate_options(self):
@@ -895,6 +902,8 @@ class Engine:
                     raise EngineRefused("only a jog can be released; a plan stops with STOP")
                 self._next_runs.remove(queued)
                 self._record_result(queued, RunOutcome.RELEASED, "released before it started")
+                if self._tracker is None and not self._next_runs:  # between two runs of a sequence: it ends here
+                    self._go(Action.RUN_ENDED, message="jog released", run_id=None, run_kind=None)
         elif kind is CommandKind.RESET_CELL:
             if self._state is not EngineState.IDLE or self._recorder is not None:
                 busy = "recording" if self._recorder is not None else self._state.value

@@ -147,10 +147,15 @@ class Gate:
         seal = self._seal(report.certificate, kind, epoch, limits)
         return Verdict(report, CertifiedPlan(ordered, report.certificate, kind, epoch, limits, seal))
 
-    def clearance_at(self, q: np.ndarray) -> tuple[float, tuple[str, str] | None]:
-        """`PlanValidator.clearance_at` of the gate's validator (one query at a time)."""
-        with self._lock:
+    def clearance_at(self, q: np.ndarray, wait_s: float | None = None) -> tuple[float, tuple[str, str] | None] | None:
+        """`PlanValidator.clearance_at` of the gate's validator (one query at a time); with ``wait_s``, None
+        when a check holds the validator longer than that [s]."""
+        if not self._lock.acquire(timeout=-1 if wait_s is None else wait_s):
+            return None
+        try:
             return self.validator.clearance_at(q)
+        finally:
+            self._lock.release()
 
     def admit(self, certified: CertifiedPlan, epoch: int) -> tuple[JointPlan, CompliantLimits | None]:
         """The engine's private copies of ``certified``'s samples and limits, verified against its seal.

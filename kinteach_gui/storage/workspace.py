@@ -20,7 +20,7 @@ import yaml
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.core.files import check_name, fit_name
 from kinteach_gui.core.yaml_files import load_yaml
-from kinteach_gui.storage.atomic import atomic_write_text
+from kinteach_gui.storage.atomic import atomic_write_bytes, atomic_write_text
 from kinteach_gui.storage.demonstration import BAG_SUFFIXES, list_topics
 from kinteach_gui.storage.locations import default_workspace
 from kinteach_gui.storage.motion_file import MotionFile, load_motion, save_motion
@@ -151,7 +151,10 @@ class Workspace:
         except InputError as exc:
             return LibraryEntry(EntryKind.MOTION, path.stem, path, str(exc))
         return LibraryEntry(EntryKind.MOTION, motion.name, path, None,
-                            {"version": motion.version, "formulation": motion.formulation, "robot": motion.robot})
+                            {"version": motion.version, "formulation": motion.formulation, "robot": motion.robot,
+                             "parent_version": motion.parent_version, "created": motion.created,
+                             "duration": motion.duration, "source": Path(motion.source_path).name if motion.source_path else "",
+                             "notes": motion.notes})
 
     def _scene_entry(self, path: Path) -> LibraryEntry:
         try:
@@ -201,6 +204,47 @@ class Workspace:
             except FileExistsError:
                 version += 1
         raise InputError(f"motion {motion.name!r} has 999 versions; save it under another name")
+
+    def rename_motion(self, name: str, new_name: str) -> Path:
+        """Rename motion ``name`` (its folder and the name inside every version); returns the new folder.
+
+        The folder moves first (one rename); then each version is rewritten with its new name, each
+        atomically. A version that cannot be rewritten is reported (the others are renamed).
+        """
+        folder = self.motions / validate_name(name)
+        new = validate_name(new_name)
+        if not folder.is_dir():
+            raise InputError(f"there is no motion {name!r} in {self.motions}")
+        folder = self._inside(folder)
+        target = self.motions / new
+        if target.exists():
+            raise InputError(f"a motion {new!r} exists already; choose another name")
+        folder.rename(target)
+        failed = []
+        for path in sorted(target.glob("v[0-9][0-9][0-9].yaml")):
+            try:
+                save_motion(MotionFile(**{**load_motion(path).__dict__, "name": new}), path)
+            except (InputError, OSError) as exc:
+                failed.append(f"{path.name}: {exc}")
+        if failed:
+            raise InputError(f"renamed to {new!r}, but these versions still carry the old name: {'; '.join(failed)}")
+        return target
+
+    def import_motion(self, source: Path, name: str | None = None) -> Path:
+        """A motion file from elsewhere, checked like any, stored as the next version of ``name`` (default:
+        its own name); returns the new version's file. Its history (parent) stays behind."""
+        motion = load_motion(source)
+        stored = MotionFile(**{**motion.__dict__, "name": validate_name(name or motion.name), "parent_version": None,
+                               "notes": (motion.notes + "\n" if motion.notes else "") + f"imported from {Path(source).name}"})
+        return self.save_motion_version(stored)
+
+    def export_motion(self, path: Path, target: Path) -> Path:
+        """A copy of motion version ``path`` at ``target`` (written atomically; an existing file is replaced)."""
+        path = self._inside(path)
+        load_motion(path)  # only a motion that reads back is handed on
+        Path(target).parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(Path(target), path.read_bytes())
+        return Path(target)
 
     # ------------------------------------------------------ delete, undo
     def delete(self, path: Path) -> TrashItem:

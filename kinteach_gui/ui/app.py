@@ -33,6 +33,7 @@ from kinteach_gui.ui.error_notifier import ErrorNotifier
 from kinteach_gui.ui.execute_tab import ExecuteTab
 from kinteach_gui.ui.icons import app_icon
 from kinteach_gui.ui.learn_tab import LearnTab
+from kinteach_gui.ui.library_tab import LibraryTab
 from kinteach_gui.ui.main_window import MainWindow
 from kinteach_gui.ui.move_tab import MoveTab
 from kinteach_gui.ui.qt_messages import route_qt_messages_to_log
@@ -163,10 +164,12 @@ class AppController(QObject):
         self.learn_tab = LearnTab(session)
         self.execute_tab = ExecuteTab(session)
         self.move_tab = MoveTab(session)
+        self.library_tab = LibraryTab(session)
         window.add_screen(self.record_tab, "1 · Record")
         window.add_screen(self.learn_tab, "2 · Learn")
         window.add_screen(self.execute_tab, "3 · Execute")
         window.add_screen(self.move_tab, "Move")
+        window.add_screen(self.library_tab, "Motions")
         window.restore_tab(self._settings)
         self.execute_tab.restore_state(self._settings)
         window.faultAcknowledged.connect(self._link.reset_fault)

@@ -1,8 +1,8 @@
 """``make demo``: the whole workflow, headless, with a screenshot of every screen and tab.
 
 Connects to the simulation, records a scripted demonstration, learns it, checks and executes
-it for a new goal, shows a check that fails (a goal inside the table), then jogs the arm in the
-Move tab and saves a named position. Usage:
+it for a new goal, shows a check that fails (a goal inside the table), jogs the arm in the
+Move tab and saves a named position, and shows the motion library. Usage:
 ``python -m kinteach_gui.ui.demo [--out demo-output] [--sizes 1600x1000,1280x720]``; exits 0
 when every step worked and every screenshot was written. The main window is shot at every
 size (``NAME-WxH.png``); ``index.json`` lists each file with its screen, width and height.
@@ -203,6 +203,23 @@ def _run(args: argparse.Namespace) -> int:
         if move.positions.findData("after the demo") < 0:
             raise DemoFailed(f"the position was not saved: {move.move_label.text()}")
         shoot(window, "11-move-jogged.png")
+
+        # Motions: a second version with fewer basis functions, compared with the first in the library.
+        first = learn.saved_path
+        window.tabs.setCurrentWidget(learn)
+        learn.fields["n_bases"].setText("15")
+        learn.start_learning()
+        settle(lambda: learn.result is not None or "Not learned" in learn.result_label.text(), what="the second version")
+        if learn.save_motion() is None:
+            raise DemoFailed(f"the second version was not saved: {learn.save_label.text()}")
+        library = controller.library_tab
+        window.tabs.setCurrentWidget(library)
+        settle(lambda: any(item.text(0) == "v002" for item in library._items()), what="both versions in the library")
+        library.select(first)
+        library.select(learn.saved_path, add=True)
+        library.compare_selected()
+        settle()
+        shoot(window, "12-motions-library.png")
         (args.out / "index.json").write_text(json.dumps(index, indent=1) + "\n")
         window.close()
         app.processEvents()

@@ -35,6 +35,7 @@ from kinteach_gui.engine.states import EngineState
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.storage.positions import HOME, PositionBook
 from kinteach_gui.ui.live_feed import FeedBatch
+from kinteach_gui.ui.plots import short_name
 from kinteach_gui.ui.scene_view import SceneView
 from kinteach_gui.ui.session import Session
 from kinteach_gui.ui.tab_layout import lay_out_tab, note_label
@@ -58,14 +59,17 @@ class JogButton(QPushButton):
         self._timer.setInterval(HOLD_MS)
         self._held = self._was_held = False
         self._timer.timeout.connect(self._start_hold)
-        self.pressed.connect(self._pressed)
         self.released.connect(self._released)
         self.clicked.connect(self._clicked)
         self._step, self._hold, self._let_go = step, hold, let_go
 
-    def _pressed(self) -> None:
-        self._held = self._was_held = False
-        self._timer.start()
+    def mousePressEvent(self, event) -> None:  # noqa: N802 (Qt override)
+        # A real press, not Qt's `pressed` again when the pointer comes back onto the button during a drag
+        # (that would count a hold let go as a fresh press, and its click as a step).
+        if event.button() == Qt.MouseButton.LeftButton:
+            self._held = self._was_held = False
+            self._timer.start()
+        super().mousePressEvent(event)
 
     def _start_hold(self) -> None:
         if self.isDown():
@@ -146,7 +150,7 @@ class MoveTab(QWidget):
                                      lambda j=j: self._joint_hold(j, -1))
             plus = self._jog_button("+", f"jogJoint{j}Plus", lambda j=j: self._joint_step(j, +1),
                                     lambda j=j: self._joint_hold(j, +1))
-            g.addWidget(QLabel(name.replace("_joint", "").replace("_", " ")), j + 1, 0)
+            g.addWidget(QLabel(short_name(name)), j + 1, 0)
             g.addWidget(value, j + 1, 1)
             g.addWidget(minus, j + 1, 2)
             g.addWidget(plus, j + 1, 3)
@@ -303,11 +307,13 @@ class MoveTab(QWidget):
             return
         self.position_name.clear()
         self.refresh_positions(select=name.strip())
-        gap, pair = self.engine.clearance_at(q)
+        found = self.engine.clearance_at(q, wait_s=0.05)  # None while a check holds the gate: no note then
         clearance = self.engine.gate_options.clearance_m
-        tight = (f" Note: here {pair[0]} and {pair[1]} are {gap * 1000:.1f} mm apart, closer than the "
-                 f"{clearance * 1000:g} mm clearance: Go there will refuse it until you move it clear."
-                 if pair is not None and gap < clearance else "")
+        tight = ""
+        if found is not None and found[1] is not None and found[0] < clearance:
+            (gap, pair) = found
+            tight = (f" Note: here {pair[0]} and {pair[1]} are {gap * 1000:.1f} mm apart, closer than the "
+                     f"{clearance * 1000:g} mm clearance: Go there will refuse it until you move it clear.")
         self._say(f"Saved the position “{name.strip()}”.{tight}", error=bool(tight))
 
     @Slot()
@@ -356,6 +362,7 @@ class MoveTab(QWidget):
             self.engine.set_freedrive(False)  # the arm holds for the move (freedrive is the Record tab's)
             holding = "; freedrive is off now, the arm holds"
         self._release_pending = False
+        self._early.clear()
         self._job = Job(start, self)
         self._job.finished.connect(self._started)
         self._job.failed.connect(lambda message: self._say(f"Not moved: {message}", error=True))

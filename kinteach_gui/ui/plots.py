@@ -33,10 +33,23 @@ def make_plot(title: str, left: str, left_units: str | None = None, bottom: str 
         # In a row of its own under the time axis (the plot item's layout row 4), not over the data: it covered
         # the curves' tops. Dark 8 pt text (it was 7 pt light grey), one row.
         item = plot.getPlotItem()
-        item.legend = pg.LegendItem(labelTextSize="8pt", labelTextColor="#222222", colCount=7, pen=None,
-                                    verSpacing=-6, horSpacing=12)
+        item.legend = ShortLegend(labelTextSize="8pt", labelTextColor="#222222", colCount=7, pen=None,
+                                  verSpacing=-6, horSpacing=12)
         item.layout.addItem(item.legend, 4, 1)
     return plot
+
+
+class ShortLegend(pg.LegendItem):
+    """A legend that names joints as people say them ("shoulder pan" for ``shoulder_pan_joint``): a row of
+    six UR joints then fits a plot 600 px wide (the full names were cut off at 1280×720)."""
+
+    def addItem(self, item, name: str) -> None:  # noqa: N802 (pyqtgraph's name)
+        super().addItem(item, short_name(name))
+
+
+def short_name(name: str) -> str:
+    """``shoulder_pan_joint`` → ``shoulder pan``; other names unchanged but for underscores."""
+    return str(name).removesuffix("_joint").replace("_", " ")
 
 
 def pen(index: int, dashed: bool = False, width: float = 1.6) -> pg.QtGui.QPen:

@@ -277,3 +277,27 @@ def test_the_jog_time_law_keeps_its_acceleration_share_and_starts_and_ends_at_re
         assert np.max(np.abs(velocity) / UR5.velocity_limits) <= 0.2 + 1e-9
     with pytest.raises(InputError, match="does not move"):
         timed_path(UR5, np.array([UR5.home, UR5.home]), 0.2)
+
+
+def test_a_jog_queued_behind_another_is_cancelled_by_its_release(engine: Engine) -> None:
+    """Not reachable from the Move tab today (one jog at a time), kept sound for sequences of jogs."""
+    from kinteach_gui.engine.engine import _QueuedRun
+    from kinteach_gui.engine.events import RunKind
+    from kinteach_gui.engine.jogging import joint_jog_path
+
+    first_path = joint_jog_path(UR5, engine.status.q, 0, 0.3, 0.01)
+    plans = [timed_path(UR5, first_path, 0.1), timed_path(UR5, joint_jog_path(UR5, first_path[-1], 0, 0.3, 0.01), 0.1)]
+    gate, epoch = engine._require_gate(), engine.epoch
+    runs = [_QueuedRun(run_id, RunKind.MOVE, gate.admit(gate.check(plan, epoch, RunKind.MOVE).certified, epoch)[0], 1.0)
+            for run_id, plan in zip((9001, 9002), plans, strict=True)]
+    engine._queue_runs(runs, epoch)
+    engine.wait_until(lambda s: s.state is EngineState.EXECUTING and s.progress > 0.1, 30, heartbeat=False)
+    engine.release(9002)
+    second = engine.wait_for_run(9002, 10, heartbeat=False)
+    assert second.outcome is RunOutcome.RELEASED and second.cycles == 0
+    assert engine.wait_for_run(9001, 30, heartbeat=False).completed
+    engine.wait_until(lambda s: s.state is EngineState.IDLE, 5, heartbeat=False)
+    with pytest.raises(InputError, match="whole number"):
+        engine.release("9001")
+    with pytest.raises(InputError, match=r"\[0.01, 1\]"):
+        engine.set_speed(9001, True)

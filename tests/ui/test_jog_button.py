@@ -40,3 +40,14 @@ def test_a_press_let_go_off_the_button_is_no_step(qtbot) -> None:
     qtbot.mouseRelease(button, Qt.MouseButton.LeftButton, pos=QPoint(200, 200))
     qtbot.wait(HOLD_MS + 100)
     assert "step" not in calls
+
+
+def test_a_hold_dragged_off_and_back_then_let_go_is_no_step(qtbot) -> None:
+    button, calls = _button(qtbot)
+    qtbot.mousePress(button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: calls == ["hold"], timeout=3000)
+    qtbot.mouseMove(button, QPoint(200, 200))  # off: the hold is let go
+    qtbot.mouseMove(button, QPoint(20, 15))  # back on before letting go
+    qtbot.mouseRelease(button, Qt.MouseButton.LeftButton, pos=QPoint(20, 15))
+    qtbot.wait(50)
+    assert calls[:2] == ["hold", "let go"] and "step" not in calls

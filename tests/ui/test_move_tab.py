@@ -144,3 +144,25 @@ def test_the_arm_too_close_to_the_table_is_jogged_clear_and_the_cell_reset(app: 
     app.move.reset_button.click()
     app.wait(lambda: np.abs(app.engine.status.q - s.model.home).max() < 1e-6)
     assert "reset" in app.move.move_label.text()
+
+
+def test_a_jog_that_ended_before_its_id_came_back_leaves_the_tab_usable(app: App) -> None:
+    """The engine's RUN_ENDED and the check's answer come from two threads; the end may come first."""
+    from kinteach_gui.engine.events import EngineEvent, EventKind
+
+    move = app.move
+    app.window.tabs.setCurrentWidget(move)
+    app.hold_still()
+    run_id = app.engine.jog_joint(0, -0.05)
+    result = app.engine.wait_for_run(run_id, 30)
+
+    class Pending:  # the tab's check job, still running when the end arrives
+        running = True
+
+    move._job, move._what = Pending(), "turning shoulder_pan_joint"
+    move._on_event(EngineEvent(EventKind.RUN_ENDED, "completed", run_id=run_id, result=result))
+    Pending.running = False
+    move._started(run_id)
+    assert not move.busy and "Done" in move.move_label.text()
+    move._update_buttons()
+    assert all(button.isEnabled() for button in move.jog_buttons)

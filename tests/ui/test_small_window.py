@@ -14,7 +14,7 @@ def test_no_control_is_squashed_on_a_small_screen(app: App, size: tuple[int, int
     window = app.window
     window.resize(*size)
     squashed = []
-    for tab in (app.record, app.learn, app.execute, app.move):
+    for tab in (app.record, app.learn, app.execute, app.move, app.library):
         window.tabs.setCurrentWidget(tab)
         app.qtbot.wait(50)
         controls = [w for kind in (QLineEdit, QAbstractButton, QComboBox, QAbstractSpinBox) for w in tab.findChildren(kind)

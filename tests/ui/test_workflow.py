@@ -96,15 +96,23 @@ def test_a_bad_goal_shows_an_inline_error_and_keeps_the_plan_invalidated(app: Ap
     assert not execute.can_execute
 
 
-def test_stop_during_execution_halts_the_robot(app: App, motion: Path) -> None:
+def _running_to(app: App, turn: float, speed: float) -> np.ndarray:
+    """Check and execute the motion to its goal with the base turned by ``turn`` [rad], at ``speed``; returns
+    once a tenth of it has run. The goal (n_joints,) [rad]."""
     execute = app.execute
     goal = execute.goal.joints()
-    goal[0] += 0.6
+    goal[0] += turn
     execute.goal.set_joints(goal)
-    execute.speed.setValue(0.3)
+    execute.speed.setValue(speed)
     app.check()
     execute.execute_button.click()
     app.wait(lambda: app.engine.status.state is EngineState.EXECUTING and app.engine.status.progress > 0.1, timeout_s=60)
+    return goal
+
+
+def test_stop_during_execution_halts_the_robot(app: App, motion: Path) -> None:
+    execute = app.execute
+    goal = _running_to(app, 0.6, 0.3)
     # What defines the plan is locked while it runs (an edit used to do nothing but ask for a check); the speed
     # is a live override (test_the_speed_changes_the_running_motion).
     assert not any(w.isEnabled() for w in (execute.goal, execute.start, execute.tau, execute.motion_combo))
@@ -130,13 +138,7 @@ def _progress_rate(app: App, robot_seconds: float) -> float:
 
 def test_the_speed_changes_the_running_motion(app: App, motion: Path) -> None:
     execute = app.execute
-    goal = execute.goal.joints()
-    goal[0] += 0.8
-    execute.goal.set_joints(goal)
-    execute.speed.setValue(1.0)
-    app.check()
-    execute.execute_button.click()
-    app.wait(lambda: app.engine.status.state is EngineState.EXECUTING and app.engine.status.progress > 0.1, timeout_s=60)
+    goal = _running_to(app, 0.8, 1.0)
     fast = _progress_rate(app, 0.3)
     execute.speed.setValue(0.25)  # a live override, not an edit: the check stays, the run goes on slower
     app.qtbot.wait(200)

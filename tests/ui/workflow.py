@@ -48,6 +48,10 @@ class App:
     def move(self):
         return self.controller.move_tab
 
+    @property
+    def library(self):
+        return self.controller.library_tab
+
     def wait(self, condition, timeout_s: float = 30.0) -> None:
         self.qtbot.waitUntil(condition, timeout=int(timeout_s * 1000))
 

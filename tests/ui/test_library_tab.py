@@ -1,0 +1,79 @@
+"""The Motions tab: versions with their parents, rename, delete and undo, export and import, compare."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kinteach_gui.storage.motion_file import load_motion
+from tests.ui.workflow import App
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture
+def two_versions(app: App) -> tuple[Path, Path]:
+    recording = app.import_demo("pick")
+    first = app.learn_motion(recording, "pick")
+    app.learn.fields["n_bases"].setText("20")
+    second = app.learn_motion(recording, "pick")
+    app.window.tabs.setCurrentWidget(app.library)
+    app.wait(lambda: any(i.text(0) == "v002" for i in app.library._items()))
+    return first, second
+
+
+def test_each_motion_lists_its_versions_with_formulation_and_origin(app: App, two_versions) -> None:
+    rows = {item.text(0): [item.text(c) for c in range(6)] for item in app.library._items()}
+    assert rows["v001"][1] == "joint" and rows["v001"][5] == "pick" and float(rows["v001"][4]) > 1.0
+    assert "pick" in rows and rows["v002"][1] == "joint"
+    app.library.select(two_versions[0])
+    assert "pick v001: joint, 6 joints" in app.library.details.text()
+
+
+def test_rename_delete_undo_and_the_other_tabs_follow(app: App, two_versions) -> None:
+    library = app.library
+    library.select(two_versions[0].parent)
+    folder = library.rename_selected("pick from tray")
+    assert folder is not None and load_motion(folder / "v002.yaml").name == "pick from tray"
+    app.wait(lambda: app.execute.motion_combo.findData(str(folder / "v002.yaml")) >= 0)
+    app.wait(lambda: any(i.data(0, 256) == str(folder / "v001.yaml") for i in library._items()))
+    library.select(folder / "v001.yaml")
+    library.delete_selected()
+    assert "trash" in library.message.text() and not (folder / "v001.yaml").exists()
+    app.wait(lambda: not any(i.data(0, 256) == str(folder / "v001.yaml") for i in library._items()))
+    library.undo_delete()
+    assert (folder / "v001.yaml").exists()
+    app.wait(lambda: any(i.data(0, 256) == str(folder / "v001.yaml") for i in library._items()))
+    library.select(folder)
+    assert library.rename_selected("../x") is None and "Not renamed" in library.message.text()
+
+
+def test_export_import_and_a_hostile_file_refused(app: App, two_versions, tmp_path: Path) -> None:
+    library = app.library
+    library.select(two_versions[1])
+    exported = library.export_selected(tmp_path / "out.yaml")
+    assert exported is not None and exported.read_bytes() == two_versions[1].read_bytes()
+    stored = library.import_file(exported)
+    assert stored is not None and stored.name == "v003.yaml" and "imported from out.yaml" in load_motion(stored).notes
+    hostile = tmp_path / "hostile.yaml"
+    hostile.write_text("!!python/object/apply:os.system [echo]\n")
+    assert library.import_file(hostile) is None
+    assert "Not imported" in library.message.text() and "tag that is not allowed" in library.message.text()
+
+
+def test_two_versions_are_compared_on_one_plot(app: App, two_versions) -> None:
+    library = app.library
+    library.compare_selected()
+    assert "Select two versions" in library.message.text()
+    library.select(two_versions[0])
+    library.select(two_versions[1], add=True)
+    assert library.compare_button.isEnabled()
+    library.compare_selected()
+    dof = app.engine.model.dof
+    assert len(library.compare_plot.getPlotItem().listDataItems()) == 2 * dof
+    differences = library.difference_plot.getPlotItem().listDataItems()
+    assert len(differences) == dof
+    largest = max(np.max(np.abs(curve.getOriginalDataset()[1])) for curve in differences)
+    assert 0.01 < largest < 200  # 50 against 20 bases: the versions differ, by mrad, not by radians

@@ -23,11 +23,12 @@ from PySide6.QtWidgets import (
 
 from kinteach_gui.core.errors import InputError, KinTeachError
 from kinteach_gui.storage.motion_file import load_motion
-from kinteach_gui.storage.workspace import EntryKind, LibraryEntry, TrashItem
+from kinteach_gui.storage.workspace import EntryKind, LibraryEntry
 from kinteach_gui.teaching.learning import replay_motion
 from kinteach_gui.ui.plots import make_plot, pen
 from kinteach_gui.ui.session import Session
 from kinteach_gui.ui.tab_layout import lay_out_tab, note_label
+from kinteach_gui.ui.trash_undo import UndoableDelete
 
 ERROR_STYLE = "color: #b3261e;"
 COLUMNS = ("Motion / version", "Formulation", "Parent", "Created", "Duration [s]", "Demonstration")
@@ -40,7 +41,6 @@ class LibraryTab(QWidget):
     def __init__(self, session: Session, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.session = session
-        self._last_trash: TrashItem | None = None
         self._select_after: Path | None = None
         self._build()
         session.libraryChanged.connect(self.refresh)
@@ -77,7 +77,7 @@ class LibraryTab(QWidget):
             button.clicked.connect(slot)
             button.setToolTip(tips.get(button, "Bring back what was deleted last"))
             grid.addWidget(button, i // 3, i % 3)
-        self.undo_button.setEnabled(False)
+        self.trash = UndoableDelete(self.session.workspace, self.undo_button)
         v.addLayout(grid)
         self.message = note_label(style="")
         self.message.setObjectName("libraryMessage")
@@ -219,26 +219,23 @@ class LibraryTab(QWidget):
             return
         path = paths[0]
         try:
-            self._last_trash = self.session.workspace.delete(path)
+            self.trash.delete(path)
         except (KinTeachError, OSError) as exc:
             self._say(f"Not deleted: {exc}", error=True)
             return
         what = f"{path.parent.name} {path.stem}" if path.suffix == ".yaml" else f"the motion {path.name} (all its versions)"
-        self.undo_button.setEnabled(True)
         self._say(f"Moved {what} to the trash. Undo brings it back.")
         self.session.refresh_library()
 
     @Slot()
     def undo_delete(self) -> None:
-        if self._last_trash is None:
-            return
         try:
-            restored = self.session.workspace.restore(self._last_trash)
+            restored = self.trash.undo()
         except (KinTeachError, OSError) as exc:
             self._say(f"Not restored: {exc}", error=True)
             return
-        self._last_trash = None
-        self.undo_button.setEnabled(False)
+        if restored is None:
+            return
         self._say(f"Restored {restored.parent.name + ' ' + restored.stem if restored.suffix == '.yaml' else restored.name}.")
         self._select_after = restored
         self.session.refresh_library()

@@ -39,6 +39,7 @@ from kinteach_gui.ui.plots import AXIS_NAMES, RollingPlot, make_plot
 from kinteach_gui.ui.scene_view import SceneView
 from kinteach_gui.ui.session import Session
 from kinteach_gui.ui.tab_layout import lay_out_tab, note_label
+from kinteach_gui.ui.trash_undo import UndoableDelete
 from kinteach_gui.ui.worker import Job
 
 DEMO_LABELS = {"pick_place": "Pick and place", "curve": "Curve with loops", "write": "Writing on the table (contact force)"}
@@ -65,7 +66,6 @@ class RecordTab(QWidget):
         self._missing = 0
         self._rate_window: list[tuple[float, int]] = []
         self._path: list[np.ndarray] = []
-        self._last_trash = None
         self.live_plots = True  # off: counters only (the ui_latency bench's baseline)
         self._frame = 0
         self._count_ticks = 0
@@ -174,7 +174,7 @@ class RecordTab(QWidget):
                              (self.export_button, self._export)):
             button.clicked.connect(slot)
             row.addWidget(button)
-        self.undo_button.setEnabled(False)
+        self.trash = UndoableDelete(self.session.workspace, self.undo_button)
         lib.addLayout(row)
         self.library_message = note_label(style="")
         lib.addWidget(self.library_message)
@@ -550,11 +550,10 @@ class RecordTab(QWidget):
             self.library_message.setText("Select a recording to delete.")
             return
         try:
-            self._last_trash = self.session.workspace.delete(path)
+            self.trash.delete(path)
         except (InputError, OSError) as exc:
             self.library_message.setText(f"Not deleted: {exc}")
             return
-        self.undo_button.setEnabled(True)
         self.library_message.setText(f"Moved {path.name} to the trash. Undo brings it back.")
         if self._showing_recording:  # its plots, under a list that no longer has it
             self._show_live()
@@ -563,15 +562,13 @@ class RecordTab(QWidget):
 
     @Slot()
     def undo_delete(self) -> None:
-        if self._last_trash is None:
-            return
         try:
-            restored = self.session.workspace.restore(self._last_trash)
+            restored = self.trash.undo()
         except (InputError, OSError) as exc:
             self.library_message.setText(f"Not restored: {exc}")
             return
-        self._last_trash = None
-        self.undo_button.setEnabled(False)
+        if restored is None:
+            return
         self.library_message.setText(f"Restored {restored.name}.")
         self._refresh_then_select(restored)
 

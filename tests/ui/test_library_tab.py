@@ -24,16 +24,18 @@ def two_versions(app: App) -> tuple[Path, Path]:
     return first, second
 
 
-def test_each_motion_lists_its_versions_with_formulation_and_origin(app: App, two_versions) -> None:
-    rows = {item.text(0): [item.text(c) for c in range(6)] for item in app.library._items()}
-    assert rows["v001"][1] == "joint" and rows["v001"][5] == "pick" and float(rows["v001"][4]) > 1.0
-    assert "pick" in rows and rows["v002"][1] == "joint"
-    app.library.select(two_versions[0])
-    assert "pick v001: joint, 6 joints" in app.library.details.text()
-
-
-def test_rename_delete_undo_and_the_other_tabs_follow(app: App, two_versions) -> None:
+def test_rename_delete_undo_export_import_and_the_other_tabs_follow(app: App, two_versions, tmp_path: Path) -> None:
     library = app.library
+    library.select(two_versions[1])
+    exported = library.export_selected(tmp_path / "out.yaml")
+    assert exported is not None and exported.read_bytes() == two_versions[1].read_bytes()
+    stored = library.import_file(exported)
+    assert stored is not None and stored.name == "v003.yaml" and "imported from out.yaml" in load_motion(stored).notes
+    hostile = tmp_path / "hostile.yaml"
+    hostile.write_text("!!python/object/apply:os.system [echo]\n")
+    assert library.import_file(hostile) is None
+    assert "Not imported" in library.message.text() and "tag that is not allowed" in library.message.text()
+    app.wait(lambda: any(i.text(0) == "v003" for i in library._items()))
     library.select(two_versions[0].parent)
     folder = library.rename_selected("pick from tray")
     assert folder is not None and load_motion(folder / "v002.yaml").name == "pick from tray"
@@ -50,21 +52,13 @@ def test_rename_delete_undo_and_the_other_tabs_follow(app: App, two_versions) ->
     assert library.rename_selected("../x") is None and "Not renamed" in library.message.text()
 
 
-def test_export_import_and_a_hostile_file_refused(app: App, two_versions, tmp_path: Path) -> None:
+def test_versions_are_listed_with_their_origin_and_two_are_compared(app: App, two_versions) -> None:
     library = app.library
-    library.select(two_versions[1])
-    exported = library.export_selected(tmp_path / "out.yaml")
-    assert exported is not None and exported.read_bytes() == two_versions[1].read_bytes()
-    stored = library.import_file(exported)
-    assert stored is not None and stored.name == "v003.yaml" and "imported from out.yaml" in load_motion(stored).notes
-    hostile = tmp_path / "hostile.yaml"
-    hostile.write_text("!!python/object/apply:os.system [echo]\n")
-    assert library.import_file(hostile) is None
-    assert "Not imported" in library.message.text() and "tag that is not allowed" in library.message.text()
-
-
-def test_two_versions_are_compared_on_one_plot(app: App, two_versions) -> None:
-    library = app.library
+    rows = {item.text(0): [item.text(c) for c in range(6)] for item in library._items()}
+    assert rows["v001"][1] == "joint" and rows["v001"][5] == "pick" and float(rows["v001"][4]) > 1.0
+    assert "pick" in rows and rows["v002"][1] == "joint"
+    library.select(two_versions[0])
+    assert "pick v001: joint, 6 joints" in library.details.text()
     library.compare_selected()
     assert "Select two versions" in library.message.text()
     library.select(two_versions[0])

@@ -190,9 +190,10 @@ def motion_from_dict(data: Any) -> MotionFile:
     robot = data.get("robot")
     if robot is not None and not isinstance(robot, str):
         raise _fail("robot", f"expected a robot id or null, got {robot!r}")
-    for key in ("name", "notes"):
-        if data.get(key) is not None and not isinstance(data[key], str):
-            raise _fail(key, f"expected text, got {type(data[key]).__name__}")
+    if not isinstance(data["name"], str) or not data["name"].strip():
+        raise _fail("name", f"expected the motion's name as text, got {data['name']!r}")
+    if data.get("notes") is not None and not isinstance(data["notes"], str):
+        raise _fail("notes", f"expected text, got {type(data['notes']).__name__}")
     start_joints = data.get("start_joints")
     if start_joints is not None:
         start_joints = _numbers(start_joints, "start_joints")

@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import enum
 import json
+import re
 import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from kinteach_gui.core.errors import InputError
@@ -196,7 +198,10 @@ class Workspace:
         versions = [int(p.stem[1:]) for p in self.motion_versions(motion.name)]
         if motion.parent_version is not None and motion.parent_version not in versions:
             raise InputError(f"motion {motion.name!r} has no version {motion.parent_version} to refine; versions: {versions or 'none'}")
-        version = max(versions, default=0) + 1
+        # A number in the trash is not given again: Undo must be able to put that version back.
+        trashed = [int(i.original.stem[1:]) for i in self.trash_items()
+                   if i.original.parent == folder and _VERSION_FILE.fullmatch(i.original.name)]
+        version = max(versions + trashed, default=0) + 1
         while version <= 999:  # another process may take a number first: each version file is created exclusively
             stored = MotionFile(**{**motion.__dict__, "version": version})
             try:
@@ -219,22 +224,40 @@ class Workspace:
         target = self.motions / new
         if target.exists():
             raise InputError(f"a motion {new!r} exists already; choose another name")
+        versions = {}
+        for path in sorted(folder.glob("v[0-9][0-9][0-9].yaml")):  # all read before anything moves
+            try:
+                versions[path.name] = load_motion(path)
+            except InputError as exc:
+                raise InputError(f"not renamed: {path.name} is damaged ({exc}); delete it (or repair it) first") from None
         folder.rename(target)
         failed = []
-        for path in sorted(target.glob("v[0-9][0-9][0-9].yaml")):
+        for file_name, motion in versions.items():
             try:
-                save_motion(MotionFile(**{**load_motion(path).__dict__, "name": new}), path)
-            except (InputError, OSError) as exc:
-                failed.append(f"{path.name}: {exc}")
+                save_motion(MotionFile(**{**motion.__dict__, "name": new}), target / file_name)
+            except OSError as exc:
+                failed.append(f"{file_name}: {exc.strerror or exc}")
         if failed:
-            raise InputError(f"renamed to {new!r}, but these versions still carry the old name: {'; '.join(failed)}")
+            raise InputError(f"the folder is now {new!r}, but these versions could not be rewritten with the new name "
+                             f"and still carry the old one: {'; '.join(failed)}")
         return target
 
     def import_motion(self, source: Path, name: str | None = None) -> Path:
         """A motion file from elsewhere, checked like any, stored as the next version of ``name`` (default:
         its own name); returns the new version's file. Its history (parent) stays behind."""
         motion = load_motion(source)
-        stored = MotionFile(**{**motion.__dict__, "name": validate_name(name or motion.name), "parent_version": None,
+        name = validate_name(name or motion.name)
+        for path in self.motion_versions(name):
+            try:
+                existing = load_motion(path)
+            except InputError:
+                continue  # a damaged version is listed as such; it is no reason to refuse this one
+            if existing.robot != motion.robot:
+                raise InputError(f"the motion {name!r} in the library is for the {existing.robot or 'unknown robot'}; "
+                                 f"this file is for the {motion.robot or 'unknown robot'}: import it under another name")
+            if _same_motion(existing, motion):
+                raise InputError(f"{Path(source).name} is the same motion as {name} {path.stem}; nothing imported")
+        stored = MotionFile(**{**motion.__dict__, "name": name, "parent_version": None,
                                "notes": (motion.notes + "\n" if motion.notes else "") + f"imported from {Path(source).name}"})
         return self.save_motion_version(stored)
 
@@ -242,6 +265,9 @@ class Workspace:
         """A copy of motion version ``path`` at ``target`` (written atomically; an existing file is replaced)."""
         path = self._inside(path)
         load_motion(path)  # only a motion that reads back is handed on
+        if self.root.resolve() in Path(target).resolve().parents:
+            raise InputError(f"{target} is inside the workspace; export to a folder outside it "
+                             "(inside, the library is changed with Import, Rename and Delete)")
         Path(target).parent.mkdir(parents=True, exist_ok=True)
         atomic_write_bytes(Path(target), path.read_bytes())
         return Path(target)
@@ -274,9 +300,13 @@ class Workspace:
         return [i for i in items if i.path.exists()]
 
     def restore(self, item: TrashItem) -> Path:
-        """Put a deleted item back where it was; raises if that place is taken meanwhile."""
+        """Put a deleted item back where it was; raises if that place is taken meanwhile, or (a motion version)
+        when its motion has been renamed or deleted since."""
         if item.original.exists():
             raise InputError(f"cannot restore {item.original.name!r}: an item of that name exists again; rename it first")
+        if item.original.parent.parent == self.motions and not item.original.parent.is_dir():
+            raise InputError(f"cannot restore {item.original.parent.name} {item.original.stem}: that motion was renamed "
+                             f"or deleted since; the version stays in the trash ({item.path}), import it from there")
         item.original.parent.mkdir(parents=True, exist_ok=True)
         item.path.rename(item.original)
         item.path.with_name(item.path.name + ORIGIN_SUFFIX).unlink(missing_ok=True)
@@ -316,6 +346,16 @@ class Workspace:
         if self.root.resolve() not in resolved.parents or not path.exists():
             raise InputError(f"{path} is not an item of the workspace {self.root}")
         return path
+
+
+_VERSION_FILE = re.compile(r"v\d{3}\.yaml")
+
+
+def _same_motion(a: MotionFile, b: MotionFile) -> bool:
+    """The same learned motion (what it does), whatever its name, version, notes or time of creation."""
+    return (a.formulation == b.formulation and a.joint_names == b.joint_names and a.duration == b.duration
+            and a.weights.shape == b.weights.shape and np.array_equal(a.weights, b.weights)
+            and np.array_equal(a.start, b.start) and np.array_equal(a.goal, b.goal) and a.parameters == b.parameters)
 
 
 def _guarded(kind: EntryKind, path: Path, read) -> LibraryEntry:

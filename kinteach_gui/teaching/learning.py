@@ -12,6 +12,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from kinteach_gui.core.errors import InputError, UnknownChoiceError
+from kinteach_gui.core.plan import check_sample_count
 from kinteach_gui.core.transforms import matrices_to_poses
 from kinteach_gui.motion import FORMULATIONS, CartesianDMP, JointDMP, ReversibleDMP, RosDMP
 from kinteach_gui.motion import quaternions as quat
@@ -234,9 +235,14 @@ def learn(demo: Demonstration, parameters: LearnParameters, model: RobotModel | 
 def replay_motion(motion: MotionFile) -> tuple[np.ndarray, np.ndarray]:
     """The motion's open-loop run to its own start and goal: times (M,) [s] and values (M, n).
 
-    Values are joint positions [rad], or poses (M, 7) for the Cartesian formulation.
+    Values are joint positions [rad], or poses (M, 7) for the Cartesian formulation. A motion whose
+    duration and step would make more than `core.plan.MAX_PLAN_SAMPLES` samples is refused before anything is
+    allocated (a file may say 86,400 s at 0.1 ms).
     """
     primitive = primitive_from_motion(motion)
+    period = getattr(getattr(primitive, "forward", primitive), "period_", None)
+    if period is not None:
+        check_sample_count(motion.duration, float(period), f"motion {motion.name!r} v{motion.version:03d}")
     if motion.formulation == "cartesian":
         t, poses, _ = primitive.open_loop()
         return t, poses

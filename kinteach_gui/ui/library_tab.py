@@ -3,6 +3,7 @@ rename, delete to the trash with undo, export and import, and two versions compa
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +30,8 @@ from kinteach_gui.ui.plots import make_plot, pen
 from kinteach_gui.ui.session import Session
 from kinteach_gui.ui.tab_layout import lay_out_tab, note_label
 from kinteach_gui.ui.trash_undo import UndoableDelete
+
+log = logging.getLogger(__name__)
 
 ERROR_STYLE = "color: #b3261e;"
 COLUMNS = ("Motion / version", "Formulation", "Parent", "Created", "Duration [s]", "Demonstration")
@@ -101,7 +104,7 @@ class LibraryTab(QWidget):
         for entry in self.session.entries:
             if entry.kind is EntryKind.MOTION and entry.summary.get("robot") in (None, robot):
                 motions.setdefault(entry.path.parent.name, []).append(entry)
-        selected = self._select_after or next(iter(self.selected_paths()), None)
+        selected = [self._select_after] if self._select_after is not None else self.selected_paths()
         self._select_after = None
         self.tree.blockSignals(True)
         self.tree.clear()
@@ -128,8 +131,11 @@ class LibraryTab(QWidget):
         self.tree.blockSignals(False)
         for column in range(len(COLUMNS)):
             self.tree.resizeColumnToContents(column)
-        if selected is not None and any(item.data(0, PATH_ROLE) == str(selected) for item in self._items()):
-            self.select(Path(selected))  # (what was selected may have gone: deleted, renamed)
+        present = {item.data(0, PATH_ROLE) for item in self._items()}
+        self.tree.blockSignals(True)  # one selection change below, not one per item
+        for k, path in enumerate(p for p in selected if str(p) in present):  # (what was selected may have gone)
+            self.select(Path(path), add=k > 0)
+        self.tree.blockSignals(False)
         self._selection_changed()
 
     def _items(self) -> list[QTreeWidgetItem]:
@@ -156,7 +162,9 @@ class LibraryTab(QWidget):
         return [Path(item.data(0, PATH_ROLE)) for item in self.tree.selectedItems()]
 
     def _selected_versions(self) -> list[Path]:
-        return [p for p in self.selected_paths() if p.suffix == ".yaml"]
+        """The selected version files that read (a damaged one is listed, not used)."""
+        damaged = {str(e.path) for e in self.session.entries if e.damaged is not None}
+        return [p for p in self.selected_paths() if p.suffix == ".yaml" and str(p) not in damaged]
 
     @Slot()
     def _selection_changed(self) -> None:
@@ -262,13 +270,22 @@ class LibraryTab(QWidget):
 
     @Slot()
     def _import(self) -> None:
-        name, _ = QFileDialog.getOpenFileName(self, "Import a motion file", str(Path.home()), "Motion files (*.yaml *.yml)")
-        if name:
-            self.import_file(Path(name))
-
-    def import_file(self, source: Path) -> Path | None:
+        file, _ = QFileDialog.getOpenFileName(self, "Import a motion file", str(Path.home()), "Motion files (*.yaml *.yml)")
+        if not file:
+            return
         try:
-            stored = self.session.workspace.import_motion(source)
+            suggested = load_motion(file).name
+        except KinTeachError as exc:
+            self._say(f"Not imported: {exc}", error=True)
+            return
+        name, ok = QInputDialog.getText(self, "Import a motion file", "Store it as the motion:", text=suggested)
+        if ok:
+            self.import_file(Path(file), name)
+
+    def import_file(self, source: Path, name: str | None = None) -> Path | None:
+        """Store the motion file ``source`` as a new version of ``name`` (default: the name in the file)."""
+        try:
+            stored = self.session.workspace.import_motion(source, name)
             robot = load_motion(stored).robot
         except (KinTeachError, OSError) as exc:
             self._say(f"Not imported: {exc}", error=True)
@@ -288,15 +305,29 @@ class LibraryTab(QWidget):
             return
         if self._plot(versions):
             labels = [f"{p.parent.name} {p.stem}" for p in versions]
-            self._say(f"Comparing {labels[0]} (solid) with {labels[1]} (dashed); each runs to its own start and goal.")
+            durations = [load_motion(p).duration for p in versions]
+            timing = ("" if abs(durations[0] - durations[1]) < 1e-6 else
+                      f" They last {durations[0]:.2f} s and {durations[1]:.2f} s: the difference is taken at equal "
+                      f"fractions of each, on the first one's time axis.")
+            self._say(f"Comparing {labels[0]} (solid) with {labels[1]} (dashed); each runs to its own start and "
+                      f"goal.{timing}")
 
     def _plot(self, versions: list[Path]) -> bool:
-        """One version's run, or two and their difference; False (said why) when they cannot be drawn together."""
+        """One version's run, or two and their difference; False (said why) when they cannot be drawn together.
+
+        Two versions are compared at equal fractions of their own durations (a motion taught slower is the
+        same path later). A Cartesian motion shows its position [m] and its orientation's quaternion; the
+        difference is the position's [mm] and the angle between the two orientations [mrad].
+        """
         try:
             motions = [load_motion(p) for p in versions]
             runs = [replay_motion(m) for m in motions]
         except KinTeachError as exc:
             self._say(f"Cannot draw it: {exc}", error=True)
+            return False
+        except Exception as exc:  # a defect, or memory: the tab stays usable and says so
+            log.exception("replaying a motion version for the Motions tab")
+            self._say(f"Cannot draw it: internal error ({type(exc).__name__}); details are in the log", error=True)
             return False
         shapes = {values.shape[1] for _, values in runs}
         cartesian = {m.formulation == "cartesian" for m in motions}
@@ -304,20 +335,28 @@ class LibraryTab(QWidget):
             self._say("These versions do not describe the same values (one is Cartesian, or their joints differ); "
                       "compare versions of one kind", error=True)
             return False
-        unit = "m" if cartesian == {True} else "rad"
-        names = ("x", "y", "z", "qw", "qx", "qy", "qz") if unit == "m" else motions[0].joint_names
+        is_cartesian = cartesian == {True}
+        names = ("x", "y", "z", "qw", "qx", "qy", "qz") if is_cartesian else motions[0].joint_names
         self.compare_plot.clear()
         self.difference_plot.clear()
-        self.compare_plot.setLabel("left", "TCP pose" if unit == "m" else "q", units=unit)
-        self.difference_plot.setLabel("left", "difference", units="mm" if unit == "m" else "mrad")
+        self.compare_plot.setLabel("left", "TCP position [m], quaternion" if is_cartesian else "q",
+                                   units=None if is_cartesian else "rad")
+        self.difference_plot.setLabel("left", "difference", units="mm, mrad" if is_cartesian else "mrad")
         t0, first = runs[0]
         for i, name in enumerate(names):
             self.compare_plot.plot(t0, first[:, i], pen=pen(i), name=name)
         if len(runs) == 2:
             t1, second = runs[1]
-            common = t0[t0 <= t1[-1]]
-            for i, name in enumerate(names):
+            for i in range(len(names)):
                 self.compare_plot.plot(t1, second[:, i], pen=pen(i, dashed=True, width=2.2))
-                self.difference_plot.plot(common, 1000.0 * (np.interp(common, t1, second[:, i]) - first[: len(common), i]),
-                                          pen=pen(i), name=name)
+            at = np.column_stack([np.interp(t0 / t0[-1] * t1[-1], t1, second[:, i]) for i in range(len(names))])
+            if is_cartesian:
+                position = 1000.0 * (at[:, :3] - first[:, :3])
+                dot = np.abs(np.sum(at[:, 3:] / np.linalg.norm(at[:, 3:], axis=1, keepdims=True) * first[:, 3:], axis=1))
+                curves = [*position.T, 1000.0 * 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))]  # sign of q does not matter
+                labels = ("x", "y", "z", "angle")
+            else:
+                curves, labels = list(1000.0 * (at - first).T), names
+            for i, (curve, label) in enumerate(zip(curves, labels, strict=True)):
+                self.difference_plot.plot(t0, curve, pen=pen(i), name=label)
         return True

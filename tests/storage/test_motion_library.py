@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from kinteach_gui.core.errors import InputError
@@ -16,7 +17,7 @@ from tests.storage.test_motion_files import motion
 def workspace(tmp_path: Path) -> Workspace:
     made = Workspace(tmp_path / "ws")
     made.save_motion_version(motion(name="pick"))
-    made.save_motion_version(motion(name="pick", parent_version=1, notes="refined"))
+    made.save_motion_version(motion(name="pick", parent_version=1, notes="refined", weights=np.ones((6, 50))))
     return made
 
 
@@ -46,18 +47,49 @@ def test_the_library_lists_each_versions_parent_and_origin(workspace: Workspace)
 def test_export_then_import_adds_a_version_without_its_history(workspace: Workspace, tmp_path: Path) -> None:
     exported = workspace.export_motion(workspace.motion_versions("pick")[1], tmp_path / "out" / "pick.yaml")
     assert exported.read_bytes() == workspace.motion_versions("pick")[1].read_bytes()
-    imported = workspace.import_motion(exported)
-    again = load_motion(imported)
-    assert imported.name == "v003.yaml" and again.parent_version is None and "imported from pick.yaml" in again.notes
     elsewhere = load_motion(workspace.import_motion(exported, "place"))
-    assert elsewhere.name == "place" and elsewhere.version == 1
+    assert (elsewhere.name, elsewhere.version, elsewhere.parent_version) == ("place", 1, None)
+    assert "imported from pick.yaml" in elsewhere.notes
+    with pytest.raises(InputError, match="same motion as pick v002; nothing imported"):
+        workspace.import_motion(exported)  # back where it came from: it is there already
+    changed = save_motion(motion(weights=np.full((6, 50), 3.0)), tmp_path / "changed.yaml")
+    assert workspace.import_motion(changed).name == "v003.yaml"
+    with pytest.raises(InputError, match="inside the workspace"):
+        workspace.export_motion(workspace.motion_versions("pick")[0], workspace.motions / "pick" / "v002.yaml")
+    assert load_motion(workspace.motion_versions("pick")[1]).version == 2  # not overwritten by v001
+
+
+def test_another_robots_motion_is_not_merged_into_one_of_the_same_name(workspace: Workspace, tmp_path: Path) -> None:
+    panda = save_motion(motion(robot="panda", weights=np.zeros((6, 50))), tmp_path / "panda pick.yaml")
+    with pytest.raises(InputError, match="for the ur5; this file is for the panda: import it under another name"):
+        workspace.import_motion(panda)
+    assert load_motion(workspace.import_motion(panda, "panda pick")).robot == "panda"
+
+
+def test_a_rename_with_a_damaged_version_moves_nothing(workspace: Workspace) -> None:
+    (workspace.motions / "pick" / "v003.yaml").write_text("weights: [1, 2\n")
+    with pytest.raises(InputError, match="v003.yaml is damaged .*delete it"):
+        workspace.rename_motion("pick", "place")
+    assert (workspace.motions / "pick").is_dir() and not (workspace.motions / "place").exists()
+
+
+def test_a_deleted_version_keeps_its_number_and_is_not_restored_into_a_renamed_motion(workspace: Workspace) -> None:
+    trashed = workspace.delete(workspace.motions / "pick" / "v002.yaml")
+    assert workspace.save_motion_version(motion(name="pick", weights=np.full((6, 50), 2.0))).name == "v003.yaml"
+    workspace.rename_motion("pick", "place")
+    with pytest.raises(InputError, match="renamed or deleted since; the version stays in the trash"):
+        workspace.restore(trashed)
+    assert trashed.path.exists()
 
 
 @pytest.mark.parametrize(("text", "problem"), [("!!python/object/apply:os.system [echo]\n", "tag that is not allowed"),
-                                               ("name: x\n", "motion file"), ("{a: [\n", "line")])
+                                               ("name: x\n", "motion file"), ("{a: [\n", "line"), (None, "name")])
 def test_a_bad_file_is_not_imported_and_says_why(workspace: Workspace, tmp_path: Path, text: str, problem: str) -> None:
     bad = tmp_path / "bad.yaml"
-    bad.write_text(text)
+    if text is None:  # a motion whose name is null: it was imported as "None"
+        bad.write_text(motion().to_yaml().replace("name: pick", "name: null", 1))
+    else:
+        bad.write_text(text)
     with pytest.raises(InputError, match=problem):
         workspace.import_motion(bad)
     assert len(workspace.motion_versions("pick")) == 2

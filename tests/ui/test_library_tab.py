@@ -29,13 +29,14 @@ def test_rename_delete_undo_export_import_and_the_other_tabs_follow(app: App, tw
     library.select(two_versions[1])
     exported = library.export_selected(tmp_path / "out.yaml")
     assert exported is not None and exported.read_bytes() == two_versions[1].read_bytes()
-    stored = library.import_file(exported)
-    assert stored is not None and stored.name == "v003.yaml" and "imported from out.yaml" in load_motion(stored).notes
+    assert library.import_file(exported) is None and "same motion as pick v002" in library.message.text()
+    stored = library.import_file(exported, "pick copy")
+    assert stored is not None and stored.parent.name == "pick copy" and "imported from out.yaml" in load_motion(stored).notes
     hostile = tmp_path / "hostile.yaml"
     hostile.write_text("!!python/object/apply:os.system [echo]\n")
     assert library.import_file(hostile) is None
     assert "Not imported" in library.message.text() and "tag that is not allowed" in library.message.text()
-    app.wait(lambda: any(i.text(0) == "v003" for i in library._items()))
+    app.wait(lambda: any(i.text(0) == "pick copy" for i in library._items()))
     library.select(two_versions[0].parent)
     folder = library.rename_selected("pick from tray")
     assert folder is not None and load_motion(folder / "v002.yaml").name == "pick from tray"
@@ -71,3 +72,23 @@ def test_versions_are_listed_with_their_origin_and_two_are_compared(app: App, tw
     assert len(differences) == dof
     largest = max(np.max(np.abs(curve.getOriginalDataset()[1])) for curve in differences)
     assert 0.01 < largest < 200  # 50 against 20 bases: the versions differ, by mrad, not by radians
+
+
+def test_versions_of_different_durations_are_compared_at_equal_fractions(app: App) -> None:
+    """The same motion taught at 2 s and at 4 s is the same path: by clock time it differed by 562 mrad."""
+    from tests.storage.test_motion_files import motion
+
+    workspace = app.controller.session.workspace
+    names = app.engine.model.joint_names
+    paths = [workspace.save_motion_version(motion(name="paced", robot="ur5e", joint_names=names, duration=d,
+                                                  parameters={"K": 100.0, "D": 20.0, "n_bases": 50, "dt": 0.004}))
+             for d in (2.0, 4.0)]
+    app.controller.session.refresh_library()
+    library = app.library
+    app.wait(lambda: sum(i.data(0, 256) in map(str, paths) for i in library._items()) == 2)
+    library.select(paths[0])
+    library.select(paths[1], add=True)
+    library.compare_selected()
+    assert "equal fractions" in library.message.text()
+    largest = max(np.max(np.abs(curve.getOriginalDataset()[1])) for curve in library.difference_plot.getPlotItem().listDataItems())
+    assert largest < 5.0  # mrad: the same path, sampled at two rates

@@ -71,11 +71,14 @@ class LearnTab(QWidget):
         self.recording_combo = QComboBox()
         self.recording_combo.setObjectName("learnRecording")
         self.recording_combo.currentIndexChanged.connect(lambda _: self._invalidate("another recording is selected"))
+        self.recording_combo.setToolTip("The demonstration to learn from (recorded in the Record tab, or imported)")
         f.addRow("Recording", self.recording_combo)
         self.formulation_combo = QComboBox()
         for key, label in FORMULATION_LABELS.items():
             self.formulation_combo.addItem(label, key)
         self.formulation_combo.currentIndexChanged.connect(self._formulation_changed)
+        self.formulation_combo.setToolTip("How the motion is represented: in joint space, as a tool path (Cartesian), "
+                                          "ROS-DMP compatible, or reversible (it can run backwards along its path)")
         f.addRow("Formulation", self.formulation_combo)
         controls.addWidget(source)
 
@@ -141,6 +144,7 @@ class LearnTab(QWidget):
         s = QFormLayout(save)
         self.name_edit = QLineEdit()
         self.name_edit.textChanged.connect(self._check_save)
+        self.name_edit.setToolTip("The motion's name in the library; saving again adds a version under it")
         s.addRow("Motion name", self.name_edit)
         self.save_button = QPushButton("Save motion")
         self.save_button.setObjectName("saveMotionButton")

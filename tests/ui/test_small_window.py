@@ -24,3 +24,16 @@ def test_no_control_is_squashed_on_a_small_screen(app: App, size: tuple[int, int
                 squashed.append(f"{type(tab).__name__}: {type(widget).__name__} {widget.objectName() or ''} "
                                 f"{widget.height()} px < {widget.minimumSizeHint().height()} px")
     assert not squashed, squashed
+
+
+def test_every_input_says_what_it_takes(app: App) -> None:
+    """Tooltips on every editable field and choice of the workflow tabs (with units where there are any)."""
+    silent = []
+    for tab in (app.record, app.learn, app.execute, app.move, app.library):
+        for widget in [w for kind in (QLineEdit, QAbstractSpinBox, QComboBox) for w in tab.findChildren(kind)]:
+            if widget.objectName().startswith("qt_") or not widget.isVisibleTo(tab):
+                continue
+            owner = widget.parentWidget()
+            if not (widget.toolTip() or (owner is not None and owner.toolTip())):
+                silent.append(f"{type(tab).__name__}: {type(widget).__name__} {widget.objectName()}")
+    assert not silent, "\n".join(silent)

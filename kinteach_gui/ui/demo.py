@@ -83,26 +83,37 @@ def _run(args: argparse.Namespace) -> int:
             if time.monotonic() > deadline:
                 raise DemoFailed(f"timed out after {timeout:.0f} s waiting for: {what or 'the screen'} (engine: {engine.status}, {engine.last_error})")
             app.processEvents()
+            engine.heartbeat()  # (the heartbeat timer's job, between two passes of this loop)
             time.sleep(0.01)
         for _ in range(10):
             app.processEvents()
+            engine.heartbeat()
 
     index: list[dict] = []
 
     def shoot(widget, name: str) -> None:
-        """The connect screen as it is; the main window at each size (then back to the first)."""
+        """The connect screen as it is; the main window at each size (then back to the first).
+
+        The heartbeat is beaten between the steps: a relayout and a grab of the whole window, each
+        normal GUI work, follow each other here without the event loop in between, and on a loaded
+        machine (seen at a load of 6) together they outlast the 1 s after which the engine stops a
+        motion (the running screen is shot during an execution)."""
         sizes = [None] if widget is screen else args.sizes
         for size in sizes:
             file = name if size is None else f"{name[:-4]}-{size[0]}x{size[1]}.png"
             if size is not None:
+                engine.heartbeat()
                 widget.resize(*size)
                 settle()
                 time.sleep(0.05)  # the 3D view draws on its own timer
                 settle()
+            engine.heartbeat()
             take_screenshot(widget, args.out / file)
+            engine.heartbeat()
             index.append({"file": file, "screen": name[3:-4], "width": widget.width(), "height": widget.height()})
             print(args.out / file, flush=True)
         if widget is not screen:
+            engine.heartbeat()
             widget.resize(*args.sizes[0])
             settle()
 

@@ -62,7 +62,7 @@ def test_a_joint_step_turns_that_joint_by_the_step_and_no_other(engine: Engine) 
     assert result.outcome is RunOutcome.COMPLETED
     moved = result.final_q - q0
     assert abs(np.degrees(moved[0]) - 5.0) < 0.3 and np.abs(moved[1:]).max() < 0.005
-    assert engine.status.state is EngineState.IDLE
+    engine.wait_until(lambda s: s.state is EngineState.IDLE, 5, heartbeat=False)  # a cycle after the result
 
 
 @pytest.mark.parametrize(("axis", "frame"), [("z", JogFrame.BASE), ("x", JogFrame.TOOL)])

@@ -155,6 +155,7 @@ def test_a_jog_that_ended_before_its_id_came_back_leaves_the_tab_usable(app: App
     app.hold_still()
     run_id = app.engine.jog_joint(0, -0.05)
     result = app.engine.wait_for_run(run_id, 30)
+    app.wait(lambda: app.engine.status.state is EngineState.IDLE)  # the run's result comes a cycle before IDLE
 
     class Pending:  # the tab's check job, still running when the end arrives
         running = True
@@ -165,4 +166,4 @@ def test_a_jog_that_ended_before_its_id_came_back_leaves_the_tab_usable(app: App
     move._started(run_id)
     assert not move.busy and "Done" in move.move_label.text()
     move._update_buttons()
-    assert all(button.isEnabled() for button in move.jog_buttons)
+    assert all(button.isEnabled() for button in move.jog_buttons)  # it stayed busy for good, all disabled

@@ -23,7 +23,7 @@ from PySide6.QtWidgets import (
 )
 
 from kinteach_gui.core.errors import InputError, KinTeachError
-from kinteach_gui.storage.motion_file import load_motion
+from kinteach_gui.storage.motion_file import MotionFile, load_motion
 from kinteach_gui.storage.workspace import EntryKind, LibraryEntry
 from kinteach_gui.teaching.learning import replay_motion
 from kinteach_gui.ui.plots import make_plot, pen
@@ -303,17 +303,19 @@ class LibraryTab(QWidget):
         if len(versions) != 2:
             self._say("Select two versions to compare (Ctrl+click the second).", error=True)
             return
-        if self._plot(versions):
+        motions = self._plot(versions)
+        if motions is not None:
             labels = [f"{p.parent.name} {p.stem}" for p in versions]
-            durations = [load_motion(p).duration for p in versions]
+            durations = [m.duration for m in motions]
             timing = ("" if abs(durations[0] - durations[1]) < 1e-6 else
                       f" They last {durations[0]:.2f} s and {durations[1]:.2f} s: the difference is taken at equal "
                       f"fractions of each, on the first one's time axis.")
             self._say(f"Comparing {labels[0]} (solid) with {labels[1]} (dashed); each runs to its own start and "
                       f"goal.{timing}")
 
-    def _plot(self, versions: list[Path]) -> bool:
-        """One version's run, or two and their difference; False (said why) when they cannot be drawn together.
+    def _plot(self, versions: list[Path]) -> list[MotionFile] | None:
+        """One version's run, or two and their difference; the motions drawn, or None (said why) when they
+        cannot be drawn together.
 
         Two versions are compared at equal fractions of their own durations (a motion taught slower is the
         same path later). A Cartesian motion shows its position [m] and its orientation's quaternion; the
@@ -324,17 +326,17 @@ class LibraryTab(QWidget):
             runs = [replay_motion(m) for m in motions]
         except KinTeachError as exc:
             self._say(f"Cannot draw it: {exc}", error=True)
-            return False
+            return None
         except Exception as exc:  # a defect, or memory: the tab stays usable and says so
             log.exception("replaying a motion version for the Motions tab")
             self._say(f"Cannot draw it: internal error ({type(exc).__name__}); details are in the log", error=True)
-            return False
+            return None
         shapes = {values.shape[1] for _, values in runs}
         cartesian = {m.formulation == "cartesian" for m in motions}
         if len(shapes) != 1 or len(cartesian) != 1 or len({m.joint_names for m in motions}) != 1:
             self._say("These versions do not describe the same values (one is Cartesian, or their joints differ); "
                       "compare versions of one kind", error=True)
-            return False
+            return None
         is_cartesian = cartesian == {True}
         names = ("x", "y", "z", "qw", "qx", "qy", "qz") if is_cartesian else motions[0].joint_names
         self.compare_plot.clear()
@@ -359,4 +361,4 @@ class LibraryTab(QWidget):
                 curves, labels = list(1000.0 * (at - first).T), names
             for i, (curve, label) in enumerate(zip(curves, labels, strict=True)):
                 self.difference_plot.plot(t0, curve, pen=pen(i), name=label)
-        return True
+        return motions

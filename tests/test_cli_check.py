@@ -105,3 +105,45 @@ def test_the_installed_command(safe) -> None:
     assert result.returncode == 2 and "invalid choice: 'ur9'" in result.stderr
     result = subprocess.run([str(exe), "check", "--help"], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0 and "--scene SCENE.yaml" in result.stdout
+
+
+def test_check_under_a_workspaces_cell_settings(safe, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from kinteach_gui.robot.scene import scene_from_dict
+    from kinteach_gui.robot.validation import ValidationOptions, safety_digest
+    from kinteach_gui.storage.cell_settings import CellSettings, write_cell_settings
+
+    plan, scene = safe
+    (tmp_path / "scenes").mkdir()
+    (tmp_path / "scenes" / "pick.yaml").write_text(scene.read_text())
+    write_cell_settings(tmp_path, CellSettings(scene="pick.yaml", speed_limit=0.3))
+    assert cli.main(["check", str(plan), "--robot", "ur5", "--workspace", str(tmp_path), "--json"]) == 1
+    report = json.loads(capsys.readouterr().out)
+    assert "the cell's speed limit, 30% of rated" in report["first_violation"]["message"]
+    expected = safety_digest(scene_from_dict(yaml.safe_load(scene.read_text())).digest, ValidationOptions(speed_limit=0.3))
+    assert report["safety_sha256"] == expected
+    write_cell_settings(tmp_path, CellSettings(scene="pick.yaml"))
+    assert cli.main(["check", str(plan), "--robot", "ur5", "--workspace", str(tmp_path)]) == 0
+    assert "Safety settings: " in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("extra", "problem"), [
+    (["--clearance", "0.01"], "leave out --clearance"),
+    (["--speed-limit", "0.5", "--joint-margin", "0.1"], "leave out --joint-margin, --speed-limit"),
+])
+def test_check_with_a_workspace_and_its_own_limits_is_refused(safe, tmp_path: Path, extra: list[str], problem: str,
+                                                              capsys: pytest.CaptureFixture[str]) -> None:
+    plan, _ = safe
+    assert cli.main(["check", str(plan), "--robot", "ur5", "--workspace", str(tmp_path), *extra]) == 2
+    assert problem in capsys.readouterr().err
+
+
+def test_check_and_execute_say_when_the_cell_settings_are_damaged(safe, tmp_path: Path,
+                                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    plan, _ = safe
+    (tmp_path / "safety.yaml").write_text("schema_version: 1\nspeed_limit: 3\n")
+    for command in (["check", str(plan), "--robot", "ur5", "--workspace", str(tmp_path)],
+                    ["execute", str(plan), "--robot", "ur5", "--workspace", str(tmp_path)]):
+        assert cli.main(command) == 2
+        assert "speed_limit must be a number from 0.05 to 1, got 3" in capsys.readouterr().err
+    assert cli.main(["check", str(plan), "--robot", "ur5", "--speed-limit", "1.5"]) == 2
+    assert "--speed-limit 1.5 is out of range" in capsys.readouterr().err

@@ -22,11 +22,14 @@ import enum
 import threading
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
 from kinteach_gui.core.errors import InputError
+
+if TYPE_CHECKING:
+    from kinteach_gui.robot.scene import Scene
 
 
 class Mode(str, enum.Enum):
@@ -302,6 +305,11 @@ class RobotBackend(Protocol):
 
     def acknowledge_fault(self) -> None:
         """The operator has seen the fault; return to holding (never automatic)."""
+
+    def set_scene(self, scene: Scene) -> None:
+        """The cell changed (its safety administrator saved new settings); called only while the arm is idle.
+        The simulation rebuilds its world around the arm, which stays at rest where it stands (same
+        time, same mode); a real robot computes the TCP poses it reports with the new tool."""
 
     def reset_cell(self, q: np.ndarray) -> None:
         """Start the simulated cell over with the arm at rest at ``q`` (n_joints,) [rad], holding, the hand

@@ -111,33 +111,15 @@ class SimulationBackend:
     def connect(self, timeout_s: float = 10.0, cancel: threading.Event | None = None) -> BackendInfo:
         if cancel is not None and cancel.is_set():
             raise ConnectionCancelled("connecting was cancelled; the simulation was not started")
-        try:
-            self._mj = mujoco.MjModel.from_xml_string(build_mjcf(self.model, self.scene, TIMESTEP))
-        except Exception as exc:  # MuJoCo raises ValueError for a model it cannot compile
-            raise RobotConnectionError(f"the simulation could not be built: {exc}") from None
-        mj = self._mj
-        self._data = mujoco.MjData(mj)
-        self._data.qpos[:] = self._q0
-        mujoco.mj_forward(mj, self._data)
-        self._flange_body = mj.body(next(b.link for b in self.model.bodies if b.joint == self.model.flange_joint)).id
-        self._tcp_site = mj.site("tcp").id
-        self._tool_geoms = {mj.geom(f"tool:{s.name}").id for s in self.scene.tool_shapes}
+        self._build(self.scene, self._q0, 0.0)
         self._effort = np.where(np.isfinite(self.model.pin_model.effortLimit) & (self.model.pin_model.effortLimit > 0),
                                 self.model.pin_model.effortLimit, np.inf)
-        self._dampers = np.array([mj.actuator(f"tcp_damper_{k}").id for k in range(6)])
-        self._damping_on = False
-        self._jacp = np.zeros((3, mj.nv))
-        self._jacr = np.zeros((3, mj.nv))
-        self._mass = np.zeros((mj.nv, mj.nv))
-        self._accel = np.zeros(mj.nv)
-        self._last_tcp = self._data.site_xpos[self._tcp_site].copy()
         self._mode = Mode.HOLD
         self._hold = self._q0.copy()
         self._target: Target = JointTarget.of(self._q0)
         self._faults: tuple[str, ...] = ()
         self._buffer: collections.deque[RobotState] = collections.deque(maxlen=int(BUFFER_SECONDS / TIMESTEP))
         self._wall_start = time.monotonic()
-        self._operator = HandOperator(self.scene, 1.0 / TIMESTEP)
         self._info = BackendInfo(self.model.id, self.model.joint_names, self.model.lower.copy(), self.model.upper.copy(),
                                  self.model.velocity_limits.copy(), 1.0 / TIMESTEP, self.CONTROL_MODES,
                                  frozenset({Capability.FREEDRIVE, Capability.SIMULATED_OPERATOR, Capability.RESET_CELL}), WrenchSource.SENSOR,
@@ -145,6 +127,38 @@ class SimulationBackend:
         self._latest = self._measure(_ZERO3)
         self._buffer.append(self._latest)
         return self._info
+
+    def _build(self, scene: Scene, q: np.ndarray, t: float) -> None:
+        """The MuJoCo world of ``scene`` with the arm at rest at ``q`` (n_joints,) [rad] at time ``t`` [s]."""
+        try:
+            mj = mujoco.MjModel.from_xml_string(build_mjcf(self.model, scene, TIMESTEP))
+        except Exception as exc:  # MuJoCo raises ValueError for a model it cannot compile
+            raise RobotConnectionError(f"the simulation could not be built: {exc}") from None
+        data = mujoco.MjData(mj)
+        data.qpos[:] = q
+        data.time = t
+        mujoco.mj_forward(mj, data)
+        self._mj, self._data, self.scene = mj, data, scene
+        self._flange_body = mj.body(next(b.link for b in self.model.bodies if b.joint == self.model.flange_joint)).id
+        self._tcp_site = mj.site("tcp").id
+        self._tool_geoms = {mj.geom(f"tool:{s.name}").id for s in scene.tool_shapes}
+        self._dampers = np.array([mj.actuator(f"tcp_damper_{k}").id for k in range(6)])
+        self._damping_on = False
+        self._jacp = np.zeros((3, mj.nv))
+        self._jacr = np.zeros((3, mj.nv))
+        self._mass = np.zeros((mj.nv, mj.nv))
+        self._accel = np.zeros(mj.nv)
+        self._last_tcp = data.site_xpos[self._tcp_site].copy()
+        self._operator = HandOperator(scene, 1.0 / TIMESTEP)
+
+    def set_scene(self, scene: Scene) -> None:
+        if self._mj is None:
+            raise RobotConnectionError("the simulation is not connected")
+        q = self._data.qpos.copy()
+        self._build(scene, q, float(self._data.time))
+        self._hold = q.copy()
+        self._target = JointTarget.of(q)
+        self._mode = Mode.FAULT if self._mode is Mode.FAULT else Mode.HOLD  # a fault still needs its acknowledge
 
     def disconnect(self) -> None:
         self._mj = None

@@ -1,4 +1,4 @@
-"""``kinteach-cli check PLAN.csv --robot R [--scene SCENE.yaml] [--json]``: validate a plan.
+"""``kinteach-cli check PLAN.csv --robot R [--scene SCENE.yaml] [--workspace DIR] [--json]``: validate a plan.
 
 Exit 0 when the plan is safe, 1 when it is not (the first violation is printed), 2 when the
 input is bad.
@@ -7,6 +7,7 @@ input is bad.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 
@@ -14,7 +15,9 @@ from kinteach_gui.core.errors import InputError
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import default_scene, load_scene
-from kinteach_gui.robot.validation import PlanValidator, ValidationOptions, ValidationReport
+from kinteach_gui.robot.validation import PlanValidator, ValidationOptions, ValidationReport, safety_digest
+from kinteach_gui.engine.cell import cell_options, cell_scene
+from kinteach_gui.storage.cell_settings import read_cell_settings
 from kinteach_gui.storage.joint_csv import read_plan_csv
 
 
@@ -25,26 +28,53 @@ def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--json", action="store_true", help="print the full report as JSON")
     parser.add_argument("--all", action="store_true", help="report the first violation of every joint and pair, not just the first")
     defaults = ValidationOptions()
-    parser.add_argument("--clearance", type=float, default=defaults.clearance_m, metavar="M",
+    parser.add_argument("--workspace", type=Path, metavar="DIR",
+                        help="check under this workspace's cell settings (safety.yaml: its scene, clearance, joint "
+                             "margin and speed limit, as the GUI and `execute` do); not with the three options below")
+    parser.add_argument("--clearance", type=float, metavar="M",
                         help=f"required gap between objects [m] (default {defaults.clearance_m})")
-    parser.add_argument("--joint-margin", type=float, default=defaults.joint_margin_rad, metavar="RAD",
+    parser.add_argument("--joint-margin", type=float, metavar="RAD",
                         help=f"keep this far inside the joint limits [rad] (default {defaults.joint_margin_rad})")
+    parser.add_argument("--speed-limit", type=float, metavar="SHARE",
+                        help="share (0, 1] of the rated joint velocity and acceleration limits the plan may use "
+                             f"(default {defaults.speed_limit:g})")
     return run
 
 
 def run(args: argparse.Namespace) -> int:
-    for name, value in (("--clearance", args.clearance), ("--joint-margin", args.joint_margin)):
-        if not (value >= 0 and value < 1):
-            raise InputError(f"{name} {value} is out of range; expected a number in [0, 1)")
+    given = {name: value for name, value in (("--clearance", args.clearance), ("--joint-margin", args.joint_margin),
+                                             ("--speed-limit", args.speed_limit)) if value is not None}
+    if args.workspace is not None and given:
+        raise InputError(f"--workspace checks under the cell's own settings; leave out {', '.join(given)} "
+                         "(or leave out --workspace and give them)")
+    for name in ("--clearance", "--joint-margin"):
+        if name in given and not (0 <= given[name] < 1):
+            raise InputError(f"{name} {given[name]} is out of range; expected a number in [0, 1)")
+    if "--speed-limit" in given and not (0 < given["--speed-limit"] <= 1):
+        raise InputError(f"--speed-limit {given['--speed-limit']} is out of range; expected a share in (0, 1]")
     plan = read_plan_csv(args.plan)
     model = load_robot(args.robot)
-    scene = load_scene(args.scene) if args.scene else default_scene()
-    options = ValidationOptions(clearance_m=args.clearance, joint_margin_rad=args.joint_margin, find_all=args.all)
+    if args.workspace is not None:
+        if not args.workspace.is_dir():
+            raise InputError(f"--workspace {args.workspace} is not a folder; expected a KinTeach workspace")
+        cell = read_cell_settings(args.workspace)
+        scene = load_scene(args.scene) if args.scene else cell_scene(args.workspace, cell)
+        options = dataclasses.replace(cell_options(cell), find_all=args.all)
+    else:
+        scene = load_scene(args.scene) if args.scene else default_scene()
+        defaults = ValidationOptions()
+        options = ValidationOptions(clearance_m=given.get("--clearance", defaults.clearance_m),
+                                    joint_margin_rad=given.get("--joint-margin", defaults.joint_margin_rad),
+                                    speed_limit=given.get("--speed-limit", defaults.speed_limit), find_all=args.all)
     try:
         report = PlanValidator(model, scene, options).validate(plan)
     except InputError as exc:  # joints that do not match the robot
         raise InputError(f"{args.plan}: {exc}") from None
-    print(json.dumps(report.to_dict(), indent=2) if args.json else describe(report, plan.duration))
+    safety = safety_digest(scene.digest, options)
+    if args.json:
+        print(json.dumps({**report.to_dict(), "safety_sha256": safety}, indent=2))
+    else:
+        print(describe(report, plan.duration) + f"\nSafety settings: {safety[:8]} (sha256 {safety})")
     return 0 if report.ok else 1
 
 

@@ -25,6 +25,8 @@ from kinteach_gui.engine.engine import START_TOLERANCE, Engine
 from kinteach_gui.engine.events import RunResult
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.scene import load_scene
+from kinteach_gui.engine.cell import cell_scene
+from kinteach_gui.storage.cell_settings import read_cell_settings
 from kinteach_gui.storage.joint_csv import read_plan_csv
 from kinteach_gui.storage.recording import RecordingInfo, RecordingWriter
 
@@ -34,7 +36,10 @@ def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--robot", required=True, choices=ROBOT_IDS)
     parser.add_argument("--backend", choices=BACKEND_IDS, default="sim", help="default: sim (unpaced simulation)")
     parser.add_argument("--host", default="", help="robot address for real-robot backends")
-    parser.add_argument("--scene", type=Path, help="scene file (default: the built-in cell)")
+    parser.add_argument("--scene", type=Path, help="scene file (default: the workspace's cell, else the built-in one)")
+    parser.add_argument("--workspace", type=Path, default=None, metavar="DIR",
+                        help="the workspace whose cell settings (safety.yaml: scene, clearance, joint margin, speed "
+                             "limit) the plan is checked under; default: the current folder")
     parser.add_argument("--speed", type=float, default=0.5, metavar="F",
                         help="speed scale in [0.01, 1] (default 0.5: a new motion runs slowly first)")
     parser.add_argument("--record", type=Path, metavar="OUT", help="record the run (approach included) into a new bag folder")
@@ -50,9 +55,16 @@ def run(args: argparse.Namespace) -> int:
     if backend_choice(args.backend).needs_host and not args.host.strip():
         raise InputError(f"--host is required with --backend {args.backend}: the robot's address, e.g. 192.168.1.10")
     plan = read_plan_csv(args.plan)
-    settings = ConnectionSettings(args.robot, args.backend, args.host, workspace=Path.cwd(), scene=args.scene).validated()
+    workspace = Path.cwd() if args.workspace is None else args.workspace
+    if not workspace.is_dir():
+        raise InputError(f"--workspace {workspace} is not a folder; expected a KinTeach workspace")
+    settings = ConnectionSettings(args.robot, args.backend, args.host, workspace=workspace, scene=args.scene).validated()
+    # Bad input is said before anything connects: a bad scene, damaged cell settings.
+    cell = read_cell_settings(settings.workspace)
     if settings.scene is not None:
-        load_scene(settings.scene)  # a bad scene is bad input, said before anything connects
+        load_scene(settings.scene)
+    else:
+        cell_scene(settings.workspace, cell)
     writer = recording = None
     engine = Engine(lambda s: create_backend(s, realtime=False))
     try:

@@ -31,6 +31,7 @@ class CommandKind(str, enum.Enum):
     SPEED = "speed"
     RELEASE = "release"
     RESET_CELL = "reset_cell"
+    CELL = "cell"  # new safety settings of the cell (scene, clearance, margins, speed limit)
     RESET_FAULT = "reset_fault"
 
 

@@ -53,6 +53,7 @@ from kinteach_gui.core.errors import (
 from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.core.transforms import matrices_to_poses
 from kinteach_gui.engine.approach import APPROACH_SPEED, point_to_point
+from kinteach_gui.engine.cell import cell_options, cell_scene
 from kinteach_gui.engine.commands import CommandKind, CommandQueue
 from kinteach_gui.engine.connection import ConnectionListener, ConnectionSettings
 from kinteach_gui.engine.events import (
@@ -81,8 +82,9 @@ from kinteach_gui.motion.quaternions import continuous
 from kinteach_gui.robot.catalog import robot_choice
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.model import load_robot
-from kinteach_gui.robot.scene import Scene, default_scene, load_scene
-from kinteach_gui.robot.validation import PlanValidator
+from kinteach_gui.robot.scene import Scene, load_scene
+from kinteach_gui.robot.validation import PlanValidator, ValidationOptions, safety_digest
+from kinteach_gui.storage.cell_settings import read_cell_settings
 
 log = logging.getLogger(__name__)
 
@@ -111,6 +113,7 @@ class _QueuedRun:
     speed: float
     limits: CompliantLimits | None = None
     tcp_path: np.ndarray | None = None  # (N, 7) of a compliant motion, computed before it is queued
+    gate: Gate | None = None  # the gate (the cell's settings) it was checked by, taken before the check
 
 
 def _run_id(run_id) -> int:
@@ -384,16 +387,16 @@ class Engine:
         approach = self._checked_move(queued.plan.positions[0], approach_speed, certified.epoch, "the start",
                                       RunKind.APPROACH)
         ids = next(self._run_ids), next(self._run_ids)
-        self._queue_runs([_QueuedRun(ids[0], RunKind.APPROACH, approach, 1.0),
+        self._queue_runs([_QueuedRun(ids[0], RunKind.APPROACH, approach, 1.0, gate=queued.gate),
                           dataclasses.replace(queued, run_id=ids[1])], certified.epoch)
         return Ticket(ids[0], ids[1], approach)
 
     def move_to(self, q: np.ndarray, speed: float = APPROACH_SPEED) -> int:
         """Jog or go home: a slow joint move to ``q`` (n_joints,) [rad], checked by the gate; returns its run id."""
-        epoch = self._commands.epoch
+        epoch, gate = self._commands.epoch, self._require_gate()
         move = self._checked_move(np.asarray(q, dtype=float), speed, epoch, "the target", RunKind.MOVE)
         run_id = next(self._run_ids)
-        self._queue_runs([_QueuedRun(run_id, RunKind.MOVE, move, 1.0)], epoch)
+        self._queue_runs([_QueuedRun(run_id, RunKind.MOVE, move, 1.0, gate=gate)], epoch)
         return run_id
 
     def jog_joint(self, joint: int, delta: float, speed: float = APPROACH_SPEED) -> int:
@@ -413,7 +416,8 @@ class Engine:
         if held:  # a held button: in 1° samples, so that the path can end before what the gate refuses
             n = int(np.ceil(abs(path[1, joint] - path[0, joint]) / np.radians(1.0))) + 1
             path = path[0] + np.linspace(0.0, 1.0, max(n, 2))[:, None] * (path[1] - path[0])
-        return self._run_jog(path, lambda p: timed_path(self._model, p, speed), held)
+        limit = self.gate_options.speed_limit
+        return self._run_jog(path, lambda p: timed_path(self._model, p, speed, limit=limit), held)
 
     def jog_joint_held(self, joint: int, direction: int, speed: float = APPROACH_SPEED) -> int:
         """A held jog button: turn ``joint`` in ``direction`` (+1 or −1) until `release` (or 90°, or the
@@ -437,10 +441,11 @@ class Engine:
         q = self._require_state().q
         path, covered = tool_jog_path(self._model, self._scene, q, str(axis), float(delta), frame, partial=held)
         turn = str(axis).startswith("r")
+        limit = self.gate_options.speed_limit
 
         def timed(p: np.ndarray) -> JointPlan:
             share = covered * (len(p) - 1) / (len(path) - 1)  # what this (maybe shortened) path covers
-            return timed_path(self._model, p, speed, tool_distance=(0.0, share) if turn else (share, 0.0))
+            return timed_path(self._model, p, speed, tool_distance=(0.0, share) if turn else (share, 0.0), limit=limit)
 
         return self._run_jog(path, timed, held)
 
@@ -487,6 +492,25 @@ class Engine:
                              "choose a configuration clear of the cell")
         self._commands.put(CommandKind.RESET_CELL, q, moves=True)
 
+    def apply_cell(self, scene: Scene, options: ValidationOptions) -> None:
+        """Check every motion from now on in ``scene`` under ``options`` (clearance, joint margin, speed limit):
+        new safety settings of the cell. Applied on the engine thread while the robot is idle and not recording
+        (else a `EventKind.REFUSED` event with ``command`` "cell"), then `EventKind.CELL_CHANGED`; the
+        simulation rebuilds its world around the arm. Every certificate issued before is void (a new gate)."""
+        if type(scene) is not Scene or type(options) is not ValidationOptions:
+            raise InputError("the cell's settings are a Scene and ValidationOptions")
+        if options.find_all or options.escape_start or options.tool_clearance_m is not None:
+            raise InputError("find_all, escape_start and tool_clearance_m are chosen per check, not for the cell")
+        self._require_state()
+        model = self._model
+        self._commands.put(CommandKind.CELL, (scene, Gate(model, scene, options), PlanValidator(model, scene, options)))
+
+    @property
+    def safety_checksum(self) -> str:
+        """sha256 of the safety settings the gate checks under now (`validation.safety_digest`)."""
+        gate = self._require_gate()
+        return safety_digest(gate.scene.digest, gate.validator.options)
+
     def clearance_at(self, q: np.ndarray, wait_s: float | None = None) -> tuple[float, tuple[str, str] | None] | None:
         """The smallest gap [m] between any pair that must keep apart at ``q`` (n_joints,) [rad], and that pair;
         with ``wait_s`` [s], None when a check is using the gate longer than that (a GUI need not wait)."""
@@ -528,7 +552,7 @@ class Engine:
             raise ValidationFailed(f"the jog is not safe: {verdict.report.first_violation.message}")
         jog = gate.admit(verdict.certified, epoch)[0]
         run_id = next(self._run_ids)
-        self._queue_runs([_QueuedRun(run_id, RunKind.MOVE, jog, 1.0)], epoch)
+        self._queue_runs([_QueuedRun(run_id, RunKind.MOVE, jog, 1.0, gate=gate)], epoch)
         return run_id
 
     def execute_compliant(self, certified: CertifiedPlan, speed: float = 1.0) -> int:
@@ -616,7 +640,8 @@ class Engine:
         if status.state is EngineState.FAULT:
             raise ValidationFailed(f"the robot is in a fault ({'; '.join(status.faults) or status.message}); "
                                    "acknowledge it before running anything")
-        plan, limits = self._require_gate().admit(certified, self._commands.epoch)
+        gate = self._require_gate()
+        plan, limits = gate.admit(certified, self._commands.epoch)
         if certified.kind in ESCAPING_KINDS:  # checked with the escape rule: only ever run as the move it was
             raise ValidationFailed("this certificate is for a jog or an approach, not a plan; check the plan itself")
         tcp_path = None
@@ -627,7 +652,7 @@ class Engine:
             tcp_path = matrices_to_poses(tcp_poses(self._model, plan.positions, scene.flange_T_tcp, scene.world_T_base))
             tcp_path[:, 3:] = continuous(tcp_path[:, 3:])
             tcp_path.setflags(write=False)
-        return _QueuedRun(0, certified.kind, plan, float(speed), limits, tcp_path)
+        return _QueuedRun(0, certified.kind, plan, float(speed), limits, tcp_path, gate)
 
     def _check_start(self, plan: JointPlan) -> None:
         away = self._away_from_start(plan, self._require_state().q)
@@ -647,7 +672,7 @@ class Engine:
         if not (isinstance(speed, (int, float)) and MIN_MOVE_SPEED <= speed <= APPROACH_SPEED):
             raise InputError(f"a move to {what} runs at {MIN_MOVE_SPEED:g} to {APPROACH_SPEED:g} of the velocity limits "
                              f"(slow, as the safety rules require), got {speed}")
-        move = point_to_point(self._model, self._require_state().q, q_to, speed)
+        move = point_to_point(self._model, self._require_state().q, q_to, speed, limit=self.gate_options.speed_limit)
         return self._certified_move(move, epoch, f"the move to {what}", kind)
 
     def _certified_move(self, move: JointPlan, epoch: int, what: str, kind: RunKind) -> JointPlan:
@@ -696,9 +721,16 @@ class Engine:
         try:
             listener.connection_progress(f"Starting {settings.backend} for {settings.robot}…")
             self._model = load_robot(settings.robot)
-            self._scene = load_scene(settings.scene) if settings.scene else default_scene()
-            self._gate = Gate(self._model, self._scene)
-            self._monitor = PlanValidator(self._model, self._scene)  # the engine thread's own (compliant motions)
+            cell = read_cell_settings(settings.workspace)
+            if settings.scene is not None:  # chosen on the connect screen
+                self._scene = load_scene(settings.scene)
+            else:  # the workspace's cell, which the backend builds too
+                self._scene = cell_scene(settings.workspace, cell)
+                if cell.scene is not None:
+                    settings = dataclasses.replace(settings, scene=settings.workspace / "scenes" / cell.scene)
+            options = cell_options(cell)
+            self._gate = Gate(self._model, self._scene, options)
+            self._monitor = PlanValidator(self._model, self._scene, options)  # the engine thread's own (compliant)
             if cancel.is_set():
                 raise ConnectionCancelled("cancelled")
             backend = self._factory(settings)
@@ -727,7 +759,8 @@ class Engine:
             self._latest = first
             self._recent.clear()
             self._recent.append(first)
-        self._go(Action.CONNECTED, t=first.t, q=first.q, message="connected")
+        self._go(Action.CONNECTED, t=first.t, q=first.q, message="connected",
+                 safety=safety_digest(self._scene.digest, self._gate.validator.options))
         label = f"{robot_choice(settings.robot).label} · {backend_choice(settings.backend).label}"
         listener.connection_succeeded(f"Connected to {label}; first robot state received.")
         try:
@@ -911,7 +944,18 @@ class Engine:
             backend.reset_cell(arg)
             self._publish(message="the simulated cell was reset")
             self._event(EventKind.AT_REST, "the simulated cell was reset")
+        elif kind is CommandKind.CELL:
+            if self._state is not EngineState.IDLE or self._recorder is not None:
+                busy = "recording" if self._recorder is not None else self._state.value
+                raise EngineRefused(f"the cell's settings can change only while the robot is idle; it is {busy}")
+            scene, gate, monitor = arg
+            backend.set_scene(scene)
+            self._scene, self._gate, self._monitor = scene, gate, monitor
+            self._publish(message="new safety settings", safety=safety_digest(scene.digest, gate.validator.options))
+            self._event(EventKind.CELL_CHANGED, f"checks now run in {scene.name!r} under the new settings")
         elif kind is CommandKind.RUN:
+            if any(queued.gate is not self._gate for queued in arg):  # a CELL came first in the same batch
+                raise EngineRefused("the cell's safety settings changed after this motion was checked; check it again")
             self._go(Action.RUN, message="executing", progress=0.0, tracking_error=0.0)
             self._next_runs.extend(arg)
             self._start_next(measured)
@@ -938,7 +982,7 @@ class Engine:
         self._event(EventKind.RUN_STARTED, queued.kind.value, run_id=queued.run_id)
 
     def _ramp_rate(self, plan: JointPlan) -> SpeedRamp:
-        return SpeedRamp(plan, self._model.acceleration_limits)
+        return SpeedRamp(plan, self._gate.validator.options.speed_limit * self._model.acceleration_limits)
 
     def _stream(self, backend: RobotBackend, measured: RobotState) -> None:
         tracker = self._tracker

@@ -25,6 +25,7 @@ class EventKind(str, enum.Enum):
     FAULT_CLEARED = "fault_cleared"
     AT_REST = "at_rest"  # after STOP, the arm has come to rest
     REFUSED = "refused"  # a command was not carried out (``detail`` says why)
+    CELL_CHANGED = "cell_changed"  # the gate checks under new safety settings (`EngineStatus.safety`)
 
 
 class RunKind(str, enum.Enum):
@@ -154,6 +155,7 @@ class EngineStatus:
     message: str = ""  # for people
     faults: tuple[str, ...] = ()
     fault_id: int = 0  # which fault `faults` describe (counts up); an acknowledge names the one it saw
+    safety: str = ""  # sha256 of the safety settings the gate checks under (`validation.safety_digest`)
 
 
 class EngineListener(Protocol):

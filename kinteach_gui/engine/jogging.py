@@ -130,7 +130,7 @@ def _size(k: int, delta: float) -> str:
 
 
 def timed_path(model: RobotModel, path: np.ndarray, speed: float, dt: float = 0.01,
-               tool_distance: tuple[float, float] = (0.0, 0.0)) -> JointPlan:
+               tool_distance: tuple[float, float] = (0.0, 0.0), limit: float = 1.0) -> JointPlan:
     """A rest-to-rest plan along ``path`` (N, n_joints) [rad] (through its samples, see `_through`).
 
     The speed along the path is as high as each stretch allows: no joint above ``speed`` × its
@@ -138,7 +138,8 @@ def timed_path(model: RobotModel, path: np.ndarray, speed: float, dt: float = 0.
     what it travels and turns along the whole path, in metres and radians, assumed even along
     it), reached from rest and brought back to rest within `RAMP_S` and with at most
     `ACCELERATION_SHARE` of each joint's acceleration limit (a forward and a backward pass
-    over the path, as in time-optimal path parametrisation).
+    over the path, as in time-optimal path parametrisation). ``limit`` is the cell's speed limit:
+    the share (0, 1] of the rated velocity and acceleration limits that all of this is of.
     """
     path = np.asarray(path, dtype=float)
     if path.ndim != 2 or path.shape[1] != model.dof or len(path) < 2 or not np.all(np.isfinite(path)):
@@ -153,7 +154,8 @@ def timed_path(model: RobotModel, path: np.ndarray, speed: float, dt: float = 0.
     segment = np.searchsorted(u_path, (u[:-1] + u[1:]) / 2) - 1  # the path segment each node segment lies in
     slope = (np.abs(np.diff(path, axis=0)) / np.diff(u_path)[:, None])[segment]  # |dq/du| (M, n_joints) [rad]
     tiny = 1e-12
-    v_limit = np.min(speed * model.velocity_limits / np.maximum(slope, tiny), axis=1)  # du/dt per segment [1/s]
+    velocity_limits, acceleration_limits = limit * model.velocity_limits, limit * model.acceleration_limits
+    v_limit = np.min(speed * velocity_limits / np.maximum(slope, tiny), axis=1)  # du/dt per segment [1/s]
     metres, radians = tool_distance
     if metres > 0:
         v_limit = np.minimum(v_limit, TOOL_SPEED_MPS / metres)
@@ -165,9 +167,9 @@ def timed_path(model: RobotModel, path: np.ndarray, speed: float, dt: float = 0.
         at_sample[1:-1] = bend
         nearest = np.clip(np.searchsorted(u_path, (u[:-1] + u[1:]) / 2), 0, len(path) - 1)
         around = np.maximum(at_sample[nearest], at_sample[np.maximum(nearest - 1, 0)])
-        v_limit = np.minimum(v_limit, np.min(np.sqrt(ACCELERATION_SHARE * model.acceleration_limits
+        v_limit = np.minimum(v_limit, np.min(np.sqrt(ACCELERATION_SHARE * acceleration_limits
                                                       / np.maximum(around, tiny)), axis=1))
-    a_limit = np.minimum(np.min(ACCELERATION_SHARE * model.acceleration_limits / np.maximum(slope, tiny), axis=1),
+    a_limit = np.minimum(np.min(ACCELERATION_SHARE * acceleration_limits / np.maximum(slope, tiny), axis=1),
                          v_limit / RAMP_S)  # d²u/dt² per segment [1/s²]
     node_limit = np.zeros(len(u))  # a node lies in the segments on both sides of it: 0 at both ends (rest)
     node_limit[1:-1] = np.minimum(v_limit[:-1], v_limit[1:])
@@ -181,7 +183,7 @@ def timed_path(model: RobotModel, path: np.ndarray, speed: float, dt: float = 0.
     # path bends sharply between its samples (near a singularity): then stretch the whole time law until the
     # samples keep `GUARD_SHARE` of it (a uniform stretch k divides the acceleration by k²).
     for _ in range(4):
-        ratio = _acceleration_ratio(model, plan) / GUARD_SHARE
+        ratio = _acceleration_ratio(model, plan) / (GUARD_SHARE * limit)
         if ratio <= 1.0:
             break
         stretch *= np.sqrt(ratio) * 1.01

@@ -21,6 +21,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from kinteach_gui.core.errors import InputError
 from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.robot.collision import CollisionPair, CollisionWorld
 from kinteach_gui.robot.kinematics import joint_frames
@@ -60,6 +61,9 @@ class ValidationOptions:
         than its clearance at the first sample, or a joint already inside its margin, passes if it
         never comes any closer (to within `ESCAPE_SLACK_M`) than it starts. The way out of a tight
         spot; every other pair and joint keeps its full clearance and margin.
+    speed_limit : float
+        The share (0, 1] of each joint's rated velocity and acceleration limits a plan may use (the
+        cell's speed limit, set by its safety administrator).
     """
 
     joint_margin_rad: float = 0.01
@@ -68,6 +72,15 @@ class ValidationOptions:
     find_all: bool = False
     tool_clearance_m: float | None = None
     escape_start: bool = False
+    speed_limit: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.speed_limit, (int, float)) and 0.0 < self.speed_limit <= 1.0):
+            raise InputError(f"the speed limit is a share in (0, 1] of the rated joint limits, got {self.speed_limit!r}")
+        for name in ("joint_margin_rad", "clearance_m"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and value >= 0.0):
+                raise InputError(f"{name} must be a finite number ≥ 0, got {value!r}")
 
     def clearance_for(self, pair: CollisionPair) -> float:
         """The gap ``pair`` must keep [m]."""
@@ -119,6 +132,21 @@ class Certificate:
     def digest(self) -> str:
         text = f"{self.plan_sha256}|{self.robot}|{self.robot_sha256}|{self.scene_sha256}|{self.options}"
         return hashlib.sha256(text.encode()).hexdigest()
+
+    @property
+    def safety_sha256(self) -> str:
+        """The checksum of the safety settings it was checked under (`safety_digest`)."""
+        return safety_digest(self.scene_sha256, self.options)
+
+
+def safety_digest(scene_sha256: str, options: ValidationOptions) -> str:
+    """sha256 of a cell's safety settings: its scene and what counts as safe there (clearance, joint
+    margin, speed limit). Shown in the status bar and carried by every certificate, so that a
+    person can see which settings a plan was checked under. Per-check switches (``find_all``,
+    ``escape_start``, a compliant motion's tube) are not settings of the cell and are left out."""
+    text = (f"{scene_sha256}|clearance_m={options.clearance_m!r}|joint_margin_rad={options.joint_margin_rad!r}"
+            f"|speed_limit={options.speed_limit!r}|resolution_m={options.resolution_m!r}")
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 @dataclass(frozen=True)
@@ -248,20 +276,23 @@ class PlanValidator:
         return out
 
     def _rates(self, t: np.ndarray, q: np.ndarray) -> tuple[float, list[Violation]]:
+        share = self.options.speed_limit
+        velocity_limits, acceleration_limits = share * self.model.velocity_limits, share * self.model.acceleration_limits
         dt = np.diff(t)
         velocity = np.diff(q, axis=0) / dt[:, None]
-        v_ratio = np.abs(velocity) / self.model.velocity_limits
+        v_ratio = np.abs(velocity) / velocity_limits
         scale = float(np.max(v_ratio)) if len(v_ratio) else 0.0
         out = []
         if len(t) >= 3:
             acceleration = np.diff(velocity, axis=0) / ((t[2:] - t[:-2]) / 2)[:, None]
-            a_ratio = np.abs(acceleration) / self.model.acceleration_limits
+            a_ratio = np.abs(acceleration) / acceleration_limits
             scale = max(scale, float(np.sqrt(np.max(a_ratio))))
         else:
             a_ratio = np.zeros((0, self.model.dof))
+        cell_limit = f" (the cell's speed limit, {share:.0%} of rated)" if share < 1.0 else ""
         for kind, ratio, offset, limits, unit in (
-            (ViolationKind.VELOCITY, v_ratio, 0, self.model.velocity_limits, "rad/s"),
-            (ViolationKind.ACCELERATION, a_ratio, 1, self.model.acceleration_limits, "rad/s²"),
+            (ViolationKind.VELOCITY, v_ratio, 0, velocity_limits, "rad/s"),
+            (ViolationKind.ACCELERATION, a_ratio, 1, acceleration_limits, "rad/s²"),
         ):
             over = ratio > 1.0 + 1e-9
             if np.any(over):
@@ -270,7 +301,7 @@ class PlanValidator:
                 out.append(Violation(
                     kind, i + offset, float(t[i + offset]),
                     f"{self.model.joint_names[j]} {kind.value} {value:.3f} {unit} at t = {t[i + offset]:.3f} s exceeds "
-                    f"{limits[j]:.3f} {unit}; slowing the plan down by {scale:.2f}× (τ × {scale:.2f}) satisfies all limits",
+                    f"{limits[j]:.3f} {unit}{cell_limit}; slowing the plan down by {scale:.2f}× (τ × {scale:.2f}) satisfies all limits",
                     joint=self.model.joint_names[j],
                 ))
         return max(1.0, scale), out

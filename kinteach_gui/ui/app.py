@@ -33,6 +33,7 @@ from kinteach_gui.ui.error_notifier import ErrorNotifier
 from kinteach_gui.ui.execute_tab import ExecuteTab
 from kinteach_gui.ui.icons import app_icon
 from kinteach_gui.ui.learn_tab import LearnTab
+from kinteach_gui.ui.cell_tab import CellTab
 from kinteach_gui.ui.library_tab import LibraryTab
 from kinteach_gui.ui.main_window import MainWindow
 from kinteach_gui.ui.move_tab import MoveTab
@@ -83,6 +84,7 @@ class AppController(QObject):
         self.session: Session | None = None
         self._status_ticks = 0
         self._shown_state = None
+        self._shown_safety = None
 
         self.connect_screen.connectRequested.connect(self._connect)
         self.connect_screen.cancelRequested.connect(self._cancel)
@@ -165,11 +167,13 @@ class AppController(QObject):
         self.execute_tab = ExecuteTab(session)
         self.move_tab = MoveTab(session)
         self.library_tab = LibraryTab(session)
+        self.cell_tab = CellTab(session)
         window.add_screen(self.record_tab, "1 · Record")
         window.add_screen(self.learn_tab, "2 · Learn")
         window.add_screen(self.execute_tab, "3 · Execute")
         window.add_screen(self.move_tab, "Move")
         window.add_screen(self.library_tab, "Motions")
+        window.add_screen(self.cell_tab, "Settings")
         window.restore_tab(self._settings)
         self.execute_tab.restore_state(self._settings)
         window.faultAcknowledged.connect(self._link.reset_fault)
@@ -185,6 +189,9 @@ class AppController(QObject):
         if self.main_window is None:
             return
         status = batch.status
+        if status.safety != self._shown_safety:
+            self._shown_safety = status.safety
+            self.main_window.show_safety(status.safety)
         self._status_ticks = (self._status_ticks + 1) % TEXT_EVERY
         changed = status.state is not self._shown_state
         if self._status_ticks and not changed and bool(status.faults) == self.main_window.fault_banner.isVisible():

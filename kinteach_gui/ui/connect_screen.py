@@ -36,7 +36,7 @@ from kinteach_gui.ui.icons import app_icon
 from kinteach_gui.ui.settings import read_bytes, read_choice, read_str
 
 DEFAULT_ROBOT = "ur5e"
-DEFAULT_SCENE_TEXT = "Default: robot on a 1 × 1 m table, gripper on the flange"
+DEFAULT_SCENE_TEXT = "Default: the workspace's cell (Settings tab), else a 1 × 1 m table with a gripper"
 
 ERROR_STYLE = "color: #b3261e;"
 STATUS_STYLES = {

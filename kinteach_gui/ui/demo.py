@@ -231,6 +231,28 @@ def _run(args: argparse.Namespace) -> int:
         library.compare_selected()
         settle()
         shoot(window, "12-motions-library.png")
+
+        # Settings: a bin on the table beside the robot, a larger clearance, a speed limit; saved and applied.
+        cell = controller.cell_tab
+        window.tabs.setCurrentWidget(cell)
+        cell.editor.name_edit.setText("Cell with a parts bin")
+        cell.editor.name_edit.textEdited.emit("Cell with a parts bin")
+        cell.editor.add_obstacle("box")
+        cell.editor.obstacle_name.setText("parts bin")
+        cell.editor.obstacle_name.textEdited.emit("parts bin")
+        for spin, value in zip(cell.editor.place_spins, (-0.3, 0.3, 0.1), strict=True):
+            spin.setValue(value)
+        cell.clearance.setValue(8.0)
+        cell.speed_limit.setValue(60.0)
+        settle(lambda: cell.apply_button.isEnabled() and "closest pair" in cell.problem_label.text(),
+               what="the edited settings tried")
+        cell.apply()
+        settle(lambda: "Applied" in cell.result_label.text() or "Not applied" in cell.result_label.text()
+               or "not applied" in cell.result_label.text(), what="the settings applied")
+        if "Applied" not in cell.result_label.text():
+            raise DemoFailed(f"the settings were not applied: {cell.result_label.text()}")
+        settle()
+        shoot(window, "13-settings.png")
         (args.out / "index.json").write_text(json.dumps(index, indent=1) + "\n")
         window.close()
         app.processEvents()

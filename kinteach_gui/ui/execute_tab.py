@@ -277,6 +277,7 @@ class ExecuteTab(QWidget):
         for i, curve in enumerate(self.commanded.curves):
             curve.setPen(pen(i, dashed=True, width=2.2))
         self.view = SceneView(self.session.model, self.session.scene)
+        self.session.sceneChanged.connect(self._cell_changed)
         lay_out_tab(self, controls, [self.view, self.plan_plot, self.track_widget], [380, 200, 200], (360, 470))
 
     # ---------------------------------------------------------- conversions
@@ -451,7 +452,8 @@ class ExecuteTab(QWidget):
         if report.ok:
             pair = " – ".join(report.min_clearance_pair) if report.min_clearance_pair else "—"
             text = (f"✔ Safe: {len(plan.times)} samples over {plan.duration:.2f} s, limits kept, no collision at any "
-                    f"sample or between samples. Closest approach at least {report.min_clearance_m * 1000:.1f} mm ({pair}).")
+                    f"sample or between samples. Closest approach at least {report.min_clearance_m * 1000:.1f} mm ({pair}). "
+                    f"Safety settings {report.certificate.safety_sha256[:8]}.")
             offset = self._start_offset(plan)
             if offset > START_TOLERANCE:
                 text += (f"\nThe robot is {offset:.3f} rad from the start: Execute first moves there slowly "
@@ -519,6 +521,10 @@ class ExecuteTab(QWidget):
             return float("inf")
         return float(np.max(np.abs(plan.in_order(self.session.model.joint_names).positions[0] - q)))
 
+    def _cell_changed(self) -> None:
+        self.view.set_scene(self.session.scene)
+        self.invalidate("the cell's safety settings changed")
+
     def invalidate(self, why: str, edited: bool = False) -> None:
         """What was checked is no longer what would run. ``edited``: the inputs changed, so the plan
         drawn is another motion's (after STOP, a fault or a run it stays on screen)."""
@@ -552,6 +558,9 @@ class ExecuteTab(QWidget):
         passed = self.checked is not None and self.checked.verdict.ok
         if passed and self.checked.verdict.certified.epoch != self.engine.epoch:
             self.invalidate("STOP was pressed")
+            return
+        if passed and self.checked.verdict.certified.certificate.safety_sha256 != self.engine.status.safety:
+            self.invalidate("the cell's safety settings changed")  # a check that ended after they changed
             return
         self.execute_button.setEnabled(passed and idle and not self._executing)
         if passed:

@@ -159,6 +159,7 @@ class LearnTab(QWidget):
         # Where the two curves lie on each other (they do, within a few mrad) the error shows what the eye cannot.
         self.error_plot = make_plot("Reproduction − demonstration", "error", "mrad")
         self.view = SceneView(self.session.model, self.session.scene)
+        self.session.sceneChanged.connect(lambda: self.view.set_scene(self.session.scene))
         lay_out_tab(self, controls, [self.joint_plot, self.error_plot, self.view], [300, 190, 330], (340, 440))
         self._check_save()
 

@@ -136,10 +136,19 @@ class MainWindow(QMainWindow):
 
         self.connection_label = QLabel(f"{robot.label} · {backend.label}{where}")
         self.robot_state_label = QLabel("No robot state received yet")
-        for label in (self.robot_state_label, self.connection_label):
+        self.safety_label = QLabel("")
+        self.safety_label.setObjectName("safetyChecksum")
+        for label in (self.robot_state_label, self.safety_label, self.connection_label):
             label.setStyleSheet("padding: 0 10px; border-left: 1px solid #b8c4cc;")
             self.statusBar().addPermanentWidget(label)
         self.statusBar().showMessage("Connected.", 5000)
+
+    def show_safety(self, checksum: str) -> None:
+        """The checksum (sha256, hex) of the safety settings every check runs under now."""
+        self.safety_label.setText(f"Safety settings {checksum[:8]}" if checksum else "")
+        self.safety_label.setToolTip(
+            f"Checksum of the cell's safety settings (scene, clearance, joint margin, speed limit): {checksum}.\n"
+            "Every check certifies a plan under these; the Settings tab changes them.")
 
     def set_motion_probe(self, moving: Callable[[], bool]) -> None:
         """``moving()`` says whether the robot moves now (Space is STOP then)."""

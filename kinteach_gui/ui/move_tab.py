@@ -237,6 +237,8 @@ class MoveTab(QWidget):
         controls.addStretch(1)
 
         self.view = SceneView(model, self.session.scene)
+
+        self.session.sceneChanged.connect(lambda: self.view.set_scene(self.session.scene))
         lay_out_tab(self, controls, [self.view], [600], (360, 470))
 
     def _jog_button(self, text: str, name: str, step: Callable[[], None], hold: Callable[[], None]) -> JogButton:

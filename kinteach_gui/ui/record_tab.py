@@ -186,6 +186,9 @@ class RecordTab(QWidget):
 
 
         self.view = SceneView(self.session.model, self.session.scene, hand=self.session.simulated_operator)
+
+
+        self.session.sceneChanged.connect(lambda: self.view.set_scene(self.session.scene))
         self.view.handMoved.connect(self._hand_moved)
         joints = make_plot("Joint positions — live", "q", "rad", grid=False)
         self.joint_plot = RollingPlot(joints, self.session.model.joint_names)

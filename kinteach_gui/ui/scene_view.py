@@ -135,6 +135,26 @@ class SceneView(QWidget):
         self.tcp = (flange @ self.scene.flange_T_tcp)[:3, 3]
         self._impl.pose(world_T_joint, flange)
 
+    def set_scene(self, scene: Scene) -> None:
+        """Show the cell ``scene`` (new safety settings, or an edit being previewed); paths, markers,
+        the hand, the arm's pose and a 3D view's camera stay as they were."""
+        if scene is self.scene:
+            return
+        self.scene = scene
+        old = self._impl
+        self._impl = _gl_scene_class()(self) if self.is_3d else _ProjectionScene(self)
+        if self.is_3d:
+            self._impl.opts.update({k: old.opts[k] for k in ("center", "distance", "elevation", "azimuth")})
+        self.layout().replaceWidget(old, self._impl)
+        old.hide()
+        old.deleteLater()
+        q, self.q = self.q, None
+        self.set_configuration(q)
+        for key, points in self.paths.items():
+            self._impl.draw_path(key, points)
+        self._impl.draw_markers(self.markers)
+        self._impl.draw_hand(self.hand_target)
+
     def set_path(self, key: str, points: np.ndarray | None) -> None:
         """Show (or with None hide) the path ``key`` (one of `PATH_COLORS`): points (N, 3) [m]."""
         if points is None or len(points) == 0:

@@ -6,6 +6,7 @@ from PySide6.QtCore import QObject, Signal
 
 from kinteach_gui.backends.protocol import Capability
 from kinteach_gui.engine.connection import ConnectionSettings
+from kinteach_gui.engine.events import EngineEvent, EventKind
 from kinteach_gui.storage.workspace import LibraryEntry, Workspace
 from kinteach_gui.ui.engine_adapter import QtEngineListener
 from kinteach_gui.ui.live_feed import LiveFeed
@@ -21,9 +22,12 @@ class Session(QObject):
     topics); ``libraryChanged`` then tells every tab to show `entries`. ``libraryNote(str)``
     carries what the scan repaired (a recovered recording). ``trimChanged(float)`` is emitted
     when the Record tab's auto-trim threshold [rad] changes (the Learn tab trims with it).
+    ``sceneChanged`` follows new safety settings of the cell (`scene` is the new scene; every check
+    made before is void).
     """
 
     libraryChanged = Signal()
+    sceneChanged = Signal()
     trimChanged = Signal(float)
     libraryNote = Signal(str)
 
@@ -39,11 +43,17 @@ class Session(QObject):
         self.simulated_operator = Capability.SIMULATED_OPERATOR in engine.info.capabilities
         self.trim_threshold = DEFAULT_TRIM_RAD
         self.events = QtEngineListener(self)
+        self.events.event.connect(self._on_event)
         engine.set_listener(self.events)
         self.feed = LiveFeed(engine, engine.rate_hz, self)
         self.entries: list[LibraryEntry] = []
         self._scan: Job | None = None
         self._rescan = False
+
+    def _on_event(self, event: EngineEvent) -> None:
+        if event.kind is EventKind.CELL_CHANGED:
+            self.scene = self.engine.scene
+            self.sceneChanged.emit()
 
     def refresh_library(self) -> None:
         """Rescan the workspace off the GUI thread; ``libraryChanged`` follows."""

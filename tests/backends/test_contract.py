@@ -180,3 +180,18 @@ def test_a_client_that_fell_behind_takes_in_every_missed_cycle(backend) -> None:
     assert np.all(steps >= 1) and np.mean(steps == 1) >= 0.95
     if isinstance(backend, URBackend):  # a controller's clock went on meanwhile; the simulation's waits for sync
         assert len(states) >= 11
+
+
+def test_a_new_scene_keeps_the_arm_where_it_stands_and_its_tool_sets_the_tcp(backend) -> None:
+    from kinteach_gui.robot.scene import default_scene, scene_from_dict
+
+    backend.connect(5.0)
+    for _ in range(5):
+        before = backend.sync()
+    source = default_scene().source
+    longer = scene_from_dict({**source, "tool": {**source["tool"], "tcp": {"xyz": [0, 0, 0.25]}}})  # 0.10 m longer
+    backend.set_scene(longer)
+    for _ in range(5):
+        after = backend.sync()
+    assert after.t > before.t and np.max(np.abs(after.q - before.q)) < 2e-3
+    assert np.linalg.norm(after.tcp_pose[:3] - before.tcp_pose[:3]) == pytest.approx(0.10, abs=2e-3)

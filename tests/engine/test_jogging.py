@@ -288,7 +288,8 @@ def test_a_jog_queued_behind_another_is_cancelled_by_its_release(engine: Engine)
     first_path = joint_jog_path(UR5, engine.status.q, 0, 0.3, 0.01)
     plans = [timed_path(UR5, first_path, 0.1), timed_path(UR5, joint_jog_path(UR5, first_path[-1], 0, 0.3, 0.01), 0.1)]
     gate, epoch = engine._require_gate(), engine.epoch
-    runs = [_QueuedRun(run_id, RunKind.MOVE, gate.admit(gate.check(plan, epoch, RunKind.MOVE).certified, epoch)[0], 1.0)
+    runs = [_QueuedRun(run_id, RunKind.MOVE, gate.admit(gate.check(plan, epoch, RunKind.MOVE).certified, epoch)[0], 1.0,
+                       gate=gate)
             for run_id, plan in zip((9001, 9002), plans, strict=True)]
     engine._queue_runs(runs, epoch)
     engine.wait_until(lambda s: s.state is EngineState.EXECUTING and s.progress > 0.1, 30, heartbeat=False)

@@ -165,3 +165,44 @@ def test_malformed_plans_are_input_errors(times, positions, problem) -> None:
     with pytest.raises(InputError) as error:
         JointPlan(times, positions, UR5.joint_names)
     assert problem in str(error.value)
+
+
+def test_the_cells_speed_limit_scales_the_velocity_and_acceleration_limits() -> None:
+    plan, scene = pick_and_place(1001)
+    full = PlanValidator(UR5, scene).validate(plan)
+    assert full.ok
+    # The share of the rated limits the plan uses (finite differences, as the validator measures): it passes any
+    # speed limit above that and fails any below.
+    t, q = plan.times, plan.positions
+    velocity = np.diff(q, axis=0) / np.diff(t)[:, None]
+    acceleration = np.diff(velocity, axis=0) / ((t[2:] - t[:-2]) / 2)[:, None]
+    share = max(float(np.max(np.abs(velocity) / UR5.velocity_limits)),
+                float(np.max(np.abs(acceleration) / UR5.acceleration_limits)))
+    assert 0.05 < share < 0.95
+    below = PlanValidator(UR5, scene, ValidationOptions(speed_limit=share * 0.95)).validate(plan)
+    assert below.first_violation.kind in (ViolationKind.VELOCITY, ViolationKind.ACCELERATION)
+    assert f"(the cell's speed limit, {share * 0.95:.0%} of rated)" in below.first_violation.message
+    assert below.time_scale > 1.0
+    assert PlanValidator(UR5, scene, ValidationOptions(speed_limit=share * 1.05)).validate(plan).ok
+
+
+@pytest.mark.parametrize("bad", [0.0, -0.5, 1.5, float("nan"), "1"])
+def test_a_speed_limit_outside_0_1_is_refused(bad) -> None:
+    with pytest.raises(InputError, match=r"speed limit is a share in \(0, 1\]"):
+        ValidationOptions(speed_limit=bad)
+
+
+def test_the_safety_checksum_follows_the_cells_settings_not_per_check_switches() -> None:
+    from kinteach_gui.robot.validation import safety_digest
+
+    scene = default_scene()
+    base = safety_digest(scene.digest, ValidationOptions())
+    changed = {safety_digest(scene.digest, ValidationOptions(clearance_m=0.006)),
+               safety_digest(scene.digest, ValidationOptions(joint_margin_rad=0.02)),
+               safety_digest(scene.digest, ValidationOptions(speed_limit=0.5)),
+               safety_digest(scene_from_dict(scene_with(name="other")).digest, ValidationOptions())}
+    assert base not in changed and len(changed) == 4
+    for switch in ({"find_all": True}, {"escape_start": True}, {"tool_clearance_m": 0.05}):
+        assert safety_digest(scene.digest, ValidationOptions(**switch)) == base
+    report = PlanValidator(UR5, scene, ValidationOptions(speed_limit=0.5)).validate(hold(UR5.home))
+    assert report.certificate.safety_sha256 == safety_digest(scene.digest, ValidationOptions(speed_limit=0.5))

@@ -9,7 +9,7 @@ from PySide6.QtGui import QImage
 
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.model import load_robot
-from kinteach_gui.robot.scene import default_scene
+from kinteach_gui.robot.scene import default_scene, scene_from_dict
 from kinteach_gui.ui.scene_view import NUDGE_M, SceneView, opengl_available, shape_mesh
 
 
@@ -87,6 +87,44 @@ def test_every_scene_shape_has_closed_outward_faces() -> None:
         edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
         _, counts = np.unique(edges, axis=0, return_counts=True)
         assert np.all(counts == 2), f"{shape.name}: an open mesh"  # every edge shared by exactly two faces
+
+
+def _with_box(xyz=(0.4, 0.3, 0.15)):
+    source = dict(default_scene().source)
+    source["obstacles"] = [{"name": "bin", "type": "box", "size": [0.2, 0.2, 0.3], "xyz": list(xyz)}]
+    return scene_from_dict(source)
+
+
+def test_a_new_scene_is_drawn_and_the_paths_and_pose_stay(view: SceneView) -> None:
+    path = np.column_stack([np.linspace(0.3, 0.5, 20), np.zeros(20), np.full(20, 0.3)])
+    view.set_path("plan", path)
+    view.set_markers(np.array([[0.4, 0.0, 0.3]]))
+    q = view.model.home + 0.3
+    view.set_configuration(q)
+    old = view._impl
+    view.set_scene(_with_box())
+    assert view._impl is not old and view.scene.obstacles[0].name == "bin"
+    top, axes, arm, lines, markers, _ = view._impl.views[0]
+    outlines = [item for item in top.getPlotItem().listDataItems() if item not in (arm, *lines.values())]
+    assert any(np.allclose(sorted(set(np.round(item.getData()[0], 6))), [0.3, 0.5]) for item in outlines)  # the bin
+    np.testing.assert_allclose(lines["plan"].getData()[0], path[:, 0])
+    assert len(markers.data) == 1 and np.array_equal(view.q, q)
+    same = view._impl
+    view.set_scene(view.scene)  # the same scene: nothing rebuilt
+    assert view._impl is same
+
+
+@pytest.mark.xvfb
+def test_under_x_a_new_scene_is_drawn_with_the_camera_kept(qtbot) -> None:
+    view = _shown(qtbot, hand=False)
+    gl = view._impl
+    gl.setCameraPosition(distance=3.0, elevation=40, azimuth=10)
+    qtbot.wait(50)
+    before = gl.grabFramebuffer()
+    view.set_scene(_with_box((0.0, -0.35, 0.15)))
+    qtbot.wait(100)
+    assert view._impl is not gl and view._impl.opts["distance"] == 3.0 and view._impl.opts["azimuth"] == 10
+    assert _difference(before, view._impl.grabFramebuffer()) > 0.005  # the bin is drawn
 
 
 @pytest.mark.xvfb

@@ -52,6 +52,10 @@ class App:
     def library(self):
         return self.controller.library_tab
 
+    @property
+    def cell(self):
+        return self.controller.cell_tab
+
     def wait(self, condition, timeout_s: float = 30.0) -> None:
         self.qtbot.waitUntil(condition, timeout=int(timeout_s * 1000))
 

@@ -293,6 +293,10 @@ class URBackend:
         if self._shared is not None:
             self._shared.request_stop()
 
+    def set_scene(self, scene: Scene) -> None:
+        # The controller's own TCP setting is the integrator's (PolyScope); ours only names the poses we report.
+        self.scene = scene
+
     def reset_cell(self, q: np.ndarray) -> None:
         raise EngineRefused("a real UR cannot be reset to a configuration; jog it there (Move tab) or guide it by hand")
 

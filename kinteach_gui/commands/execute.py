@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from kinteach_gui.commands.sign_in import add_user_argument, signed_in
+from kinteach_gui.core.roles import Permission
 from kinteach_gui.backends.catalog import BACKEND_IDS, backend_choice
 from kinteach_gui.backends.registry import create_backend
 from kinteach_gui.core.errors import InputError, RobotConnectionError
@@ -43,6 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--speed", type=float, default=0.5, metavar="F",
                         help="speed scale in [0.01, 1] (default 0.5: a new motion runs slowly first)")
     parser.add_argument("--record", type=Path, metavar="OUT", help="record the run (approach included) into a new bag folder")
+    add_user_argument(parser)
     parser.add_argument("--json", action="store_true",
                         help="print one JSON object: completed, reason, samples executed, duration_s, "
                              "final_joint_positions, tracking errors, faults")
@@ -54,11 +57,13 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--speed must be in [0.01, 1], got {args.speed}")
     if backend_choice(args.backend).needs_host and not args.host.strip():
         raise InputError(f"--host is required with --backend {args.backend}: the robot's address, e.g. 192.168.1.10")
+    identity = signed_in(args, Permission.RUN, simulation=not backend_choice(args.backend).needs_host)
     plan = read_plan_csv(args.plan)
     workspace = Path.cwd() if args.workspace is None else args.workspace
     if not workspace.is_dir():
         raise InputError(f"--workspace {workspace} is not a folder; expected a KinTeach workspace")
-    settings = ConnectionSettings(args.robot, args.backend, args.host, workspace=workspace, scene=args.scene).validated()
+    settings = ConnectionSettings(args.robot, args.backend, args.host, workspace=workspace, scene=args.scene,
+                                  identity=identity).validated()
     # Bad input is said before anything connects: a bad scene, damaged cell settings.
     cell = read_cell_settings(settings.workspace)
     if settings.scene is not None:

@@ -10,6 +10,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from kinteach_gui.commands.sign_in import add_user_argument, signed_in
+from kinteach_gui.core.roles import Permission
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.core.files import check_name, check_output_path
 from kinteach_gui.robot.catalog import ROBOT_IDS
@@ -31,10 +33,12 @@ def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--joint-topic", default="/joint_states", help="topic with sensor_msgs/JointState (default /joint_states)")
     parser.add_argument("--resample", type=float, metavar="S", help="resample to this uniform period [s]")
     parser.add_argument("--trim", type=float, metavar="RAD", help="trim the motionless start and end (threshold in rad)")
+    add_user_argument(parser)
     return run
 
 
 def run(args: argparse.Namespace) -> int:
+    signed_in(args, Permission.LEARN)
     source: Path = args.file
     if not source.exists():
         raise InputError(f"{source} does not exist")

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from kinteach_gui.commands.sign_in import add_user_argument, signed_in
+from kinteach_gui.core.roles import Permission
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.core.files import check_name, check_output_path
 from kinteach_gui.motion import FORMULATIONS
@@ -30,10 +32,12 @@ def add_arguments(parser: argparse.ArgumentParser):
                         help="ROS-DMP: learn on the recorded time stamps (default) or on period × sample index, "
                              "as the ROS DMP package's tutorial and the thesis did")
     parser.add_argument("--name", help="motion name (default: the recording's)")
+    add_user_argument(parser)
     return run
 
 
 def run(args: argparse.Namespace) -> int:
+    signed_in(args, Permission.LEARN)
     check_output_path(args.out, "motion file")
     if args.name is not None:
         check_name(args.name, "--name")

@@ -10,6 +10,8 @@ import argparse
 import math
 from pathlib import Path
 
+from kinteach_gui.commands.sign_in import add_user_argument, signed_in
+from kinteach_gui.core.roles import Permission
 from kinteach_gui.backends.operator import DEMOS
 from kinteach_gui.backends.registry import create_backend
 from kinteach_gui.core.errors import InputError, RobotConnectionError
@@ -31,10 +33,12 @@ def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--seconds", type=float, default=8.0, metavar="S", help="length of the demonstration (default 8)")
     parser.add_argument("--seed", type=int, default=0, metavar="N", help="tremor and speed variation, 0 to 2^32-1 (default 0)")
     parser.add_argument("--scene", type=Path, help="scene (default: the built-in cell; the pen scene for 'write')")
+    add_user_argument(parser)
     return run
 
 
 def run(args: argparse.Namespace) -> int:
+    identity = signed_in(args, Permission.RECORD)
     if not (math.isfinite(args.seconds) and 0.5 <= args.seconds <= 600):
         raise InputError(f"--seconds must be between 0.5 and 600, got {args.seconds}")
     if not (0 <= args.seed < 2**32):
@@ -47,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     writer = RecordingWriter(args.out, RecordingInfo(args.robot, model.joint_names, 500.0,
                                                      scene=str(scene or "default"), notes=f"scripted demo {args.demo}, seed {args.seed}"))
     engine = Engine(lambda s: create_backend(s, realtime=False), require_heartbeat=False)
-    engine.connect(ConnectionSettings(args.robot, "sim", workspace=args.out.parent, scene=scene))
+    engine.connect(ConnectionSettings(args.robot, "sim", workspace=args.out.parent, scene=scene, identity=identity))
     try:
         since = engine.event_count
         engine.run_demo(args.demo, args.seconds, args.seed, writer)

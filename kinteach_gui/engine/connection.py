@@ -16,6 +16,7 @@ from typing import Protocol
 from kinteach_gui.backends.catalog import backend_choice
 from kinteach_gui.backends.hosts import validate_host
 from kinteach_gui.core.errors import InputError
+from kinteach_gui.core.roles import Identity
 from kinteach_gui.robot.catalog import robot_choice
 from kinteach_gui.storage.locations import default_workspace
 
@@ -40,6 +41,10 @@ class ConnectionSettings:
         Scene file; ``None`` selects the default scene.
     timeout_s : float
         Give up connecting after this many seconds [s].
+    identity : Identity or None
+        Who runs the session: an account that signed in (`storage.accounts.AccountBook.verify`),
+        or None: `core.roles.OPEN` on a machine without accounts, a guest on the simulation, and
+        refused on a real robot.
     """
 
     robot: str
@@ -48,6 +53,7 @@ class ConnectionSettings:
     workspace: Path = field(default_factory=default_workspace)
     scene: Path | None = None
     timeout_s: float = 10.0
+    identity: Identity | None = None
 
     def validated(self) -> ConnectionSettings:
         """A normalised copy; raises `InputError` naming the first problem."""
@@ -60,7 +66,8 @@ class ConnectionSettings:
         if not (math.isfinite(self.timeout_s) and self.timeout_s > 0):
             raise InputError(f"the connection timeout {self.timeout_s!r} s is not a positive number of seconds")
         return ConnectionSettings(
-            self.robot, self.backend, host, check_workspace(str(self.workspace)), check_scene(self.scene), self.timeout_s
+            self.robot, self.backend, host, check_workspace(str(self.workspace)), check_scene(self.scene), self.timeout_s,
+            self.identity,
         )
 
 

@@ -51,6 +51,7 @@ from kinteach_gui.core.errors import (
     ValidationFailed,
 )
 from kinteach_gui.core.plan import JointPlan
+from kinteach_gui.core.roles import GUEST, OPEN, AccessDenied, Identity, Permission
 from kinteach_gui.core.transforms import matrices_to_poses
 from kinteach_gui.engine.approach import APPROACH_SPEED, point_to_point
 from kinteach_gui.engine.cell import cell_options, cell_scene
@@ -84,6 +85,7 @@ from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import Scene, load_scene
 from kinteach_gui.robot.validation import PlanValidator, ValidationOptions, safety_digest
+from kinteach_gui.storage.accounts import AccountBook
 from kinteach_gui.storage.cell_settings import read_cell_settings
 
 log = logging.getLogger(__name__)
@@ -114,6 +116,21 @@ class _QueuedRun:
     limits: CompliantLimits | None = None
     tcp_path: np.ndarray | None = None  # (N, 7) of a compliant motion, computed before it is queued
     gate: Gate | None = None  # the gate (the cell's settings) it was checked by, taken before the check
+
+
+def _session_identity(settings: ConnectionSettings) -> Identity:
+    """Who a session with ``settings`` runs as (`ConnectionSettings.identity`); `AccessDenied` when no one may."""
+    accounts_open = AccountBook().is_open()  # a damaged accounts file is an error here, never "no accounts"
+    identity = settings.identity
+    if identity is not None and identity.kind == "account":
+        if accounts_open:
+            raise AccessDenied(f"this machine has no accounts; connect without signing in ({identity.name!r})")
+        return identity
+    if accounts_open:
+        return OPEN
+    if backend_choice(settings.backend).needs_host:  # a robot at an address is a real robot
+        raise AccessDenied("this machine has accounts: sign in to drive a real robot (the simulation runs signed out)")
+    return GUEST
 
 
 def _run_id(run_id) -> int:
@@ -179,6 +196,7 @@ class Engine:
         self._model = None
         self._scene: Scene | None = None
         self._gate: Gate | None = None
+        self._identity: Identity | None = None
         self._fault_count = 0
 
     # ================================================================ asking
@@ -338,7 +356,9 @@ class Engine:
         self._commands.put(CommandKind.FREEDRIVE, bool(enabled), moves=bool(enabled))
 
     def start_recording(self, sink: Sink) -> None:
-        """Record every measured cycle into ``sink`` until `stop_recording` (event RECORDING_ENDED)."""
+        """Record every measured cycle into ``sink`` until `stop_recording` (event RECORDING_ENDED).
+        Needs `Permission.RECORD` (`AccessDenied` otherwise)."""
+        self.identity.require(Permission.RECORD)
         self._commands.put(CommandKind.RECORD, sink)
 
     def stop_recording(self) -> None:
@@ -347,8 +367,10 @@ class Engine:
     def run_demo(self, demo_name: str, seconds: float, seed: int, sink: Sink | None = None) -> None:
         """A scripted demonstration by the simulated operator, in freedrive (recorded into ``sink``).
 
-        Needs `Capability.SIMULATED_OPERATOR`; event DEMO_FINISHED at its end.
+        Needs `Capability.SIMULATED_OPERATOR`, and `Permission.RECORD` to record it; event DEMO_FINISHED at its end.
         """
+        if sink is not None:
+            self.identity.require(Permission.RECORD)
         self._require_capability(Capability.SIMULATED_OPERATOR, "scripted demonstrations need the simulated operator")
         self._commands.put(CommandKind.DEMO, (demo_name, seconds, seed, sink), moves=True)
 
@@ -501,9 +523,17 @@ class Engine:
             raise InputError("the cell's settings are a Scene and ValidationOptions")
         if options.find_all or options.escape_start or options.tool_clearance_m is not None:
             raise InputError("find_all, escape_start and tool_clearance_m are chosen per check, not for the cell")
+        self.identity.require(Permission.SAFETY)
         self._require_state()
         model = self._model
         self._commands.put(CommandKind.CELL, (scene, Gate(model, scene, options), PlanValidator(model, scene, options)))
+
+    @property
+    def identity(self) -> Identity:
+        """Who this session runs as (`core.roles`); the commands that need more than running motions check it."""
+        if self._identity is None:
+            raise RobotConnectionError("not connected")
+        return self._identity
 
     @property
     def safety_checksum(self) -> str:
@@ -720,6 +750,7 @@ class Engine:
         backend = None
         try:
             listener.connection_progress(f"Starting {settings.backend} for {settings.robot}…")
+            self._identity = _session_identity(settings)
             self._model = load_robot(settings.robot)
             cell = read_cell_settings(settings.workspace)
             if settings.scene is not None:  # chosen on the connect screen

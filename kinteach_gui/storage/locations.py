@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import platformdirs
@@ -17,3 +18,9 @@ def default_workspace() -> Path:
 def log_dir() -> Path:
     """Where KinTeach writes its log file (``<user state dir>/KinTeach/log``)."""
     return platformdirs.user_log_path(APP_NAME, appauthor=False)
+
+
+def accounts_path() -> Path:
+    """This machine's accounts (``<user data dir>/KinTeach/accounts.yaml``; ``KINTEACH_ACCOUNTS`` names another)."""
+    override = os.environ.get("KINTEACH_ACCOUNTS", "").strip()
+    return Path(override) if override else platformdirs.user_data_path(APP_NAME, appauthor=False) / "accounts.yaml"

@@ -22,18 +22,20 @@ from PySide6.QtWidgets import QApplication, QWidget
 from kinteach_gui import __version__
 from kinteach_gui.backends.registry import create_backend, unavailable_reason
 from kinteach_gui.core.logs import configure_logging
+from kinteach_gui.core.roles import Permission
 from kinteach_gui.diagnostics import check_stack, format_stack
 from kinteach_gui.engine.connection import ConnectionSettings, EngineLink
 from kinteach_gui.engine.engine import Engine
 from kinteach_gui.engine.states import EngineState
 from kinteach_gui.storage.locations import log_dir
+from kinteach_gui.ui.access import AccessLock
+from kinteach_gui.ui.cell_tab import CellTab
 from kinteach_gui.ui.connect_screen import ConnectScreen
 from kinteach_gui.ui.engine_adapter import QtConnectionListener
 from kinteach_gui.ui.error_notifier import ErrorNotifier
 from kinteach_gui.ui.execute_tab import ExecuteTab
 from kinteach_gui.ui.icons import app_icon
 from kinteach_gui.ui.learn_tab import LearnTab
-from kinteach_gui.ui.cell_tab import CellTab
 from kinteach_gui.ui.library_tab import LibraryTab
 from kinteach_gui.ui.main_window import MainWindow
 from kinteach_gui.ui.move_tab import MoveTab
@@ -174,6 +176,19 @@ class AppController(QObject):
         window.add_screen(self.move_tab, "Move")
         window.add_screen(self.library_tab, "Motions")
         window.add_screen(self.cell_tab, "Settings")
+        identity = self._link.identity
+        window.show_identity(identity)
+        self.access_locks = [
+            AccessLock(identity, Permission.RECORD, self.record_tab,
+                       [self.record_tab.record_box, getattr(self.record_tab, "demo_box", None), self.record_tab.rename_button,
+                        self.record_tab.delete_button, self.record_tab.undo_button, self.record_tab.import_button]),
+            AccessLock(identity, Permission.LEARN, self.learn_tab, [self.learn_tab.learn_box, self.learn_tab.save_box]),
+            AccessLock(identity, Permission.LEARN, self.library_tab,
+                       [self.library_tab.rename_button, self.library_tab.delete_button, self.library_tab.undo_button,
+                        self.library_tab.import_button]),
+            AccessLock(identity, Permission.SAFETY, self.cell_tab,
+                       [self.cell_tab.limits_box, self.cell_tab.scene_box, self.cell_tab.apply_button]),
+        ]
         window.restore_tab(self._settings)
         self.execute_tab.restore_state(self._settings)
         window.faultAcknowledged.connect(self._link.reset_fault)

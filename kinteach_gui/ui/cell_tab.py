@@ -96,7 +96,7 @@ class CellTab(QWidget):
     # -------------------------------------------------------------- layout
     def _build(self) -> None:
         controls = QVBoxLayout()
-        limits = QGroupBox("1 · Safety limits")
+        self.limits_box = limits = QGroupBox("1 · Safety limits")
         f = QFormLayout(limits)
         low, high = RANGES["clearance_m"]
         self.clearance = _spin(low * 1000, high * 1000, 1, " mm",
@@ -114,7 +114,7 @@ class CellTab(QWidget):
         f.addRow("Speed limit", self.speed_limit)
         controls.addWidget(limits)
 
-        scene_box = QGroupBox("2 · Scene")
+        self.scene_box = scene_box = QGroupBox("2 · Scene")
         s = QVBoxLayout(scene_box)
         pick = QFormLayout()
         self.scene_combo = QComboBox()

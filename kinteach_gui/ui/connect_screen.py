@@ -6,6 +6,7 @@ never claims a connection: Start is enabled only after the engine link reports o
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 from collections.abc import Callable
 from pathlib import Path
@@ -27,9 +28,10 @@ from PySide6.QtWidgets import (
 
 from kinteach_gui.backends.catalog import BACKEND_IDS, BACKENDS, DEFAULT_BACKEND, backend_choice
 from kinteach_gui.backends.hosts import validate_host
-from kinteach_gui.core.errors import InputError
+from kinteach_gui.core.errors import InputError, KinTeachError
 from kinteach_gui.engine.connection import ConnectionSettings, check_scene, check_workspace
 from kinteach_gui.robot.catalog import ROBOT_IDS, ROBOTS
+from kinteach_gui.storage.accounts import AccountBook
 from kinteach_gui.storage.locations import default_workspace
 from kinteach_gui.ui.fields import INVALID_EDIT_STYLE
 from kinteach_gui.ui.icons import app_icon
@@ -157,8 +159,21 @@ class ConnectScreen(QWidget):
         form.addRow(
             self._buddy("Sc&ene", self.scene_edit), self._field(self.scene_edit, self.scene_browse, self.scene_error)
         )
+        # Signing in: only on a machine with accounts (storage.accounts); signed out, the simulation runs as a guest.
+        self.user_edit = QLineEdit()
+        self.user_edit.setPlaceholderText("empty: signed out (the simulation only, with an operator's rights)")
+        self.user_edit.setToolTip("Your account on this machine; its role says what you may do (operator, programmer, "
+                                  "safety administrator)")
+        self.password_edit = QLineEdit()
+        self.password_edit.setEchoMode(QLineEdit.EchoMode.Password)
+        self.password_edit.setToolTip("Your password (8 characters or more); it is checked against a salted hash and "
+                                      "never stored")
+        self._user_row = form.rowCount()
+        form.addRow(self._buddy("&User", self.user_edit), self.user_edit)
+        form.addRow(self._buddy("&Password", self.password_edit), self.password_edit)
         self._form = form
         layout.addLayout(form)
+        self._show_sign_in()
 
         self.status_label = QLabel()
         self.status_label.setObjectName("status")
@@ -257,6 +272,7 @@ class ConnectScreen(QWidget):
             workspace=read_str(settings, "connect/workspace") or default_workspace(),
             scene=read_str(settings, "connect/scene"),
         )
+        self.user_edit.setText(read_str(settings, "connect/user"))
         geometry = read_bytes(settings, "connect/geometry")
         if geometry is None or not self.restoreGeometry(geometry):
             self.resize(760, 600)
@@ -267,6 +283,7 @@ class ConnectScreen(QWidget):
         settings.setValue("connect/host", self.host_edit.text().strip())
         settings.setValue("connect/workspace", self.workspace_edit.text().strip())
         settings.setValue("connect/scene", self.scene_edit.text().strip())
+        settings.setValue("connect/user", self.user_edit.text().strip())
         settings.setValue("connect/geometry", self.saveGeometry())
 
     # ----------------------------------------------------------- validation
@@ -320,7 +337,7 @@ class ConnectScreen(QWidget):
     def _update_buttons(self, can_connect: bool) -> None:
         editing = self._state is ConnectState.EDITING
         for widget in (self.robot_combo, self.backend_combo, self.host_edit, self.workspace_edit,
-                       self.workspace_browse, self.scene_edit, self.scene_browse):
+                       self.workspace_browse, self.scene_edit, self.scene_browse, self.user_edit, self.password_edit):
             widget.setEnabled(editing)
         self.connect_button.setEnabled(editing and can_connect)
         self.cancel_button.setVisible(self._state is ConnectState.CONNECTING)
@@ -330,6 +347,25 @@ class ConnectScreen(QWidget):
         self.status_label.setStyleSheet(STATUS_STYLES[kind])
         self.status_label.setProperty("kind", kind)
         self.status_label.setText(text)
+
+    def _show_sign_in(self) -> None:
+        """The User and Password rows, on a machine with accounts (or whose accounts file is damaged)."""
+        try:
+            self._accounts_open = AccountBook().is_open()
+        except InputError:  # said when connecting; signing in is needed, not skipped
+            self._accounts_open = False
+        for row in (self._user_row, self._user_row + 1):
+            self._form.setRowVisible(row, not self._accounts_open)
+
+    def _sign_in(self, settings: ConnectionSettings) -> ConnectionSettings:
+        """``settings`` with the identity of the account typed in (`AccessDenied`/`InputError` when it does not
+        sign in); signed out (no name): the engine decides (a guest on the simulation)."""
+        user = self.user_edit.text().strip()
+        password = self.password_edit.text()
+        self.password_edit.clear()  # never kept after a try
+        if self._accounts_open or not user:
+            return settings
+        return dataclasses.replace(settings, identity=AccountBook().verify(user, password))
 
     def current_settings(self) -> ConnectionSettings:
         """The validated choices; raises `InputError` naming the first problem."""
@@ -355,6 +391,12 @@ class ConnectScreen(QWidget):
             return
         if reason is not None:
             self._set_status("error", f"Cannot connect: {reason}")
+            return
+        try:
+            settings = self._sign_in(settings)
+        except KinTeachError as exc:
+            self._set_status("error", f"Not signed in: {exc}")
+            self.password_edit.setFocus()
             return
         self._state = ConnectState.CONNECTING
         self._pending_settings = settings

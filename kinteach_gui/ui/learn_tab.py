@@ -123,7 +123,7 @@ class LearnTab(QWidget):
         p.addRow("", self.defaults_button)
         controls.addWidget(params)
 
-        run = QGroupBox("3 · Learn and preview")
+        self.learn_box = run = QGroupBox("3 · Learn and preview")
         r = QVBoxLayout(run)
         self.learn_button = QPushButton("Learn")
         self.learn_button.setObjectName("learnButton")
@@ -140,7 +140,7 @@ class LearnTab(QWidget):
         r.addWidget(self.result_label)
         controls.addWidget(run)
 
-        save = QGroupBox("4 · Save to the motion library")
+        self.save_box = save = QGroupBox("4 · Save to the motion library")
         s = QFormLayout(save)
         self.name_edit = QLineEdit()
         self.name_edit.textChanged.connect(self._check_save)

@@ -138,10 +138,22 @@ class MainWindow(QMainWindow):
         self.robot_state_label = QLabel("No robot state received yet")
         self.safety_label = QLabel("")
         self.safety_label.setObjectName("safetyChecksum")
-        for label in (self.robot_state_label, self.safety_label, self.connection_label):
+        self.identity_label = QLabel("")
+        self.identity_label.setObjectName("identity")
+        for label in (self.robot_state_label, self.safety_label, self.identity_label, self.connection_label):
             label.setStyleSheet("padding: 0 10px; border-left: 1px solid #b8c4cc;")
             self.statusBar().addPermanentWidget(label)
         self.statusBar().showMessage("Connected.", 5000)
+
+    def show_identity(self, identity) -> None:
+        """Who the session runs as (`core.roles.Identity`), in the status bar; nothing on a machine without accounts."""
+        if identity.kind == "open":
+            self.identity_label.hide()
+            return
+        self.identity_label.setText("Signed out: guest (operator)" if identity.kind == "guest" else
+                                    f"Signed in: {identity.name} ({identity.role.label})")
+        self.identity_label.setToolTip(identity.describe())
+        self.identity_label.show()
 
     def show_safety(self, checksum: str) -> None:
         """The checksum (sha256, hex) of the safety settings every check runs under now."""

@@ -102,7 +102,7 @@ class RecordTab(QWidget):
             g.addWidget(self.release_button)
         controls.addWidget(guide)
 
-        record = QGroupBox("2 · Record")
+        self.record_box = record = QGroupBox("2 · Record")
         form = QFormLayout(record)
         self.name_edit = QLineEdit(self._suggest_name())
         self.name_error = QLabel()
@@ -142,7 +142,7 @@ class RecordTab(QWidget):
         controls.addWidget(record)
 
         if self.session.simulated_operator:
-            demo = QGroupBox("Try it: a scripted demonstration")
+            self.demo_box = demo = QGroupBox("Try it: a scripted demonstration")
             d = QFormLayout(demo)
             self.demo_combo = QComboBox()
             for name in DEMOS:

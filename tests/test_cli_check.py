@@ -129,6 +129,7 @@ def test_check_under_a_workspaces_cell_settings(safe, tmp_path: Path, capsys: py
 @pytest.mark.parametrize(("extra", "problem"), [
     (["--clearance", "0.01"], "leave out --clearance"),
     (["--speed-limit", "0.5", "--joint-margin", "0.1"], "leave out --joint-margin, --speed-limit"),
+    (["--scene", "cell.yaml"], "--workspace checks in the cell's own scene; leave out --scene"),
 ])
 def test_check_with_a_workspace_and_its_own_limits_is_refused(safe, tmp_path: Path, extra: list[str], problem: str,
                                                               capsys: pytest.CaptureFixture[str]) -> None:

@@ -44,6 +44,8 @@ def add_arguments(parser: argparse.ArgumentParser):
 def run(args: argparse.Namespace) -> int:
     given = {name: value for name, value in (("--clearance", args.clearance), ("--joint-margin", args.joint_margin),
                                              ("--speed-limit", args.speed_limit)) if value is not None}
+    if args.workspace is not None and args.scene is not None:
+        raise InputError("--workspace checks in the cell's own scene; leave out --scene (or leave out --workspace)")
     if args.workspace is not None and given:
         raise InputError(f"--workspace checks under the cell's own settings; leave out {', '.join(given)} "
                          "(or leave out --workspace and give them)")
@@ -58,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
         if not args.workspace.is_dir():
             raise InputError(f"--workspace {args.workspace} is not a folder; expected a KinTeach workspace")
         cell = read_cell_settings(args.workspace)
-        scene = load_scene(args.scene) if args.scene else cell_scene(args.workspace, cell)
+        scene = cell_scene(args.workspace, cell)
         options = dataclasses.replace(cell_options(cell), find_all=args.all)
     else:
         scene = load_scene(args.scene) if args.scene else default_scene()

@@ -23,5 +23,6 @@ def cell_scene(root: Path, settings: CellSettings) -> Scene:
     path = Path(root) / "scenes" / settings.scene
     if not path.is_file():
         raise InputError(f"the cell settings name the scene {settings.scene!r}, which is not in {path.parent}; "
-                         "put it back, or choose another scene on the Settings tab")
+                         "put it back, or fix safety.yaml (a safety administrator can also connect with a scene "
+                         "chosen on the connect screen and save the cell again on the Settings tab)")
     return load_scene(path)

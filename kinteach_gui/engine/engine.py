@@ -29,6 +29,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -86,7 +87,8 @@ from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import Scene, load_scene
 from kinteach_gui.robot.validation import PlanValidator, ValidationOptions, safety_digest
 from kinteach_gui.storage.accounts import AccountBook
-from kinteach_gui.storage.cell_settings import read_cell_settings
+from kinteach_gui.storage.cell_settings import FILE_NAME as CELL_FILE
+from kinteach_gui.storage.cell_settings import CellSettings, read_cell_settings
 
 log = logging.getLogger(__name__)
 
@@ -131,6 +133,17 @@ def _session_identity(settings: ConnectionSettings) -> Identity:
     if backend_choice(settings.backend).needs_host:  # a robot at an address is a real robot
         raise AccessDenied("this machine has accounts: sign in to drive a real robot (the simulation runs signed out)")
     return GUEST
+
+
+def _check_scene_choice(settings: ConnectionSettings, cell: CellSettings, identity: Identity) -> None:
+    """A scene chosen at connect replaces the one the cell's safety settings name only for someone who may change them."""
+    stored = settings.workspace / CELL_FILE
+    if not stored.exists() or identity.may(Permission.SAFETY):
+        return
+    named = None if cell.scene is None else (settings.workspace / "scenes" / cell.scene).resolve()
+    if named is None or Path(settings.scene).resolve() != named:
+        raise AccessDenied(f"this cell's scene is set by its safety administrator ({stored.name}: "
+                           f"{cell.scene or 'the built-in cell'}); leave the scene empty to use it")
 
 
 def _run_id(run_id) -> int:
@@ -407,7 +420,7 @@ class Engine:
         """A slow approach to ``certified``'s start, itself checked by the gate, then the plan."""
         queued = self._admit(certified, speed)
         approach = self._checked_move(queued.plan.positions[0], approach_speed, certified.epoch, "the start",
-                                      RunKind.APPROACH)
+                                      RunKind.APPROACH, queued.gate)
         ids = next(self._run_ids), next(self._run_ids)
         self._queue_runs([_QueuedRun(ids[0], RunKind.APPROACH, approach, 1.0, gate=queued.gate),
                           dataclasses.replace(queued, run_id=ids[1])], certified.epoch)
@@ -416,7 +429,7 @@ class Engine:
     def move_to(self, q: np.ndarray, speed: float = APPROACH_SPEED) -> int:
         """Jog or go home: a slow joint move to ``q`` (n_joints,) [rad], checked by the gate; returns its run id."""
         epoch, gate = self._commands.epoch, self._require_gate()
-        move = self._checked_move(np.asarray(q, dtype=float), speed, epoch, "the target", RunKind.MOVE)
+        move = self._checked_move(np.asarray(q, dtype=float), speed, epoch, "the target", RunKind.MOVE, gate)
         run_id = next(self._run_ids)
         self._queue_runs([_QueuedRun(run_id, RunKind.MOVE, move, 1.0, gate=gate)], epoch)
         return run_id
@@ -433,13 +446,14 @@ class Engine:
         if isinstance(delta, bool) or not isinstance(delta, (int, float, np.floating)):
             raise InputError(f"a jog step is a number of radians, got {delta!r}")
         speed = self._jog_speed(speed)
+        gate = self._require_gate()  # one gate (one set of the cell's settings) for the whole jog
         q = self._require_state().q
-        path = joint_jog_path(self._model, q, int(joint), float(delta), self._gate_margin())
+        path = joint_jog_path(self._model, q, int(joint), float(delta), gate.validator.options.joint_margin_rad)
         if held:  # a held button: in 1° samples, so that the path can end before what the gate refuses
             n = int(np.ceil(abs(path[1, joint] - path[0, joint]) / np.radians(1.0))) + 1
             path = path[0] + np.linspace(0.0, 1.0, max(n, 2))[:, None] * (path[1] - path[0])
-        limit = self.gate_options.speed_limit
-        return self._run_jog(path, lambda p: timed_path(self._model, p, speed, limit=limit), held)
+        limit = gate.validator.options.speed_limit
+        return self._run_jog(path, lambda p: timed_path(self._model, p, speed, limit=limit), held, gate)
 
     def jog_joint_held(self, joint: int, direction: int, speed: float = APPROACH_SPEED) -> int:
         """A held jog button: turn ``joint`` in ``direction`` (+1 or −1) until `release` (or 90°, or the
@@ -460,16 +474,17 @@ class Engine:
         if isinstance(delta, bool) or not isinstance(delta, (int, float, np.floating)):
             raise InputError(f"a tool jog's step is a number (metres, or radians for a turn), got {delta!r}")
         speed = self._jog_speed(speed)
+        gate = self._require_gate()  # its scene's tool, its speed limit, its check
         q = self._require_state().q
-        path, covered = tool_jog_path(self._model, self._scene, q, str(axis), float(delta), frame, partial=held)
+        path, covered = tool_jog_path(self._model, gate.scene, q, str(axis), float(delta), frame, partial=held)
         turn = str(axis).startswith("r")
-        limit = self.gate_options.speed_limit
+        limit = gate.validator.options.speed_limit
 
         def timed(p: np.ndarray) -> JointPlan:
             share = covered * (len(p) - 1) / (len(path) - 1)  # what this (maybe shortened) path covers
             return timed_path(self._model, p, speed, tool_distance=(0.0, share) if turn else (share, 0.0), limit=limit)
 
-        return self._run_jog(path, timed, held)
+        return self._run_jog(path, timed, held, gate)
 
     def jog_tool_held(self, axis: str, direction: int, frame: JogFrame = JogFrame.BASE,
                       speed: float = APPROACH_SPEED) -> int:
@@ -536,6 +551,13 @@ class Engine:
         return self._identity
 
     @property
+    def cell(self) -> tuple[Scene, ValidationOptions, str]:
+        """The scene, the options and their checksum the gate checks under now, read together (one gate)."""
+        gate = self._require_gate()
+        options = gate.validator.options
+        return gate.scene, options, safety_digest(gate.scene.digest, options)
+
+    @property
     def safety_checksum(self) -> str:
         """sha256 of the safety settings the gate checks under now (`validation.safety_digest`)."""
         gate = self._require_gate()
@@ -557,15 +579,11 @@ class Engine:
                              f"(slow, as the safety rules require), got {speed}")
         return float(speed)
 
-    def _gate_margin(self) -> float:
-        return self.gate_options.joint_margin_rad
-
-    def _run_jog(self, path: np.ndarray, timed: Callable[[np.ndarray], JointPlan], held: bool) -> int:
+    def _run_jog(self, path: np.ndarray, timed: Callable[[np.ndarray], JointPlan], held: bool, gate: Gate) -> int:
         """Certify and queue the jog along ``path`` (N, n_joints) timed by ``timed``. A held jog whose reach the
         gate refuses is shortened to `HELD_SHORTEN` of the way to the first violation, up to `HELD_TRIES` times:
         it moves until close, as a pendant does, instead of not at all."""
         epoch = self._commands.epoch
-        gate = self._require_gate()
         for _ in range(HELD_TRIES if held else 1):
             plan = timed(path)
             verdict = gate.check(plan, epoch, RunKind.MOVE)
@@ -698,16 +716,15 @@ class Engine:
         return (f"the robot is not at the plan's start ({joint} is {np.max(offset):.3f} rad away, "
                 f"tolerance {START_TOLERANCE} rad)")
 
-    def _checked_move(self, q_to: np.ndarray, speed: float, epoch: int, what: str, kind: RunKind) -> JointPlan:
+    def _checked_move(self, q_to: np.ndarray, speed: float, epoch: int, what: str, kind: RunKind, gate: Gate) -> JointPlan:
         if not (isinstance(speed, (int, float)) and MIN_MOVE_SPEED <= speed <= APPROACH_SPEED):
             raise InputError(f"a move to {what} runs at {MIN_MOVE_SPEED:g} to {APPROACH_SPEED:g} of the velocity limits "
                              f"(slow, as the safety rules require), got {speed}")
-        move = point_to_point(self._model, self._require_state().q, q_to, speed, limit=self.gate_options.speed_limit)
-        return self._certified_move(move, epoch, f"the move to {what}", kind)
+        move = point_to_point(self._model, self._require_state().q, q_to, speed, limit=gate.validator.options.speed_limit)
+        return self._certified_move(move, epoch, f"the move to {what}", kind, gate)
 
-    def _certified_move(self, move: JointPlan, epoch: int, what: str, kind: RunKind) -> JointPlan:
-        """The engine's copy of ``move`` once the gate has certified it; raises `ValidationFailed` saying why not."""
-        gate = self._require_gate()
+    def _certified_move(self, move: JointPlan, epoch: int, what: str, kind: RunKind, gate: Gate) -> JointPlan:
+        """The engine's copy of ``move`` once ``gate`` has certified it; raises `ValidationFailed` saying why not."""
         verdict = gate.check(move, epoch, kind)
         if not verdict.ok:
             raise ValidationFailed(f"{what} is not safe: {verdict.report.first_violation.message}")
@@ -754,6 +771,7 @@ class Engine:
             self._model = load_robot(settings.robot)
             cell = read_cell_settings(settings.workspace)
             if settings.scene is not None:  # chosen on the connect screen
+                _check_scene_choice(settings, cell, self._identity)
                 self._scene = load_scene(settings.scene)
             else:  # the workspace's cell, which the backend builds too
                 self._scene = cell_scene(settings.workspace, cell)
@@ -980,8 +998,14 @@ class Engine:
                 busy = "recording" if self._recorder is not None else self._state.value
                 raise EngineRefused(f"the cell's settings can change only while the robot is idle; it is {busy}")
             scene, gate, monitor = arg
+            gap, pair = gate.clearance_at(measured.q)
+            if pair is not None and gap < 0:  # the simulation would push the arm out of it, with no plan
+                raise EngineRefused(f"the arm stands inside the new scene ({pair[0]} and {pair[1]} {-gap * 1000:.1f} mm "
+                                    "inside each other); move or resize it, or move the arm away first")
             backend.set_scene(scene)
             self._scene, self._gate, self._monitor = scene, gate, monitor
+            if self._operator is not None:  # the simulated hand of the rebuilt world
+                self._operator = backend.operator
             self._publish(message="new safety settings", safety=safety_digest(scene.digest, gate.validator.options))
             self._event(EventKind.CELL_CHANGED, f"checks now run in {scene.name!r} under the new settings")
         elif kind is CommandKind.RUN:

@@ -100,8 +100,12 @@ class Scene:
 
     @property
     def digest(self) -> str:
-        """sha256 of the scene's content (not of its file's bytes), for validation certificates."""
-        return hashlib.sha256(json.dumps(self.source, sort_keys=True).encode()).hexdigest()
+        """sha256 of the scene's content (not of its file's bytes), for validation certificates: its mapping and
+        the vertices of its meshes (a mesh file changed under the same name is another scene)."""
+        meshes = [hashlib.sha256(np.ascontiguousarray(s.vertices, dtype=np.float64).tobytes()).hexdigest()
+                  for s in (*self.tool_shapes, *self.obstacles) if s.vertices is not None]
+        content = [self.source, meshes] if meshes else self.source
+        return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
 
 
 class _Reader:

@@ -80,7 +80,8 @@ class CellSettings:
 def check_scene_name(name: str) -> str:
     """A scene file name as stored (``name.yaml`` in ``scenes/``), or `InputError` saying what one may be."""
     name = str(name).strip()
-    if not name.endswith((".yaml", ".yml")) or Path(name).name != name or name.startswith("."):
+    if not name.endswith((".yaml", ".yml")) or Path(name).name != name or name.startswith(".") \
+            or any(ord(c) < 32 or ord(c) == 127 for c in name) or len(name) > 120:
         raise InputError(f"the cell's scene is a file name in the workspace's scenes/ folder ending in .yaml, "
                          f"like 'press cell.yaml', got {name!r}")
     return name
@@ -104,7 +105,7 @@ def read_cell_settings(root: Path) -> CellSettings:
     unknown = sorted(set(map(str, data)) - allowed)
     if unknown:
         raise InputError(f"{where}: unknown key {unknown[0]!r}; valid keys: {', '.join(sorted(allowed))}")
-    if data.get("schema_version") != SCHEMA_VERSION:
+    if type(data.get("schema_version")) is not int or data.get("schema_version") != SCHEMA_VERSION:
         raise InputError(f"{where}: schema_version {data.get('schema_version')!r} is not supported; "
                          f"this KinTeach reads version {SCHEMA_VERSION}")
     try:

@@ -29,14 +29,14 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from kinteach_gui.core.errors import KinTeachError
+from kinteach_gui.core.errors import InputError, KinTeachError
 from kinteach_gui.core.resources import resource_path
 from kinteach_gui.engine.cell import cell_options
 from kinteach_gui.engine.events import EngineEvent, EventKind
 from kinteach_gui.engine.states import EngineState
 from kinteach_gui.robot.scene import Scene, default_scene, load_scene
 from kinteach_gui.robot.validation import PlanValidator, ValidationOptions, safety_digest
-from kinteach_gui.storage.atomic import atomic_write_text
+from kinteach_gui.storage.atomic import atomic_write_bytes, atomic_write_text
 from kinteach_gui.storage.cell_settings import (
     RANGES,
     CellSettings,
@@ -81,8 +81,12 @@ class CellTab(QWidget):
         self._preview_again = False
         self._edited_scene: Scene | None = None
         self._unchanged = True  # the edited settings are those in force
+        self._generation = 0  # counts edits: a trial's result is shown only for the edit it tried
+        self._trial_ok = False  # the last trial passed (the arm does not stand inside the edited scene)
+        self._loaded_file: str | None = None  # the scenes/ file the editor started from
         self._in_force: dict[QDoubleSpinBox, tuple[float, float]] = {}  # spin → (its value shown, the exact one)
         self._applying = False
+        self._frame = 0
         self._build()
         self._timer = QTimer(self)
         self._timer.setSingleShot(True)
@@ -132,9 +136,12 @@ class CellTab(QWidget):
         apply_box = QGroupBox("3 · Apply")
         a = QVBoxLayout(apply_box)
         self.checksum_label = note_label()
+        self.origin_label = note_label(style=WARN_STYLE)
+        self.origin_label.hide()
         self.problem_label = note_label()
         self.result_label = note_label()
         a.addWidget(self.checksum_label)
+        a.addWidget(self.origin_label)
         a.addWidget(self.problem_label)
         row = QHBoxLayout()
         self.apply_button = QPushButton("Save and apply")
@@ -176,15 +183,14 @@ class CellTab(QWidget):
 
     @Slot()
     def revert(self) -> None:
-        """Show the settings in force: the engine's scene and options."""
+        """Show the settings in force: the engine's scene and options, and where that scene is stored."""
         options: ValidationOptions = self.engine.gate_options
         scene = self.engine.scene
         try:
             stored = read_cell_settings(self.root)
         except KinTeachError as exc:  # connecting would have failed; keep the screen usable anyway
             stored = CellSettings()
-            self.result_label.setText(str(exc))
-            self.result_label.setStyleSheet(ERROR_STYLE)
+            self._say(str(exc), ERROR_STYLE)
         self._in_force = {}
         for spin, value, exact in ((self.clearance, options.clearance_m * 1000, options.clearance_m),
                                    (self.joint_margin, float(np.degrees(options.joint_margin_rad)), options.joint_margin_rad),
@@ -193,34 +199,91 @@ class CellTab(QWidget):
             spin.setValue(value)
             spin.blockSignals(False)
             self._in_force[spin] = (spin.value(), exact)
-        self._refill_scenes(stored.scene or DEFAULT_SCENE)
-        self.file_edit.setText(stored.scene or NEW_SCENE_FILE)
-        self.editor.load(scene, self._base_dir(stored.scene))
+        self._loaded_file, base, note = self._origin(scene, stored)
+        self._refill_scenes(self._loaded_file or DEFAULT_SCENE)
+        self.file_edit.setText(self._loaded_file or self._unused_name())
+        self.origin_label.setText(note)
+        self.origin_label.setVisible(bool(note))
+        self.editor.load(scene, base)
         self._timer.stop()
         self._try_edit()
 
     @Slot()
     def apply(self) -> None:
-        """Save the edited settings to the workspace and hand them to the engine."""
+        """Save the edited settings to the workspace and hand them to the engine.
+
+        The scene file is written first, then ``safety.yaml``; when the second write fails the scene
+        file is put back as it was, so the workspace never holds new scene and old limits. A file of
+        another name is never replaced: to change a stored scene, start from it.
+        """
         try:
             settings = self.settings()
-            scene_path = self.root / "scenes" / settings.scene
-            self.editor.scene(scene_path.parent)  # every field checked before anything is written
-            scene_path.parent.mkdir(parents=True, exist_ok=True)
+            folder = self.root / "scenes"
+            scene_path = folder / settings.scene
+            if scene_path.exists() and settings.scene != self._loaded_file:
+                raise InputError(f"scenes/{settings.scene} exists already; choose another name to save as, or start "
+                                 "from it to change it")
+            self.editor.scene(folder)  # every field checked before anything is written
+        except KinTeachError as exc:
+            self._say(f"Not applied: {exc}", ERROR_STYLE)
+            return
+        before = scene_path.read_bytes() if scene_path.exists() else None
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
             atomic_write_text(scene_path, "# KinTeach scene (metres, radians), saved on the Settings tab\n"
-                              + _yaml(self.editor.source()))
+                              + _yaml(self.editor.source(folder)))
             scene = load_scene(scene_path)  # exactly what is stored is what the gate checks under
             write_cell_settings(self.root, settings)
+        except (KinTeachError, OSError) as exc:
+            self._say(f"Nothing was changed: {exc}{self._put_back(scene_path, before)}", ERROR_STYLE)
+            return
+        self._loaded_file = settings.scene
+        try:
             self._applying = True
             self.engine.apply_cell(scene, cell_options(settings))
-        except (KinTeachError, OSError) as exc:
+        except KinTeachError as exc:
             self._applying = False
-            self._say(f"Not applied: {exc}", ERROR_STYLE)
+            self._say(f"Saved to the workspace (safety.yaml, scenes/{settings.scene}) but not applied: {exc}", ERROR_STYLE)
             return
         self._say(f"Saved to {self.root.name}/safety.yaml and scenes/{settings.scene}; applying…", WARN_STYLE)
         self._update_buttons()
 
     # ------------------------------------------------------------ internal
+    @staticmethod
+    def _put_back(path: Path, before: bytes | None) -> str:
+        """Restore ``path`` to ``before`` (None: it did not exist); a note when even that fails."""
+        try:
+            if before is None:
+                path.unlink(missing_ok=True)
+            else:
+                atomic_write_bytes(path, before)
+        except OSError as exc:
+            return f"; and scenes/{path.name} could not be put back ({exc.strerror or exc}): check it"
+        return ""
+
+    def _origin(self, scene: Scene, stored: CellSettings) -> tuple[str | None, Path, str]:
+        """Where the scene in force comes from: (its file in scenes/ or None, the folder its meshes are named from,
+        a note when it is not the cell's stored scene)."""
+        if stored.scene is not None:
+            path = self.root / "scenes" / stored.scene
+            try:
+                if path.is_file() and load_scene(path).digest == scene.digest:
+                    return stored.scene, path.parent, ""
+            except KinTeachError:
+                pass
+        elif scene.digest == default_scene().digest:
+            return None, resource_path("scenes", "default.yaml").parent, ""
+        chosen = self.session.connection.scene
+        where = f"the scene chosen on the connect screen ({chosen})" if chosen else "not the one the workspace stores"
+        return None, Path(chosen).parent if chosen else self.root / "scenes", (
+            f"In force now: {where}. Save and apply stores it as this cell's scene under a new name.")
+
+    def _unused_name(self) -> str:
+        folder = self.root / "scenes"
+        stem = NEW_SCENE_FILE.removesuffix(".yaml")
+        names = [NEW_SCENE_FILE] + [f"{stem} {n}.yaml" for n in range(2, 1000)]
+        return next(n for n in names if not (folder / n).exists())
+
     def _base_dir(self, scene_file: str | None) -> Path:
         return self.root / "scenes" if scene_file else resource_path("scenes", "default.yaml").parent
 
@@ -242,15 +305,21 @@ class CellTab(QWidget):
             self._say(f"Cannot start from {name}: {exc}", ERROR_STYLE)
             return
         self.editor.load(scene, self._base_dir(name or None))
-        self.file_edit.setText(name or NEW_SCENE_FILE)
+        self._loaded_file = name or None
+        self.file_edit.setText(name or self._unused_name())
         self._edited()
 
     def _edited(self, *_: object) -> None:
+        self._generation += 1  # a trial still running is of an older edit
+        self._trial_ok = False
         self._timer.start()
         self._update_buttons()
 
     def _try_edit(self) -> None:
         """The edited settings: checked field by field now, tried at the arm's pose and home off the GUI thread."""
+        self._generation += 1
+        generation = self._generation
+        self._trial_ok = False
         try:
             settings = self.settings()
             scene = self.editor.scene(self.root / "scenes")
@@ -269,7 +338,7 @@ class CellTab(QWidget):
         self.checksum_label.setText(
             f"In force: {applied[:8]}" + ("" if edited == applied else f" · edited: {edited[:8]} (not applied yet)"))
         if self._preview_job is not None and self._preview_job.running:
-            self._preview_again = True
+            self._preview_again = True  # tried when the running one ends (one trial at a time: they are CPU-bound)
             return
         model, options = self.session.model, cell_options(settings)
         poses = (("the arm's present pose", self.engine.status.q), ("home", model.home))
@@ -284,18 +353,33 @@ class CellTab(QWidget):
             return out
 
         self._preview_job = Job(trial, self)
-        self._preview_job.finished.connect(lambda result, c=options.clearance_m: self._tried(result, c))
-        self._preview_job.failed.connect(lambda message: self._say(f"Could not try the settings: {message}", ERROR_STYLE))
+        self._preview_job.finished.connect(lambda result: self._tried(result, options.clearance_m, generation))
+        self._preview_job.failed.connect(lambda message: self._trial_failed(message, generation))
         self._preview_job.start()
 
-    def _tried(self, result: list, clearance_m: float) -> None:
-        lines, style = [], OK_STYLE
+    def _trial_failed(self, message: str, generation: int) -> None:
+        if generation == self._generation:
+            self.problem_label.setText(f"✘ Could not try the settings: {message}")
+            self.problem_label.setStyleSheet(ERROR_STYLE)
+        self._next_trial()
+
+    def _next_trial(self) -> None:
+        if self._preview_again:
+            self._preview_again = False
+            self._try_edit()
+
+    def _tried(self, result: list, clearance_m: float, generation: int) -> None:
+        if generation != self._generation:  # an edit came after it: its own trial follows
+            self._next_trial()
+            return
+        lines, style, inside = [], OK_STYLE, False
         for where, gap, pair in result:
             names = " and ".join(pair) if pair else "nothing"
             if pair is not None and gap < 0:
                 lines.append(f"✘ At {where}, {names} would be {-gap * 1000:.1f} mm inside each other: move or resize "
                              "the obstacle.")
                 style = ERROR_STYLE
+                inside = inside or where.startswith("the arm's")
             elif pair is not None and gap < clearance_m:
                 lines.append(f"⚠ At {where}, {names} are {gap * 1000:.1f} mm apart, under the {clearance_m * 1000:.1f} mm "
                              "clearance: from there only moves away from each other pass a check.")
@@ -304,9 +388,9 @@ class CellTab(QWidget):
                 lines.append(f"✔ At {where}, the closest pair is {names}, {gap * 1000:.1f} mm apart.")
         self.problem_label.setText("\n".join(lines))
         self.problem_label.setStyleSheet(style)
-        if self._preview_again:
-            self._preview_again = False
-            self._try_edit()
+        self._trial_ok = not inside  # an arm inside the new scene: the simulation would push it out, with no plan
+        self._update_buttons()
+        self._next_trial()
 
     def _on_event(self, event: EngineEvent) -> None:
         if event.kind is EventKind.CELL_CHANGED and self._applying:
@@ -321,8 +405,15 @@ class CellTab(QWidget):
             self._update_buttons()
 
     def _on_feed(self, batch) -> None:
-        if len(batch.q):
-            self.view.set_configuration(batch.q[-1])
+        # Only while shown, at 10 Hz: the preview redraws the whole cell, and the GUI thread also beats the heartbeat.
+        self._frame = (self._frame + 1) % 3
+        if self._frame == 0 and batch.status.q is not None and self.isVisible():
+            self.view.set_configuration(batch.status.q)
+
+    def showEvent(self, event) -> None:  # noqa: N802 (Qt override)
+        super().showEvent(event)
+        if self.engine.status.q is not None:
+            self.view.set_configuration(self.engine.status.q)
 
     def _say(self, text: str, style: str) -> None:
         self.result_label.setText(text)
@@ -332,8 +423,11 @@ class CellTab(QWidget):
         status = self.engine.status
         idle = status.state is EngineState.IDLE and not status.recording
         self.apply_button.setEnabled(idle and not self._applying and self._edited_scene is not None
-                                     and not self._unchanged)
-        if self._unchanged:
+                                     and not self._unchanged and self._trial_ok)
+        if self._edited_scene is not None and not self._unchanged and not self._trial_ok:
+            self.apply_button.setToolTip("The edited settings are being tried, or the arm stands inside the edited "
+                                         "scene (see above)")
+        elif self._unchanged:
             self.apply_button.setToolTip("These are the settings in force; change something to apply it")
         elif not idle:
             self.apply_button.setToolTip(f"The robot is {'recording' if status.recording else status.state.value}; "

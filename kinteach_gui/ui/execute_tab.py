@@ -277,6 +277,7 @@ class ExecuteTab(QWidget):
         for i, curve in enumerate(self.commanded.curves):
             curve.setPen(pen(i, dashed=True, width=2.2))
         self.view = SceneView(self.session.model, self.session.scene)
+        self._planned_under = ""  # the safety checksum in force when the last check was planned
         self.session.sceneChanged.connect(self._cell_changed)
         lay_out_tab(self, controls, [self.view, self.plan_plot, self.track_widget], [380, 200, 200], (360, 470))
 
@@ -414,10 +415,12 @@ class ExecuteTab(QWidget):
             return
         motion, session, engine = self.motion, self.session, self.engine
         q_now = None if engine.status.q is None else engine.status.q.copy()
+        # Planned in this scene (its tool): a check whose certificate came from settings applied meanwhile is void.
+        scene, _, self._planned_under = engine.cell
 
         def work() -> CheckedPlan | PathOutOfReach:
             try:
-                planned = plan_timed(motion, request, session.model, session.scene)
+                planned = plan_timed(motion, request, session.model, scene)
             except PathOutOfReach as exc:
                 return exc  # drawn, not just said
             # the gate brings it into the robot's order
@@ -559,7 +562,8 @@ class ExecuteTab(QWidget):
         if passed and self.checked.verdict.certified.epoch != self.engine.epoch:
             self.invalidate("STOP was pressed")
             return
-        if passed and self.checked.verdict.certified.certificate.safety_sha256 != self.engine.status.safety:
+        if passed and self.checked.verdict.certified.certificate.safety_sha256 not in (
+                {self.engine.status.safety} & {self._planned_under}):
             self.invalidate("the cell's safety settings changed")  # a check that ended after they changed
             return
         self.execute_button.setEnabled(passed and idle and not self._executing)

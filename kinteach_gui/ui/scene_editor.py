@@ -1,15 +1,17 @@
 """Edit a cell's scene: its name, the table, and the obstacles (add, remove, size, place, turn about z).
 
 The editor works on the scene's YAML mapping (`Scene.source`), so what it saves is a scene file
-like any other, read back by `robot.scene.scene_from_dict` with its checks. The tool is shown,
-not edited (its shapes come from the tool's own scene file). Mesh obstacles keep their file;
-they can be placed and removed.
+like any other, read back by `robot.scene.scene_from_dict` with its checks. An edit writes only
+the value that was edited: what the spin boxes show is rounded to their decimals, and a value
+nobody touched stays exactly as it was in the file. The tool is shown, not edited (its shapes come
+from the tool's own scene file). Mesh obstacles keep their file; they can be placed and removed.
 """
 
 from __future__ import annotations
 
 import copy
 import math
+import os
 from pathlib import Path
 
 from PySide6.QtCore import Signal
@@ -26,7 +28,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from kinteach_gui.robot.scene import MIN_TABLE_THICKNESS, Scene, scene_from_dict
+from kinteach_gui.robot.scene import MAX_SCENE_VALUE, MIN_TABLE_THICKNESS, Scene, scene_from_dict
 from kinteach_gui.ui.tab_layout import note_label
 
 #: A new obstacle of each kind: its dimensions [m], put in front of the robot on the table.
@@ -42,14 +44,14 @@ DIMENSIONS = {
     "sphere": (("radius", None, "Radius"),),
     "mesh": (),
 }
-MAX_DIMENSION_M = 5.0
-MAX_PLACE_M = 5.0
+MAX_DIMENSION_M = MAX_SCENE_VALUE
+MAX_PLACE_M = MAX_SCENE_VALUE
 
 
 def _length_spin(low: float, high: float, value: float = 0.0, tip: str = "") -> QDoubleSpinBox:
     spin = QDoubleSpinBox()
     spin.setRange(low, high)
-    spin.setDecimals(3)
+    spin.setDecimals(4)
     spin.setSingleStep(0.01)
     spin.setSuffix(" m")
     spin.setValue(value)
@@ -66,6 +68,7 @@ class SceneEditor(QWidget):
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self._source: dict = {}
+        self.base_dir: Path | None = None  # the folder the scene's mesh files are named from
         self._filling = False
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
@@ -80,12 +83,12 @@ class SceneEditor(QWidget):
 
         table_box = QGroupBox("Table")
         t = QFormLayout(table_box)
-        self.table_x = _length_spin(0.1, MAX_DIMENSION_M, tip="The table's length along world x [m]")
-        self.table_y = _length_spin(0.1, MAX_DIMENSION_M, tip="The table's length along world y [m]")
-        self.table_thickness = _length_spin(MIN_TABLE_THICKNESS, 1.0,
+        self.table_x = _length_spin(0.001, MAX_DIMENSION_M, tip="The table's length along world x [m]")
+        self.table_y = _length_spin(0.001, MAX_DIMENSION_M, tip="The table's length along world y [m]")
+        self.table_thickness = _length_spin(MIN_TABLE_THICKNESS, MAX_DIMENSION_M,
                                             tip=f"The table's thickness [m], at least {MIN_TABLE_THICKNESS} m (thin "
                                                 "geoms let fast links pass through in simulation)")
-        self.table_top = _length_spin(-1.0, 1.0, tip="Height of the table's top in the world frame [m]")
+        self.table_top = _length_spin(-MAX_PLACE_M, MAX_PLACE_M, tip="Height of the table's top in the world frame [m]")
         size_row = QHBoxLayout()
         size_row.addWidget(self.table_x)
         size_row.addWidget(QLabel("×"))
@@ -133,7 +136,7 @@ class SceneEditor(QWidget):
             place_row.addWidget(spin)
         self.obstacle_form.addRow("Centre", place_row)
         self.yaw_spin = QDoubleSpinBox()
-        self.yaw_spin.setRange(-180.0, 180.0)
+        self.yaw_spin.setRange(-1e5, 1e5)
         self.yaw_spin.setDecimals(1)
         self.yaw_spin.setSuffix(" °")
         self.yaw_spin.setKeyboardTracking(False)
@@ -142,23 +145,24 @@ class SceneEditor(QWidget):
         o.addLayout(self.obstacle_form)
         layout.addWidget(obstacles_box)
 
-        for spin in (self.table_x, self.table_y, self.table_thickness, self.table_top, *self.place_spins, self.yaw_spin,
-                     *(s for _, s in self.dimension_spins)):
-            spin.valueChanged.connect(self._changed)
-        self.name_edit.textEdited.connect(self._changed)
-        self.obstacle_name.textEdited.connect(self._changed)
+        # Each control writes its own value, and only when it is edited (see the module's docstring).
+        self.name_edit.textEdited.connect(lambda text: self._write(None, ("name",), text.strip() or "scene"))
+        for spin, path in ((self.table_x, ("size", 0)), (self.table_y, ("size", 1)),
+                           (self.table_thickness, ("thickness",)), (self.table_top, ("top",))):
+            spin.valueChanged.connect(lambda value, p=path: self._write("table", p, value))
+        self.obstacle_name.textEdited.connect(lambda text: self._write_obstacle(("name",), text.strip()))
+        for i, spin in enumerate(self.place_spins):
+            spin.valueChanged.connect(lambda value, i=i: self._write_obstacle(("xyz", i), value))
+        self.yaw_spin.valueChanged.connect(lambda value: self._write_obstacle(("rpy", 2), math.radians(value)))
+        for k, (_, spin) in enumerate(self.dimension_spins):
+            spin.valueChanged.connect(lambda value, k=k: self._write_dimension(k, value))
         self.obstacle_list.currentRowChanged.connect(self._show_obstacle)
 
     # ----------------------------------------------------------------- API
     def load(self, scene: Scene, base_dir: Path | None) -> None:
-        """Edit a copy of ``scene``; its mesh files are found from ``base_dir`` (made absolute, so the copy can be
-        saved anywhere)."""
+        """Edit a copy of ``scene``, whose mesh files are named relative to ``base_dir``."""
         source = copy.deepcopy(scene.source)
-        for item in source.get("obstacles", []) or []:
-            if isinstance(item, dict) and item.get("type") == "mesh" and base_dir is not None:
-                path = Path(str(item["file"]))
-                item["file"] = str(path if path.is_absolute() else (base_dir / path).resolve())
-        source.setdefault("obstacles", [])
+        self.base_dir = base_dir
         self._source = source
         self._filling = True
         try:
@@ -176,46 +180,59 @@ class SceneEditor(QWidget):
             self._filling = False
         self._refill_list(0)
 
-    def source(self) -> dict:
-        """The edited scene as a scene file's mapping (a copy)."""
-        return copy.deepcopy(self._source)
+    def source(self, folder: Path | None = None) -> dict:
+        """The edited scene as a scene file's mapping (a copy); with ``folder``, its mesh files named relative to
+        ``folder`` (where it is to be saved) instead of the folder it was loaded from."""
+        source = copy.deepcopy(self._source)
+        if folder is not None and self.base_dir is not None:
+            tool = source.get("tool") if isinstance(source.get("tool"), dict) else {}
+            for item in [*(source.get("obstacles") or []), *(tool.get("shapes") or [])]:
+                if isinstance(item, dict) and item.get("type") == "mesh" and "file" in item:
+                    path = Path(str(item["file"]))
+                    path = path if path.is_absolute() else (self.base_dir / path).resolve()
+                    item["file"] = os.path.relpath(path, Path(folder).resolve())
+        return source
 
-    def scene(self, base_dir: Path | None = None) -> Scene:
-        """The edited scene, checked (`InputError` names the field)."""
-        return scene_from_dict(self.source(), base_dir)
+    def scene(self, folder: Path | None = None) -> Scene:
+        """The edited scene, checked (`InputError` names the field); as it would be saved in ``folder``."""
+        return scene_from_dict(self.source(folder), folder if folder is not None else self.base_dir)
+
+    def _obstacles(self) -> list:
+        return self._source.get("obstacles") or []
 
     def add_obstacle(self, kind: str) -> None:
         """A new ``kind`` obstacle (box, cylinder, sphere), selected for sizing and placing."""
-        taken = {str(o.get("name")) for o in self._source["obstacles"]} | {"table"}
+        taken = {str(o.get("name")) for o in self._obstacles()} | {"table"}
         number = next(n for n in range(1, 10_000) if f"{kind} {n}" not in taken)
         shape = NEW_SHAPES[kind]
         height = {"box": lambda: shape["size"][2], "cylinder": lambda: shape["length"],
                   "sphere": lambda: 2 * shape["radius"]}[kind]()
         top = float(self._source["table"].get("top", 0.0))
+        self._source["obstacles"] = self._obstacles()
         self._source["obstacles"].append({"name": f"{kind} {number}", "type": kind, **copy.deepcopy(NEW_SHAPES[kind]),
                                           "xyz": [0.45, 0.0, round(top + height / 2, 4)], "rpy": [0.0, 0.0, 0.0]})
-        self._refill_list(len(self._source["obstacles"]) - 1)
+        self._refill_list(len(self._obstacles()) - 1)
         self.edited.emit()
 
     def remove_obstacle(self) -> None:
         row = self.obstacle_list.currentRow()
-        if 0 <= row < len(self._source["obstacles"]):
+        if 0 <= row < len(self._obstacles()):
             del self._source["obstacles"][row]
-            self._refill_list(min(row, len(self._source["obstacles"]) - 1))
+            self._refill_list(min(row, len(self._obstacles()) - 1))
             self.edited.emit()
 
     # ------------------------------------------------------------ internal
     def _refill_list(self, row: int) -> None:
         self.obstacle_list.blockSignals(True)
         self.obstacle_list.clear()
-        for item in self._source["obstacles"]:
+        for item in self._obstacles():
             self.obstacle_list.addItem(f"{item.get('name', '?')} ({item.get('type', '?')})")
         self.obstacle_list.blockSignals(False)
         self.obstacle_list.setCurrentRow(row)
         self._show_obstacle(self.obstacle_list.currentRow())
 
     def _show_obstacle(self, row: int) -> None:
-        obstacles = self._source.get("obstacles", [])
+        obstacles = self._obstacles()
         item = obstacles[row] if 0 <= row < len(obstacles) else None
         self.remove_button.setEnabled(item is not None)
         for widget in (self.obstacle_name, self.yaw_spin, *self.place_spins):
@@ -245,29 +262,40 @@ class SceneEditor(QWidget):
         finally:
             self._filling = False
 
-    def _changed(self, *_: object) -> None:
+    def _write(self, part: str | None, path: tuple, value) -> None:
+        """Set ``path`` (a key, then a list index) of the scene's mapping or of its ``part`` ("table") to ``value``."""
         if self._filling:
             return
-        source = self._source
-        source["name"] = self.name_edit.text().strip() or "scene"
-        table = source["table"]
-        table["size"] = [self.table_x.value(), self.table_y.value()]
-        table["thickness"] = self.table_thickness.value()
-        table["top"] = self.table_top.value()
-        row = self.obstacle_list.currentRow()
-        if 0 <= row < len(source["obstacles"]):
-            item = source["obstacles"][row]
-            item["name"] = self.obstacle_name.text().strip() or f"obstacle {row + 1}"
-            for k, (key, index, _) in enumerate(DIMENSIONS.get(item.get("type"), ())):
-                value = self.dimension_spins[k][1].value()
-                if index is None:
-                    item[key] = value
-                else:
-                    item[key] = [float(v) for v in item[key]]
-                    item[key][index] = value
-            item["xyz"] = [spin.value() for spin in self.place_spins]
-            rpy = [float(v) for v in item.get("rpy", [0, 0, 0])]
-            item["rpy"] = [rpy[0], rpy[1], math.radians(self.yaw_spin.value())]
-            list_item = self.obstacle_list.item(row)
-            list_item.setText(f"{item['name']} ({item.get('type', '?')})")
+        target = self._source if part is None else self._source[part]
+        _set(target, path, value)
         self.edited.emit()
+
+    def _write_obstacle(self, path: tuple, value) -> None:
+        row = self.obstacle_list.currentRow()
+        if self._filling or not 0 <= row < len(self._obstacles()):
+            return
+        item = self._source["obstacles"][row]
+        _set(item, path, value if path != ("name",) or value else f"obstacle {row + 1}")
+        self.obstacle_list.item(row).setText(f"{item['name']} ({item.get('type', '?')})")
+        self.edited.emit()
+
+    def _write_dimension(self, k: int, value: float) -> None:
+        row = self.obstacle_list.currentRow()
+        if self._filling or not 0 <= row < len(self._obstacles()):
+            return
+        dims = DIMENSIONS.get(self._obstacles()[row].get("type"), ())
+        if k < len(dims):
+            key, index, _ = dims[k]
+            self._write_obstacle((key,) if index is None else (key, index), value)
+
+
+def _set(target: dict, path: tuple, value) -> None:
+    """``target[key] = value`` or ``target[key][index] = value`` (a list of 3 made from what is there)."""
+    key = path[0]
+    if len(path) == 1:
+        target[key] = value
+        return
+    default = {"xyz": [0.0, 0.0, 0.0], "rpy": [0.0, 0.0, 0.0]}.get(key, [])
+    values = list(target.get(key, default))
+    values[path[1]] = value
+    target[key] = values

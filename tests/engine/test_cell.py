@@ -165,3 +165,56 @@ def test_the_simulation_rebuilt_for_a_new_scene_keeps_the_arm_and_its_clock(tmp_
     backend.disconnect()
     with pytest.raises(RobotConnectionError, match="not connected"):
         backend.set_scene(default_scene())
+
+
+def test_a_scene_the_arm_stands_in_is_refused_and_the_arm_stays_still(engine: Engine) -> None:
+    from kinteach_gui.robot.kinematics import tcp_poses
+
+    q = engine.status.q.copy()
+    tool = tcp_poses(UR5, q[None], default_scene().flange_T_tcp, default_scene().world_T_base)[0][:3, 3]
+    source = dict(default_scene().source)
+    source["obstacles"] = [{"name": "crate", "type": "box", "size": [0.3, 0.3, 0.3], "xyz": [float(v) for v in tool]}]
+    event = apply(engine, scene_from_dict(source), ValidationOptions())
+    assert event.kind is EventKind.REFUSED and "the arm stands inside the new scene" in event.detail
+    assert "crate" in event.detail and engine.scene.obstacles == ()
+    t = engine.status.t
+    status = engine.wait_until(lambda s: s.t > t + 1.0, 10)
+    assert np.max(np.abs(status.q - q)) < 1e-3
+
+
+def test_the_simulated_hand_still_demonstrates_after_new_settings(engine: Engine) -> None:
+    apply(engine, with_post(), ValidationOptions(clearance_m=0.006))
+    since = engine.event_count
+    engine.run_demo("pick_place", 1.0, 0)
+    assert engine.wait_for_event(lambda e: e.kind is EventKind.DEMO_FINISHED, 60, since=since)
+
+
+def test_a_scene_chosen_at_connect_replaces_the_cells_only_for_a_safety_administrator(tmp_path: Path,
+                                                                                     monkeypatch) -> None:
+    from kinteach_gui.core.roles import Role
+    from kinteach_gui.storage.accounts import AccountBook
+
+    (tmp_path / "scenes").mkdir()
+    (tmp_path / "scenes" / "press.yaml").write_text(yaml.safe_dump(dict(default_scene().source, obstacles=[POST])))
+    other = tmp_path / "elsewhere.yaml"
+    other.write_text(yaml.safe_dump(default_scene().source))
+    write_cell_settings(tmp_path, CellSettings(scene="press.yaml"))
+    monkeypatch.setenv("KINTEACH_ACCOUNTS", str(tmp_path / "accounts.yaml"))
+    book = AccountBook()
+    book.add("admin", Role.SAFETY_ADMIN, "admin-secret")
+    book.add("prog", Role.PROGRAMMER, "programmer-secret")
+    for identity in (book.verify("prog", "programmer-secret"), None):
+        made = Engine(lambda s: create_backend(s, realtime=False), require_heartbeat=False)
+        try:
+            with pytest.raises(RobotConnectionError, match=r"this cell's scene is set by its safety administrator "
+                                                           r"\(safety.yaml: press.yaml\); leave the scene empty"):
+                made.connect(ConnectionSettings("ur5", "sim", workspace=tmp_path, scene=other, identity=identity))
+        finally:
+            made.shutdown()
+    for identity, scene in ((book.verify("prog", "programmer-secret"), tmp_path / "scenes" / "press.yaml"),
+                            (book.verify("admin", "admin-secret"), other)):
+        made = _engine(tmp_path, scene=scene, identity=identity)
+        try:
+            assert made.scene.digest == scene_from_dict(yaml.safe_load(scene.read_text())).digest
+        finally:
+            made.shutdown()

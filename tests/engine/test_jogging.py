@@ -148,7 +148,7 @@ def test_a_jog_out_of_a_tight_spot_passes_and_one_further_in_does_not(engine: En
     down_up = np.array([q, q, q])
     down_up[1, 1] += 0.01  # shoulder down: the fingers toward the table
     with pytest.raises(ValidationFailed, match="may not bring them closer"):
-        engine._run_jog(down_up, lambda path: timed_path(UR5, path, 0.2), held=False)
+        engine._run_jog(down_up, lambda path: timed_path(UR5, path, 0.2), held=False, gate=engine._require_gate())
 
 
 def test_a_live_speed_override_slows_the_running_plan_on_its_path(engine: Engine) -> None:

@@ -45,6 +45,8 @@ def test_settings_round_trip_and_become_the_gates_options(tmp_path: Path) -> Non
     ("schema_version: 1\nscene: ../../etc/passwd.yaml\n", r"a file name in the workspace's scenes/ folder"),
     ("schema_version: 1\nscene: notes.txt\n", r"ending in .yaml"),
     ("schema_version: 1\ntable: {size: [1, 1]}\n", r"this is a scene file, not the cell's safety settings"),
+    ("schema_version: true\n", r"schema_version True is not supported"),
+    ("schema_version: 1\nscene: \"a\\0b.yaml\"\n", r"a file name in the workspace's scenes/ folder"),
     ("a: &a [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]\nb: &b [*a, *a, *a, *a, *a, *a, *a, *a, *a, *a]\n"
      "c: &c [*b, *b, *b, *b, *b, *b, *b, *b, *b, *b]\nd: &d [*c, *c, *c, *c, *c, *c, *c, *c, *c, *c]\n"
      "e: &e [*d, *d, *d, *d, *d, *d, *d, *d, *d, *d]\nf: [*e, *e, *e, *e, *e, *e, *e, *e, *e, *e]\n", r"values"),

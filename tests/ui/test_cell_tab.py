@@ -157,3 +157,66 @@ def test_settings_cannot_apply_while_the_robot_moves(app: App) -> None:
     app.wait(lambda: "Saved to the workspace but not applied" in cell.result_label.text())
     app.engine.wait_for_run(run_id, 30)
     app.wait(lambda: cell.apply_button.isEnabled())
+
+
+def test_a_stored_scene_of_another_name_is_never_replaced(app: App) -> None:
+    cell = app.cell
+    root = app.controller.session.workspace.root
+    (root / "scenes").mkdir(exist_ok=True)
+    (root / "scenes" / "press.yaml").write_text("# someone's cell\n" + yaml.safe_dump(app.engine.scene.source))
+    app.hold_still()
+    cell.clearance.setValue(7.0)
+    cell.file_edit.setText("press.yaml")
+    cell.file_edit.textEdited.emit("press.yaml")
+    _tried(app)
+    cell.apply()
+    assert "scenes/press.yaml exists already; choose another name" in cell.result_label.text()
+    assert (root / "scenes" / "press.yaml").read_text().startswith("# someone's cell")
+    assert not (root / FILE_NAME).exists()
+
+
+def test_when_the_settings_cannot_be_written_the_scene_file_is_put_back(app: App, monkeypatch) -> None:
+    import kinteach_gui.ui.cell_tab as cell_tab
+
+    cell = app.cell
+    app.hold_still()
+    cell.editor.add_obstacle("sphere")
+    _tried(app)
+    _applied(app)  # stored: scenes/cell scene.yaml with the sphere
+    root = app.controller.session.workspace.root
+    stored = (root / "scenes" / "cell scene.yaml").read_text()
+    settings = (root / FILE_NAME).read_text()
+
+    def full(*_args):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(cell_tab, "write_cell_settings", full)
+    cell.editor.remove_obstacle()
+    cell.clearance.setValue(9.0)
+    _tried(app)
+    cell.apply()
+    assert "Nothing was changed: [Errno 28] No space left on device" in cell.result_label.text()
+    assert (root / "scenes" / "cell scene.yaml").read_text() == stored  # the sphere is still there
+    assert (root / FILE_NAME).read_text() == settings
+
+
+def test_a_scene_chosen_on_the_connect_screen_is_said_and_saved_under_a_new_name(qtbot, tmp_path: Path) -> None:
+    from kinteach_gui.robot.scene import default_scene
+    from tests.ui.workflow import close_app, open_app
+
+    workspace = tmp_path / "ws"
+    (workspace / "scenes").mkdir(parents=True)
+    kept = dict(default_scene().source, obstacles=[{"name": "keep", "type": "sphere", "radius": 0.05,
+                                                    "xyz": [0.4, 0.4, 0.3]}])
+    (workspace / "scenes" / "cell scene.yaml").write_text(yaml.safe_dump(kept))
+    chosen = tmp_path / "bench.yaml"
+    chosen.write_text(yaml.safe_dump(dict(default_scene().source, name="bench")))
+    opened = open_app(qtbot, workspace, scene=chosen)
+    try:
+        cell = opened.cell
+        assert "In force now: the scene chosen on the connect screen" in cell.origin_label.text()
+        assert cell.file_edit.text() == "cell scene 2.yaml"  # not the stored one, which it would replace
+        assert cell.editor.source()["name"] == "bench"
+    finally:
+        close_app(opened)
+    assert yaml.safe_load((workspace / "scenes" / "cell scene.yaml").read_text()) == kept

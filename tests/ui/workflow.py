@@ -132,12 +132,12 @@ atexit.register(lambda: [shutil.rmtree(f, ignore_errors=True) for f in _CACHE_FO
 
 
 def open_app(qtbot, workspace: Path, robot: str = "ur5e", realtime: bool = True, backend: str = "sim",
-             host: str = "", identity=None) -> App:
+             host: str = "", identity=None, scene: Path | None = None) -> App:
     """Connect the engine to the simulation (or a robot) and open the main window with its tabs."""
     engine = Engine(lambda s: create_backend(s, realtime=realtime), require_heartbeat=True)
     controller = AppController(open_settings(), engine, ErrorNotifier())
     heartbeat = start_heartbeat(engine, controller)
-    settings = ConnectionSettings(robot, backend, host, workspace=workspace, identity=identity)
+    settings = ConnectionSettings(robot, backend, host, workspace=workspace, identity=identity, scene=scene)
     engine.connect(settings)
     controller.open_main_window(settings)
     controller.main_window.resize(1360, 860)

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from PySide6.QtCore import QEvent, QObject
-from PySide6.QtWidgets import QBoxLayout, QLabel, QWidget
+from PySide6.QtWidgets import QBoxLayout, QLabel, QSizePolicy, QWidget
 
 from kinteach_gui.core.errors import KinTeachError
 from kinteach_gui.core.roles import Identity, Permission
@@ -36,10 +36,11 @@ class AccessLock(QObject):
             widget.setEnabled(False)
             widget.setToolTip(f"Locked: {self.reason}")
             widget.installEventFilter(self)
-        self.banner = QLabel(f"🔒 {self.reason[0].upper()}{self.reason[1:]}.")
+        self.banner = QLabel(f"Locked here — {self.reason}.")
         self.banner.setObjectName("accessBanner")
         self.banner.setWordWrap(True)
         self.banner.setStyleSheet(BANNER_STYLE)
+        self.banner.setSizePolicy(QSizePolicy.Policy.Preferred, QSizePolicy.Policy.Maximum)  # its text's height
         layout = tab.layout()
         if isinstance(layout, QBoxLayout):
             layout.insertWidget(0, self.banner)

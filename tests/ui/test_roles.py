@@ -36,11 +36,11 @@ def test_an_operator_finds_recording_learning_the_library_and_the_settings_locke
     try:
         assert app.window.identity_label.text() == "Signed in: op (operator)"
         assert not app.record.record_button.isEnabled() and not app.record.demo_button.isEnabled()
-        assert "Only a programmer or a safety administrator may record demonstrations" in _banner(app.record)
+        assert "Locked here — only a programmer or a safety administrator may record demonstrations" in _banner(app.record)
         assert not app.learn.learn_button.isEnabled() and not app.learn.save_button.isEnabled()
         assert "may learn motions" in _banner(app.learn)
         assert not app.cell.apply_button.isEnabled() and not app.cell.clearance.isEnabled()
-        assert "Only a safety administrator may change the cell's safety settings" in _banner(app.cell)
+        assert "Locked here — only a safety administrator may change the cell's safety settings" in _banner(app.cell)
         # A tab enabling its buttons again (a selection, a state change) does not unlock them.
         app.library.rename_button.setEnabled(True)
         app.record.import_button.setEnabled(True)

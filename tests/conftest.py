@@ -80,3 +80,12 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
             "(make test does)",
             pytrace=False,
         )
+
+
+@pytest.fixture
+def accounts(tmp_path, monkeypatch):
+    """This machine's accounts: an administrator, a programmer and an operator (tests/accounts.py)."""
+    from tests.accounts import three_accounts
+
+    monkeypatch.setenv("KINTEACH_ACCOUNTS", str(tmp_path / "accounts.yaml"))
+    return three_accounts(tmp_path / "accounts.yaml")

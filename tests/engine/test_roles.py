@@ -15,20 +15,10 @@ from kinteach_gui.engine.connection import ConnectionSettings
 from kinteach_gui.engine.engine import Engine
 from kinteach_gui.robot.scene import default_scene
 from kinteach_gui.robot.validation import ValidationOptions
-from kinteach_gui.storage.accounts import AccountBook
+from tests.accounts import PASSWORDS
 from tests.engine.test_engine import away_and_back, certify
 
-PASSWORDS = {"admin": "admin-secret", "prog": "programmer-secret", "op": "operator-secret"}
 
-
-@pytest.fixture
-def accounts(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> AccountBook:
-    monkeypatch.setenv("KINTEACH_ACCOUNTS", str(tmp_path / "accounts.yaml"))
-    book = AccountBook()
-    book.add("admin", Role.SAFETY_ADMIN, PASSWORDS["admin"])
-    book.add("prog", Role.PROGRAMMER, PASSWORDS["prog"])
-    book.add("op", Role.OPERATOR, PASSWORDS["op"])
-    return book
 
 
 def _engine(tmp_path: Path, identity=None) -> Engine:

@@ -8,21 +8,12 @@ import pytest
 from PySide6.QtWidgets import QLabel
 
 from kinteach_gui.core.roles import Role
-from kinteach_gui.storage.accounts import AccountBook
 from kinteach_gui.ui.connect_screen import ConnectScreen
+from tests.accounts import PASSWORDS
 from tests.ui.workflow import close_app, open_app
 
 pytestmark = pytest.mark.slow
-PASSWORDS = {"admin": "admin-secret", "prog": "programmer-secret", "op": "operator-secret"}
 
-
-@pytest.fixture
-def accounts(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> AccountBook:
-    monkeypatch.setenv("KINTEACH_ACCOUNTS", str(tmp_path / "accounts.yaml"))
-    book = AccountBook()
-    for name, role in (("admin", Role.SAFETY_ADMIN), ("prog", Role.PROGRAMMER), ("op", Role.OPERATOR)):
-        book.add(name, role, PASSWORDS[name])
-    return book
 
 
 def _banner(tab) -> str:

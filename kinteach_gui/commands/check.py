@@ -12,11 +12,11 @@ import json
 from pathlib import Path
 
 from kinteach_gui.core.errors import InputError
+from kinteach_gui.engine.cell import cell_options, cell_scene
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import default_scene, load_scene
 from kinteach_gui.robot.validation import PlanValidator, ValidationOptions, ValidationReport, safety_digest
-from kinteach_gui.engine.cell import cell_options, cell_scene
 from kinteach_gui.storage.cell_settings import read_cell_settings
 from kinteach_gui.storage.joint_csv import read_plan_csv
 

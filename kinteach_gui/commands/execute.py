@@ -16,18 +16,18 @@ from pathlib import Path
 
 import numpy as np
 
-from kinteach_gui.commands.sign_in import add_user_argument, signed_in
-from kinteach_gui.core.roles import Permission
 from kinteach_gui.backends.catalog import BACKEND_IDS, backend_choice
 from kinteach_gui.backends.registry import create_backend
+from kinteach_gui.commands.sign_in import add_user_argument, signed_in
 from kinteach_gui.core.errors import InputError, RobotConnectionError
 from kinteach_gui.core.files import check_output_path
+from kinteach_gui.core.roles import Permission
+from kinteach_gui.engine.cell import cell_scene
 from kinteach_gui.engine.connection import ConnectionSettings
 from kinteach_gui.engine.engine import START_TOLERANCE, Engine
 from kinteach_gui.engine.events import RunResult
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.scene import load_scene
-from kinteach_gui.engine.cell import cell_scene
 from kinteach_gui.storage.cell_settings import read_cell_settings
 from kinteach_gui.storage.joint_csv import read_plan_csv
 from kinteach_gui.storage.recording import RecordingInfo, RecordingWriter

@@ -11,9 +11,9 @@ import argparse
 from pathlib import Path
 
 from kinteach_gui.commands.sign_in import add_user_argument, signed_in
-from kinteach_gui.core.roles import Permission
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.core.files import check_name, check_output_path
+from kinteach_gui.core.roles import Permission
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.storage.demonstration import check_resample_period, load_demonstration, write_demonstration_csv

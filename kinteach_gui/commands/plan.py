@@ -7,11 +7,14 @@ from pathlib import Path
 
 import numpy as np
 
+from kinteach_gui.commands.sign_in import add_user_argument, signed_in
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.core.files import check_output_path
+from kinteach_gui.core.roles import AccessDenied, Permission
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import default_scene, load_scene
+from kinteach_gui.storage.approvals import approval
 from kinteach_gui.storage.joint_csv import write_plan_csv
 from kinteach_gui.storage.motion_file import load_motion
 from kinteach_gui.teaching.planning import PlanRequest, plan_timed
@@ -44,12 +47,17 @@ def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--scene", type=Path, help="scene with the tool centre point (Cartesian formulation)")
     parser.add_argument("--ik-seed", type=_numbers, metavar="Q,..",
                         help="Cartesian: joints [rad] IK starts from (default: the demonstration's first joints)")
+    add_user_argument(parser)
     return run
 
 
 def run(args: argparse.Namespace) -> int:
+    identity = signed_in(args)
     check_output_path(args.out, "plan file")
     motion = load_motion(args.motion)
+    if not identity.may(Permission.RUN_UNAPPROVED) and approval(args.motion) is None:
+        raise AccessDenied(f"{args.motion} is not approved for operators (or changed since); a programmer approves a "
+                           f"version on the Motions tab; {identity.describe()}")
     model = scene = None
     if motion.formulation == "cartesian":
         robot_id = args.robot or motion.robot

@@ -10,13 +10,13 @@ import argparse
 import math
 from pathlib import Path
 
-from kinteach_gui.commands.sign_in import add_user_argument, signed_in
-from kinteach_gui.core.roles import Permission
 from kinteach_gui.backends.operator import DEMOS
 from kinteach_gui.backends.registry import create_backend
+from kinteach_gui.commands.sign_in import add_user_argument, signed_in
 from kinteach_gui.core.errors import InputError, RobotConnectionError
 from kinteach_gui.core.files import check_output_path
 from kinteach_gui.core.resources import resource_path
+from kinteach_gui.core.roles import Permission
 from kinteach_gui.engine.connection import ConnectionSettings, check_scene
 from kinteach_gui.engine.engine import Engine
 from kinteach_gui.engine.events import EventKind

@@ -3,7 +3,8 @@
 Three roles, each able to do what the one before can (as on a teach pendant):
 
 - **operator**: run motions — Check, Execute, STOP, jog and go to positions;
-- **programmer**: also record, learn and refine motions, and manage the motion library;
+- **programmer**: also record, learn and refine motions, manage the motion library, and approve a
+  version for operators (an operator runs approved versions only);
 - **safety administrator**: also change the cell's safety settings (scene, clearance, joint
   margin, speed limit) and the accounts.
 
@@ -36,6 +37,8 @@ class Permission(str, enum.Enum):
     RUN = "run motions (check, execute, jog)"
     RECORD = "record demonstrations"
     LEARN = "learn motions and manage the library (import, rename, delete)"
+    APPROVE = "approve a motion version for operators"
+    RUN_UNAPPROVED = "run motion versions no one has approved"
     SAFETY = "change the cell's safety settings"
     ACCOUNTS = "manage accounts"
 
@@ -43,7 +46,8 @@ class Permission(str, enum.Enum):
 #: What each role may do; each role may do what the one before it may.
 PERMISSIONS: dict[Role, frozenset[Permission]] = {
     Role.OPERATOR: frozenset({Permission.RUN}),
-    Role.PROGRAMMER: frozenset({Permission.RUN, Permission.RECORD, Permission.LEARN}),
+    Role.PROGRAMMER: frozenset({Permission.RUN, Permission.RECORD, Permission.LEARN, Permission.APPROVE,
+                                Permission.RUN_UNAPPROVED}),
     Role.SAFETY_ADMIN: frozenset(Permission),
 }
 

@@ -22,6 +22,8 @@ import yaml
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.core.files import check_name, fit_name
 from kinteach_gui.core.yaml_files import load_yaml
+from kinteach_gui.storage.approvals import FILE_NAME as APPROVALS_FILE
+from kinteach_gui.storage.approvals import approval
 from kinteach_gui.storage.atomic import atomic_write_bytes, atomic_write_text
 from kinteach_gui.storage.demonstration import BAG_SUFFIXES, list_topics
 from kinteach_gui.storage.locations import default_workspace
@@ -109,6 +111,8 @@ class Workspace:
                 continue  # hidden files, and recordings their writers still own: they are listed once finished
             entries.append(_guarded(EntryKind.RECORDING, path, self._recording_entry))
         for path in sorted(self.motions.rglob("*.yaml")):
+            if path.name == APPROVALS_FILE:  # which versions are approved, not a motion
+                continue
             if not any(part.startswith(".") for part in path.relative_to(self.motions).parts):
                 entries.append(_guarded(EntryKind.MOTION, path, self._motion_entry))
         for path in sorted(self.scenes.glob("*.y*ml")):
@@ -156,7 +160,7 @@ class Workspace:
                             {"version": motion.version, "formulation": motion.formulation, "robot": motion.robot,
                              "parent_version": motion.parent_version, "created": motion.created,
                              "duration": motion.duration, "source": Path(motion.source_path).name if motion.source_path else "",
-                             "notes": motion.notes})
+                             "notes": motion.notes, "approved": _approved_by(path)})
 
     def _scene_entry(self, path: Path) -> LibraryEntry:
         try:
@@ -349,6 +353,15 @@ class Workspace:
 
 
 _VERSION_FILE = re.compile(r"v\d{3}\.yaml")
+
+
+def _approved_by(path: Path) -> str | None:
+    """Who approved this version as it is ("" for everyone on an open machine), or None (damaged approvals: None)."""
+    try:
+        found = approval(path)
+    except InputError:
+        return None
+    return None if found is None else found.by
 
 
 def _same_motion(a: MotionFile, b: MotionFile) -> bool:

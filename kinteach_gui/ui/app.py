@@ -185,7 +185,7 @@ class AppController(QObject):
             AccessLock(identity, Permission.LEARN, self.learn_tab, [self.learn_tab.learn_box, self.learn_tab.save_box]),
             AccessLock(identity, Permission.LEARN, self.library_tab,
                        [self.library_tab.rename_button, self.library_tab.delete_button, self.library_tab.undo_button,
-                        self.library_tab.import_button]),
+                        self.library_tab.import_button, self.library_tab.approve_button]),  # approving: the same roles
             AccessLock(identity, Permission.SAFETY, self.cell_tab,
                        [self.cell_tab.limits_box, self.cell_tab.scene_box, self.cell_tab.apply_button]),
         ]

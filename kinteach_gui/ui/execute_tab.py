@@ -24,6 +24,7 @@ from PySide6.QtWidgets import (
 
 from kinteach_gui.core.errors import InputError, KinTeachError
 from kinteach_gui.core.plan import JointPlan
+from kinteach_gui.core.roles import Permission
 from kinteach_gui.core.transforms import matrices_to_poses
 from kinteach_gui.engine.engine import START_TOLERANCE
 from kinteach_gui.engine.events import EngineEvent, EventKind, RunKind, RunResult
@@ -329,9 +330,13 @@ class ExecuteTab(QWidget):
     @Slot()
     def refresh_motions(self) -> None:
         robot = self.session.model.id
-        motions = [(f"{e.name} · v{e.summary.get('version', 1)} · {e.summary.get('formulation')}", str(e.path))
+        # An operator runs approved versions only (as they are: a version changed after its approval is not).
+        any_version = self.engine.identity.may(Permission.RUN_UNAPPROVED)
+        motions = [(f"{e.name} · v{e.summary.get('version', 1)} · {e.summary.get('formulation')}"
+                    + (" · approved" if e.summary.get("approved") is not None else ""), str(e.path))
                    for e in self.session.entries
-                   if e.kind is EntryKind.MOTION and e.damaged is None and e.summary.get("robot") in (None, robot)]
+                   if e.kind is EntryKind.MOTION and e.damaged is None and e.summary.get("robot") in (None, robot)
+                   and (any_version or e.summary.get("approved") is not None)]
         if refill_combo(self.motion_combo, motions):
             self._motion_changed()
         if self._restore is not None and motions:

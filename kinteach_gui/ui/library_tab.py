@@ -23,6 +23,8 @@ from PySide6.QtWidgets import (
 )
 
 from kinteach_gui.core.errors import InputError, KinTeachError
+from kinteach_gui.core.roles import Permission
+from kinteach_gui.storage.approvals import approval, approve
 from kinteach_gui.storage.motion_file import MotionFile, load_motion
 from kinteach_gui.storage.workspace import EntryKind, LibraryEntry
 from kinteach_gui.teaching.learning import replay_motion
@@ -69,14 +71,19 @@ class LibraryTab(QWidget):
         self.export_button = QPushButton("Export…")
         self.import_button = QPushButton("Import…")
         self.compare_button = QPushButton("Compare the two")
-        tips = {self.rename_button: "Rename the motion (all its versions)",
+        self.approve_button = QPushButton("Approve for operators")
+        self.approve_button.setObjectName("approveVersion")
+        self.approve_button.setEnabled(False)
+        tips = {self.approve_button: "Release the selected version, exactly as it is, for operators: they run approved "
+                                     "versions only",self.rename_button: "Rename the motion (all its versions)",
                 self.delete_button: "Move the selected version, or the whole motion, to the trash (Undo brings it back)",
                 self.export_button: "Save a copy of the selected version as a motion file elsewhere",
                 self.import_button: "Add a motion file from elsewhere as a new version (checked like any)",
                 self.compare_button: "Plot the two selected versions, each run to its own start and goal, and their difference"}
         for i, (button, slot) in enumerate(((self.rename_button, self._rename), (self.delete_button, self.delete_selected),
                                             (self.undo_button, self.undo_delete), (self.export_button, self._export),
-                                            (self.import_button, self._import), (self.compare_button, self.compare_selected))):
+                                            (self.import_button, self._import), (self.compare_button, self.compare_selected),
+                                            (self.approve_button, self.approve_selected))):
             button.clicked.connect(slot)
             button.setToolTip(tips.get(button, "Bring back what was deleted last"))
             grid.addWidget(button, i // 3, i % 3)
@@ -174,6 +181,7 @@ class LibraryTab(QWidget):
         self.delete_button.setEnabled(len(paths) == 1)
         self.export_button.setEnabled(len(versions) == 1 and len(paths) == 1)
         self.compare_button.setEnabled(len(versions) == 2)
+        self.approve_button.setEnabled(len(versions) == 1 and len(paths) == 1)
         self.details.setText("")
         if len(versions) == 1 and len(paths) == 1:
             try:
@@ -185,10 +193,35 @@ class LibraryTab(QWidget):
             notes = f" Notes: {m.notes}" if m.notes else ""
             self.details.setText(f"{m.name} v{m.version:03d}: {m.formulation}, {len(m.joint_names)} joints, "
                                  f"{m.duration:.2f} s{parent}; learned from {m.source_path or 'an unknown source'}, "
-                                 f"created {m.created}.{notes}")
+                                 f"created {m.created}.{notes}{self._approval_text(versions[0])}")
             self._plot([versions[0]])  # one version: its own run; a second one selected adds the comparison
 
+    @staticmethod
+    def _approval_text(path: Path) -> str:
+        try:
+            found = approval(path)
+        except InputError as exc:
+            return f" Approvals cannot be read: {exc}."
+        return " Not approved for operators." if found is None else f" Approved for operators by {found.by} ({found.at})."
+
     # ------------------------------------------------------------- actions
+    @Slot()
+    def approve_selected(self) -> None:
+        """Approve the one selected version for operators, as it is now (a programmer's right)."""
+        versions = self._selected_versions()
+        if len(versions) != 1:
+            self._say("Select one version to approve.", error=True)
+            return
+        try:
+            identity = self.session.engine.identity
+            identity.require(Permission.APPROVE)
+            approve(versions[0], identity.name)
+        except (KinTeachError, OSError) as exc:
+            self._say(f"Not approved: {exc}", error=True)
+            return
+        self._say(f"{versions[0].parent.name} {versions[0].stem} is approved: operators can run it.")
+        self.session.refresh_library()
+
     def _say(self, text: str, error: bool = False) -> None:
         self.message.setText(text)
         self.message.setStyleSheet(ERROR_STYLE if error else "")

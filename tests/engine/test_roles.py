@@ -110,3 +110,21 @@ def test_accounts_are_managed_by_a_safety_administrator(accounts, monkeypatch, c
     assert accounts.names()["op2"] is Role.PROGRAMMER
     assert cli.main(["accounts", "list", "--json"]) == 0
     assert '"op2": "programmer"' in capsys.readouterr().out
+
+
+def test_an_operator_plans_approved_versions_only(accounts, tmp_path: Path, monkeypatch,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    from kinteach_gui.storage.approvals import approve
+    from kinteach_gui.storage.motion_file import load_motion
+    from kinteach_gui.storage.workspace import Workspace
+
+    recording, learned = tmp_path / "rec", tmp_path / "m.yaml"
+    assert _cli(monkeypatch, "prog", "record", "--robot", "ur5", "--demo", "pick_place", "--out", str(recording),
+                "--seconds", "1") == 0
+    assert _cli(monkeypatch, "prog", "learn", str(recording), "--out", str(learned)) == 0
+    version = Workspace(tmp_path / "ws").save_motion_version(load_motion(learned))
+    assert _cli(monkeypatch, "op", "plan", str(version), "--out", str(tmp_path / "p1.csv")) == 2
+    assert "is not approved for operators" in capsys.readouterr().err and not (tmp_path / "p1.csv").exists()
+    assert _cli(monkeypatch, "prog", "plan", str(version), "--out", str(tmp_path / "p2.csv")) == 0
+    approve(version, "prog")
+    assert _cli(monkeypatch, "op", "plan", str(version), "--out", str(tmp_path / "p3.csv")) == 0

@@ -100,3 +100,33 @@ def test_the_connect_screen_signs_in_and_never_keeps_the_password(qtbot, tmp_pat
     settings = signal.args[0]
     assert settings.identity.name == "op" and settings.identity.role is Role.OPERATOR
     assert screen.password_edit.text() == ""
+
+
+def test_an_operator_runs_the_versions_a_programmer_approved(qtbot, tmp_path: Path, accounts, monkeypatch) -> None:
+    from kinteach_gui.storage.approvals import approval
+
+    workspace = tmp_path / "ws"
+    prog = open_app(qtbot, workspace, identity=accounts.verify("prog", PASSWORDS["prog"]))
+    try:
+        with monkeypatch.context() as unsigned:
+            unsigned.setenv("KINTEACH_ACCOUNTS", str(tmp_path / "none.yaml"))
+            recording = prog.import_demo("pick")
+        first = prog.learn_motion(recording, "pick")
+        second = prog.learn_motion(recording, "pick")
+        prog.window.tabs.setCurrentWidget(prog.library)
+        prog.wait(lambda: any(item.text(0) == "v002" for item in prog.library._items()))
+        prog.library.select(first)
+        prog.library.approve_selected()
+        assert approval(first) is not None and approval(first).by == "prog"
+        prog.wait(lambda: prog.execute.motion_combo.findData(str(first)) >= 0
+                  and "approved" in prog.execute.motion_combo.itemText(prog.execute.motion_combo.findData(str(first))))
+        assert prog.execute.motion_combo.findData(str(second)) >= 0  # a programmer runs any version
+    finally:
+        close_app(prog)
+    op = open_app(qtbot, workspace, identity=accounts.verify("op", PASSWORDS["op"]))
+    try:
+        op.wait(lambda: op.execute.motion_combo.count() > 0)
+        assert [op.execute.motion_combo.itemData(i) for i in range(op.execute.motion_combo.count())] == [str(first)]
+        assert not op.library.approve_button.isEnabled()
+    finally:
+        close_app(op)

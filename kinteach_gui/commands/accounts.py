@@ -58,7 +58,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _new_password(name: str) -> str:
+    from_environment = NEW_PASSWORD_VARIABLE in os.environ
     first = read_password(f"new password for {name}: ", NEW_PASSWORD_VARIABLE)
-    if NEW_PASSWORD_VARIABLE not in os.environ and read_password("again: ", NEW_PASSWORD_VARIABLE) != first:
+    if not from_environment and read_password("again: ", NEW_PASSWORD_VARIABLE) != first:
         raise InputError("the two passwords differ; nothing was changed")
     return first

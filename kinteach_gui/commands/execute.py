@@ -21,13 +21,14 @@ from kinteach_gui.backends.registry import create_backend
 from kinteach_gui.commands.sign_in import add_user_argument, signed_in
 from kinteach_gui.core.errors import InputError, RobotConnectionError
 from kinteach_gui.core.files import check_output_path
-from kinteach_gui.core.roles import Permission
+from kinteach_gui.core.roles import AccessDenied, Permission
 from kinteach_gui.engine.cell import cell_scene
 from kinteach_gui.engine.connection import ConnectionSettings
 from kinteach_gui.engine.engine import START_TOLERANCE, Engine
 from kinteach_gui.engine.events import RunResult
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.scene import load_scene
+from kinteach_gui.storage.approvals import unapproved_plan
 from kinteach_gui.storage.cell_settings import read_cell_settings
 from kinteach_gui.storage.joint_csv import read_plan_csv
 from kinteach_gui.storage.recording import RecordingInfo, RecordingWriter
@@ -58,6 +59,8 @@ def run(args: argparse.Namespace) -> int:
     if backend_choice(args.backend).needs_host and not args.host.strip():
         raise InputError(f"--host is required with --backend {args.backend}: the robot's address, e.g. 192.168.1.10")
     identity = signed_in(args, Permission.RUN, simulation=not backend_choice(args.backend).needs_host)
+    if not identity.may(Permission.RUN_UNAPPROVED) and (why := unapproved_plan(args.plan)) is not None:
+        raise AccessDenied(f"an operator runs plans of approved motion versions only: {why}; {identity.describe()}")
     plan = read_plan_csv(args.plan)
     workspace = Path.cwd() if args.workspace is None else args.workspace
     if not workspace.is_dir():

@@ -14,7 +14,7 @@ from kinteach_gui.core.roles import AccessDenied, Permission
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import default_scene, load_scene
-from kinteach_gui.storage.approvals import approval
+from kinteach_gui.storage.approvals import approval, record_plan_origin
 from kinteach_gui.storage.joint_csv import write_plan_csv
 from kinteach_gui.storage.motion_file import load_motion
 from kinteach_gui.teaching.planning import PlanRequest, plan_timed
@@ -79,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
                          f"{', --ik-seed' if motion.formulation == 'cartesian' else ''})") from None
     plan = planned.plan
     write_plan_csv(plan, args.out)
+    record_plan_origin(args.out, args.motion)  # what it was planned from: an operator's `execute` runs approved ones
     for note in planned.notes:
         print(f"note: {note}")
     print(f"planned {len(plan.times)} samples over {plan.duration:.3f} s{' (reversed)' if args.reverse else ''} -> {args.out}")

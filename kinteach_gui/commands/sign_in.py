@@ -26,8 +26,9 @@ def add_user_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def read_password(prompt: str, variable: str) -> str:
-    """A password from environment ``variable``, else asked on the terminal (never echoed)."""
-    password = os.environ.get(variable)
+    """A password from environment ``variable`` (then removed from it: child processes do not inherit it), else asked
+    on the terminal (never echoed)."""
+    password = os.environ.pop(variable, None)
     if password is not None:
         return password
     if not sys.stdin.isatty():

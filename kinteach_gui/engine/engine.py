@@ -52,6 +52,7 @@ from kinteach_gui.core.errors import (
     ValidationFailed,
 )
 from kinteach_gui.core.plan import JointPlan
+from kinteach_gui.core.resources import resource_path
 from kinteach_gui.core.roles import GUEST, OPEN, AccessDenied, Identity, Permission
 from kinteach_gui.core.transforms import matrices_to_poses
 from kinteach_gui.engine.approach import APPROACH_SPEED, point_to_point
@@ -136,14 +137,16 @@ def _session_identity(settings: ConnectionSettings) -> Identity:
 
 
 def _check_scene_choice(settings: ConnectionSettings, cell: CellSettings, identity: Identity) -> None:
-    """A scene chosen at connect replaces the one the cell's safety settings name only for someone who may change them."""
+    """A scene chosen at connect replaces the cell's own (the one its safety settings name, else the built-in cell)
+    only for someone who may change them: on a real robot always, on the simulation once the cell has settings."""
     stored = settings.workspace / CELL_FILE
-    if not stored.exists() or identity.may(Permission.SAFETY):
+    real = backend_choice(settings.backend).needs_host
+    if identity.may(Permission.SAFETY) or not (stored.exists() or real):
         return
-    named = None if cell.scene is None else (settings.workspace / "scenes" / cell.scene).resolve()
-    if named is None or Path(settings.scene).resolve() != named:
-        raise AccessDenied(f"this cell's scene is set by its safety administrator ({stored.name}: "
-                           f"{cell.scene or 'the built-in cell'}); leave the scene empty to use it")
+    named = resource_path("scenes", "default.yaml") if cell.scene is None else settings.workspace / "scenes" / cell.scene
+    if Path(settings.scene).resolve() != named.resolve():
+        raise AccessDenied(f"this cell's scene is set by its safety administrator ({cell.scene or 'the built-in cell'}"
+                           f"{', in ' + stored.name if stored.exists() else ''}); leave the scene empty to use it")
 
 
 def _run_id(run_id) -> int:

@@ -34,7 +34,9 @@ _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,39}$")
 
 
 def _hash(password: str, salt: bytes, n: int, r: int, p: int) -> bytes:
-    return hashlib.scrypt(password.encode("utf-8"), salt=salt, n=n, r=r, p=p, maxmem=64 * 1024 * 1024, dklen=32)
+    # Text that is not valid Unicode (a stray byte from a terminal or the environment) hashes as what it is.
+    data = password.encode("utf-8", "surrogateescape")
+    return hashlib.scrypt(data, salt=salt, n=n, r=r, p=p, maxmem=64 * 1024 * 1024, dklen=32)
 
 
 def check_account_name(name: str) -> str:
@@ -48,6 +50,11 @@ def check_account_name(name: str) -> str:
 def check_password(password: str) -> str:
     if not isinstance(password, str) or not MIN_PASSWORD <= len(password) <= MAX_PASSWORD:
         raise InputError(f"a password has {MIN_PASSWORD} to {MAX_PASSWORD} characters")
+    try:
+        password.encode("utf-8")
+    except UnicodeEncodeError:
+        raise InputError("a password is text: this one holds bytes that are not (check the terminal's or the "
+                         "variable's encoding)") from None
     return password
 
 
@@ -63,11 +70,11 @@ class AccountBook:
             return {}
         data = load_yaml(self.path, "accounts file")
         where = f"accounts file {self.path}"
-        if not isinstance(data, dict) or data.get("schema_version") != SCHEMA_VERSION \
-                or not isinstance(data.get("accounts", {}), dict):
+        if not isinstance(data, dict) or type(data.get("schema_version")) is not int \
+                or data.get("schema_version") != SCHEMA_VERSION or not isinstance(data.get("accounts"), dict):
             raise InputError(f"{where}: expected schema_version {SCHEMA_VERSION} and a mapping 'accounts' of "
                              "name → role, salt, hash; repair it or ask the safety administrator")
-        accounts = data.get("accounts") or {}
+        accounts = data["accounts"]
         for name, entry in accounts.items():
             if not isinstance(entry, dict) or entry.get("role") not in {r.value for r in Role} \
                     or not all(isinstance(entry.get(k), str) for k in ("salt", "hash")):
@@ -131,8 +138,10 @@ class AccountBook:
 
     def remove(self, name: str) -> None:
         accounts = self._existing(name)
-        if len(accounts) > 1:
-            self._keep_an_admin(accounts, name)
+        if len(accounts) == 1:
+            raise InputError(f"{name!r} is the last account: without it the machine is open to everyone as a safety "
+                             f"administrator; to open it deliberately, delete {self.path}")
+        self._keep_an_admin(accounts, name)
         del accounts[name]
         self._write(accounts)
 
@@ -157,5 +166,4 @@ class AccountBook:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         text = "# KinTeach accounts: salted scrypt hashes, never passwords\n" + yaml.safe_dump(
             {"schema_version": SCHEMA_VERSION, "accounts": accounts}, sort_keys=False)
-        atomic_write_text(self.path, text)
-        os.chmod(self.path, 0o600)
+        atomic_write_text(self.path, text, mode=0o600)  # owner-only from its creation on

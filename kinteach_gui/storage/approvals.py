@@ -65,3 +65,35 @@ def approve(version: Path, by: str) -> Approval:
 
 def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+#: Beside a plan CSV written by ``kinteach-cli plan``: the version it was planned from (``PLAN.csv.origin.yaml``).
+ORIGIN_SUFFIX = ".origin.yaml"
+
+
+def record_plan_origin(plan: Path, version: Path) -> Path:
+    """Note beside ``plan`` the motion version file it was planned from, with both files' sha256."""
+    plan, version = Path(plan), Path(version)
+    origin = plan.with_name(plan.name + ORIGIN_SUFFIX)
+    atomic_write_text(origin, yaml.safe_dump({"plan_sha256": _sha256(plan), "motion": str(version.resolve()),
+                                              "motion_sha256": _sha256(version)}, sort_keys=False))
+    return origin
+
+
+def unapproved_plan(plan: Path) -> str | None:
+    """Why ``plan`` is not a plan of an approved version (as approved, and unchanged since it was planned), or None."""
+    plan = Path(plan)
+    origin = plan.with_name(plan.name + ORIGIN_SUFFIX)
+    if not origin.is_file():
+        return f"{plan.name} was not planned by `kinteach-cli plan` from a motion version (no {origin.name} beside it)"
+    try:
+        data = load_yaml(origin, "plan origin file")
+        version = Path(str(data["motion"]))
+        if data["plan_sha256"] != _sha256(plan):
+            return f"{plan.name} changed after it was planned"
+        if not version.is_file() or data["motion_sha256"] != _sha256(version):
+            return f"the motion version {version} it was planned from changed or is gone"
+        found = approval(version)
+    except (InputError, KeyError, TypeError, OSError) as exc:
+        return f"{origin.name} cannot be read ({exc})"
+    return None if found is not None else f"it was planned from {version.parent.name}/{version.name}, which is not approved"

@@ -19,16 +19,17 @@ def fsync_dir(folder: Path) -> None:
         os.close(fd)
 
 
-def atomic_write_bytes(path: Path, data: bytes, exclusive: bool = False) -> None:
+def atomic_write_bytes(path: Path, data: bytes, exclusive: bool = False, mode: int = 0o666) -> None:
     """Replace ``path`` with ``data`` atomically.
 
     ``exclusive``: create ``path`` only if it does not exist, atomically too (`FileExistsError`
-    otherwise): two processes writing the same new name never overwrite each other.
+    otherwise): two processes writing the same new name never overwrite each other. ``mode``: the
+    new file's permissions (less the umask) from its creation on, never wider even for a moment.
     """
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}-{threading.get_ident()}")
     try:
-        with tmp.open("wb") as f:
+        with open(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, mode), "wb") as f:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
@@ -41,6 +42,6 @@ def atomic_write_bytes(path: Path, data: bytes, exclusive: bool = False) -> None
     fsync_dir(path.parent)
 
 
-def atomic_write_text(path: Path, text: str, exclusive: bool = False) -> None:
+def atomic_write_text(path: Path, text: str, exclusive: bool = False, mode: int = 0o666) -> None:
     """Replace (``exclusive``: create) ``path`` with UTF-8 ``text`` atomically."""
-    atomic_write_bytes(path, text.encode("utf-8"), exclusive)
+    atomic_write_bytes(path, text.encode("utf-8"), exclusive, mode)

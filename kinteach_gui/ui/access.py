@@ -52,3 +52,13 @@ class AccessLock(QObject):
                 and not watched.toolTip().startswith("Locked: "):
             watched.setToolTip(f"Locked: {self.reason}")
         return False
+
+
+def denied(identity: Identity, permission: Permission) -> str | None:
+    """Why ``identity`` may not ``permission`` (for a slot that a shortcut or a script may reach past a locked
+    button), or None."""
+    try:
+        identity.require(permission)
+    except KinTeachError as exc:
+        return str(exc)
+    return None

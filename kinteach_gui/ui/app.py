@@ -116,7 +116,7 @@ class AppController(QObject):
         self._notifier.set_parent_window(screen)
         if options.robot is not None and options.backend is not None:
             self._start_when_connected = True  # the command line chose everything: on to the main window
-            screen.request_connect()
+            screen.request_connect(automatic=True)
 
     def current_window(self) -> QWidget:
         """The window the user is looking at."""

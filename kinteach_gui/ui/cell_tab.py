@@ -31,6 +31,7 @@ from PySide6.QtWidgets import (
 
 from kinteach_gui.core.errors import InputError, KinTeachError
 from kinteach_gui.core.resources import resource_path
+from kinteach_gui.core.roles import Permission
 from kinteach_gui.engine.cell import cell_options
 from kinteach_gui.engine.events import EngineEvent, EventKind
 from kinteach_gui.engine.states import EngineState
@@ -217,6 +218,7 @@ class CellTab(QWidget):
         another name is never replaced: to change a stored scene, start from it.
         """
         try:
+            self.engine.identity.require(Permission.SAFETY)  # before anything is written, not only in the engine
             settings = self.settings()
             folder = self.root / "scenes"
             scene_path = folder / settings.scene

@@ -211,7 +211,7 @@ class ConnectScreen(QWidget):
         self.scene_edit.textChanged.connect(self._revalidate)
         self.workspace_browse.clicked.connect(self._browse_workspace)
         self.scene_browse.clicked.connect(self._browse_scene)
-        self.connect_button.clicked.connect(self.request_connect)
+        self.connect_button.clicked.connect(lambda: self.request_connect())
         self.cancel_button.clicked.connect(self._request_cancel)
         self.start_button.clicked.connect(self._request_start)
 
@@ -357,14 +357,17 @@ class ConnectScreen(QWidget):
         for row in (self._user_row, self._user_row + 1):
             self._form.setRowVisible(row, not self._accounts_open)
 
-    def _sign_in(self, settings: ConnectionSettings) -> ConnectionSettings:
+    def _sign_in(self, settings: ConnectionSettings, automatic: bool) -> ConnectionSettings:
         """``settings`` with the identity of the account typed in (`AccessDenied`/`InputError` when it does not
-        sign in); signed out (no name): the engine decides (a guest on the simulation)."""
+        sign in); signed out (no name, or no password when connecting at start-up): the engine decides (a guest on
+        the simulation)."""
         user = self.user_edit.text().strip()
         password = self.password_edit.text()
         self.password_edit.clear()  # never kept after a try
-        if self._accounts_open or not user:
+        if self._accounts_open or not user or (automatic and not password):
             return settings
+        if not password:
+            raise InputError(f"enter the password of {user!r}, or clear the user to connect signed out")
         return dataclasses.replace(settings, identity=AccountBook().verify(user, password))
 
     def current_settings(self) -> ConnectionSettings:
@@ -379,8 +382,9 @@ class ConnectScreen(QWidget):
 
     # ----------------------------------------------------- connection flow
     @Slot()
-    def request_connect(self) -> None:
-        """Connect with the current choices (the Connect button, or ``--robot``/``--backend``)."""
+    def request_connect(self, automatic: bool = False) -> None:
+        """Connect with the current choices (the Connect button, or ``automatic``: ``--robot``/``--backend`` at
+        start-up, which connects signed out unless a password was given)."""
         if self._state is not ConnectState.EDITING:
             return
         reason = self._unavailable_reason(self.backend_id())
@@ -393,7 +397,7 @@ class ConnectScreen(QWidget):
             self._set_status("error", f"Cannot connect: {reason}")
             return
         try:
-            settings = self._sign_in(settings)
+            settings = self._sign_in(settings, automatic)
         except KinTeachError as exc:
             self._set_status("error", f"Not signed in: {exc}")
             self.password_edit.setFocus()

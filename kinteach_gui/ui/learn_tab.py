@@ -19,11 +19,13 @@ from PySide6.QtWidgets import (
 )
 
 from kinteach_gui.core.errors import InputError
+from kinteach_gui.core.roles import Permission
 from kinteach_gui.motion.joint_dmp import ALPHA_X
 from kinteach_gui.storage.demonstration import load_demonstration
 from kinteach_gui.storage.motion_file import MotionFile
 from kinteach_gui.storage.workspace import EntryKind, validate_name
 from kinteach_gui.teaching.learning import FORMULATION_LABELS, PARAMETERS_BY_FORMULATION, LearnParameters, LearnResult, learn
+from kinteach_gui.ui.access import denied
 from kinteach_gui.ui.fields import ERROR_STYLE, CheckedField, number_parser
 from kinteach_gui.ui.plots import make_plot, pen
 from kinteach_gui.ui.scene_view import SceneView
@@ -332,6 +334,9 @@ class LearnTab(QWidget):
 
     @Slot()
     def save_motion(self) -> Path | None:
+        if (why := denied(self.session.engine.identity, Permission.LEARN)) is not None:
+            self.save_label.setText(f"Not saved: {why}.")
+            return None
         if self.result is None:
             return None
         motion = self.result.motion

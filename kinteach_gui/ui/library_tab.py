@@ -28,6 +28,7 @@ from kinteach_gui.storage.approvals import approval, approve
 from kinteach_gui.storage.motion_file import MotionFile, load_motion
 from kinteach_gui.storage.workspace import EntryKind, LibraryEntry
 from kinteach_gui.teaching.learning import replay_motion
+from kinteach_gui.ui.access import denied
 from kinteach_gui.ui.plots import make_plot, pen
 from kinteach_gui.ui.session import Session
 from kinteach_gui.ui.tab_layout import lay_out_tab, note_label
@@ -231,6 +232,9 @@ class LibraryTab(QWidget):
 
     @Slot()
     def _rename(self) -> None:
+        if (why := denied(self.session.engine.identity, Permission.LEARN)) is not None:
+            self._say(f"Not done: {why}.", error=True)
+            return
         paths = self.selected_paths()
         if len(paths) != 1:
             self._say("Select one motion to rename.", error=True)
@@ -254,6 +258,9 @@ class LibraryTab(QWidget):
 
     @Slot()
     def delete_selected(self) -> None:
+        if (why := denied(self.session.engine.identity, Permission.LEARN)) is not None:
+            self._say(f"Not done: {why}.", error=True)
+            return
         paths = self.selected_paths()
         if len(paths) != 1:
             self._say("Select one version or motion to delete.", error=True)
@@ -270,6 +277,9 @@ class LibraryTab(QWidget):
 
     @Slot()
     def undo_delete(self) -> None:
+        if (why := denied(self.session.engine.identity, Permission.LEARN)) is not None:
+            self._say(f"Not done: {why}.", error=True)
+            return
         try:
             restored = self.trash.undo()
         except (KinTeachError, OSError) as exc:
@@ -303,6 +313,9 @@ class LibraryTab(QWidget):
 
     @Slot()
     def _import(self) -> None:
+        if (why := denied(self.session.engine.identity, Permission.LEARN)) is not None:
+            self._say(f"Not done: {why}.", error=True)
+            return
         file, _ = QFileDialog.getOpenFileName(self, "Import a motion file", str(Path.home()), "Motion files (*.yaml *.yml)")
         if not file:
             return

@@ -27,12 +27,14 @@ from PySide6.QtWidgets import (
 )
 
 from kinteach_gui.backends.operator import DEMOS
-from kinteach_gui.core.errors import InputError
+from kinteach_gui.core.errors import InputError, KinTeachError
+from kinteach_gui.core.roles import Permission
 from kinteach_gui.engine.events import EngineEvent, EventKind
 from kinteach_gui.engine.states import EngineState
 from kinteach_gui.storage.demonstration import load_demonstration, trim, write_demonstration_csv
 from kinteach_gui.storage.recording import RecordingInfo, RecordingWriter, write_recording
 from kinteach_gui.storage.workspace import EntryKind
+from kinteach_gui.ui.access import denied
 from kinteach_gui.ui.fields import ERROR_STYLE
 from kinteach_gui.ui.live_feed import FeedBatch
 from kinteach_gui.ui.plots import AXIS_NAMES, RollingPlot, make_plot
@@ -259,7 +261,18 @@ class RecordTab(QWidget):
                                   "would not move. Nothing was recorded.")
         return True
 
+    def _may_record(self) -> bool:
+        """Whether this session may record (F9 works where the locked buttons do not); says why not."""
+        try:
+            self.engine.identity.require(Permission.RECORD)
+        except KinTeachError as exc:
+            self.record_state.setText(f"Not recorded: {exc}.")
+            return False
+        return True
+
     def start_recording(self) -> None:
+        if not self._may_record():
+            return
         if not self._check_name():
             self.record_state.setText("Choose another name first.")
             return
@@ -315,6 +328,8 @@ class RecordTab(QWidget):
 
     @Slot()
     def record_demo(self) -> None:
+        if not self._may_record():
+            return
         if not self._check_name():
             self.record_state.setText("Choose another name first.")
             return
@@ -531,6 +546,9 @@ class RecordTab(QWidget):
         self.view.set_path("live", None)
 
     def _rename(self) -> None:
+        if (why := denied(self.session.engine.identity, Permission.RECORD)) is not None:
+            self.library_message.setText(f"Not done: {why}.")
+            return
         path = self.selected_path()
         if path is None:
             self.library_message.setText("Select a recording to rename.")
@@ -552,6 +570,9 @@ class RecordTab(QWidget):
 
     @Slot()
     def delete_selected(self) -> None:
+        if (why := denied(self.session.engine.identity, Permission.RECORD)) is not None:
+            self.library_message.setText(f"Not done: {why}.")
+            return
         path = self.selected_path()
         if path is None:
             self.library_message.setText("Select a recording to delete.")
@@ -569,6 +590,9 @@ class RecordTab(QWidget):
 
     @Slot()
     def undo_delete(self) -> None:
+        if (why := denied(self.session.engine.identity, Permission.RECORD)) is not None:
+            self.library_message.setText(f"Not done: {why}.")
+            return
         try:
             restored = self.trash.undo()
         except (InputError, OSError) as exc:
@@ -580,6 +604,9 @@ class RecordTab(QWidget):
         self._refresh_then_select(restored)
 
     def _import(self) -> None:
+        if (why := denied(self.session.engine.identity, Permission.RECORD)) is not None:
+            self.library_message.setText(f"Not done: {why}.")
+            return
         name, _ = QFileDialog.getOpenFileName(self, "Import a demonstration", str(Path.home()), IMPORT_FILTER)
         if name:
             self.import_file(Path(name))

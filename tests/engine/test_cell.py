@@ -207,7 +207,7 @@ def test_a_scene_chosen_at_connect_replaces_the_cells_only_for_a_safety_administ
         made = Engine(lambda s: create_backend(s, realtime=False), require_heartbeat=False)
         try:
             with pytest.raises(RobotConnectionError, match=r"this cell's scene is set by its safety administrator "
-                                                           r"\(safety.yaml: press.yaml\); leave the scene empty"):
+                                                           r"\(press.yaml, in safety.yaml\); leave the scene empty"):
                 made.connect(ConnectionSettings("ur5", "sim", workspace=tmp_path, scene=other, identity=identity))
         finally:
             made.shutdown()

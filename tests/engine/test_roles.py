@@ -100,16 +100,22 @@ def test_on_the_command_line_an_operator_cannot_record_learn_or_import(accounts,
 
 
 def test_accounts_are_managed_by_a_safety_administrator(accounts, monkeypatch, capsys) -> None:
-    monkeypatch.setenv("KINTEACH_NEW_PASSWORD", "another-secret")
-    assert _cli(monkeypatch, "prog", "accounts", "add", "op2", "--role", "operator") == 2
+    def new_password(user: str, *args: str) -> int:  # each command takes (and clears) both variables
+        monkeypatch.setenv("KINTEACH_NEW_PASSWORD", "another-secret")
+        return _cli(monkeypatch, user, "accounts", *args)
+
+    assert new_password("prog", "add", "op2", "--role", "operator") == 2
     assert "only a safety administrator may manage accounts" in capsys.readouterr().err
-    assert _cli(monkeypatch, "prog", "accounts", "passwd", "prog") == 0  # one's own password
+    assert new_password("prog", "passwd", "prog") == 0  # one's own password
     assert accounts.verify("prog", "another-secret").role is Role.PROGRAMMER
-    assert _cli(monkeypatch, "admin", "accounts", "add", "op2", "--role", "operator") == 0
+    assert new_password("admin", "add", "op2", "--role", "operator") == 0
     assert _cli(monkeypatch, "admin", "accounts", "role", "op2", "--role", "programmer") == 0
     assert accounts.names()["op2"] is Role.PROGRAMMER
     assert cli.main(["accounts", "list", "--json"]) == 0
     assert '"op2": "programmer"' in capsys.readouterr().out
+    import os
+
+    assert "KINTEACH_PASSWORD" not in os.environ  # read once, not left for child processes
 
 
 def test_an_operator_plans_approved_versions_only(accounts, tmp_path: Path, monkeypatch,
@@ -128,3 +134,35 @@ def test_an_operator_plans_approved_versions_only(accounts, tmp_path: Path, monk
     assert _cli(monkeypatch, "prog", "plan", str(version), "--out", str(tmp_path / "p2.csv")) == 0
     approve(version, "prog")
     assert _cli(monkeypatch, "op", "plan", str(version), "--out", str(tmp_path / "p3.csv")) == 0
+
+
+def test_an_operator_executes_plans_of_approved_versions_only(accounts, tmp_path: Path, monkeypatch,
+                                                              capsys: pytest.CaptureFixture[str]) -> None:
+    from kinteach_gui.storage.approvals import approve
+    from kinteach_gui.storage.motion_file import load_motion
+    from kinteach_gui.storage.workspace import Workspace
+
+    recording, learned = tmp_path / "rec", tmp_path / "m.yaml"
+    assert _cli(monkeypatch, "prog", "record", "--robot", "ur5", "--demo", "pick_place", "--out", str(recording),
+                "--seconds", "1") == 0
+    assert _cli(monkeypatch, "prog", "learn", str(recording), "--out", str(learned)) == 0
+    version = Workspace(tmp_path / "ws").save_motion_version(load_motion(learned))
+    plan = tmp_path / "p.csv"
+    assert _cli(monkeypatch, "prog", "plan", str(version), "--out", str(plan), "--tau", "6") == 0
+    run = ("execute", str(plan), "--robot", "ur5", "--workspace", str(tmp_path / "ws"), "--json")
+    assert _cli(monkeypatch, "op", *run) == 2
+    assert "an operator runs plans of approved motion versions only" in capsys.readouterr().err
+    approve(version, "prog")
+    assert _cli(monkeypatch, "op", *run) == 0
+    capsys.readouterr()
+    plan.write_text(plan.read_text().replace("\n0.0", "\n0.00", 1))  # a plan changed after it was planned
+    assert _cli(monkeypatch, "op", *run) == 2
+    assert "changed after it was planned" in capsys.readouterr().err
+
+
+def test_the_last_account_is_not_removed_behind_anyones_back(accounts, monkeypatch, capsys) -> None:
+    for name in ("op", "prog"):
+        assert _cli(monkeypatch, "admin", "accounts", "remove", name) == 0
+    assert _cli(monkeypatch, "admin", "accounts", "remove", "admin") == 2
+    assert "'admin' is the last account: without it the machine is open" in capsys.readouterr().err
+    assert not accounts.is_open()

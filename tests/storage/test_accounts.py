@@ -88,6 +88,8 @@ def test_bad_changes_are_refused_and_change_nothing(book: AccountBook, call, pro
     ("schema_version: 1\naccounts: {op: {role: king, salt: a, hash: b}}\n", "account 'op' needs a role"),
     ("schema_version: 1\naccounts: {op: {role: operator, salt: zz, hash: zz}}\n", "account 'op' is damaged"),
     ("schema_version: !!python/object/apply:os.system [id]\n", "python"),
+    ("schema_version: 1\n", "expected schema_version 1 and a mapping 'accounts'"),  # cut short: not "no accounts"
+    ("schema_version: true\naccounts: {}\n", "expected schema_version 1"),
 ])
 def test_a_damaged_file_is_never_taken_for_no_accounts(tmp_path: Path, text: str, problem: str) -> None:
     path = tmp_path / "accounts.yaml"
@@ -97,3 +99,12 @@ def test_a_damaged_file_is_never_taken_for_no_accounts(tmp_path: Path, text: str
     if "zz" not in text:
         with pytest.raises(InputError, match=problem):
             AccountBook(path).is_open()
+
+
+def test_a_password_that_is_not_text_is_a_wrong_password_or_refused_when_set(book: AccountBook) -> None:
+    bad = "operator-secret\udcff"  # a stray byte, as os.environ or a terminal give it
+    for name in ("op", "nobody"):
+        with pytest.raises(AccessDenied, match=r"^unknown account or wrong password$"):
+            book.verify(name, bad)
+    with pytest.raises(InputError, match="a password is text"):
+        book.set_password("op", bad)

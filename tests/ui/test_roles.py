@@ -37,6 +37,18 @@ def test_an_operator_finds_recording_learning_the_library_and_the_settings_locke
         app.record.import_button.setEnabled(True)
         assert not app.library.rename_button.isEnabled() and not app.record.import_button.isEnabled()
         assert app.library.rename_button.toolTip().startswith("Locked: ")
+        # What a shortcut or a direct call reaches past the locked buttons is refused too, and leaves nothing behind.
+        root = app.controller.session.workspace.root
+        app.record.freedrive_button.setChecked(True)
+        app.record.toggle_recording()  # F9
+        assert "Not recorded: only a programmer or a safety administrator may record" in app.record.record_state.text()
+        app.record.freedrive_button.setChecked(False)
+        app.cell.clearance.setValue(9.0)
+        app.cell.apply()
+        assert "Not applied: only a safety administrator may change" in app.cell.result_label.text()
+        assert not (root / "safety.yaml").exists() and not any((root / "recordings").iterdir())
+        app.library.undo_delete()
+        assert "Not done: only a programmer" in app.library.message.text()
         # Running motions is what an operator does: Execute and Move are not locked.
         assert _banner(app.execute) == "" and _banner(app.move) == ""
         assert app.record.freedrive_button.isEnabled()

@@ -66,7 +66,9 @@ while True:  # paced at 500 Hz, stamped with the wall clock, until killed
     if delay > 0:
         time.sleep(delay)
     writer.write_sample(time.time_ns(), np.full(6, i * 1e-3), tcp_pose=np.array([0, 0, 0, 1, 0, 0, 0.0]), wrench=np.zeros(6))
-    i += 1
+    # Slots missed while descheduled (a loaded machine) are skipped, as a robot's cycles are: catching up would
+    # write a burst stamped microseconds apart, which the reader rightly calls damaged stamps.
+    i = max(i + 1, int((time.time() - start) / 0.002) + 1)
 """
 
 

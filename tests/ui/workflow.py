@@ -10,6 +10,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 from PySide6.QtCore import QCoreApplication, QEvent, QThreadPool
 
 from kinteach_gui import cli
@@ -109,9 +110,21 @@ class App:
         return path
 
     def hold_still(self) -> None:
-        """Freedrive off, so the arm holds and a check's start state stays valid."""
+        """Freedrive off, so the arm holds and a check's start state stays valid: idle, and at rest (an arm let go
+        in freedrive may still coast; a loaded machine's check takes long enough for that to count)."""
         self.record.freedrive_button.setChecked(False)
         self.wait(lambda: self.engine.status.state is EngineState.IDLE)
+        seen = [self.engine.status.q.copy(), self.engine.status.t]
+
+        def at_rest() -> bool:
+            status = self.engine.status
+            if status.t < seen[1] + 0.2:  # 0.2 s of the robot's own time between two looks
+                return False
+            still = float(np.max(np.abs(status.q - seen[0]))) < 1e-3
+            seen[:] = [status.q.copy(), status.t]
+            return still
+
+        self.wait(at_rest, 20)
 
     def check(self) -> None:
         self.execute.check()

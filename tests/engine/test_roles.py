@@ -118,9 +118,8 @@ def test_accounts_are_managed_by_a_safety_administrator(accounts, monkeypatch, c
     assert "KINTEACH_PASSWORD" not in os.environ  # read once, not left for child processes
 
 
-def test_an_operator_plans_approved_versions_only(accounts, tmp_path: Path, monkeypatch,
-                                                  capsys: pytest.CaptureFixture[str]) -> None:
-    from kinteach_gui.storage.approvals import approve
+def _programmers_version(tmp_path: Path, monkeypatch) -> Path:
+    """A motion version recorded and learned by the programmer, in the workspace tmp_path/ws (not approved)."""
     from kinteach_gui.storage.motion_file import load_motion
     from kinteach_gui.storage.workspace import Workspace
 
@@ -128,7 +127,14 @@ def test_an_operator_plans_approved_versions_only(accounts, tmp_path: Path, monk
     assert _cli(monkeypatch, "prog", "record", "--robot", "ur5", "--demo", "pick_place", "--out", str(recording),
                 "--seconds", "1") == 0
     assert _cli(monkeypatch, "prog", "learn", str(recording), "--out", str(learned)) == 0
-    version = Workspace(tmp_path / "ws").save_motion_version(load_motion(learned))
+    return Workspace(tmp_path / "ws").save_motion_version(load_motion(learned))
+
+
+def test_an_operator_plans_approved_versions_only(accounts, tmp_path: Path, monkeypatch,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    from kinteach_gui.storage.approvals import approve
+
+    version = _programmers_version(tmp_path, monkeypatch)
     assert _cli(monkeypatch, "op", "plan", str(version), "--out", str(tmp_path / "p1.csv")) == 2
     assert "is not approved for operators" in capsys.readouterr().err and not (tmp_path / "p1.csv").exists()
     assert _cli(monkeypatch, "prog", "plan", str(version), "--out", str(tmp_path / "p2.csv")) == 0
@@ -139,14 +145,8 @@ def test_an_operator_plans_approved_versions_only(accounts, tmp_path: Path, monk
 def test_an_operator_executes_plans_of_approved_versions_only(accounts, tmp_path: Path, monkeypatch,
                                                               capsys: pytest.CaptureFixture[str]) -> None:
     from kinteach_gui.storage.approvals import approve
-    from kinteach_gui.storage.motion_file import load_motion
-    from kinteach_gui.storage.workspace import Workspace
 
-    recording, learned = tmp_path / "rec", tmp_path / "m.yaml"
-    assert _cli(monkeypatch, "prog", "record", "--robot", "ur5", "--demo", "pick_place", "--out", str(recording),
-                "--seconds", "1") == 0
-    assert _cli(monkeypatch, "prog", "learn", str(recording), "--out", str(learned)) == 0
-    version = Workspace(tmp_path / "ws").save_motion_version(load_motion(learned))
+    version = _programmers_version(tmp_path, monkeypatch)
     plan = tmp_path / "p.csv"
     assert _cli(monkeypatch, "prog", "plan", str(version), "--out", str(plan), "--tau", "6") == 0
     run = ("execute", str(plan), "--robot", "ur5", "--workspace", str(tmp_path / "ws"), "--json")

@@ -86,7 +86,7 @@ from kinteach_gui.robot.catalog import robot_choice
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import Scene, load_scene
-from kinteach_gui.robot.validation import PlanValidator, ValidationOptions, safety_digest
+from kinteach_gui.robot.validation import PlanValidator, ValidationOptions
 from kinteach_gui.storage.accounts import AccountBook
 from kinteach_gui.storage.cell_settings import FILE_NAME as CELL_FILE
 from kinteach_gui.storage.cell_settings import CellSettings, read_cell_settings
@@ -544,7 +544,7 @@ class Engine:
         self.identity.require(Permission.SAFETY)
         self._require_state()
         model = self._model
-        self._commands.put(CommandKind.CELL, (scene, Gate(model, scene, options), PlanValidator(model, scene, options)))
+        self._commands.put(CommandKind.CELL, (Gate(model, scene, options), PlanValidator(model, scene, options)))
 
     @property
     def identity(self) -> Identity:
@@ -557,14 +557,12 @@ class Engine:
     def cell(self) -> tuple[Scene, ValidationOptions, str]:
         """The scene, the options and their checksum the gate checks under now, read together (one gate)."""
         gate = self._require_gate()
-        options = gate.validator.options
-        return gate.scene, options, safety_digest(gate.scene.digest, options)
+        return gate.scene, gate.validator.options, gate.safety_sha256
 
     @property
     def safety_checksum(self) -> str:
         """sha256 of the safety settings the gate checks under now (`validation.safety_digest`)."""
-        gate = self._require_gate()
-        return safety_digest(gate.scene.digest, gate.validator.options)
+        return self._require_gate().safety_sha256
 
     def clearance_at(self, q: np.ndarray, wait_s: float | None = None) -> tuple[float, tuple[str, str] | None] | None:
         """The smallest gap [m] between any pair that must keep apart at ``q`` (n_joints,) [rad], and that pair;
@@ -812,7 +810,7 @@ class Engine:
             self._recent.clear()
             self._recent.append(first)
         self._go(Action.CONNECTED, t=first.t, q=first.q, message="connected",
-                 safety=safety_digest(self._scene.digest, self._gate.validator.options))
+                 safety=self._gate.safety_sha256)
         label = f"{robot_choice(settings.robot).label} · {backend_choice(settings.backend).label}"
         listener.connection_succeeded(f"Connected to {label}; first robot state received.")
         try:
@@ -1000,7 +998,8 @@ class Engine:
             if self._state is not EngineState.IDLE or self._recorder is not None:
                 busy = "recording" if self._recorder is not None else self._state.value
                 raise EngineRefused(f"the cell's settings can change only while the robot is idle; it is {busy}")
-            scene, gate, monitor = arg
+            gate, monitor = arg
+            scene = gate.scene
             gap, pair = gate.clearance_at(measured.q)
             if pair is not None and gap < 0:  # the simulation would push the arm out of it, with no plan
                 raise EngineRefused(f"the arm stands inside the new scene ({pair[0]} and {pair[1]} {-gap * 1000:.1f} mm "
@@ -1009,7 +1008,7 @@ class Engine:
             self._scene, self._gate, self._monitor = scene, gate, monitor
             if self._operator is not None:  # the simulated hand of the rebuilt world
                 self._operator = backend.operator
-            self._publish(message="new safety settings", safety=safety_digest(scene.digest, gate.validator.options))
+            self._publish(message="new safety settings", safety=gate.safety_sha256)
             self._event(EventKind.CELL_CHANGED, f"checks now run in {scene.name!r} under the new settings")
         elif kind is CommandKind.RUN:
             if any(queued.gate is not self._gate for queued in arg):  # a CELL came first in the same batch

@@ -26,7 +26,7 @@ from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.engine.events import RunKind
 from kinteach_gui.robot.model import RobotModel
 from kinteach_gui.robot.scene import Scene
-from kinteach_gui.robot.validation import Certificate, PlanValidator, ValidationOptions, ValidationReport
+from kinteach_gui.robot.validation import Certificate, PlanValidator, ValidationOptions, ValidationReport, safety_digest
 
 #: Rule 7: the largest tube a compliant motion may be certified with [m].
 MAX_TUBE_M = 0.1
@@ -146,6 +146,11 @@ class Gate:
             return Verdict(report, None)
         seal = self._seal(report.certificate, kind, epoch, limits)
         return Verdict(report, CertifiedPlan(ordered, report.certificate, kind, epoch, limits, seal))
+
+    @property
+    def safety_sha256(self) -> str:
+        """The checksum of the safety settings this gate checks under (`validation.safety_digest`)."""
+        return safety_digest(self.scene.digest, self.validator.options)
 
     def clearance_at(self, q: np.ndarray, wait_s: float | None = None) -> tuple[float, tuple[str, str] | None] | None:
         """`PlanValidator.clearance_at` of the gate's validator (one query at a time); with ``wait_s``, None

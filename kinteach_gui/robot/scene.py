@@ -25,6 +25,7 @@ Schema (version 1), lengths in metres, angles in radians::
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -98,7 +99,7 @@ class Scene:
     workspace: Workspace | None
     source: dict[str, Any] = field(repr=False)
 
-    @property
+    @functools.cached_property  # a frozen scene: hashed once, not at every admission of a plan
     def digest(self) -> str:
         """sha256 of the scene's content (not of its file's bytes), for validation certificates: its mapping and
         the vertices of its meshes (a mesh file changed under the same name is another scene)."""

@@ -28,10 +28,7 @@ class AccessLock(QObject):
         self.widgets = [w for w in widgets if w is not None]
         if not self.locked:
             return
-        try:
-            identity.require(permission)
-        except KinTeachError as exc:
-            self.reason = str(exc)
+        self.reason = denied(identity, permission)
         for widget in self.widgets:
             widget.setEnabled(False)
             widget.setToolTip(f"Locked: {self.reason}")

@@ -45,6 +45,7 @@ from kinteach_gui.storage.cell_settings import (
     read_cell_settings,
     write_cell_settings,
 )
+from kinteach_gui.ui.fields import number_spin
 from kinteach_gui.ui.scene_editor import SceneEditor
 from kinteach_gui.ui.scene_view import SceneView
 from kinteach_gui.ui.session import Session
@@ -58,16 +59,6 @@ DEFAULT_SCENE = ""  # the combo's data for the built-in default cell
 NEW_SCENE_FILE = "cell scene.yaml"
 #: Edits are tried this long after the last one [ms] (a spin box held down changes many times a second).
 PREVIEW_DELAY_MS = 300
-
-
-def _spin(low: float, high: float, decimals: int, suffix: str, tip: str) -> QDoubleSpinBox:
-    spin = QDoubleSpinBox()
-    spin.setRange(low, high)
-    spin.setDecimals(decimals)
-    spin.setSuffix(suffix)
-    spin.setKeyboardTracking(False)
-    spin.setToolTip(tip)
-    return spin
 
 
 class CellTab(QWidget):
@@ -104,14 +95,14 @@ class CellTab(QWidget):
         self.limits_box = limits = QGroupBox("1 · Safety limits")
         f = QFormLayout(limits)
         low, high = RANGES["clearance_m"]
-        self.clearance = _spin(low * 1000, high * 1000, 1, " mm",
+        self.clearance = number_spin(low * 1000, high * 1000, 1, " mm",
                                "Gap every pair that must not touch keeps: robot links, tool, table and obstacles [mm] "
                                "(covers model and tracking error)")
         low, high = RANGES["joint_margin_rad"]
-        self.joint_margin = _spin(np.degrees(low), np.degrees(high), 2, " °",
+        self.joint_margin = number_spin(np.degrees(low), np.degrees(high), 2, " °",
                                   "Distance every motion keeps inside each joint's position limits [°]")
         low, high = RANGES["speed_limit"]
-        self.speed_limit = _spin(low * 100, high * 100, 0, " %",
+        self.speed_limit = number_spin(low * 100, high * 100, 0, " %",
                                  "Share of each joint's rated velocity and acceleration limits any motion may use [%]; "
                                  "plans faster than this fail their check with a slower timing offered")
         f.addRow("Clearance", self.clearance)

@@ -567,8 +567,8 @@ class ExecuteTab(QWidget):
         if passed and self.checked.verdict.certified.epoch != self.engine.epoch:
             self.invalidate("STOP was pressed")
             return
-        if passed and self.checked.verdict.certified.certificate.safety_sha256 not in (
-                {self.engine.status.safety} & {self._planned_under}):
+        checked_under = self.checked.verdict.certified.certificate.safety_sha256 if passed else ""
+        if passed and (checked_under != self.engine.status.safety or checked_under != self._planned_under):
             self.invalidate("the cell's safety settings changed")  # a check that ended after they changed
             return
         self.execute_button.setEnabled(passed and idle and not self._executing)

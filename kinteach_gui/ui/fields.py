@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 import numpy as np
 from PySide6.QtCore import Signal
-from PySide6.QtWidgets import QLabel, QLineEdit, QVBoxLayout, QWidget
+from PySide6.QtWidgets import QDoubleSpinBox, QLabel, QLineEdit, QVBoxLayout, QWidget
 
 from kinteach_gui.core.errors import InputError
 
@@ -128,3 +128,17 @@ class CheckedField(QWidget):
 
 def format_vector(values: np.ndarray, digits: int = 4) -> str:
     return ", ".join(f"{v:.{digits}f}" for v in np.asarray(values, dtype=float))
+
+
+def number_spin(low: float, high: float, decimals: int, suffix: str, tip: str = "", step: float | None = None) -> QDoubleSpinBox:
+    """A spin box for a number in [low, high] shown with ``decimals`` and a unit ``suffix``; it reports one edit per
+    finished number, not one per keystroke."""
+    spin = QDoubleSpinBox()
+    spin.setRange(low, high)
+    spin.setDecimals(decimals)
+    if step is not None:
+        spin.setSingleStep(step)
+    spin.setSuffix(suffix)
+    spin.setKeyboardTracking(False)
+    spin.setToolTip(tip)
+    return spin

@@ -29,6 +29,7 @@ from PySide6.QtWidgets import (
 )
 
 from kinteach_gui.robot.scene import MAX_SCENE_VALUE, MIN_TABLE_THICKNESS, Scene, scene_from_dict
+from kinteach_gui.ui.fields import number_spin
 from kinteach_gui.ui.tab_layout import note_label
 
 #: A new obstacle of each kind: its dimensions [m], put in front of the robot on the table.
@@ -48,16 +49,8 @@ MAX_DIMENSION_M = MAX_SCENE_VALUE
 MAX_PLACE_M = MAX_SCENE_VALUE
 
 
-def _length_spin(low: float, high: float, value: float = 0.0, tip: str = "") -> QDoubleSpinBox:
-    spin = QDoubleSpinBox()
-    spin.setRange(low, high)
-    spin.setDecimals(4)
-    spin.setSingleStep(0.01)
-    spin.setSuffix(" m")
-    spin.setValue(value)
-    spin.setKeyboardTracking(False)  # one edit per finished number, not one per keystroke
-    spin.setToolTip(tip)
-    return spin
+def _length_spin(low: float, high: float, tip: str = "") -> QDoubleSpinBox:
+    return number_spin(low, high, 4, " m", tip, step=0.01)
 
 
 class SceneEditor(QWidget):
@@ -135,12 +128,8 @@ class SceneEditor(QWidget):
         for spin in self.place_spins:
             place_row.addWidget(spin)
         self.obstacle_form.addRow("Centre", place_row)
-        self.yaw_spin = QDoubleSpinBox()
-        self.yaw_spin.setRange(-1e5, 1e5)
-        self.yaw_spin.setDecimals(1)
-        self.yaw_spin.setSuffix(" °")
-        self.yaw_spin.setKeyboardTracking(False)
-        self.yaw_spin.setToolTip("The obstacle's turn about the world z axis [°] (roll and pitch are kept from the file)")
+        self.yaw_spin = number_spin(-1e5, 1e5, 1, " °", "The obstacle's turn about the world z axis [°] (roll and "
+                                    "pitch are kept from the file)")
         self.obstacle_form.addRow("Turn about z", self.yaw_spin)
         o.addLayout(self.obstacle_form)
         layout.addWidget(obstacles_box)

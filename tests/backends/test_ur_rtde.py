@@ -191,6 +191,9 @@ def test_acknowledging_a_protective_stop_mid_move_moves_nothing() -> None:
         time.sleep(UNLOCK_DELAY_S)
         backend.acknowledge_fault()
         wait_for(lambda: newest(backend).mode is Mode.HOLD, 2.0, "holding")
+        # The arm was stopped at 0.25 rad/s and settles onto the held pose over some of the emulator's own
+        # time; on a loaded machine that time may not have passed yet. Only motion after it is the script's.
+        wait_for(lambda: _settled(emulator, backend), 10.0, "the stopped arm to come to rest")
         before = emulator.status()
         for _ in range(80):  # 0.64 s at 125 Hz, and no new reference
             backend.sync()
@@ -198,6 +201,15 @@ def test_acknowledging_a_protective_stop_mid_move_moves_nothing() -> None:
     moved = np.abs(np.array(after["q"]) - np.array(before["q"])).max()
     print(f"after the acknowledge the arm moved {moved * 1000:.3f} mrad with no new command")
     assert moved < 1e-4 and after["last_servo_cycle"] == before["last_servo_cycle"]
+
+
+def _settled(emulator, backend) -> bool:
+    """The emulated arm moved < 1 µrad over 0.1 s of its own time (the backend's cycles keep the clock going)."""
+    first = emulator.status()
+    while emulator.status()["time"] < first["time"] + 0.1:
+        backend.sync()
+    last = emulator.status()
+    return float(np.abs(np.array(last["q"]) - np.array(first["q"])).max()) < 1e-6
 
 
 def _ur_engine() -> Engine:
@@ -215,11 +227,15 @@ def test_record_ten_seconds_in_freedrive(tmp_path) -> None:
             writer = RecordingWriter(tmp_path / "guided", RecordingInfo("ur5", engine.model.joint_names, 125.0))
             engine.start_recording(writer)
             start_tcp = engine.samples_since(-1.0)[-1].tcp_pose[:3]
+            first = emulator.status()
             emulator.demo("pick_place", 8.0)  # 1.5 s approach + 8 s path: the arm is guided for the whole 10 s
-            time.sleep(10.0)
+            # 10 s of the controller's own time: a loaded machine may give it fewer cycles per wall second,
+            # and what is claimed is that the recording keeps every cycle the controller sent.
+            wait_for(lambda: emulator.status()["time"] >= first["time"] + 10.0, 60.0, "10 s of the controller's time")
             wait_for(lambda: not emulator.status()["demo_running"], 30.0, "the hand to let go")
             since = engine.event_count
             engine.stop_recording()
+            cycles = emulator.status()["cycle"] - first["cycle"]
             ended = engine.wait_for_event(lambda e: e.kind is EventKind.RECORDING_ENDED, 5.0, since=since,
                                           heartbeat=False)
             recorded = ended.recording.samples_written
@@ -230,7 +246,8 @@ def test_record_ten_seconds_in_freedrive(tmp_path) -> None:
     tcp = demo.tcp_pose[:, :3]
     path = np.linalg.norm(np.diff(tcp, axis=0), axis=1).sum()
     print(f"recorded {recorded} samples over {demo.duration:.2f} s; TCP path {path:.3f} m; notes {demo.notes}")
-    assert recorded >= 0.97 * 10.0 * 125 and len(demo.times) >= 0.97 * 10.0 * 125
+    print(f"the controller sent {cycles} cycles while recording")
+    assert cycles >= 10.0 * 125 and recorded >= 0.97 * cycles and len(demo.times) == recorded
     assert np.median(steps) == pytest.approx(1 / 125, rel=1e-3) and steps.max() < 0.05
     assert path > 0.3 and np.abs(tcp - start_tcp).max() > 0.1  # the hand moved the arm along the pick-and-place
 

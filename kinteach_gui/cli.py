@@ -37,6 +37,8 @@ SUBCOMMANDS: dict[str, tuple[str, Callable[[], Subcommand]]] = {
     "plan": ("plan a joint trajectory (CSV) from a motion for a start, goal and duration", _lazy("kinteach_gui.commands.plan")),
     "record": ("record a scripted demonstration in simulation (unpaced)", _lazy("kinteach_gui.commands.record")),
     "execute": ("check a plan and run it on the simulation (or a robot)", _lazy("kinteach_gui.commands.execute")),
+    "refine": ("refine a motion by pushing, on the simulation with a scripted person; saves a new version",
+               _lazy("kinteach_gui.commands.refine")),
     "accounts": ("list, add, remove accounts, change their password or role (operator, programmer, safety_admin)",
                  _lazy("kinteach_gui.commands.accounts")),
     "ur-emulator": ("serve a loopback Universal Robots controller (dashboard, script, RTDE) on 127.0.0.1",

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from kinteach_gui.backends.corrective_intent import ScriptedPerson
 from kinteach_gui.core.errors import InputError, UnknownChoiceError
 
 DEMOS = ("pick_place", "curve", "write")
@@ -31,9 +32,14 @@ class Hand:
     target: np.ndarray | None = None
     active: bool = False
     on_tool: bool = False
+    push: np.ndarray | None = None  # (3,) [N]: a scripted person's force, applied as it is (no spring)
 
     def force(self, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
-        if not self.active or self.target is None:
+        if not self.active:
+            return np.zeros(3)
+        if self.push is not None:
+            return self.push.copy()
+        if self.target is None:
             return np.zeros(3)
         return self.stiffness * (self.target - position) - self.damping * velocity
 
@@ -140,6 +146,7 @@ class HandOperator:
         self._started: float | None = None
         self._t = 0.0
         self._tcp = np.zeros(3)
+        self._intent: ScriptedPerson | None = None
 
     def hold(self, target: np.ndarray | None, stiffness: float | None = None, on_tool: bool = False) -> None:
         if target is not None:
@@ -150,6 +157,7 @@ class HandOperator:
         self.hand.active = target is not None
         self.hand.target = target
         self.hand.on_tool = on_tool
+        self.hand.push = None
         if stiffness is not None:
             if not (np.isfinite(stiffness) and 0 < stiffness <= 1e5):
                 raise InputError(f"the hand's stiffness must be in (0, 1e5] N/m, got {stiffness}")
@@ -181,9 +189,16 @@ class HandOperator:
             self._block = self._script.targets(np.arange(self._block_start, stop) / self.rate_hz)
         return self._block[k - self._block_start]
 
+    def guide(self, intent: ScriptedPerson) -> None:
+        """Hold the tool and push it as ``intent`` wants (refinement): the wrench sensor feels the hand."""
+        self._end_script()
+        self._intent = intent
+        self.hand.active, self.hand.on_tool, self.hand.target = True, True, None
+        self.hand.push = np.zeros(3)
+
     @property
     def playing(self) -> bool:
-        return self._script is not None
+        return self._script is not None or self._intent is not None
 
     def stop(self) -> None:
         """Let go, and end a script."""
@@ -194,6 +209,13 @@ class HandOperator:
     def advance(self, t: float, tcp: np.ndarray) -> None:
         self._t = t
         self._tcp[:] = tcp
+        if self._intent is not None:
+            push = self._intent.force(t, tcp)
+            if push is None:
+                self.stop()
+            else:
+                self.hand.push = push
+            return
         if self._script is None:
             return
         elapsed = t - self._started
@@ -204,3 +226,5 @@ class HandOperator:
     def _end_script(self) -> None:
         self._script = None
         self._block = None
+        self._intent = None
+        self.hand.push = None

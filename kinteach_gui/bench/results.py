@@ -36,7 +36,7 @@ class BenchResult:
                 "unit": self.unit,
                 "baseline": self.baseline,
                 "baseline_value": round(self.baseline_value, 6),
-                "ratio": round(self.ratio, 4),
+                "ratio": float(f"{self.ratio:.4g}"),  # 4 significant digits: a ratio of 0.04 keeps 0.1 %
                 "params": self.params,
             }
         )

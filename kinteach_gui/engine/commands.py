@@ -33,6 +33,8 @@ class CommandKind(str, enum.Enum):
     RESET_CELL = "reset_cell"
     CELL = "cell"  # new safety settings of the cell (scene, clearance, margins, speed limit)
     RESET_FAULT = "reset_fault"
+    REFINEMENT = "refinement"  # finish, undo a pass, or change the mode of a running refinement
+    GUIDE = "guide"  # the simulated person takes the tool (a scripted refinement)
 
 
 @dataclass(frozen=True, slots=True)

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from kinteach_gui.backends.catalog import backend_choice
+from kinteach_gui.backends.corrective_intent import ScriptedPerson
 from kinteach_gui.backends.protocol import (
     BackendInfo,
     Capability,
@@ -64,6 +65,8 @@ from kinteach_gui.engine.events import (
     EngineListener,
     EngineStatus,
     EventKind,
+    RefinementSnapshot,
+    RefineMode,
     RunKind,
     RunOutcome,
     RunResult,
@@ -79,9 +82,11 @@ from kinteach_gui.engine.jogging import (
     tool_jog_path,
 )
 from kinteach_gui.engine.recorder import Recorder, Sink
+from kinteach_gui.engine.refinement import SNAPSHOT_EVERY, RefinementTracker, RefineSettings
 from kinteach_gui.engine.states import Action, EngineState, next_state
 from kinteach_gui.engine.tracker import CompliantTracker, JointTracker, TrackingLimits, SpeedRamp
 from kinteach_gui.motion.quaternions import continuous
+from kinteach_gui.motion.refinement import PathGeometry
 from kinteach_gui.robot.catalog import robot_choice
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.model import load_robot
@@ -119,6 +124,7 @@ class _QueuedRun:
     limits: CompliantLimits | None = None
     tcp_path: np.ndarray | None = None  # (N, 7) of a compliant motion, computed before it is queued
     gate: Gate | None = None  # the gate (the cell's settings) it was checked by, taken before the check
+    refine: RefineSettings | None = None  # a refinement run (`RunKind.REFINE`) of a compliant path
 
 
 def _session_identity(settings: ConnectionSettings) -> Identity:
@@ -202,6 +208,7 @@ class Engine:
         self._backend: RobotBackend | None = None
         self._info: BackendInfo | None = None
         self._latest: RobotState | None = None
+        self._refinement: RefinementSnapshot | None = None
         self._recent: collections.deque[RobotState] = collections.deque(maxlen=RECENT_SAMPLES)
         self._run_ids = itertools.count(1)
         self._results: collections.OrderedDict[int, RunResult] = collections.OrderedDict()
@@ -604,6 +611,50 @@ class Engine:
         self._queue_runs([_QueuedRun(run_id, RunKind.MOVE, jog, 1.0, gate=gate)], epoch)
         return run_id
 
+    def refine(self, certified: CertifiedPlan, settings: RefineSettings | None = None) -> int:
+        """Hold a certified compliant path for refinement by pushing (`RefinementTracker`); returns its run id.
+
+        The robot must stand at the path's start. The run's corrections are in its `RunResult.refinement`
+        and, while it runs, in `refinement`; it ends with `finish_refinement`, STOP or any breach of its limits.
+        """
+        self.identity.require(Permission.LEARN)
+        if not isinstance(certified, CertifiedPlan) or certified.kind is not RunKind.COMPLIANT:
+            raise ValidationFailed("a refinement holds the path compliantly: check it with compliance limits first")
+        settings = RefineSettings() if settings is None else settings
+        if not isinstance(settings, RefineSettings):
+            raise InputError("refinement settings must be a RefineSettings")
+        queued = self._admit(certified, 1.0)
+        self._check_start(queued.plan)
+        PathGeometry(queued.plan.times / max(queued.plan.times[-1], 1e-9), queued.tcp_path[:, :3])  # a path to push along
+        run_id = next(self._run_ids)
+        self._queue_runs([dataclasses.replace(queued, run_id=run_id, refine=settings)], certified.epoch)
+        return run_id
+
+    def finish_refinement(self, run_id: int) -> None:
+        """End refinement run ``run_id`` after the next cycle; what it learned is in its result."""
+        self._commands.put(CommandKind.REFINEMENT, (run_id, "finish", None))
+
+    def undo_refinement_pass(self, run_id: int) -> None:
+        """Refinement run ``run_id`` goes back to its path before the last completed pass."""
+        self._commands.put(CommandKind.REFINEMENT, (run_id, "undo", None))
+
+    def set_refinement_mode(self, run_id: int, mode: RefineMode) -> None:
+        """Refinement run ``run_id`` learns the path, the speed, or nothing (inspection) from now on."""
+        self._commands.put(CommandKind.REFINEMENT, (run_id, "mode", RefineMode(mode)))
+
+    @property
+    def refinement(self) -> RefinementSnapshot | None:
+        """The running refinement's state (updated at 50 Hz), or the last one's; None before any."""
+        with self._lock:
+            return self._refinement
+
+    def guide(self, intent: ScriptedPerson) -> None:
+        """The simulated person takes the tool and pushes it as ``intent`` wants (a scripted refinement)."""
+        self._require_capability(Capability.SIMULATED_OPERATOR, "this robot has no simulated hand")
+        if not isinstance(intent, ScriptedPerson):
+            raise InputError("the simulated person needs a script (a ScriptedPerson: CorrectiveIntent, SteadyPush)")
+        self._commands.put(CommandKind.GUIDE, intent, moves=True)
+
     def execute_compliant(self, certified: CertifiedPlan, speed: float = 1.0) -> int:
         """`execute`, for a plan that must be held compliantly: refuses one that was checked as a stiff motion."""
         if isinstance(certified, CertifiedPlan) and certified.kind is not RunKind.COMPLIANT:
@@ -851,6 +902,7 @@ class Engine:
         self._next_runs: collections.deque[_QueuedRun] = collections.deque()
         self._demo_recording = False
         self._demo = False
+        self._guiding = False  # the simulated person holds the tool (`guide`)
         self._recorder: Recorder | None = None
         self._closing: list[Recorder] = []
         while running.is_set():
@@ -880,6 +932,9 @@ class Engine:
                     self._close_recording()
                 self._publish(message="demonstration finished")
                 self._event(EventKind.DEMO_FINISHED, "the scripted demonstration ended")
+            if self._guiding and not self._operator.playing:
+                self._guiding = False
+                self._event(EventKind.DEMO_FINISHED, "the simulated person let go of the tool")
             if self._tracker is None and self._next_runs and self._state is EngineState.EXECUTING:
                 self._start_next(measured)
             if self._tracker is not None:
@@ -975,6 +1030,26 @@ class Engine:
                 self._tracker.set_speed(speed)
             self._next_runs = collections.deque(dataclasses.replace(r, speed=speed) if r.run_id == run_id else r
                                                 for r in self._next_runs)
+        elif kind is CommandKind.REFINEMENT:
+            run_id, action, value = arg
+            tracker = self._tracker
+            if not isinstance(tracker, RefinementTracker) or tracker.run_id != run_id:
+                raise EngineRefused(f"refinement run {run_id} is not running")
+            if action == "finish":
+                tracker.finish()
+            elif action == "undo":
+                tracker.undo()
+            else:
+                tracker.set_mode(value)
+            with self._lock:
+                self._refinement = tracker.snapshot()
+        elif kind is CommandKind.GUIDE:
+            if self._state in (EngineState.FAULT, EngineState.STOPPING):
+                raise EngineRefused(f"the robot is {self._state.value}")
+            if self._demo:
+                raise EngineRefused("a scripted demonstration is moving the hand; wait for its end or press STOP")
+            self._operator.guide(arg)
+            self._guiding = True
         elif kind is CommandKind.RELEASE:
             if self._tracker is not None and self._tracker.run_id == arg:
                 if self._tracker.kind is not RunKind.MOVE:
@@ -1025,7 +1100,11 @@ class Engine:
             self._fault(reason, None)
             return
         rate = self._info.rate_hz
-        if queued.kind is RunKind.COMPLIANT:
+        if queued.refine is not None:
+            validator = self._monitor
+            self._tracker = RefinementTracker(queued.run_id, queued.plan, queued.tcp_path, queued.limits, queued.refine,
+                                              rate, validator.clearance_at, validator.options.clearance_m)
+        elif queued.kind is RunKind.COMPLIANT:
             validator = self._monitor
             self._tracker = CompliantTracker(queued.run_id, queued.plan, queued.tcp_path, queued.limits,
                                              queued.speed, rate, validator.clearance_at, validator.options.clearance_m,
@@ -1034,7 +1113,7 @@ class Engine:
         else:
             self._tracker = JointTracker(queued.run_id, queued.kind, queued.plan, queued.speed, rate, self.limits,
                                          self._ramp_rate(queued.plan))
-        self._publish(run_id=queued.run_id, run_kind=queued.kind, progress=0.0, tracking_error=0.0,
+        self._publish(run_id=queued.run_id, run_kind=self._tracker.kind, progress=0.0, tracking_error=0.0,
                       message="moving to the start" if queued.kind is RunKind.APPROACH else "executing")
         self._event(EventKind.RUN_STARTED, queued.kind.value, run_id=queued.run_id)
 
@@ -1049,6 +1128,10 @@ class Engine:
                         ("heartbeat lost",))
             return
         target = tracker.step(measured)
+        if isinstance(tracker, RefinementTracker) and (target is None or tracker.cycles % SNAPSHOT_EVERY == 0):
+            snapshot = tracker.snapshot()
+            with self._lock:
+                self._refinement = snapshot
         if target is not None:
             backend.command(target)
             if tracker.cycles % 10 == 0:
@@ -1096,8 +1179,8 @@ class Engine:
         backend = self._backend
         if backend is not None:
             backend.stop()
-        if self._operator is not None and self._demo:
-            self._operator.stop()
+        if self._operator is not None and (self._demo or self._guiding):
+            self._operator.stop()  # a scripted person stops with the robot (a real one would, too)
             self._demo = False
         self._end_run(outcome or RunOutcome.FAULT, reason, faults)
         if self._state is not EngineState.FAULT:

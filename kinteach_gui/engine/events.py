@@ -7,7 +7,7 @@ human-readable ``message`` or ``detail`` text, which is for people only.
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -20,7 +20,7 @@ class EventKind(str, enum.Enum):
     RUN_ENDED = "run_ended"  # a motion ended, completed or not (``result``)
     RECORDING_STARTED = "recording_started"
     RECORDING_ENDED = "recording_ended"  # ``recording``: saved, or failed with what was kept
-    DEMO_FINISHED = "demo_finished"  # a scripted demonstration reached its end
+    DEMO_FINISHED = "demo_finished"  # a scripted demonstration reached its end, or the scripted person let go
     FAULT = "fault"
     FAULT_CLEARED = "fault_cleared"
     AT_REST = "at_rest"  # after STOP, the arm has come to rest
@@ -33,6 +33,13 @@ class RunKind(str, enum.Enum):
     APPROACH = "approach"  # the checked slow move to a plan's start
     MOVE = "move"  # a checked slow move to a joint target (jog, home)
     COMPLIANT = "compliant"  # a certified path held by Cartesian impedance within its tube
+    REFINE = "refine"  # a certified path held compliantly while a person pushes it along and corrects it
+
+
+class RefineMode(str, enum.Enum):
+    INSPECT = "inspect"  # feel the path; nothing is learned
+    PATH = "path"  # pushes across the path change it
+    SPEED = "speed"  # the speed along the path is taught; the path stays
 
 
 class RunOutcome(str, enum.Enum):
@@ -48,6 +55,51 @@ class RunOutcome(str, enum.Enum):
     NOT_AT_START = "not_at_start"  # the plan after an approach found the arm elsewhere
     DISCONNECTED = "disconnected"  # the connection ended while it ran
     CANCELLED = "cancelled"  # never started (a STOP came first, or the session ended)
+
+
+@dataclass(frozen=True, eq=False)
+class RefinementSnapshot:
+    """What a refinement run has done so far (copies: safe to keep and to read from any thread).
+
+    Attributes
+    ----------
+    run_id : int
+    mode : RefineMode
+    progress : float
+        u in [0, 1] along the path.
+    nu : float
+        The speed factor the push gives now.
+    passes : int
+        Passes completed (each end reached counts one).
+    weights : (3, n_bases) array [m]
+        The path correction's weights (`RecursiveRefiner.weights_`).
+    history : tuple of arrays
+        The weights at the start and after each completed pass (for undo).
+    speed_samples : (M, 2) array
+        (u, ν) of the speed pass.
+    displacement : float [m]
+        The last measured displacement across the path.
+    segments : tuple of (from, to)
+        Inspection: the progress intervals where the fixture was pushed through and the path modified.
+    modifying : bool
+        Inspection: a modification is under way (the last segment is still open).
+    penetrated_at : float or None [s]
+        Robot time of the last push through the fixture.
+    """
+
+    run_id: int
+    mode: RefineMode
+    progress: float
+    nu: float
+    passes: int
+    weights: np.ndarray
+    history: tuple[np.ndarray, ...]
+    speed_samples: np.ndarray
+    displacement: float
+    n_bases: int = field(default=50)
+    segments: tuple[tuple[float, float], ...] = ()
+    modifying: bool = False
+    penetrated_at: float | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -93,6 +145,7 @@ class RunResult:
     rms_tracking_error: float
     stalled_cycles: int
     faults: tuple[str, ...] = ()
+    refinement: RefinementSnapshot | None = None  # what a refinement run learned (`RunKind.REFINE`)
 
     @property
     def completed(self) -> bool:

@@ -350,11 +350,19 @@ class CompliantTracker(_Run):
         return float(np.sqrt(np.min(np.einsum("ij,ij->i", point - nearest, point - nearest))))
 
     def step(self, measured: RobotState) -> CartesianTarget | None:
-        limits = self.limits
         position = measured.tcp_pose[:3]
         reference = self._last_pose
-        error = reference[:3] - position
-        self._account(error, measured)
+        self._account(reference[:3] - position, measured)
+        breach = self.breach(measured)
+        if breach is not None:
+            self.end(RunOutcome.TUBE, f"{breach} at plan time {self.t_plan - self.plan.times[0]:.2f} s", measured)
+            return None
+        return self._advance(measured, reference)
+
+    def breach(self, measured: RobotState) -> str | None:
+        """Which of rule 7's bounds the measured cycle exceeds, in words; None within all of them."""
+        limits = self.limits
+        position = measured.tcp_pose[:3]
         off = self.distance_to_path(position)
         force = float(np.linalg.norm(measured.wrench[:3]))
         torque = float(np.linalg.norm(measured.wrench[3:]))
@@ -376,9 +384,10 @@ class CompliantTracker(_Run):
             if gap < self._clearance_m:
                 breach = (f"{pair[0]} came within {gap * 1000:.1f} mm of {pair[1]} "
                           f"(at least {self._clearance_m * 1000:.1f} mm required)")
-        if breach is not None:
-            self.end(RunOutcome.TUBE, f"{breach} at plan time {self.t_plan - self.plan.times[0]:.2f} s", measured)
-            return None
+        return breach
+
+    def _advance(self, measured: RobotState, reference: np.ndarray) -> CartesianTarget | None:
+        position = measured.tcp_pose[:3]
         end = float(self.plan.times[-1])
         if measured.speed_scaling < STALLED_RATE and self.t_plan < end:
             self.stalled += 1

@@ -18,6 +18,8 @@ Schema version 1::
     source: {path: recordings/pick, sha256: 3f2a...}
     created: '2026-12-14T14:36:24+00:00'
     notes: ''
+    # parameters.speed_profile: optional, 2-1001 factors 0.2-2 on the path's speed over its progress (a refinement's
+    # speed pass; evenly spaced normalised Gaussian bases, `kinteach_gui.motion.refinement.SpeedProfile`)
     start_joints: [...]            # optional, Cartesian: the demonstration's first joints [rad] in
                                    # the robot's order; a plan's IK starts there (the taught branch)
 """
@@ -176,6 +178,12 @@ def motion_from_dict(data: Any) -> MotionFile:
             if isinstance(value, list) and len(value) != len(names):
                 raise _fail(f"parameters.{key}", f"{len(value)} values for {len(names)} joints; give one number, or one "
                                                  "per joint")
+    profile = parameters.get("speed_profile")
+    if profile is not None and (not isinstance(profile, list) or not 2 <= len(profile) <= 1001
+                                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and 0.2 <= v <= 2.0
+                                           for v in profile)):
+        raise _fail("parameters.speed_profile", "expected 2 to 1001 speed factors from 0.2 to 2 (the speed a "
+                                                "refinement taught along the path)")
     if len(rows[0]) > 1001:
         raise _fail("weights", f"{len(rows[0])} weights per joint; a motion has at most 1001")
     version = data.get("version", 1)

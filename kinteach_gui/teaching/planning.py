@@ -12,6 +12,7 @@ from kinteach_gui.core.plan import MAX_PLAN_SAMPLES, JointPlan, check_sample_cou
 from kinteach_gui.core.transforms import poses_to_matrices
 from kinteach_gui.motion import quaternions as quat
 from kinteach_gui.motion.joint_dmp import JointDMP
+from kinteach_gui.motion.refinement import SpeedProfile
 from kinteach_gui.robot.kinematics import IKSolver, PoseUnreachable
 from kinteach_gui.robot.model import RobotModel
 from kinteach_gui.robot.scene import Scene
@@ -53,6 +54,9 @@ class PlanRequest:
     ik_seed : (n_joints,) array or None [rad]
         Cartesian: the joints IK starts from. None: the demonstration's first joints (the branch
         the person taught in), or the robot's home for a motion that does not have them.
+    speed_profile : bool
+        Run the path at the speed a refinement taught along it (the motion's ``speed_profile``);
+        False: at the formulation's own timing (a refinement holds the path that way).
     """
 
     start: np.ndarray | None = None
@@ -63,6 +67,7 @@ class PlanRequest:
     ik_seed: np.ndarray | None = None
     retrace_from: np.ndarray | None = None
     end_when_off_path: bool = False
+    speed_profile: bool = True
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,6 +146,12 @@ def plan_timed(motion: MotionFile, request: PlanRequest, model: RobotModel | Non
         else:
             times, values, time_constant = _arrive_at_tau(_joint_run(dmp), tau, dt, notes, request.tau is not None)
         plan = JointPlan(times - times[0], values, motion.joint_names)
+    profile = motion.parameters.get("speed_profile")
+    if profile is not None and request.speed_profile:
+        times, positions = SpeedProfile(len(profile), profile).retime(plan.times, plan.positions, tau)
+        check_sample_count(float(times[-1]), float(times[1] - times[0]), "the plan at its taught speed")
+        plan = JointPlan(times, positions, plan.joint_names)
+        notes.append(f"runs at the speed taught along its path ({min(profile):.2f}× to {max(profile):.2f}× its own)")
     if request.reverse and not backward:  # the same samples in reverse order
         plan = JointPlan(plan.times, plan.positions[::-1], plan.joint_names)
     return PlannedMotion(plan, tau, time_constant, tuple(notes))

@@ -83,3 +83,11 @@ def test_the_ur_group_measures_connecting_and_streaming_against_bare_ur_rtde() -
     connect, missed = rows
     assert 0 < connect["baseline_value"] < connect["value"] < 10  # a driver process costs more than no process
     assert 0.01 <= missed["value"] <= 100 and missed["unit"] == "%"  # a share; how much is the bench's to say
+
+
+def test_the_refine_group_measures_one_rls_update_against_a_batch_refit() -> None:
+    rows = run_group("refine", "--quick")
+    assert [row["name"] for row in rows] == ["rls_update_6d_us", "rls_update_7d_us"]
+    for row in rows:
+        assert row["baseline"] == "batch_refit_500_samples" and row["value"] > 0 and row["baseline_value"] > 0
+        assert row["params"]["bases"] == 50 and row["params"]["budget_us"] == 50

@@ -108,12 +108,13 @@ def test_make_demo_writes_a_screenshot_of_every_screen(tmp_path: Path) -> None:
     assert result.returncode == 0, result.stderr
     window_screens = ["04-record-live", "05-record-finished", "06-learn-preview", "07-execute-check-passed",
                       "08-execute-running", "09-execute-completed", "10-execute-check-failed", "11-move-jogged", "12-motions-library",
-                      "13-settings"]
+                      "13-refine-path", "14-refine-pushing", "15-refine-saved", "16-settings"]
     expected = ["01-connect-simulation.png", "02-connect-ur-rtde-bad-address.png", "03-connected.png"]
     expected += [f"{name}-{size}.png" for name in window_screens for size in ("1280x720", "1600x1000")]
     shots = sorted(p.name for p in tmp_path.glob("*.png"))
     assert shots == sorted(expected)
     assert "goal inside the table refused" in result.stdout and "tracking error max" in result.stdout
+    assert "refine: Saved sweep v002 (refined from v001)" in result.stdout
     index = json.loads((tmp_path / "index.json").read_text())
     assert sorted(entry["file"] for entry in index) == sorted(expected)
     for entry in index:

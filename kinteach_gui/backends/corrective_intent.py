@@ -27,6 +27,12 @@ STALL_SPEED = 0.002  # m/s
 GIVE_UP_S = 600.0
 #: The person feels the path's direction over this length [m] around where the tool is.
 CHORD_M = 0.01
+#: Within this distance of a turn [m] the person turns their push (see `CorrectiveIntent._turns`).
+TURN_REACH_M = 0.004
+#: From one cycle to the next the person looks for the path within this distance along it [m] (plus twice the
+#: distance the tool moved): where a path comes back the same way (a pick: down, then up), the other leg is
+#: further along it than that, and a person stays on the leg they are on.
+FOLLOW_M = 0.003
 
 
 class ScriptedPerson(abc.ABC):
@@ -118,39 +124,85 @@ class CorrectiveIntent(ScriptedPerson):
         self._started: float | None = None
         self._previous: tuple[float, np.ndarray] | None = None
         self._still_since: float | None = None
+        self._s: float | None = None  # where along the wanted path the person is [m]
+        self.turns = self._turns()
 
     @property
     def length(self) -> float:
         return float(self.arc[-1])
 
-    def nearest(self, point: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-        """The point of the wanted path nearest ``point`` (3,), the path's unit tangent there, its arc length [m]."""
-        a, b = self.target[:-1], self.target[1:]
+    def _turns(self) -> np.ndarray:
+        """Arc lengths [m] where the wanted path turns back on itself (more than 90° within `CHORD_M`: a pick's
+        bottom). A person pushing down there turns their push up once they are there."""
+        marks = np.arange(CHORD_M, self.length - CHORD_M, 0.25 * CHORD_M)
+        points = np.array([self._at(s) for s in marks]).reshape(-1, 3)
+        into = points - np.array([self._at(s - CHORD_M) for s in marks]).reshape(-1, 3)
+        out = np.array([self._at(s + CHORD_M) for s in marks]).reshape(-1, 3) - points
+        turning = np.einsum("ij,ij->i", into, out) < 0.0
+        turns = []
+        for group in np.split(np.flatnonzero(turning), np.flatnonzero(np.diff(np.flatnonzero(turning)) > 1) + 1):
+            if len(group):  # the turn itself: the point of the group farthest from where the group began
+                start = self._at(marks[group[0]] - CHORD_M)
+                far = max(group, key=lambda g: float(np.linalg.norm(points[g] - start)))
+                turns.append(marks[far])
+        return np.array(turns)
+
+    def _at(self, s: float) -> np.ndarray:
+        return np.array([np.interp(s, self.arc, self.target[:, j]) for j in range(3)])
+
+    def nearest(self, point: np.ndarray, around: float | None = None,
+                reach: float = FOLLOW_M) -> tuple[np.ndarray, np.ndarray, float]:
+        """The point of the wanted path nearest ``point`` (3,), the path's unit tangent there, its arc length [m].
+
+        With ``around`` [m], only within ``reach`` [m] of that arc length: a person follows a path, so where it
+        crosses itself or comes back the same way they stay on the part they are on.
+        """
+        first, last = 0, len(self.target) - 1
+        if around is not None:
+            first = max(0, int(np.searchsorted(self.arc, around - reach)) - 1)
+            last = min(len(self.target) - 1, int(np.searchsorted(self.arc, around + reach)) + 1)
+        a, b = self.target[first:last], self.target[first + 1:last + 1]
         ab = b - a
         f = np.clip(np.einsum("ij,ij->i", point - a, ab) / np.einsum("ij,ij->i", ab, ab), 0.0, 1.0)
         closest = a + ab * f[:, None]
         i = int(np.argmin(np.einsum("ij,ij->i", point - closest, point - closest)))
-        s = float(self.arc[i] + f[i] * np.linalg.norm(ab[i]))
-        # Over a chord, as a hand feels a path: a path that starts at rest has segments too short to say its way.
-        ahead, behind = min(s + CHORD_M, self.length), max(s - CHORD_M, 0.0)
-        if ahead - behind < CHORD_M:
-            behind, ahead = (max(ahead - CHORD_M, 0.0), ahead) if ahead >= self.length else (behind, min(behind + CHORD_M, self.length))
-        chord = self._at(ahead) - self._at(behind)
-        return closest[i], chord / np.linalg.norm(chord), s
+        s = float(self.arc[first + i] + f[i] * np.linalg.norm(ab[i]))
+        i_closest = closest[i]
+        return i_closest, self._direction(first + i, i_closest), s
 
-    def _at(self, s: float) -> np.ndarray:
-        return np.array([np.interp(s, self.arc, self.target[:, j]) for j in range(3)])
+    def _direction(self, segment: int, point: np.ndarray) -> np.ndarray:
+        """The way the path goes at ``point`` on ``segment``, as a hand feels it: toward the first point ahead
+        `CHORD_M` away (behind, near the end or a turn ahead). A path that rests has tremor-sized segments
+        pointing any way, and a chord across a turn-back (a pick's bottom) points back up before the turn."""
+        ahead = self.target[segment + 1:]
+        s = float(self.arc[segment])
+        turn_ahead = np.any((self.turns > s) & (self.turns <= s + 2.0 * CHORD_M)) if len(self.turns) else False
+        far = np.flatnonzero(np.linalg.norm(ahead - point, axis=1) >= CHORD_M) if not turn_ahead else []
+        if len(far):
+            chord = ahead[far[0]] - point
+        else:
+            behind = self.target[:segment + 1][::-1]
+            far = np.flatnonzero(np.linalg.norm(behind - point, axis=1) >= CHORD_M)
+            chord = point - behind[far[0]] if len(far) else self.target[-1] - self.target[0]
+        return chord / max(float(np.linalg.norm(chord)), 1e-12)
 
     def force(self, t: float, tcp: np.ndarray) -> np.ndarray | None:
         """The force [N, world] the person exerts on the tool at time ``t`` [s] with it at ``tcp`` (3,) [m];
         None once the last pass is done (the person lets go)."""
         if self._started is None:
             self._started = t
-        velocity = np.zeros(3)
+        velocity, moved = np.zeros(3), 0.0
         if self._previous is not None and t > self._previous[0]:
             velocity = (tcp - self._previous[1]) / (t - self._previous[0])
+            moved = float(np.linalg.norm(tcp - self._previous[1]))
         self._previous = (t, tcp.copy())
-        point, tangent, s = self.nearest(tcp)
+        point, tangent, s = self.nearest(tcp, self._s, FOLLOW_M + 2.0 * moved)
+        ahead = self.turns - s if self.direction > 0 else s - self.turns
+        if np.any((ahead >= 0.0) & (ahead < TURN_REACH_M)):  # at a turn: push the way the path goes on from it
+            turn = float(self.turns[np.argmin(np.where(ahead >= 0.0, ahead, np.inf))])
+            s = min(max(turn + self.direction * TURN_REACH_M, 0.0), self.length)
+            point, tangent, s = self.nearest(self._at(s), s, 1e-4)
+        self._s = s
         if self._pass_over(t, s, velocity):
             self.passes_done += 1
             if self.passes_done >= self.passes:
@@ -182,3 +234,16 @@ class CorrectiveIntent(ScriptedPerson):
             self._still_since = None
             return True
         return False
+
+
+def raised_stretch(path: np.ndarray, lift_m: float, start: float, end: float) -> np.ndarray:
+    """A wanted path: ``path`` (N, 3) [m] raised by up to ``lift_m`` [m] (along world z) between the fractions
+    ``start`` and ``end`` of its length, smoothly (a sin² bump), and unchanged elsewhere."""
+    path = np.asarray(path, dtype=float)
+    steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    if not (0.0 <= start < end <= 1.0) or steps.sum() <= 0:
+        raise InputError(f"a raised stretch needs a path with length and 0 <= start < end <= 1, got {start}, {end}")
+    f = np.concatenate([[0.0], np.cumsum(steps)]) / steps.sum()
+    inside = (f > start) & (f < end)
+    lift = np.where(inside, np.sin((f - start) / (end - start) * np.pi) ** 2, 0.0)
+    return path + float(lift_m) * lift[:, None] * np.array([0.0, 0.0, 1.0])

@@ -163,7 +163,7 @@ def _run_id(run_id) -> int:
 
 @dataclass(frozen=True, slots=True)
 class Ticket:
-    """What `move_to_start` queued: the approach, then the plan."""
+    """What `move_to_start` (or `move_and_refine`) queued: the approach, then the plan (or the refinement)."""
 
     approach_id: int
     plan_id: int
@@ -617,6 +617,24 @@ class Engine:
         The robot must stand at the path's start. The run's corrections are in its `RunResult.refinement`
         and, while it runs, in `refinement`; it ends with `finish_refinement`, STOP or any breach of its limits.
         """
+        queued = self._refinement_run(certified, settings)
+        self._check_start(queued.plan)
+        run_id = next(self._run_ids)
+        self._queue_runs([dataclasses.replace(queued, run_id=run_id)], certified.epoch)
+        return run_id
+
+    def move_and_refine(self, certified: CertifiedPlan, settings: RefineSettings | None = None,
+                        approach_speed: float = APPROACH_SPEED) -> Ticket:
+        """`refine`, after a slow approach to the path's start (checked by the gate); ``plan_id`` is the refinement."""
+        queued = self._refinement_run(certified, settings)
+        approach = self._checked_move(queued.plan.positions[0], approach_speed, certified.epoch, "the path's start",
+                                      RunKind.APPROACH, queued.gate)
+        ids = next(self._run_ids), next(self._run_ids)
+        self._queue_runs([_QueuedRun(ids[0], RunKind.APPROACH, approach, 1.0, gate=queued.gate),
+                          dataclasses.replace(queued, run_id=ids[1])], certified.epoch)
+        return Ticket(ids[0], ids[1], approach)
+
+    def _refinement_run(self, certified: CertifiedPlan, settings: RefineSettings | None) -> _QueuedRun:
         self.identity.require(Permission.LEARN)
         if not isinstance(certified, CertifiedPlan) or certified.kind is not RunKind.COMPLIANT:
             raise ValidationFailed("a refinement holds the path compliantly: check it with compliance limits first")
@@ -624,11 +642,8 @@ class Engine:
         if not isinstance(settings, RefineSettings):
             raise InputError("refinement settings must be a RefineSettings")
         queued = self._admit(certified, 1.0)
-        self._check_start(queued.plan)
         PathGeometry(queued.plan.times / max(queued.plan.times[-1], 1e-9), queued.tcp_path[:, :3])  # a path to push along
-        run_id = next(self._run_ids)
-        self._queue_runs([dataclasses.replace(queued, run_id=run_id, refine=settings)], certified.epoch)
-        return run_id
+        return dataclasses.replace(queued, refine=settings)
 
     def finish_refinement(self, run_id: int) -> None:
         """End refinement run ``run_id`` after the next cycle; what it learned is in its result."""

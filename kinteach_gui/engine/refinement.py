@@ -4,7 +4,7 @@
 bounds of rule 7, checked every cycle) whose reference does not run on the clock:
 
 * **Phase from the push.** The force along the path's tangent t (a look-ahead chord of the
-  refined path, defined when the reference is at rest) moves the progress u forward or back:
+  refined path, defined when the reference is at rest; see `RefinementTracker.tangent`) moves the progress u forward or back:
   ν = k₁ sign(F·t) max(0, |F·t| − dead band), |ν| ≤ ν_max, du/dt = ν / T (T the plan's
   duration), the reference's TCP speed kept below the refinement limit.
 * **Compliant across, stiff along.** The impedance frame is (t, n, b) with stiffness
@@ -44,6 +44,10 @@ UPDATE_HZ = 100.0
 TUBE_MARGIN_M = 0.01
 #: The reference's TCP speed while refining [m/s], below rule 7's limit on the measured speed.
 REFERENCE_SPEED = 0.8 * MAX_CONTACT_SPEED
+#: At a turn-back, the reference steps to the other leg where that passes within this distance [m] (`_through_turn`).
+TURN_SNAP_M = 0.003
+#: The refined path's tangent is a chord this long in space [m] (see `RefinementTracker.tangent`).
+TANGENT_CHORD_M = 0.015
 #: Inspection: a modification ends when the tool has been back within r/2 of the path this long [s].
 RETURN_S = 0.5
 #: A pass ends when the reference comes this close to the end it heads for [m] (a push along leads it by F/k).
@@ -101,8 +105,10 @@ class RefineSettings:
     admittance_damping: float = 100.0
 
     def __post_init__(self) -> None:
-        if not isinstance(self.mode, RefineMode):
-            raise InputError(f"unknown refinement mode {self.mode!r}; valid: {', '.join(m.value for m in RefineMode)}")
+        try:
+            object.__setattr__(self, "mode", RefineMode(self.mode))
+        except ValueError:
+            raise InputError(f"unknown refinement mode {self.mode!r}; valid: {', '.join(m.value for m in RefineMode)}") from None
         ranges = (("phase_gain", 1e-3, 1.0), ("dead_band_n", 0.0, 20.0), ("max_nu", 0.05, 1.5),
                   ("stiffness_along", 100.0, 1e4), ("stiffness_across", 50.0, 1e4), ("stiffness_rotation", 5.0, 1e3),
                   ("forgetting", 0.9, 1.0), ("learning_gain", 0.0, 2.0), ("idle_timeout_s", 1.0, 3600.0),
@@ -139,6 +145,8 @@ class RefinementTracker(CompliantTracker):
             raise InputError("a refinement needs a path that takes time")
         self.u_samples = (times - times[0]) / self.duration
         self.geometry = PathGeometry(self.u_samples, tcp_path[:, :3])
+        self.chords = PathGeometry(self.u_samples, tcp_path[:, :3], TANGENT_CHORD_M) \
+            if self.geometry.length >= 2 * TANGENT_CHORD_M else self.geometry
         self.refiner = RecursiveRefiner(3, settings.n_bases, settings.forgetting, RESET_COVARIANCE)
         self.u = 0.0
         self.nu = 0.0
@@ -191,12 +199,25 @@ class RefinementTracker(CompliantTracker):
         return pose
 
     def tangent(self, u: float) -> np.ndarray:
-        """The refined path's unit tangent (3,) at ``u`` (forward), from a look-ahead chord."""
-        first, last = self.geometry.chord(u)
-        chord = unit(self.reference_at(last)[:3] - self.reference_at(first)[:3])
-        if chord is None:  # a correction that folds the chord to nothing: the certified path's direction
-            chord = unit(self._certified(last)[:3] - self._certified(first)[:3])
-        return chord
+        """The refined path's unit tangent (3,) at ``u`` (forward), from a look-ahead chord (defined at rest).
+
+        Where the path turns back on itself (a pick), the way in up to the turn and the way out after it: a push
+        on past the turn holds the reference there, as at a wall (`_through_turn` lets a push the other way
+        carry on along the path rather than back the way it came).
+
+        Elsewhere the chord of the refined path over `TANGENT_CHORD_M` in space, so that a bent stretch is
+        pushed along its new way. Not over 5 mm: a tangent of the refined path turns with what is learned,
+        and a push along it then leaves part of the impedance's lag (4 mm at 12 N) across it, which is learned
+        in turn; over 5 mm that loop gains ~0.8 (seen on a pick-and-place resting at its start: in 0.7 s the
+        tangent had turned round and the person's push ran the phase back), over 15 mm ~0.25. a tangent of the refined path turns with what is learned,
+        """
+        cusp = self.chords.cusp_at(u)
+        if cusp is not None:  # where the path turns back: the way in before the turn, the way out after it
+            return cusp.into if u < cusp.turn else cusp.out
+        first, last = self.chords.chord(u)
+        chord = unit(self.geometry.point_at(last) - self.geometry.point_at(first)
+                     + self.correction(last) - self.correction(first))
+        return chord if chord is not None else np.array([1.0, 0.0, 0.0])
 
     # ------------------------------------------------------- each cycle
     def step(self, measured: RobotState) -> CartesianTarget | None:
@@ -211,6 +232,7 @@ class RefinementTracker(CompliantTracker):
             self.end(RunOutcome.COMPLETED, self._finish_reason, measured)
             return None
         settings = self.settings
+        self._through_turn(measured.wrench[:3])
         t = self.tangent(self.u)
         along = float(measured.wrench[:3] @ t)
         beyond = max(0.0, abs(along) - settings.dead_band_n)
@@ -264,6 +286,31 @@ class RefinementTracker(CompliantTracker):
             pose[:3] += self._fixture_offset(off)
         self._last_pose = pose
         return CartesianTarget(pose, twist, self._stiffness_of(settings), self._frame(t))
+
+    def _through_turn(self, force: np.ndarray) -> None:
+        """At a turn-back (a pick: down, then up the same way) the two legs lie on each other: a push up on the
+        way in would run the reference back up the way in (backward), where the person means to go on up the
+        way out. So when the reference travels forward on the way in, and the push is along the way out (and
+        against the way in), it steps across to the point of the way out where it stands (within
+        `TURN_SNAP_M`: no jump in space); backward, the other way round."""
+        cusp = self.chords.cusp_at(self.u)
+        if cusp is None or self._last_sign == 0:
+            return
+        push = self.settings.dead_band_n
+        forward = self._last_sign > 0 and self.u < cusp.turn and force @ cusp.out > push and force @ cusp.into < 0
+        backward = self._last_sign < 0 and self.u > cusp.turn and force @ cusp.into < -push and force @ cusp.out > 0
+        if not (forward or backward):
+            return
+        u = self.u_samples
+        other = (u > cusp.turn) & (u <= cusp.end) if forward else (u >= cusp.start) & (u < cusp.turn)
+        if not np.any(other):
+            return
+        here = self.geometry.point_at(self.u)
+        candidates = np.flatnonzero(other)
+        gaps = np.linalg.norm(self.geometry.positions[candidates] - here, axis=1)
+        nearest = int(np.argmin(gaps))
+        if gaps[nearest] <= TURN_SNAP_M:
+            self.u = float(u[candidates[nearest]])
 
     def _learn(self, off: np.ndarray) -> None:
         self.displacement = float(np.linalg.norm(off))

@@ -24,6 +24,7 @@ While a person pushes the robot along its learned path, the path is corrected on
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -37,6 +38,8 @@ LOOK_AHEAD_M = 0.005
 #: Speed samples slower than this are the person pausing, not a speed they want; the profile stays in these bounds.
 SPEED_DROP = 0.05
 SPEED_BOUNDS = (0.2, 2.0)
+#: A look-ahead chord is searched over at most this many samples (a path resting for long has many).
+CHORD_WINDOW = 4000
 
 
 def progress_features(u: np.ndarray | float, n_bases: int, width: float = 1.0) -> np.ndarray:
@@ -100,10 +103,14 @@ class RecursiveRefiner:
         self.weights_ = np.zeros((n_dims, n_bases))
         self.covariance_ = self.gamma * np.eye(n_bases)
         self.updates_ = 0
+        self._centres = np.linspace(0.0, 1.0, n_bases)
+        self._scale = (n_bases - 1) / self.width  # 1 / (width × spacing)
 
     def features(self, u: float) -> np.ndarray:
-        """x(u), (n_bases,)."""
-        return progress_features(u, self.n_bases, self.width)[0]
+        """x(u), (n_bases,) (`progress_features` for one progress, without its array handling: it runs at 100 Hz)."""
+        z = (min(max(u, 0.0), 1.0) - self._centres) * self._scale
+        psi = np.exp(-0.5 * z * z)
+        return psi / psi.sum()
 
     def correction(self, u: np.ndarray | float) -> np.ndarray:
         """c(u): (n_dims,) for a scalar ``u``, (N, n_dims) for an array (N,)."""
@@ -124,10 +131,10 @@ class RecursiveRefiner:
         self.weights_ += np.outer(gain * d, k)
         p -= np.outer(k, px)
         if self.forgetting < 1.0:
-            p /= self.forgetting
-            top = np.diagonal(p).max()
-            if top > self.gamma:  # P ← D P D keeps it symmetric positive definite; only the grown bases shrink
-                scale = np.minimum(1.0, np.sqrt(self.gamma / np.maximum(np.diagonal(p), 1e-300)))
+            p *= 1.0 / self.forgetting
+            diagonal = np.diagonal(p)
+            if diagonal.max() > self.gamma:  # P ← D P D keeps it symmetric positive definite; only grown bases shrink
+                scale = np.minimum(1.0, np.sqrt(self.gamma / np.maximum(diagonal, 1e-300)))
                 p *= np.outer(scale, scale)
         self.updates_ += 1
 
@@ -151,6 +158,18 @@ def ridge_correction(u: np.ndarray, displacements: np.ndarray, n_bases: int, reg
     x = progress_features(u, n_bases, width)
     gram = x.T @ x + regularization * np.eye(n_bases)
     return np.linalg.solve(gram, x.T @ np.asarray(displacements, dtype=float)).T
+
+
+@dataclass(frozen=True, eq=False)
+class Turn:
+    """Where a path turns back on itself: progress from ``start`` to ``end``, the turn at ``turn``, and the unit
+    directions (3,) of the path into it (``into``) and out of it (``out``)."""
+
+    start: float
+    end: float
+    turn: float
+    into: np.ndarray
+    out: np.ndarray
 
 
 class PathGeometry:
@@ -177,6 +196,7 @@ class PathGeometry:
         if self.arc[-1] < 2 * self.look_ahead:
             raise InputError(f"the path is {self.arc[-1] * 1000:.1f} mm long: it gives no direction to push along "
                              f"(at least {2 * self.look_ahead * 1000:.0f} mm are needed)")
+        self.cusps = self._find_cusps()
 
     @property
     def length(self) -> float:
@@ -191,11 +211,79 @@ class PathGeometry:
         return float(np.interp(arc, self.arc, self.u))
 
     def chord(self, u: float) -> tuple[float, float]:
-        """The progress interval (from, to) of the look-ahead chord at ``u``: ahead, or behind at the path's end."""
-        a = self.arc_at(u)
-        if a + self.look_ahead <= self.arc[-1]:
-            return u, self.u_at(a + self.look_ahead)
-        return self.u_at(a - self.look_ahead), u
+        """The progress interval (from, to) of the look-ahead chord at ``u``: to the first sample ahead that is
+        ``look_ahead`` away in space (behind, near the path's end).
+
+        In space, not along the arc: where a path rests, a demonstration's tremor (~1.5 mm) makes many
+        millimetres of arc that go nowhere, and a chord over them points any way.
+        """
+        here = self.point_at(u)
+        i = int(np.searchsorted(self.u, u, side="right"))
+        ahead = self._first_away(here, self.positions[i:i + CHORD_WINDOW])
+        if ahead is not None:
+            return u, float(self.u[i + ahead])
+        j = int(np.searchsorted(self.u, u, side="left"))
+        behind = self._first_away(here, self.positions[max(0, j - CHORD_WINDOW):j][::-1])
+        if behind is not None:
+            return float(self.u[j - 1 - behind]), u
+        return float(self.u[0]), float(self.u[-1])  # the whole path is within a look-ahead of here
+
+    def _find_cusps(self) -> list[Turn]:
+        """Where the path turns back on itself (a pick: down, then up the same way; any turn of more than 90°
+        within a look-ahead): (from, to) progress of each such stretch and the unit directions into and out of it.
+
+        There the look-ahead chord points back the way the path came before the path reaches the turn, so
+        the direction to push in is ambiguous; `tangent_at` keeps the one of the side the reference came from.
+        """
+        p, n = self.positions, len(self.positions)
+        # One test per half look-ahead of arc (a 4 m path has 1,600): turns of a look-ahead's size are not missed.
+        marks = np.unique(np.searchsorted(self.arc, np.arange(0.0, self.arc[-1], 0.5 * self.look_ahead)))
+        turning = []
+        for k in marks:
+            ahead, behind = self._first_away(p[k], p[k + 1:k + 1 + CHORD_WINDOW]), \
+                self._first_away(p[k], p[max(0, k - CHORD_WINDOW):k][::-1])
+            if ahead is None or behind is None:
+                continue
+            into, out = p[k] - p[k - 1 - behind], p[k + 1 + ahead] - p[k]
+            if into @ out < 0.0:  # turned by more than 90° within a look-ahead: a push's way is ambiguous
+                turning.append(k)
+        cusps = []
+        for group in np.split(np.array(turning, dtype=int), np.flatnonzero(np.diff(turning) > 1 + n // 1000) + 1):
+            if len(group) == 0:
+                continue
+            first, last = max(0, int(group[0]) - 1), min(n - 1, int(group[-1]) + 1)
+            # Widened by two look-aheads: the chord turns round up to a look-ahead before the turn itself.
+            first = int(np.searchsorted(self.arc, self.arc[first] - 2.0 * self.look_ahead))
+            last = min(n - 1, int(np.searchsorted(self.arc, self.arc[last] + 2.0 * self.look_ahead)))
+            if cusps and first <= np.searchsorted(self.u, cusps[-1].end):  # overlaps the last: one turn
+                first = int(np.searchsorted(self.u, cusps[-1].start))
+                cusps.pop()
+            u0, u1 = float(self.u[first]), float(self.u[last])
+            into = self.point_at(u0) - self.point_at(float(self.u[max(0, first - 1)]))
+            c0 = self._first_away(p[first], p[max(0, first - CHORD_WINDOW):first][::-1])
+            into = p[first] - p[first - 1 - c0] if c0 is not None else into
+            c1 = self._first_away(p[last], p[last + 1:last + 1 + CHORD_WINDOW])
+            out = p[last + 1 + c1] - p[last] if c1 is not None else p[last] - p[first]
+            into, out = into / max(np.linalg.norm(into), 1e-12), out / max(np.linalg.norm(out), 1e-12)
+            # The turn itself: the sample of the stretch furthest along the way in.
+            turn = first + int(np.argmax(p[first:last + 1] @ into))
+            cusps.append(Turn(u0, u1, float(self.u[turn]), into, out))
+        return cusps
+
+    def cusp_at(self, u: float) -> Turn | None:
+        """The turn-back stretch (`_find_cusps`) that ``u`` lies in, or None."""
+        for cusp in self.cusps:
+            if cusp.start <= u <= cusp.end:
+                return cusp
+        return None
+
+    def _first_away(self, here: np.ndarray, points: np.ndarray) -> int | None:
+        far = np.flatnonzero(np.einsum("ij,ij->i", points - here, points - here) >= self.look_ahead**2)
+        return int(far[0]) if len(far) else None
+
+    def point_at(self, u: float) -> np.ndarray:
+        """The path's position (3,) [m] at progress ``u`` (linear between samples)."""
+        return np.array([np.interp(u, self.u, self.positions[:, j]) for j in range(3)])
 
     def speed_along(self, u: float) -> float:
         """|dp/du| at ``u`` [m per unit progress], over the chord (0 where the path rests)."""

@@ -41,6 +41,7 @@ from kinteach_gui.ui.main_window import MainWindow
 from kinteach_gui.ui.move_tab import MoveTab
 from kinteach_gui.ui.qt_messages import route_qt_messages_to_log
 from kinteach_gui.ui.record_tab import RecordTab
+from kinteach_gui.ui.refine_tab import RefineTab
 from kinteach_gui.ui.session import Session
 from kinteach_gui.ui.settings import open_settings
 
@@ -167,12 +168,14 @@ class AppController(QObject):
         self.record_tab = RecordTab(session)
         self.learn_tab = LearnTab(session)
         self.execute_tab = ExecuteTab(session)
+        self.refine_tab = RefineTab(session)
         self.move_tab = MoveTab(session)
         self.library_tab = LibraryTab(session)
         self.cell_tab = CellTab(session)
         window.add_screen(self.record_tab, "1 · Record")
         window.add_screen(self.learn_tab, "2 · Learn")
         window.add_screen(self.execute_tab, "3 · Execute")
+        window.add_screen(self.refine_tab, "4 · Refine")
         window.add_screen(self.move_tab, "Move")
         window.add_screen(self.library_tab, "Motions")
         window.add_screen(self.cell_tab, "Settings")

@@ -2,7 +2,8 @@
 
 Connects to the simulation, records a scripted demonstration, learns it, checks and executes
 it for a new goal, shows a check that fails (a goal inside the table), jogs the arm in the
-Move tab and saves a named position, and shows the motion library. Usage:
+Move tab and saves a named position, shows the motion library, refines a sweep in one pass of a
+simulated person (before, during and after), and changes the cell's settings. Usage:
 ``python -m kinteach_gui.ui.demo [--out demo-output] [--sizes 1600x1000,1280x720]``; exits 0
 when every step worked and every screenshot was written. The main window is shot at every
 size (``NAME-WxH.png``); ``index.json`` lists each file with its screen, width and height.
@@ -54,6 +55,11 @@ def main(argv: list[str] | None = None) -> int:
 def _run(args: argparse.Namespace) -> int:
     import shutil
 
+    import numpy as np
+
+    from kinteach_gui.backends.corrective_intent import CorrectiveIntent, raised_stretch
+    from kinteach_gui.motion import ReversibleDMP
+    from kinteach_gui.teaching.primitives import motion_from_primitive
     from kinteach_gui.engine.events import RunKind
     from kinteach_gui.engine.states import EngineState
     from kinteach_gui.ui.app import (
@@ -232,6 +238,42 @@ def _run(args: argparse.Namespace) -> int:
         settle()
         shoot(window, "12-motions-library.png")
 
+        # Refine: a sweep of the base from where the arm stands (a motion of the library, written by the demo),
+        # held compliantly; the simulated person lifts its middle in one pass; saved as its second version.
+        duration = 5.0
+        t = np.linspace(0.0, duration, int(duration / 0.008) + 1)
+        s = 10 * (t / duration) ** 3 - 15 * (t / duration) ** 4 + 6 * (t / duration) ** 5
+        sweep = ReversibleDMP(engine.model.dof).imitate(t, engine.status.q + np.outer(s, np.eye(engine.model.dof)[0] * 0.8))
+        stored = controller.session.workspace.save_motion_version(
+            motion_from_primitive(sweep, "sweep", engine.model.joint_names, engine.model.id, notes="written by make demo"))
+        controller.session.refresh_library()
+        refine = controller.refine_tab
+        window.tabs.setCurrentWidget(refine)
+        settle(lambda: refine.motion_combo.findData(str(stored)) >= 0, what="the motion in the Refine tab")
+        refine.select_motion(stored)
+        settle(lambda: refine.held is not None, what="the path to refine")
+        shoot(window, "13-refine-path.png")
+        refine.hold()
+        settle(lambda: refine.running or "Not holding" in refine.status_label.text(), timeout=60, what="the check")
+        if not refine.running:
+            raise DemoFailed(f"the path was not held: {refine.status_label.text()}")
+        settle(lambda: engine.status.run_kind is RunKind.REFINE, timeout=120, what="the path held")
+        engine.guide(CorrectiveIntent(raised_stretch(refine.held, 0.015, 0.3, 0.7), 1000.0, 40.0, 1))
+        settle(lambda: refine.snapshot is not None and refine.snapshot.progress > 0.55, timeout=120,
+               what="half a pass")
+        settle()
+        shoot(window, "14-refine-pushing.png")
+        settle(lambda: refine.snapshot.passes >= 1, timeout=120, what="the pass")
+        refine.finish()
+        settle(lambda: not refine.running, timeout=30, what="the refinement to end")
+        refine.save()
+        settle(lambda: refine.saved_path is not None or "Not saved" in refine.save_label.text(), timeout=60,
+               what="the refined version")
+        if refine.saved_path is None:
+            raise DemoFailed(f"the refined version was not saved: {refine.save_label.text()}")
+        shoot(window, "15-refine-saved.png")
+        print(f"refine: {refine.save_label.text()}", flush=True)
+
         # Settings: a bin on the table beside the robot, a larger clearance, a speed limit; saved and applied.
         cell = controller.cell_tab
         window.tabs.setCurrentWidget(cell)
@@ -252,7 +294,7 @@ def _run(args: argparse.Namespace) -> int:
         if "Applied" not in cell.result_label.text():
             raise DemoFailed(f"the settings were not applied: {cell.result_label.text()}")
         settle()
-        shoot(window, "13-settings.png")
+        shoot(window, "16-settings.png")
         (args.out / "index.json").write_text(json.dumps(index, indent=1) + "\n")
         window.close()
         app.processEvents()

@@ -25,13 +25,15 @@ NUDGE_M = 0.01
 NUDGE_STEPS = {Qt.Key.Key_Left: (-1, 0, 0), Qt.Key.Key_Right: (1, 0, 0), Qt.Key.Key_Up: (0, 1, 0),
                Qt.Key.Key_Down: (0, -1, 0), Qt.Key.Key_PageUp: (0, 0, 1), Qt.Key.Key_PageDown: (0, 0, -1)}
 PATH_LABELS = {"demo": "demonstration", "reproduction": "reproduction", "plan": "plan", "live": "TCP path",
-               "unreachable": "out of reach"}
+               "unreachable": "out of reach", "original": "path held", "refined": "refined path"}
 PATH_COLORS = {
     "demo": (0.20, 0.45, 0.85, 1.0),
     "reproduction": (0.95, 0.55, 0.10, 1.0),
     "plan": (0.15, 0.65, 0.30, 1.0),
     "live": (0.85, 0.20, 0.60, 1.0),
     "unreachable": (0.90, 0.10, 0.10, 1.0),
+    "original": (0.45, 0.50, 0.55, 1.0),
+    "refined": (0.10, 0.60, 0.85, 1.0),
 }
 ROBOT_COLOR = (0.72, 0.76, 0.80, 1.0)
 TOOL_COLOR = (0.35, 0.35, 0.40, 1.0)

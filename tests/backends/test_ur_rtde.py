@@ -24,11 +24,12 @@ import pytest
 
 from kinteach_gui.backends.protocol import ControlMode, JointTarget, Mode, WrenchSource
 from kinteach_gui.backends.ur.backend import LOOPBACK_STALE_S, URBackend
-from kinteach_gui.core.errors import RobotConnectionError, ValidationFailed
+from kinteach_gui.core.errors import EngineRefused, RobotConnectionError, ValidationFailed
 from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.engine.connection import ConnectionSettings
 from kinteach_gui.engine.engine import Engine
 from kinteach_gui.engine.events import EventKind
+from kinteach_gui.engine.refinement import REFINE_LIMITS
 from kinteach_gui.engine.states import EngineState
 from kinteach_gui.storage.demonstration import load_demonstration
 from kinteach_gui.storage.recording import RecordingInfo, RecordingWriter
@@ -448,3 +449,22 @@ def test_a_loopback_controller_gets_a_load_tolerant_staleness_bound_and_a_real_o
     assert not is_loopback("192.168.1.10") and not is_loopback("ur-cell.local")
     assert URBackend("ur5", "127.0.0.1").config.stale_after_s == LOOPBACK_STALE_S
     assert URBackend("ur5", "192.168.1.10").config.stale_after_s == 0.05
+
+
+def test_a_ur_without_cartesian_impedance_says_why_it_cannot_refine() -> None:
+    """This backend streams joint positions only: a refinement (a compliant hold) is refused, saying what it accepts."""
+    with running_emulator("ur5"):
+        engine = _ur_engine()
+        try:
+            q0 = engine.status.q
+            t = np.linspace(0.0, 3.0, 301)
+            f = t / 3.0
+            plan = JointPlan(t, q0 + np.outer(10 * f**3 - 15 * f**4 + 6 * f**5, [0.5, 0, 0, 0, 0, 0]),
+                             engine.model.joint_names)
+            verdict = engine.validate(plan, limits=REFINE_LIMITS)
+            assert verdict.ok, verdict.report.first_violation
+            with pytest.raises(EngineRefused, match="does not accept cartesian_impedance motions; it accepts "
+                                                    "joint_position"):
+                engine.refine(verdict.certified)
+        finally:
+            engine.shutdown()

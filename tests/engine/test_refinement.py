@@ -127,7 +127,7 @@ def test_three_passes_bend_the_planned_path_onto_the_persons_and_leave_the_rest(
     far = distances_to_path(planned[_outside(planned, refined, 0.08)], refined.held_tcp)
     print(f"outside the bend the path moved at most {rest.max() * 1000:.2f} mm, 8 % of its length away "
           f"{far.max() * 1000:.2f} mm")
-    assert rest.max() < 1.5e-3 and far.max() < 0.5e-3
+    assert rest.max() < 1e-3 and far.max() < 0.75e-3
     assert refined.new.parent_version == refined.motion.version and "refined from v001" in refined.new.notes
 
 

@@ -74,14 +74,15 @@ class App:
         self.idle_library()
         return self.record.selected_path()
 
-    def import_demo(self, name: str = "demo", seconds: float = 3.0) -> Path:
-        """The Record tab's scripted pick-and-place, recorded unpaced once per session and imported as ``name``.
+    def import_demo(self, name: str = "demo", seconds: float = 3.0, demo: str = "pick_place") -> Path:
+        """The Record tab's scripted pick-and-place (or another scripted ``demo``), recorded unpaced once per
+        session and imported as ``name``.
 
         For tests about what comes after recording: the same demonstration as `record_demo`
         (seed 0) without waiting for it in real time.
         """
         source = Path(tempfile.mkdtemp(prefix="kinteach-demo-")) / name
-        shutil.copytree(_scripted_recording(self.engine.model.id, "pick_place", seconds), source)
+        shutil.copytree(_scripted_recording(self.engine.model.id, demo, seconds), source)
         try:
             self.window.tabs.setCurrentWidget(self.record)
             path = self.record.import_file(source)

@@ -428,12 +428,15 @@ class Engine:
     def move_to_start(self, certified: CertifiedPlan, speed: float = 1.0,
                       approach_speed: float = APPROACH_SPEED) -> Ticket:
         """A slow approach to ``certified``'s start, itself checked by the gate, then the plan."""
-        queued = self._admit(certified, speed)
-        approach = self._checked_move(queued.plan.positions[0], approach_speed, certified.epoch, "the start",
-                                      RunKind.APPROACH, queued.gate)
+        return self._after_approach(self._admit(certified, speed), approach_speed, certified.epoch, "the start")
+
+    def _after_approach(self, queued: _QueuedRun, approach_speed: float, epoch: int, what: str) -> Ticket:
+        """Queue a slow approach to ``queued``'s start (checked by the gate it was checked by), then ``queued``."""
+        approach = self._checked_move(queued.plan.positions[0], approach_speed, epoch, what, RunKind.APPROACH,
+                                      queued.gate)
         ids = next(self._run_ids), next(self._run_ids)
         self._queue_runs([_QueuedRun(ids[0], RunKind.APPROACH, approach, 1.0, gate=queued.gate),
-                          dataclasses.replace(queued, run_id=ids[1])], certified.epoch)
+                          dataclasses.replace(queued, run_id=ids[1])], epoch)
         return Ticket(ids[0], ids[1], approach)
 
     def move_to(self, q: np.ndarray, speed: float = APPROACH_SPEED) -> int:
@@ -626,13 +629,8 @@ class Engine:
     def move_and_refine(self, certified: CertifiedPlan, settings: RefineSettings | None = None,
                         approach_speed: float = APPROACH_SPEED) -> Ticket:
         """`refine`, after a slow approach to the path's start (checked by the gate); ``plan_id`` is the refinement."""
-        queued = self._refinement_run(certified, settings)
-        approach = self._checked_move(queued.plan.positions[0], approach_speed, certified.epoch, "the path's start",
-                                      RunKind.APPROACH, queued.gate)
-        ids = next(self._run_ids), next(self._run_ids)
-        self._queue_runs([_QueuedRun(ids[0], RunKind.APPROACH, approach, 1.0, gate=queued.gate),
-                          dataclasses.replace(queued, run_id=ids[1])], certified.epoch)
-        return Ticket(ids[0], ids[1], approach)
+        return self._after_approach(self._refinement_run(certified, settings), approach_speed, certified.epoch,
+                                    "the path's start")
 
     def _refinement_run(self, certified: CertifiedPlan, settings: RefineSettings | None) -> _QueuedRun:
         self.identity.require(Permission.LEARN)

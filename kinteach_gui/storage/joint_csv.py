@@ -23,25 +23,31 @@ MAX_CSV_BYTES = 256_000_000
 MAX_CSV_ROWS = 1_000_000
 
 
+def csv_rows(path: Path, what: str, kind: str, max_bytes: int, max_rows: int) -> list[tuple[int, list[str]]]:
+    """The non-blank rows of a CSV file as (line number, cells), the header first; `InputError` for a file
+    over ``max_bytes`` or ``max_rows`` + 1 rows, or one that is not CSV (``kind`` names it in messages)."""
+    text = read_text_file(path, what, max_bytes=max_bytes)
+    reader = csv.reader(io.StringIO(text, newline=""))
+    rows: list[tuple[int, list[str]]] = []
+    try:
+        for row in reader:
+            if row and any(cell.strip() for cell in row):
+                rows.append((reader.line_num, row))
+                if len(rows) > max_rows + 1:  # stop before a huge file is in memory as Python lists
+                    raise InputError(f"{path}: more than {max_rows:,} rows; {kind} has at most {max_rows:,}")
+    except csv.Error as exc:  # a field longer than csv's limit, a NUL byte
+        raise InputError(f"{path}: line {reader.line_num}: not {kind} ({exc}); expected numbers separated "
+                         "by commas") from None
+    return rows
+
+
 def read_joint_csv(path: Path, what: str) -> tuple[np.ndarray, tuple[str, ...], np.ndarray]:
     """Times (N,) [s], joint names and positions (N, n) [rad] of a CSV file.
 
     Raises `InputError` naming the file, line and column of the first problem; ``what``
     names the file in messages ("plan file").
     """
-    text = read_text_file(path, what, max_bytes=MAX_CSV_BYTES)
-    reader = csv.reader(io.StringIO(text, newline=""))
-    rows: list[tuple[int, list[str]]] = []  # (line, cells), blank lines left out
-    try:
-        for row in reader:
-            if row and any(cell.strip() for cell in row):
-                rows.append((reader.line_num, row))
-                if len(rows) > MAX_CSV_ROWS + 1:  # stop before a huge file is in memory as Python lists
-                    raise InputError(f"{path}: more than {MAX_CSV_ROWS:,} rows; a joint CSV file has at most "
-                                     f"{MAX_CSV_ROWS:,}")
-    except csv.Error as exc:  # a field longer than csv's limit, a NUL byte
-        raise InputError(f"{path}: line {reader.line_num}: not a joint CSV file ({exc}); expected numbers separated "
-                         "by commas") from None
+    rows = csv_rows(path, what, "a joint CSV file", MAX_CSV_BYTES, MAX_CSV_ROWS)
     if not rows:
         raise InputError(f"{path}: the file is empty; expected a header 't,<joint names>' and one row per sample")
     header = [cell.strip() for cell in rows[0][1]]

@@ -15,8 +15,6 @@ OPERATOR.yaml::
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,8 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from kinteach_gui.core.errors import InputError
-from kinteach_gui.core.files import read_text_file
 from kinteach_gui.core.yaml_files import load_yaml
+from kinteach_gui.storage.joint_csv import csv_rows
 
 MAX_POINTS = 100_000
 MAX_COORDINATE_M = 10.0
@@ -45,17 +43,7 @@ class OperatorScript:
 
 def read_points_csv(path: Path) -> np.ndarray:
     """Points (M, 3) [m] of a CSV file with the header ``x,y,z``; `InputError` names the line of a problem."""
-    text = read_text_file(path, "points file", max_bytes=16_000_000)
-    reader = csv.reader(io.StringIO(text, newline=""))
-    rows = []
-    try:
-        for row in reader:
-            if row and any(cell.strip() for cell in row):
-                rows.append((reader.line_num, row))
-                if len(rows) > MAX_POINTS + 1:
-                    raise InputError(f"{path}: more than {MAX_POINTS:,} points; a path has at most {MAX_POINTS:,}")
-    except csv.Error as exc:
-        raise InputError(f"{path}: line {reader.line_num}: not a CSV file ({exc}); expected x,y,z numbers") from None
+    rows = csv_rows(path, "points file", "a points CSV file", 16_000_000, MAX_POINTS)
     if not rows or [c.strip() for c in rows[0][1]] != ["x", "y", "z"]:
         raise InputError(f"{path}: the first line must be the header x,y,z (metres, world frame)")
     points = np.empty((len(rows) - 1, 3))

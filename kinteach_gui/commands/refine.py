@@ -75,12 +75,15 @@ def run(args: argparse.Namespace) -> int:
                     f"NOT REFINED: the path is not safe to hold compliantly: {message}")
             return 1
         certified = verdict.certified
+        speed = None if script.speed is None else _on_the_path(script.speed, plan, model, scene)
         if np.max(np.abs(engine.status.q - certified.start)) > START_TOLERANCE:
-            approach = engine.wait_for_run(engine.move_to(certified.start), 120, heartbeat=False)
+            ticket = engine.move_and_refine(certified, RefineSettings())  # a checked approach, then the refinement
+            approach = engine.wait_for_run(ticket.approach_id, 120, heartbeat=False)
             if not approach.completed:
                 raise RobotConnectionError(f"the move to the path's start did not complete: {approach.reason}")
-        speed = None if script.speed is None else _on_the_path(script.speed, plan, model, scene)
-        run_id = engine.refine(certified, RefineSettings())
+            run_id = ticket.plan_id
+        else:
+            run_id = engine.refine(certified, RefineSettings())
         _guide(engine, CorrectiveIntent(script.target, script.stiffness, script.max_force, script.passes),
                script.passes, run_id)
         if speed is not None:

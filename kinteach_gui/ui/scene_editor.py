@@ -47,6 +47,8 @@ DIMENSIONS = {
 }
 MAX_DIMENSION_M = MAX_SCENE_VALUE
 MAX_PLACE_M = MAX_SCENE_VALUE
+#: A TCP further than this from the flange [m] is a typing mistake, not a tool.
+MAX_TCP_M = 1.0
 
 
 def _length_spin(low: float, high: float, tip: str = "") -> QDoubleSpinBox:
@@ -54,7 +56,7 @@ def _length_spin(low: float, high: float, tip: str = "") -> QDoubleSpinBox:
 
 
 class SceneEditor(QWidget):
-    """The table and obstacles of one scene. ``edited`` fires on every change; `source` is the edited mapping."""
+    """The table, the tool's TCP and the obstacles of one scene. ``edited`` fires on every change; `source` is the edited mapping."""
 
     edited = Signal()
 
@@ -70,9 +72,19 @@ class SceneEditor(QWidget):
         self.name_edit = QLineEdit()
         self.name_edit.setToolTip("The scene's name, shown with recordings and in the status of every check")
         form.addRow("Name", self.name_edit)
-        self.tool_label = note_label()
-        form.addRow("Tool", self.tool_label)
         layout.addLayout(form)
+
+        tool_box = QGroupBox("Tool")
+        k = QFormLayout(tool_box)
+        self.tool_label = note_label()
+        k.addRow(self.tool_label)
+        self.tcp_spins = [_length_spin(-MAX_TCP_M, MAX_TCP_M, tip=f"Where the tool centre point is from the flange: "
+                                       f"flange {axis} [m] (z points out of the flange)") for axis in "xyz"]
+        tcp_row = QHBoxLayout()
+        for spin in self.tcp_spins:
+            tcp_row.addWidget(spin)
+        k.addRow("TCP from the flange", tcp_row)
+        layout.addWidget(tool_box)
 
         table_box = QGroupBox("Table")
         t = QFormLayout(table_box)
@@ -146,6 +158,8 @@ class SceneEditor(QWidget):
         for k, (_, spin) in enumerate(self.dimension_spins):
             spin.valueChanged.connect(lambda value, k=k: self._write_dimension(k, value))
         self.obstacle_list.currentRowChanged.connect(self._show_obstacle)
+        for i, spin in enumerate(self.tcp_spins):
+            spin.valueChanged.connect(lambda value, i=i: self._write_tcp(i, value))
 
     # ----------------------------------------------------------------- API
     def load(self, scene: Scene, base_dir: Path | None) -> None:
@@ -157,8 +171,10 @@ class SceneEditor(QWidget):
         try:
             self.name_edit.setText(str(source.get("name", "scene")))
             tcp = scene.flange_T_tcp[:3, 3]
-            self.tool_label.setText(f"{scene.tool_name}: {len(scene.tool_shapes)} shape(s), TCP "
-                                    f"{float((tcp @ tcp) ** 0.5) * 1000:.0f} mm from the flange (its scene file sets it)")
+            self.tool_label.setText(f"{scene.tool_name}: {len(scene.tool_shapes)} shape(s) (from its scene file); "
+                                    f"the TCP {float((tcp @ tcp) ** 0.5) * 1000:.0f} mm from the flange")
+            for spin, value in zip(self.tcp_spins, tcp, strict=True):
+                spin.setValue(float(value))
             table = source["table"]
             size = table["size"]
             self.table_x.setValue(float(size[0]))
@@ -257,6 +273,17 @@ class SceneEditor(QWidget):
             return
         target = self._source if part is None else self._source[part]
         _set(target, path, value)
+        self.edited.emit()
+
+    def _write_tcp(self, axis: int, value: float) -> None:
+        """The TCP's position in the flange frame (its orientation stays the scene file's)."""
+        if self._filling:
+            return
+        tool = self._source.setdefault("tool", {"name": "tool"})
+        if not isinstance(tool, dict):
+            return
+        tcp = tool.setdefault("tcp", {})
+        _set(tcp, ("xyz", axis), value)
         self.edited.emit()
 
     def _write_obstacle(self, path: tuple, value) -> None:

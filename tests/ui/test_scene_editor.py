@@ -56,3 +56,18 @@ def test_a_mesh_obstacle_keeps_its_file_and_is_named_from_where_the_scene_is_sav
     saved = editor.source(tmp_path / "ws" / "scenes")
     assert saved["obstacles"][0]["file"] == "../../cells/fixture.stl"
     assert editor.source()["obstacles"][0]["file"] == "fixture.stl"
+
+
+def test_the_tools_centre_point_is_edited_and_only_it_changes(qtbot) -> None:
+    scene = default_scene()
+    editor = _editor(qtbot, scene)
+    before = editor.source()["tool"]
+    old = scene.flange_T_tcp[:3, 3].copy()
+    np.testing.assert_allclose([s.value() for s in editor.tcp_spins], old, atol=1e-4)  # shown as the file has it
+    editor.tcp_spins[2].setValue(0.25)  # a longer tool
+    edited = editor.scene()
+    np.testing.assert_allclose(edited.flange_T_tcp[:3, 3], [old[0], old[1], 0.25], atol=1e-9)
+    np.testing.assert_allclose(edited.flange_T_tcp[:3, :3], scene.flange_T_tcp[:3, :3])  # its orientation kept
+    tool = editor.source()["tool"]
+    assert tool["shapes"] == before["shapes"] and tool["name"] == before["name"]
+    assert edited.digest != scene.digest  # every check made before is void

@@ -14,7 +14,7 @@ def test_no_control_is_squashed_on_a_small_screen(app: App, size: tuple[int, int
     window = app.window
     window.resize(*size)
     squashed = []
-    for tab in (app.record, app.learn, app.execute, app.move, app.library, app.cell):
+    for tab in (app.record, app.learn, app.execute, app.controller.refine_tab, app.move, app.library, app.cell):
         window.tabs.setCurrentWidget(tab)
         app.qtbot.wait(50)
         controls = [w for kind in (QLineEdit, QAbstractButton, QComboBox, QAbstractSpinBox) for w in tab.findChildren(kind)
@@ -29,7 +29,7 @@ def test_no_control_is_squashed_on_a_small_screen(app: App, size: tuple[int, int
 def test_every_input_says_what_it_takes(app: App) -> None:
     """Tooltips on every editable field and choice of the workflow tabs (with units where there are any)."""
     silent = []
-    for tab in (app.record, app.learn, app.execute, app.move, app.library, app.cell):
+    for tab in (app.record, app.learn, app.execute, app.controller.refine_tab, app.move, app.library, app.cell):
         for widget in [w for kind in (QLineEdit, QAbstractSpinBox, QComboBox) for w in tab.findChildren(kind)]:
             if widget.objectName().startswith("qt_") or not widget.isVisibleTo(tab):
                 continue

@@ -8,9 +8,10 @@ import pytest
 
 from kinteach_gui.backends.corrective_intent import CorrectiveIntent
 from kinteach_gui.engine.events import RunKind
+from kinteach_gui.motion import ReversibleDMP
 from kinteach_gui.storage.motion_file import load_motion
+from kinteach_gui.teaching.primitives import motion_from_primitive
 from tests.accounts import PASSWORDS
-from tests.ui.test_workflow import _learned
 from tests.ui.workflow import App, close_app, open_app
 
 pytestmark = pytest.mark.slow
@@ -24,8 +25,7 @@ def _bent(held: np.ndarray) -> np.ndarray:
 
 
 def test_a_pass_bends_the_path_on_screen_and_the_result_is_saved_as_a_new_version(app: App) -> None:
-    # A path that does not turn back on itself (a pick's down-and-up does: see docs/screens.md, Refine)
-    path = _learned(app, app.import_demo("curve", demo="curve"))
+    path = _sweep(app)
     refine = app.controller.refine_tab
     app.window.tabs.setCurrentWidget(refine)
     app.wait(lambda: refine.motion_combo.findData(str(path)) >= 0)
@@ -38,7 +38,8 @@ def test_a_pass_bends_the_path_on_screen_and_the_result_is_saved_as_a_new_versio
     assert refine.running, refine.status_label.text()
     assert not refine.stiffness.isEnabled() and not refine.motion_combo.isEnabled()  # a run keeps its gains
     app.engine.guide(CorrectiveIntent(_bent(refine.held), 1000.0, 40.0, 1))
-    app.wait(lambda: refine.snapshot is not None and refine.snapshot.passes >= 1, 90)
+    app.wait(lambda: (refine.snapshot is not None and refine.snapshot.passes >= 1) or not refine.running, 120)
+    assert refine.running and refine.snapshot.passes >= 1, (refine.status_label.text(), app.engine.status)
     app.wait(lambda: "Pass 2" in refine.status_label.text())
     refine.finish()
     app.wait(lambda: not refine.running, 30)
@@ -59,6 +60,19 @@ def test_a_pass_bends_the_path_on_screen_and_the_result_is_saved_as_a_new_versio
     assert new.version == 2 and new.parent_version == 1 and "refined from v001" in new.notes
     assert "Check it in the Execute tab" in refine.save_label.text()
     app.wait(lambda: app.execute.motion_combo.findData(str(refine.saved_path)) >= 0)
+
+
+def _sweep(app: App):
+    """A motion of the library: the base turned by 0.8 rad in 4 s from where the arm stands (a path that does
+    not turn back on itself, as `make demo` refines; a pick's down-and-up does: docs/screens.md, Refine)."""
+    t = np.linspace(0.0, 4.0, 501)
+    s = 10 * (t / 4.0) ** 3 - 15 * (t / 4.0) ** 4 + 6 * (t / 4.0) ** 5
+    model = app.engine.model
+    sweep = ReversibleDMP(model.dof).imitate(t, app.engine.status.q + np.outer(s, np.eye(model.dof)[0] * 0.8))
+    path = app.controller.session.workspace.save_motion_version(
+        motion_from_primitive(sweep, "sweep", model.joint_names, model.id))
+    app.controller.session.refresh_library()
+    return path
 
 
 def test_an_operator_cannot_refine(qtbot, tmp_path, accounts) -> None:

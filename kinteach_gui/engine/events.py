@@ -7,7 +7,7 @@ human-readable ``message`` or ``detail`` text, which is for people only.
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -74,7 +74,7 @@ class RefinementSnapshot:
     weights : (3, n_bases) array [m]
         The path correction's weights (`RecursiveRefiner.weights_`).
     history : tuple of arrays
-        The weights at the start and after each completed pass (for undo).
+        The weights at the start and after each completed pass (for undo; the last `UNDO_PASSES`), read-only.
     speed_samples : (M, 2) array
         (u, ν) of the speed pass.
     displacement : float [m]
@@ -96,7 +96,6 @@ class RefinementSnapshot:
     history: tuple[np.ndarray, ...]
     speed_samples: np.ndarray
     displacement: float
-    n_bases: int = field(default=50)
     segments: tuple[tuple[float, float], ...] = ()
     modifying: bool = False
     penetrated_at: float | None = None

@@ -53,6 +53,10 @@ RETURN_S = 0.5
 #: A pass ends when the reference comes this close to the end it heads for [m] (a push along leads it by F/k).
 PASS_END_M = 0.01
 SNAPSHOT_EVERY = 10
+#: Speed samples a run keeps (a minute at 100 Hz; a longer speed pass keeps every second one, then every fourth…).
+SPEED_SAMPLES = 6000
+#: Passes that can be undone (the weights before the run always can be gone back to).
+UNDO_PASSES = 50
 #: The bounds a refinement's path is certified with (rule 7): a 50 mm tube, 60 N, 10 N m, 0.25 m/s.
 REFINE_LIMITS = CompliantLimits(tube_m=0.05, max_force_n=60.0, max_torque_nm=10.0)  # cycles (50 Hz at 500 Hz): what the screens see
 
@@ -153,8 +157,11 @@ class RefinementTracker(CompliantTracker):
         self._last_sign = 0
         self.passes = 0
         self._heading = 1  # the end the present pass goes to
-        self.history: list[np.ndarray] = [self.refiner.weights_.copy()]
-        self._speed: list[tuple[float, float]] = []
+        self.history: list[np.ndarray] = [_frozen(self.refiner.weights_)]
+        self._speed = np.empty((SPEED_SAMPLES, 2))  # (u, ν) of the speed pass: bounded (see `_keep_speed`)
+        self._speed_count = 0
+        self._speed_stride = 1
+        self._speed_seen = 0
         self._update_every = max(1, int(round(rate_hz / UPDATE_HZ)))
         self._idle_since: float | None = None
         self._limit = limits.tube_m - TUBE_MARGIN_M
@@ -266,7 +273,9 @@ class RefinementTracker(CompliantTracker):
                 (self._heading < 0 and arc <= PASS_END_M):
             self._heading = -self._heading
             self.passes += 1
-            self.history.append(self.refiner.weights_.copy())
+            self.history.append(_frozen(self.refiner.weights_))
+            if len(self.history) > UNDO_PASSES + 1:  # the weights before the run stay, the oldest passes go
+                del self.history[1]
         before = self.reference_at(self.u)  # the refined path where the reference is (no fixture)
         off = across(position - before[:3], t)
         if self.mode is RefineMode.INSPECT:
@@ -317,7 +326,20 @@ class RefinementTracker(CompliantTracker):
         if self.mode is RefineMode.PATH or self._modifying_from is not None:
             self.refiner.update(self.u, off, self.settings.learning_gain)
         elif self.mode is RefineMode.SPEED and self.nu != 0.0:
-            self._speed.append((self.u, self.nu))
+            self._keep_speed(self.u, self.nu)
+
+    def _keep_speed(self, u: float, nu: float) -> None:
+        """Keep a speed sample, within `SPEED_SAMPLES`: when the buffer is full, every other sample goes and from
+        then on every other one is kept (a long speed pass keeps its whole length, more sparsely)."""
+        self._speed_seen += 1
+        if self._speed_seen % self._speed_stride:
+            return
+        if self._speed_count == SPEED_SAMPLES:
+            self._speed[:SPEED_SAMPLES // 2] = self._speed[1::2]
+            self._speed_count = SPEED_SAMPLES // 2
+            self._speed_stride *= 2
+        self._speed[self._speed_count] = (u, nu)
+        self._speed_count += 1
 
     # ----------------------------------------------------- inspection
     def _fixture_offset(self, off: np.ndarray) -> np.ndarray:
@@ -383,7 +405,14 @@ class RefinementTracker(CompliantTracker):
     def snapshot(self) -> RefinementSnapshot:
         open_segment = () if self._modifying_from is None else ((self._modifying_from, self.u),)
         return RefinementSnapshot(self.run_id, self.mode, self.u, self.nu, self.passes, self.refiner.weights_.copy(),
-                                  tuple(w.copy() for w in self.history),
-                                  np.array(self._speed, dtype=float).reshape(-1, 2), self.displacement,
-                                  self.settings.n_bases, tuple(self.segments) + open_segment,
+                                  tuple(self.history),  # read-only arrays, never changed once kept
+                                  self._speed[:self._speed_count].copy(), self.displacement,
+                                  tuple(self.segments) + open_segment,
                                   self._modifying_from is not None, self._penetrated_at)
+
+
+def _frozen(weights: np.ndarray) -> np.ndarray:
+    """A read-only copy of ``weights``: kept in the history and handed out in snapshots without copying again."""
+    kept = weights.copy()
+    kept.setflags(write=False)
+    return kept

@@ -33,7 +33,6 @@ from kinteach_gui.engine.states import EngineState
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.validation import ValidationReport
 from kinteach_gui.storage.motion_file import MotionFile, load_motion
-from kinteach_gui.storage.workspace import EntryKind
 from kinteach_gui.teaching.planning import PathOutOfReach, PlanRequest, joints_for_pose, plan_timed
 from kinteach_gui.teaching.primitives import primitive_from_motion
 from kinteach_gui.ui.fields import ERROR_STYLE, CheckedField, format_vector, number_parser, vector_parser
@@ -329,14 +328,9 @@ class ExecuteTab(QWidget):
     # -------------------------------------------------------------- motions
     @Slot()
     def refresh_motions(self) -> None:
-        robot = self.session.model.id
         # An operator runs approved versions only (as they are: a version changed after its approval is not).
         any_version = self.engine.identity.may(Permission.RUN_UNAPPROVED)
-        motions = [(f"{e.name} · v{e.summary.get('version', 1)} · {e.summary.get('formulation')}"
-                    + (" · approved" if e.summary.get("approved") is not None else ""), str(e.path))
-                   for e in self.session.entries
-                   if e.kind is EntryKind.MOTION and e.damaged is None and e.summary.get("robot") in (None, robot)
-                   and (any_version or e.summary.get("approved") is not None)]
+        motions = self.session.motion_choices(lambda e: any_version or e.summary.get("approved") is not None)
         if refill_combo(self.motion_combo, motions):
             self._motion_changed()
         if self._restore is not None and motions:

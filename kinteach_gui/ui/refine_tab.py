@@ -33,7 +33,6 @@ from kinteach_gui.engine.events import EngineEvent, EventKind, RefinementSnapsho
 from kinteach_gui.engine.refinement import REFINE_LIMITS, TUBE_MARGIN_M, RefineSettings
 from kinteach_gui.motion.refinement import SpeedProfile
 from kinteach_gui.storage.motion_file import MotionFile, load_motion
-from kinteach_gui.storage.workspace import EntryKind
 from kinteach_gui.teaching.refining import (
     REFINABLE,
     correction_along,
@@ -206,11 +205,7 @@ class RefineTab(QWidget):
     # -------------------------------------------------------------- motions
     @Slot()
     def refresh_motions(self) -> None:
-        robot = self.session.model.id
-        motions = [(f"{e.name} · v{e.summary.get('version', 1)} · {e.summary.get('formulation')}", str(e.path))
-                   for e in self.session.entries
-                   if e.kind is EntryKind.MOTION and e.damaged is None and e.summary.get("robot") in (None, robot)
-                   and e.summary.get("formulation") in REFINABLE]
+        motions = self.session.motion_choices(lambda e: e.summary.get("formulation") in REFINABLE)
         if refill_combo(self.motion_combo, motions):
             self._motion_changed()
         self._update_buttons()

@@ -7,7 +7,7 @@ from PySide6.QtCore import QObject, Signal
 from kinteach_gui.backends.protocol import Capability
 from kinteach_gui.engine.connection import ConnectionSettings
 from kinteach_gui.engine.events import EngineEvent, EventKind
-from kinteach_gui.storage.workspace import LibraryEntry, Workspace
+from kinteach_gui.storage.workspace import EntryKind, LibraryEntry, Workspace
 from kinteach_gui.ui.engine_adapter import QtEngineListener
 from kinteach_gui.ui.live_feed import LiveFeed
 from kinteach_gui.ui.worker import Job
@@ -85,6 +85,16 @@ class Session(QObject):
         if self._rescan:
             self._rescan = False
             self.refresh_library()
+
+    def motion_choices(self, keep=lambda entry: True) -> list[tuple[str, str]]:
+        """(label, path) of every undamaged motion of the library for this robot that ``keep(entry)`` accepts;
+        labelled name · version · formulation (· approved)."""
+        robot = self.model.id
+        return [(f"{e.name} · v{e.summary.get('version', 1)} · {e.summary.get('formulation')}"
+                 + (" · approved" if e.summary.get("approved") is not None else ""), str(e.path))
+                for e in self.entries
+                if e.kind is EntryKind.MOTION and e.damaged is None and e.summary.get("robot") in (None, robot)
+                and keep(e)]
 
     def set_trim_threshold(self, value: float) -> None:
         self.trim_threshold = float(value)

@@ -31,6 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--stamps", choices=("recorded", "index"), default="recorded",
                         help="ROS-DMP: learn on the recorded time stamps (default) or on period × sample index, "
                              "as the ROS DMP package's tutorial and the thesis did")
+    parser.add_argument("--free-end", action="store_true",
+                        help="fit the weights freely (plain least squares): the motion may still be moving at τ with the "
+                             "recording's end noise; default: at its goal and at rest at τ where the demonstration ends at rest")
     parser.add_argument("--name", help="motion name (default: the recording's)")
     add_user_argument(parser)
     return run
@@ -42,7 +45,8 @@ def run(args: argparse.Namespace) -> int:
     if args.name is not None:
         check_name(args.name, "--name")
     # Options first: a bad value is refused before the recording is read (seconds for a long bag on a busy machine).
-    parameters = LearnParameters(args.formulation, n_bases=args.bases, k=args.k, d=args.d, stamps=args.stamps)
+    parameters = LearnParameters(args.formulation, n_bases=args.bases, k=args.k, d=args.d, stamps=args.stamps,
+                                 end_at_rest=not args.free_end)
     try:
         parameters.check()
     except InputError as exc:

@@ -46,6 +46,35 @@ def ridge_weights(phi: np.ndarray, target: np.ndarray, regularization: float) ->
                      f"{regularization:g}: {problem}; use fewer bases or a regularisation above 0 (the default is 1e-8)")
 
 
+def constrained_ridge_weights(phi: np.ndarray, target: np.ndarray, regularization: float, rows: np.ndarray,
+                              values: np.ndarray) -> np.ndarray:
+    """`ridge_weights` subject to ``rows @ w_j = values[:, j]`` exactly, for every output j.
+
+    phi : (N, n_bases); target : (N, n_out); rows : (m, n_bases) linear conditions shared by the
+    outputs; values : (m, n_out). Solved through the KKT system; raises `InputError` when the
+    conditions cannot all hold (fewer bases than conditions, or dependent ones).
+    """
+    n_bases, m = phi.shape[1], rows.shape[0]
+    if n_bases < m:
+        raise InputError(f"{n_bases} basis functions cannot meet {m} end conditions; use at least {m} bases, "
+                         "or let the motion end free")
+    gram = phi.T @ phi
+    gram[np.diag_indices(n_bases)] += regularization
+    # Each condition row scaled to the size of the normal matrix: the solve's rounding stays small.
+    scale = np.sqrt(np.trace(gram) / n_bases) / np.maximum(np.linalg.norm(rows, axis=1), 1e-300)
+    rows, values = rows * scale[:, None], values * scale[:, None]
+    kkt = np.zeros((n_bases + m, n_bases + m))
+    kkt[:n_bases, :n_bases], kkt[:n_bases, n_bases:], kkt[n_bases:, :n_bases] = gram, rows.T, rows
+    try:
+        solution = np.linalg.solve(kkt, np.vstack([phi.T @ target, values]))
+    except np.linalg.LinAlgError:
+        solution = None
+    if solution is None or not np.all(np.isfinite(solution)):
+        raise InputError(f"the end conditions cannot be met with {n_bases} basis functions and regularisation "
+                         f"{regularization:g}; use more bases or a regularisation above 0, or let the motion end free")
+    return solution[:n_bases].T
+
+
 class Primitive:
     """Base of the DMP classes; subclasses set ``n_dims`` and ``weights_``."""
 

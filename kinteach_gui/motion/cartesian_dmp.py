@@ -100,19 +100,21 @@ class CartesianDMP:
     orientation : {"nonoscillating", "ude"}
     n_extra : int
         Extra channels learned alongside (e.g. contact force).
+    end_at_rest : bool
+        As `JointDMP` (position, orientation vector and extra channels; Ude's orientation is fit freely).
     """
 
     formulation = "cartesian"
 
     def __init__(self, n_bases: int = 50, k: float = 100.0, d: float | None = None, alpha_x: float = ALPHA_X,
                  width: float = 1.0, regularization: float = 1e-8, scaling: str = "global", rotation_axis: str = "minimal",
-                 orientation: str = "nonoscillating", n_extra: int = 0) -> None:
+                 orientation: str = "nonoscillating", n_extra: int = 0, end_at_rest: bool = True) -> None:
         for name, value, valid in (("scaling", scaling, SCALINGS), ("orientation", orientation, ORIENTATIONS),
                                    ("rotation_axis", rotation_axis, ROTATION_AXES)):
             if value not in valid:
                 raise InputError(f"unknown {name} {value!r}; valid: {', '.join(valid)}")
         self.scaling, self.rotation_axis, self.orientation, self.n_extra = scaling, rotation_axis, orientation, n_extra
-        self.dmp = JointDMP(6 + n_extra, n_bases, k, d, alpha_x, width, regularization)
+        self.dmp = JointDMP(6 + n_extra, n_bases, k, d, alpha_x, width, regularization, end_at_rest)
 
     # ----------------------------------------------------------- learning
     def imitate(self, times: np.ndarray, poses: np.ndarray, extra: np.ndarray | None = None) -> CartesianDMP:
@@ -313,7 +315,7 @@ class CartesianDMP:
                   alpha_x=float(p.get("alpha_x", ALPHA_X)), width=float(p.get("width", 1.0)),
                   regularization=float(p.get("regularization", 1e-8)), scaling=str(p.get("scaling", "global")),
                   rotation_axis=str(p.get("rotation_axis", "minimal")), orientation=str(p.get("orientation", "nonoscillating")),
-                  n_extra=int(p.get("n_extra", 0)))
+                  n_extra=int(p.get("n_extra", 0)), end_at_rest=p.get("end_at_rest", True))
         dmp.dmp = JointDMP.from_params(weights, start, goal, duration, p)
         dmp.q0_ = quat.normalise(np.asarray(p["start_quaternion"], dtype=float))
         if dmp.orientation == "ude":

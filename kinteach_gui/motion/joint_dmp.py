@@ -20,11 +20,15 @@ from typing import Any
 import numpy as np
 
 from kinteach_gui.core.errors import InputError
-from kinteach_gui.motion.base import Primitive, positive, ridge_weights
+from kinteach_gui.motion.base import Primitive, constrained_ridge_weights, positive, ridge_weights
 from kinteach_gui.motion.demonstration import uniform_demo
 from kinteach_gui.motion.linear import affine_scan, second_order_step
 
 ALPHA_X = math.log(100.0)  # the phase reaches 0.01 at t = τ
+#: A dimension ends at rest when its mean speed over the demonstration's last `END_WINDOW` is under
+#: this fraction of its peak speed (sensor noise on the thesis's bags: 0.2–1 %).
+END_REST_SPEED = 0.05
+END_WINDOW = 0.02
 
 
 def phase_rate(tracking_error: np.ndarray | None, error_limit: np.ndarray | None) -> float:
@@ -58,6 +62,14 @@ class JointDMP(Primitive):
         Basis overlap: hᵢ = 1 / (width · Δcᵢ)², Δcᵢ the spacing of the centres.
     regularization : float
         Ridge term λ of the least-squares fit.
+    end_at_rest : bool
+        In each dimension where the demonstration ends at rest (`resting_at_end`), fit the weights
+        so that the replay is at the goal, at rest and with a continuous drive at t = τ (three
+        linear conditions on the least squares; with fewer than 3 bases the fit stays free).
+        A recorded demonstration ends with sensor noise (3–9 mrad/s on the thesis's bags): fit
+        freely, the DMP is still moving at τ and its spring wanders a few mrad off the goal and
+        back after it, so the time at which a plan settles jumps with the goal. False: the plain
+        least-squares fit (Ijspeert et al.; dfki's movement_primitives).
 
     Attributes
     ----------
@@ -74,7 +86,8 @@ class JointDMP(Primitive):
     formulation = "joint"
 
     def __init__(self, n_dims: int, n_bases: int = 50, k: float = 100.0, d: float | None = None,
-                 alpha_x: float = ALPHA_X, width: float = 1.0, regularization: float = 1e-8) -> None:
+                 alpha_x: float = ALPHA_X, width: float = 1.0, regularization: float = 1e-8,
+                 end_at_rest: bool = True) -> None:
         if isinstance(n_dims, bool) or not isinstance(n_dims, int) or n_dims < 1:
             raise InputError(f"n_dims must be a positive whole number, got {n_dims!r}")
         if isinstance(n_bases, bool) or not isinstance(n_bases, int) or n_bases < 1:
@@ -88,6 +101,9 @@ class JointDMP(Primitive):
         if isinstance(regularization, bool) or not (math.isfinite(regularization) and regularization >= 0):
             raise InputError(f"regularization must be a number ≥ 0, got {regularization!r}")
         self.regularization = float(regularization)
+        if not isinstance(end_at_rest, (bool, np.bool_)):
+            raise InputError(f"end_at_rest must be true or false, got {end_at_rest!r}")
+        self.end_at_rest = bool(end_at_rest)
         self.weights_: np.ndarray | None = None
         self.notes_: list[str] = []
         self.scaling = np.eye(n_dims)
@@ -163,11 +179,65 @@ class JointDMP(Primitive):
         phase = np.exp(-self.alpha_x * t / tau)
         target = (tau**2 * ydd + self.d * tau * yd) / self.k - (goal - y) + (goal - start) * phase[:, None]
         phi = self.features(phase)
-        self.weights_ = ridge_weights(phi, target, self.regularization)
+        self.weights_ = ridge_weights(phi, target, self.regularization)  # also says when the bases cannot be fitted
+        held = self.end_at_rest and self.n_bases >= 3  # three conditions need three weights
+        resting = self.resting_at_end(t, yd) if held else np.zeros(self.n_dims, dtype=bool)
+        if np.any(resting):
+            rows, values = self._end_conditions(start, goal, tau, period)
+            self.weights_[resting] = constrained_ridge_weights(phi, target[:, resting], self.regularization, rows,
+                                                               values[:, resting])
         self.start_, self.goal_, self.tau_, self.period_ = start.copy(), goal.copy(), tau, period
         self.notes_ = [note] if note else []
+        if self.end_at_rest and not held:
+            self.notes_.append(f"{self.n_bases} basis functions cannot also hold the end at rest (that needs 3): "
+                               "fitted freely, the motion may still be moving at τ and settle after it")
+        elif self.end_at_rest and not np.all(resting):
+            moving = ", ".join(str(j) for j in np.flatnonzero(~resting))
+            self.notes_.append(f"the demonstration is still moving at its end in dimension(s) {moving} (over "
+                               f"{END_REST_SPEED:.0%} of their peak speed): fitted freely there, they are still moving "
+                               "at τ and settle after it")
         self.configure()
         return self
+
+    @staticmethod
+    def resting_at_end(times: np.ndarray, yd: np.ndarray) -> np.ndarray:
+        """Which dimensions (n_dims,) bool the demonstration ends at rest in.
+
+        times : (N,) [s] uniform; yd : (N, n_dims) its velocities. Mean speed over the last
+        `END_WINDOW` of the duration (at least 5 samples) under `END_REST_SPEED` of the peak.
+        """
+        last = max(5, int(math.ceil(END_WINDOW * len(times))))
+        speed = np.abs(yd)
+        peak = speed.max(axis=0)
+        return speed[-last:].mean(axis=0) <= END_REST_SPEED * peak
+
+    def _end_conditions(self, start: np.ndarray, goal: np.ndarray, tau: float, period: float) -> tuple[np.ndarray, np.ndarray]:
+        """Linear conditions on the weights, rows (3, n_bases) and values (3, n_dims): at the end of
+        the replay `open_loop` makes at ``period``, position = goal, velocity = 0, and at τ the forcing
+        cancels the −K (g − y₀) x term (so the drive has no step when both stop).
+
+        The replay is linear in the weights: each basis's contribution to the end state is the
+        response of the transformation system to that basis alone, all integrated at once.
+        """
+        steps = max(1, int(round(tau / period)))
+        phase = np.exp(-self.alpha_x * np.arange(steps + 1) * period / tau)
+        forced = self.forced(phase)
+        bases = self.k * self.features(phase) * forced[:, None]  # (steps + 1, n_bases): drive per unit weight
+        free = self.k * (goal - (goal - start) * np.where(forced, phase, 0.0)[:, None])  # (steps + 1, n_dims)
+        drive = np.vstack([bases.T, free.T])
+        n = len(drive)
+        phi, gamma0, gamma1 = second_order_step(np.full(n, self.k), np.full(n, self.d), tau, period)
+        hold = gamma0 - gamma1
+        offsets = (hold[:, 0, None] * drive[:, :-1] + gamma1[:, 0, None] * drive[:, 1:],
+                   hold[:, 1, None] * drive[:, :-1] + gamma1[:, 1, None] * drive[:, 1:])
+        initial = np.zeros((n, 2))
+        initial[self.n_bases:, 0] = start
+        y, z = affine_scan(phi, offsets, initial)
+        y_end, z_end = y[:, -1], z[:, -1]
+        at_tau = math.exp(-self.alpha_x)
+        rows = np.vstack([y_end[:self.n_bases], z_end[:self.n_bases], self.features(np.array([at_tau]))[0]])
+        values = np.vstack([goal - y_end[self.n_bases:], -z_end[self.n_bases:], (goal - start) * at_tau])
+        return rows, values
 
     # ----------------------------------------------------------- planning
     def configure(self, start: np.ndarray | None = None, goal: np.ndarray | None = None, tau: float | None = None) -> JointDMP:
@@ -258,7 +328,8 @@ class JointDMP(Primitive):
         return {"formulation": self.formulation, "weights": self._require().copy(), "start": self.start_.copy(),
                 "goal": self.goal_.copy(), "duration": self.tau_,
                 "parameters": {"K": self.k, "D": self.d, "n_bases": self.n_bases, "alpha_x": self.alpha_x,
-                               "width": self.width, "regularization": self.regularization, "dt": self.period_}}
+                               "width": self.width, "regularization": self.regularization, "dt": self.period_,
+                               "end_at_rest": self.end_at_rest}}
 
     @classmethod
     def from_params(cls, weights, start, goal, duration: float, parameters: dict[str, Any]) -> JointDMP:
@@ -267,7 +338,8 @@ class JointDMP(Primitive):
         try:
             dmp = cls(weights.shape[0], n_bases=int(parameters.get("n_bases", weights.shape[1])), k=float(parameters["K"]),
                       d=float(parameters["D"]), alpha_x=float(parameters.get("alpha_x", ALPHA_X)),
-                      width=float(parameters.get("width", 1.0)), regularization=float(parameters.get("regularization", 1e-8)))
+                      width=float(parameters.get("width", 1.0)), regularization=float(parameters.get("regularization", 1e-8)),
+                      end_at_rest=parameters.get("end_at_rest", True))
         except (KeyError, TypeError, ValueError) as exc:
             raise InputError(f"joint DMP parameters are incomplete or not numbers ({exc}); expected K, D, n_bases") from None
         if weights.shape != (dmp.n_dims, dmp.n_bases):

@@ -28,9 +28,9 @@ CARTESIAN_NAMES = ("x", "y", "z", "ex", "ey", "ez")
 STAMPS = ("recorded", "index")
 #: Parameters each formulation uses (the others do not apply and are ignored).
 PARAMETERS_BY_FORMULATION = {
-    "joint": ("n_bases", "k", "d", "width", "alpha_x", "dt", "regularization"),
-    "reversible": ("n_bases", "k", "d", "width", "alpha_x", "dt", "regularization"),
-    "cartesian": ("n_bases", "k", "d", "width", "alpha_x", "dt", "regularization"),
+    "joint": ("n_bases", "k", "d", "width", "alpha_x", "dt", "regularization", "end_at_rest"),
+    "reversible": ("n_bases", "k", "d", "width", "alpha_x", "dt", "regularization", "end_at_rest"),
+    "cartesian": ("n_bases", "k", "d", "width", "alpha_x", "dt", "regularization", "end_at_rest"),
     "rosdmp": ("n_bases", "k", "d", "dt", "stamps"),
 }
 FORMULATION_LABELS = {
@@ -64,6 +64,10 @@ class LearnParameters:
     stamps : {"recorded", "index"}
         ROS-DMP: learn on the recorded time stamps, or on t = period × sample index as the ROS DMP
         package's tutorial and the thesis did (its weights are then reproduced to 1e-10).
+    end_at_rest : bool
+        Fit so that the motion is at its goal and at rest at τ wherever the demonstration ends at
+        rest (`JointDMP`'s ``end_at_rest``); False: the plain least-squares fit, still moving at τ
+        with the recording's end noise. Not the ROS-DMP's (it keeps the original's fit).
     """
 
     formulation: str = "joint"
@@ -75,6 +79,7 @@ class LearnParameters:
     dt: float | None = None
     regularization: float = 1e-8
     stamps: str = "recorded"
+    end_at_rest: bool = True
 
     @property
     def damping(self) -> float:
@@ -95,6 +100,8 @@ class LearnParameters:
                 raise InputError(f"{label} must be a number from {low:g} to {top:g}, got {value!r}")
         if self.d is not None and not (math.isfinite(self.d) and 0 < self.d <= PARAMETER_RANGES["D"][1]):
             raise InputError(f"D (damping) must be a positive number up to 10000 (or linked to K as 2√K), got {self.d!r}")
+        if not isinstance(self.end_at_rest, bool):
+            raise InputError(f"end at rest must be true or false, got {self.end_at_rest!r}")
         if self.stamps not in STAMPS:
             raise UnknownChoiceError("time stamps", self.stamps, STAMPS)
         if self.stamps == "index" and self.formulation != "rosdmp":
@@ -180,7 +187,7 @@ def learn(demo: Demonstration, parameters: LearnParameters, model: RobotModel | 
         if poses is None:
             raise InputError("this recording has no /tcp_pose; name the robot (command line: --robot) so the TCP path can be computed by FK")
         primitive = CartesianDMP(n_bases=p.n_bases, k=p.k, d=p.damping, alpha_x=p.alpha_x, width=p.width,
-                                 regularization=p.regularization).imitate(demo.times, poses)
+                                 regularization=p.regularization, end_at_rest=p.end_at_rest).imitate(demo.times, poses)
         names, values = CARTESIAN_NAMES, poses
     elif p.formulation == "rosdmp":
         times = demo.times
@@ -196,7 +203,7 @@ def learn(demo: Demonstration, parameters: LearnParameters, model: RobotModel | 
     else:
         cls = ReversibleDMP if p.formulation == "reversible" else JointDMP
         primitive = cls(len(demo.joint_names), n_bases=p.n_bases, k=p.k, d=p.damping, alpha_x=p.alpha_x, width=p.width,
-                        regularization=p.regularization).imitate(demo.times, demo.positions)
+                        regularization=p.regularization, end_at_rest=p.end_at_rest).imitate(demo.times, demo.positions)
         names, values = demo.joint_names, demo.positions
     learn_ms = (time.perf_counter() - started) * 1000
     scaling_note = getattr(primitive, "scaling_note", None) if p.formulation == "cartesian" else None

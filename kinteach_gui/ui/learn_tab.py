@@ -38,6 +38,9 @@ STALE_STYLE = "color: #8a5a00;"
 
 
 #: What each parameter is, its unit and its range (the fields refuse values outside it).
+END_AT_REST_TIP = ("Fit the motion to arrive at its goal at rest at τ where the demonstration ends at rest. "
+                   "Unchecked: the plain least-squares fit, which keeps the recording's end noise and is still "
+                   "moving at τ, so a plan's arrival can jump with the goal")
 PARAMETER_TIPS = {
     "k": "Stiffness of the DMP's spring toward the goal [1/s²], 0.01 to 100000: higher pulls harder",
     "d": "Damping of the DMP [1/s], 0.01 to 10000; critically damped at D = 2√K (linked by default)",
@@ -117,10 +120,17 @@ class LearnTab(QWidget):
         self.stamps_combo.setToolTip("The time of each sample: as the recorder stamped it, or the period times the "
                                      "sample index (how the ROS DMP tutorial and the thesis learned)")
         p.addRow("Time stamps", self.stamps_combo)
+        self.end_at_rest_check = QCheckBox("at its goal and at rest at τ")
+        self.end_at_rest_check.setObjectName("param_end_at_rest")
+        self.end_at_rest_check.setChecked(True)
+        self.end_at_rest_check.toggled.connect(lambda _: self._parameters_edited())
+        self.end_at_rest_check.setToolTip(END_AT_REST_TIP)
+        p.addRow("End", self.end_at_rest_check)
         self.defaults_button = QPushButton("Reset to defaults")
         self.defaults_button.setObjectName("learnDefaults")
         self.defaults_button.setToolTip("K 100, D 20 (linked: 2√K), 50 basis functions of width 1, α_x = ln 100, "
-                                        "the recording's period, regularisation 1e-8, time stamps as recorded")
+                                        "the recording's period, regularisation 1e-8, time stamps as recorded, "
+                                        "at rest at τ")
         self.defaults_button.clicked.connect(self.reset_parameters)
         p.addRow("", self.defaults_button)
         controls.addWidget(params)
@@ -173,6 +183,7 @@ class LearnTab(QWidget):
         for key, field in self.fields.items():
             field.setText(self._defaults[key])
         self.stamps_combo.setCurrentIndex(0)
+        self.end_at_rest_check.setChecked(True)
 
     @Slot()
     def refresh_recordings(self) -> None:
@@ -195,6 +206,9 @@ class LearnTab(QWidget):
         if "stamps" not in used:
             self.stamps_combo.setCurrentIndex(0)
         self.stamps_combo.setToolTip("" if "stamps" in used else "the other formulations learn on the recorded stamps")
+        self.end_at_rest_check.setEnabled("end_at_rest" in used)
+        self.end_at_rest_check.setToolTip(END_AT_REST_TIP if "end_at_rest" in used
+                                          else "the ROS-DMP formulation keeps the original's fit")
         self._invalidate("the formulation changed")
 
     @Slot(bool)
@@ -221,6 +235,9 @@ class LearnTab(QWidget):
                 continue
             if key == "stamps":
                 values["stamps"] = self.stamps_combo.currentData()
+                continue
+            if key == "end_at_rest":
+                values["end_at_rest"] = self.end_at_rest_check.isChecked()
                 continue
             values[key] = self.fields[key].value()
         if "n_bases" in values:

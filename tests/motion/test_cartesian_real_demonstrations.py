@@ -204,3 +204,35 @@ def test_a_motion_without_its_demonstrations_joints_says_where_ik_starts(learned
     assert any("keeps 5 start joints, the ur3 has 6" in note for note in plan_timed(wrong, PlanRequest(), MODEL, SCENE).notes)
     with pytest.raises(InputError, match="IK seed's shoulder_pan_joint is 100 rad, outside the ur3's limits"):
         plan_timed(motion, PlanRequest(ik_seed=np.array([100.0, 0, 0, 0, 0, 0])), MODEL, SCENE)
+
+
+def _speed_up(motion, goal) -> float:
+    """How much faster than its time constant a plan to ``goal`` runs to arrive at the motion's duration."""
+    planned = plan_timed(motion, PlanRequest(goal=goal, tau=motion.duration), MODEL, SCENE)
+    return planned.tau / planned.time_constant
+
+
+def test_the_pace_of_a_joint_plan_is_continuous_in_the_goal() -> None:
+    """Fit freely, a goal 57.5 mrad away arrived at 1.00 τ and one 60 mrad away at 1.30 τ: the DMP was
+    still moving at τ with the recording's end noise and wandered off the goal and back after it."""
+    demo = load_demonstration(shared_fixture("roy_dmp/Pick_and_place_1.bag"), MODEL.joint_names)
+    motion = learn(demo, LearnParameters("joint"), MODEL, SCENE).motion
+    factors = [_speed_up(motion, motion.goal + shift) for shift in np.arange(0.050, 0.0701, 0.0025)]
+    assert np.max(np.abs(np.diff(factors))) < 0.02, np.round(factors, 3)
+    assert factors[-1] > 1.01  # far enough to need a faster run: the test looks where the jump was
+
+
+def test_the_pace_of_a_cartesian_plan_is_continuous_in_a_turned_goal(learned) -> None:
+    """Fit freely, a goal turned 3.00° arrived at 1.000 τ and 3.25° at 1.380 τ (Pick_and_place_1);
+    3.50° and 3.75° at 1.00 and 1.205 τ (polyscope)."""
+    _, motion = learned
+    own = primitive_from_motion(motion).goal_pose_
+
+    def turned(degrees: float) -> np.ndarray:
+        goal = own.copy()
+        goal[3:] = quat.multiply([np.cos(np.radians(degrees) / 2), 0.0, 0.0, np.sin(np.radians(degrees) / 2)], own[3:])
+        return goal
+
+    factors = [_speed_up(motion, turned(degrees)) for degrees in np.arange(3.0, 4.51, 0.25)]
+    assert np.max(np.abs(np.diff(factors))) < 0.03, np.round(factors, 3)
+    assert factors[-1] > 1.01

@@ -127,6 +127,9 @@ def test_parameters_round_trip() -> None:
     params = dmp.get_params()
     again = JointDMP.from_params(params["weights"], params["start"], params["goal"], params["duration"], params["parameters"])
     np.testing.assert_array_equal(again.open_loop()[1], dmp.open_loop()[1])
+    assert again.end_at_rest and params["parameters"]["end_at_rest"] is True
+    free = JointDMP(3, end_at_rest=False).imitate(t, y).get_params()
+    assert not JointDMP.from_params(free["weights"], free["start"], free["goal"], free["duration"], free["parameters"]).end_at_rest
 
 
 @pytest.mark.parametrize(
@@ -173,3 +176,50 @@ def test_more_bases_than_the_samples_determine_is_refused_with_the_remedies(samp
 def test_planning_before_learning_says_so() -> None:
     with pytest.raises(InputError, match="has not learned anything yet"):
         JointDMP(2).open_loop()
+
+
+@pytest.mark.parametrize("bag", ["Pick_and_place_1.bag", "polyscope_smooth_pick_place.bag"])
+def test_a_real_demonstration_is_learned_to_end_at_rest_at_tau(bag: str) -> None:
+    """Fit freely, the recording's end noise (3–9 mrad/s) leaves the DMP moving at τ: its spring then
+    wanders 2.8–5.6 mrad off the goal and back, and a plan's arrival jumps with the goal."""
+    demo = load_demonstration(shared_fixture(f"roy_dmp/{bag}"), UR)
+    free = JointDMP(6, end_at_rest=False).imitate(demo.times, demo.positions)
+    held = JointDMP(6).imitate(demo.times, demo.positions)
+    wander = {}
+    for name, dmp in (("free", free), ("held", held)):
+        times, plan = dmp.open_loop(duration=1.5 * dmp.tau)
+        after = times >= dmp.tau - 1e-9
+        wander[name] = np.abs(plan[after] - dmp.goal).max()
+    assert wander["free"] > 2e-3
+    assert wander["held"] < 1e-6
+    times, plan = held.open_loop()
+    velocity = np.gradient(plan, held.period_, axis=0)
+    assert np.abs(velocity[-1]).max() < 1e-4  # [rad/s], at rest at τ
+    # The reproduction is as close as the free fit's (within 0.3 mrad RMS).
+    reference = np.column_stack([np.interp(times, demo.times - demo.times[0], demo.positions[:, j]) for j in range(6)])
+    rms = {name: np.sqrt(np.mean((dmp.open_loop()[1] - reference) ** 2)) for name, dmp in (("free", free), ("held", held))}
+    assert rms["held"] < rms["free"] + 3e-4
+    # Stepping past τ stays at the goal too (the drive has no step there).
+    held.configure()
+    for _ in range(int(1.3 * held.tau / 0.002)):
+        y, _ = held.step(0.002)
+    assert np.abs(y - held.goal).max() < 1e-6
+
+
+def test_a_dimension_still_moving_at_the_end_of_the_demonstration_is_fitted_freely_and_said() -> None:
+    t, y = smooth_demo()
+    cut = t < 3.0  # the recording stopped mid-motion: every dimension still moving (0.2–0.6 rad/s)
+    dmp = JointDMP(3).imitate(t[cut], y[cut])
+    assert "still moving at its end in dimension(s) 0, 1, 2" in dmp.notes_[-1]
+    np.testing.assert_array_equal(dmp.weights_, JointDMP(3, end_at_rest=False).imitate(t[cut], y[cut]).weights_)
+    # The whole demonstration: dimensions 0 and 2 end at rest, 1 (its sine) at 0.31 rad/s.
+    assert "in dimension(s) 1 (" in JointDMP(3).imitate(t, y).notes_[-1]
+    assert not JointDMP(2).imitate(t, y[:, [0, 2]]).notes_
+
+
+def test_two_bases_cannot_hold_the_end_and_say_so() -> None:
+    t, y = smooth_demo()
+    dmp = JointDMP(3, n_bases=2).imitate(t, y)
+    assert "2 basis functions cannot also hold the end at rest" in dmp.notes_[-1]
+    with pytest.raises(InputError, match="end_at_rest must be true or false"):
+        JointDMP(3, end_at_rest="yes")

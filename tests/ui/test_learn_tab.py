@@ -84,6 +84,11 @@ def test_d_follows_k_until_unlinked(app: App, recorded: Path) -> None:
     tab.fields["d"].setText("25")
     learn_now(app)
     assert tab.result.motion.parameters["D"] == 25.0 and tab.result.motion.parameters["K"] == 400.0
+    assert tab.result.motion.parameters["end_at_rest"] is True
+    tab.end_at_rest_check.setChecked(False)  # the plain least-squares fit
+    assert tab.result is None
+    learn_now(app)
+    assert tab.result.motion.parameters["end_at_rest"] is False
 
 
 @pytest.mark.parametrize("formulation", ["cartesian", "rosdmp", "reversible"])
@@ -94,6 +99,7 @@ def test_every_formulation_learns_from_the_tab(app: App, recorded: Path, formula
         assert not tab.fields["width"].isEnabled()  # not a parameter of that formulation
         tab.stamps_combo.setCurrentIndex(tab.stamps_combo.findData("index"))  # as the ROS DMP tutorial learned
     assert tab.stamps_combo.isEnabled() == (formulation == "rosdmp")
+    assert tab.end_at_rest_check.isEnabled() == (formulation != "rosdmp")
     learn_now(app)
     assert tab.result is not None and tab.result.motion.formulation == formulation, tab.result_label.text()
     unit = "mm" if formulation == "cartesian" else "mrad"
@@ -200,8 +206,9 @@ def test_every_parameter_explains_itself_and_resets_to_its_default(app: App, rec
     tab.fields["d"].setText("3")
     tab.fields["n_bases"].setText("abc")
     tab.stamps_combo.setCurrentIndex(1)
+    tab.end_at_rest_check.setChecked(False)
     assert not tab.learn_button.isEnabled()
     tab.defaults_button.click()
     assert {key: field.text() for key, field in tab.fields.items()} == defaults
-    assert tab.link_d.isChecked() and tab.stamps_combo.currentData() == "recorded"
+    assert tab.link_d.isChecked() and tab.stamps_combo.currentData() == "recorded" and tab.end_at_rest_check.isChecked()
     assert tab.learn_button.isEnabled()

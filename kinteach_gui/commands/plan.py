@@ -43,6 +43,9 @@ def add_arguments(parser: argparse.ArgumentParser):
                              "the reversible formulation uses its backward DMP")
     parser.add_argument("--retrace-from", type=_numbers, metavar="Q,..",
                         help="reversible, with --reverse: where the robot stopped on the path [rad] (default: its end)")
+    parser.add_argument("--retrace-progress", type=float, metavar="SHARE",
+                        help="with --retrace-from: how far along the forward plan the robot stopped, 0 to 1 (picks the "
+                             "right pass where the path passes the same joints twice)")
     parser.add_argument("--robot", choices=ROBOT_IDS, help="robot for the Cartesian formulation's IK (default: the motion's)")
     parser.add_argument("--scene", type=Path, help="scene with the tool centre point (Cartesian formulation)")
     parser.add_argument("--ik-seed", type=_numbers, metavar="Q,..",
@@ -71,7 +74,10 @@ def run(args: argparse.Namespace) -> int:
     if args.retrace_from is not None and not (motion.formulation == "reversible" and args.reverse):
         raise InputError(f"--retrace-from applies to reversible motions with --reverse; {args.motion} is a "
                          f"{motion.formulation} motion" + ("" if args.reverse else " and --reverse is not given"))
-    request = PlanRequest(args.start, args.goal, args.tau, args.dt, args.reverse, args.ik_seed, args.retrace_from)
+    if args.retrace_progress is not None and args.retrace_from is None:
+        raise InputError("--retrace-progress says where along the path the robot at --retrace-from stopped; give both")
+    request = PlanRequest(args.start, args.goal, args.tau, args.dt, args.reverse, args.ik_seed, args.retrace_from,
+                          retrace_progress=args.retrace_progress)
     try:
         planned = plan_timed(motion, request, model, scene)
     except InputError as exc:

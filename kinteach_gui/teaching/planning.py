@@ -51,6 +51,11 @@ class PlanRequest:
         the path's end, with a note, instead of refusing. The Execute tab passes where the robot
         stands: after a stop part-way it backs out from there; from elsewhere it is a retract
         from the end, which the approach moves to first.
+    retrace_progress : float or None
+        With ``retrace_from``: how far along the forward plan the robot stopped, as a share [0, 1]
+        of its samples (the Execute tab passes the stopped run's). Where the path passes the same
+        joints twice (down to a pick and back up), it says which pass the robot is on; None: the
+        nearest sample, with a note when another pass is as near.
     ik_seed : (n_joints,) array or None [rad]
         Cartesian: the joints IK starts from. None: the demonstration's first joints (the branch
         the person taught in), or the robot's home for a motion that does not have them.
@@ -67,6 +72,7 @@ class PlanRequest:
     ik_seed: np.ndarray | None = None
     retrace_from: np.ndarray | None = None
     end_when_off_path: bool = False
+    retrace_progress: float | None = None
     speed_profile: bool = True
 
 
@@ -295,14 +301,14 @@ def _retrace(primitive, motion: MotionFile, request: PlanRequest) -> PlannedMoti
     time_constant = back.tau
     here = path[-1] if request.retrace_from is None else back._vector("where the robot is", request.retrace_from)
     gaps = np.max(np.abs(path - here), axis=1)
-    nearest = int(np.argmin(gaps))
+    nearest, pass_note = _nearest_pass(gaps, request.retrace_progress)
     # Within the settle tolerance of the start is at the start: the path starts from rest, so its
     # first samples are nearly one point, and a finished retrace leaves the robot a few µrad off.
     at_start = gaps[0] <= SETTLED_RAD
-    notes = []
+    notes = [] if pass_note is None else [pass_note]
     if request.retrace_from is not None and request.end_when_off_path and (gaps[nearest] > ON_PATH_RAD or at_start):
         where = "at the path's start" if at_start else f"{gaps[nearest]:.3f} rad from the path"
-        notes.append(f"the robot is {where}: the retrace starts at the path's end (the approach moves there first)")
+        notes = [f"the robot is {where}: the retrace starts at the path's end (the approach moves there first)"]
         here, nearest = path[-1], len(path) - 1
     elif gaps[nearest] > ON_PATH_RAD:
         raise InputError(f"the robot is {gaps[nearest]:.3f} rad from the motion's path (at most {ON_PATH_RAD:g}): "
@@ -331,6 +337,37 @@ def _retrace(primitive, motion: MotionFile, request: PlanRequest) -> PlannedMoti
     return PlannedMotion(JointPlan(t, values, motion.joint_names), tau, tau,
                          (f"retraces the path back to the start from {done / float(times[-1]):.0%} of the way along, "
                           f"easing in over {ramp:.2f} s from rest", *notes))
+
+
+#: How far from the stopped run's progress [share of the path] a retrace looks for the robot's pass.
+RETRACE_WINDOW = 0.03
+#: Another pass of the path: on-path samples this far [share of the path] from the nearest one.
+OTHER_PASS = 0.2
+
+
+def _nearest_pass(gaps: np.ndarray, progress: float | None) -> tuple[int, str | None]:
+    """The path sample (index) the robot is at, from its distances ``gaps`` (N,) [rad] to every sample.
+
+    With ``progress`` [0, 1], the nearest sample within `RETRACE_WINDOW` of it, when that one is on
+    the path; otherwise the nearest of all, and a note when the path passes the robot's joints
+    again elsewhere (the retrace then skips, or repeats, the loop between the passes).
+    """
+    if progress is not None and not (isinstance(progress, (int, float)) and math.isfinite(progress) and 0.0 <= progress <= 1.0):
+        raise InputError(f"the retrace progress is a share of the path from 0 to 1, got {progress!r}")
+    last = len(gaps) - 1
+    index = np.arange(len(gaps))
+    if progress is not None:
+        window = np.flatnonzero(np.abs(index - progress * last) <= RETRACE_WINDOW * last)
+        best = int(window[np.argmin(gaps[window])])
+        if gaps[best] <= ON_PATH_RAD:
+            return best, None
+    nearest = int(np.argmin(gaps))
+    others = np.flatnonzero((gaps <= ON_PATH_RAD) & (np.abs(index - nearest) > OTHER_PASS * last))
+    if gaps[nearest] > ON_PATH_RAD or others.size == 0:
+        return nearest, None
+    return nearest, (f"the path passes the robot's joints at {nearest / last:.0%} and again at {others[0] / last:.0%} "
+                     f"of the way: the retrace starts at {nearest / last:.0%}, the nearest (the Execute tab knows where "
+                     "a stopped run was; from the command line, give --retrace-progress)")
 
 
 def _arrive_at_tau(run, tau: float, dt: float, notes: list[str], asked: bool = True) -> tuple[np.ndarray, np.ndarray, float]:

@@ -33,7 +33,7 @@ from kinteach_gui.engine.states import EngineState
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.validation import ValidationReport
 from kinteach_gui.storage.motion_file import MotionFile, load_motion
-from kinteach_gui.teaching.planning import PathOutOfReach, PlanRequest, joints_for_pose, plan_timed
+from kinteach_gui.teaching.planning import ON_PATH_RAD, PathOutOfReach, PlanRequest, joints_for_pose, plan_timed
 from kinteach_gui.teaching.primitives import primitive_from_motion
 from kinteach_gui.ui.fields import ERROR_STYLE, CheckedField, format_vector, number_parser, vector_parser
 from kinteach_gui.ui.live_feed import FeedBatch
@@ -164,6 +164,10 @@ class ExecuteTab(QWidget):
         self._runs_in_flight: set[int] = set()  # run ids of the motion handed to the engine (approach, plan)
         self._freedrive_stopped = False  # Execute turned freedrive off (said if the run is then refused)
         self._run_speed = FIRST_RUN_SPEED  # the speed the running motion was handed over with
+        self._running: tuple[str, bool] | None = None  # the motion handed over, and whether reversed
+        # Where a forward run stopped part-way: (motion, share of its samples done, robot joints [rad]);
+        # a Reverse then retraces from that pass of the path (`PlanRequest.retrace_progress`).
+        self._stopped_at: tuple[str, float, np.ndarray] | None = None
         self._restore: dict[str, str] | None = None  # the last session's choices, until the library has the motion
         self._frame = 0
         self._runs: set[str] = set()  # motions run at least once this session (later runs may go faster)
@@ -396,8 +400,13 @@ class ExecuteTab(QWidget):
             # Back out from where the robot stands when it is on the path (stopped part-way);
             # from anywhere else the planner retraces from the end (the approach goes there).
             retrace_from = self.engine.status.q[[names.index(n) for n in self.motion.joint_names]]
+        progress = None
+        if retrace_from is not None and self._stopped_at is not None:
+            motion, share, where = self._stopped_at
+            if motion == str(self.motion_combo.currentData()) and np.max(np.abs(self.engine.status.q - where)) <= ON_PATH_RAD:
+                progress = share
         return PlanRequest(start=start, goal=goal, tau=self.tau.value(), reverse=self.reverse.isChecked(), ik_seed=seed,
-                           retrace_from=retrace_from, end_when_off_path=True)
+                           retrace_from=retrace_from, end_when_off_path=True, retrace_progress=progress)
 
     @Slot()
     def check(self) -> None:
@@ -606,6 +615,7 @@ class ExecuteTab(QWidget):
         self.run_label.setText("Handing the plan to the robot (the engine checks it once more)…")
         self.run_label.setStyleSheet("")
         self._runs.add(str(self.motion_combo.currentData()))
+        self._running = (str(self.motion_combo.currentData()), self.reverse.isChecked())
         self.measured.clear()
         self.commanded.clear()
         self._job.start()
@@ -692,6 +702,11 @@ class ExecuteTab(QWidget):
     def _finished(self, result: RunResult) -> None:
         self._executing = False
         completed = result.completed
+        self._stopped_at = None
+        if (result.kind is RunKind.PLAN and not completed and self._running is not None and not self._running[1]
+                and result.samples_total > 1):
+            self._stopped_at = (self._running[0], min(1.0, result.samples_executed / (result.samples_total - 1)),
+                                np.asarray(result.final_q, dtype=float).copy())
         self.progress.setValue(1000 if completed else self.progress.value())
         figures = (f" Tracking error max {result.max_tracking_error * 1000:.2f} mrad, "
                    f"RMS {result.rms_tracking_error * 1000:.2f} mrad.") if result.cycles else ""

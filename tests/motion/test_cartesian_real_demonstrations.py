@@ -3,6 +3,8 @@ goal, a turned goal, and τ as the duration."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -236,3 +238,28 @@ def test_the_pace_of_a_cartesian_plan_is_continuous_in_a_turned_goal(learned) ->
     factors = [_speed_up(motion, turned(degrees)) for degrees in np.arange(3.0, 4.51, 0.25)]
     assert np.max(np.abs(np.diff(factors))) < 0.03, np.round(factors, 3)
     assert factors[-1] > 1.01
+
+
+def test_a_retrace_starts_on_the_pass_the_robot_stopped_on_where_the_path_passes_twice() -> None:
+    """Down to the place and back up passes the same joints twice (Pick_and_place_1, at 74 % and 94 % of
+    the way): the sample nearest to where the robot stopped may be on the other pass."""
+    demo = load_demonstration(shared_fixture("roy_dmp/Pick_and_place_1.bag"), MODEL.joint_names)
+    motion = learn(demo, LearnParameters("reversible"), MODEL, SCENE).motion
+    path = plan_timed(motion, PlanRequest(), MODEL, SCENE).plan.positions
+    last = len(path) - 1
+    gaps = np.max(np.abs(path[:, None, :] - path[None, :, :]), axis=2)
+    index = np.arange(len(path))
+    # i on the way back up, j on the way down, both clear of the start.
+    later, earlier = np.nonzero((gaps > 0.004) & (gaps < 0.02) & (index[:, None] - index > 0.2 * last)
+                                & (gaps[:, :1] > 0.006) & (gaps[:1, :] > 0.005))
+    i, j = int(later[0]), int(earlier[0])
+    stopped = path[i] + 0.9 * (path[j] - path[i])  # stopped on the later pass, a few mrad off it toward the first
+    guessed = plan_timed(motion, PlanRequest(retrace_from=stopped, reverse=True), MODEL, SCENE)
+    assert "the path passes the robot's joints at" in guessed.notes[-1]
+    told = plan_timed(motion, PlanRequest(retrace_from=stopped, reverse=True, retrace_progress=i / last), MODEL, SCENE)
+    share = lambda planned: float(re.search(r"from (\d+)% of the way along", planned.notes[0]).group(1)) / 100  # noqa: E731
+    assert abs(share(told) - i / last) <= 0.02 and len(told.notes) == 1
+    assert abs(share(guessed) - j / last) <= 0.02
+    assert abs(told.plan.duration - guessed.plan.duration) > 0.1 * told.plan.duration  # the loop between the passes
+    with pytest.raises(InputError, match="a share of the path from 0 to 1"):
+        plan_timed(motion, PlanRequest(retrace_from=stopped, reverse=True, retrace_progress=1.5), MODEL, SCENE)

@@ -170,6 +170,9 @@ def test_reverse_after_a_stop_backs_out_from_where_the_robot_stands(app: App) ->
     app.wait(lambda: app.engine.status.state is EngineState.IDLE and "Last run stopped" in execute.run_label.text())
     held = app.engine.status.q.copy()
     execute.reverse.setChecked(True)
+    # The stopped run's progress goes with the request: it tells the pass where the path passes twice.
+    request = execute.request()
+    assert request.retrace_progress is not None and 0.4 <= request.retrace_progress < 0.95, request.retrace_progress
     app.check()
     assert execute.can_execute, execute.verdict.text()
     back = execute.checked.plan

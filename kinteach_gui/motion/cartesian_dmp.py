@@ -87,6 +87,34 @@ def rotation_between(a: np.ndarray, b: np.ndarray, axis: str = "minimal", normal
     return np.eye(3) + math.sin(angle) * kx + (1.0 - math.cos(angle)) * kx @ kx
 
 
+#: A step of the start-relative rotation vector this many times longer than the rotation it stands for:
+#: the demonstration passes close to a whole turn from its start while its axis changes. There the
+#: vector is ill-defined (a small tilt swings it round), and reproductions go wrong: a 400° turn tilted
+#: by 0.1 rad (step ratio 69) is reproduced 15° off; 350° tilted by 0.3 rad (ratio 15) within 0.07°.
+WHOLE_TURN_RATIO = 30.0
+
+
+def whole_turn_notes(times: np.ndarray, q: np.ndarray, e: np.ndarray) -> list[str]:
+    """A note when orientations q (N, 4) pass near a whole turn from the start about a changing axis.
+
+    times : (N,) [s]; e : (N, 3) [rad] their start-relative rotation vectors (`poses_to_vectors`).
+    """
+    steps = quat.angle_between(q[:-1], q[1:])
+    moved = steps > 1e-7
+    if not np.any(moved):
+        return []
+    ratio = np.zeros(len(steps))
+    ratio[moved] = np.linalg.norm(np.diff(e, axis=0), axis=1)[moved] / steps[moved]
+    worst = int(np.argmax(ratio))
+    if ratio[worst] <= WHOLE_TURN_RATIO:
+        return []
+    return [f"the tool turns {np.degrees(np.linalg.norm(e[worst + 1])):.0f}° from its start at t = "
+            f"{times[worst + 1] - times[0]:.2f} s about a changing axis, close to a whole turn: a rotation from the start "
+            f"is ill-defined there (it swings {ratio[worst]:.0f}× faster than the tool turns), so the reproduction's "
+            "orientation can be far off (see its orientation error); teach turns of less than a whole turn, or learn "
+            "it as a joint motion"]
+
+
 class CartesianDMP:
     """A DMP of TCP poses (N, 7) and optional extra channels (N, n_extra).
 
@@ -114,7 +142,10 @@ class CartesianDMP:
             if value not in valid:
                 raise InputError(f"unknown {name} {value!r}; valid: {', '.join(valid)}")
         self.scaling, self.rotation_axis, self.orientation, self.n_extra = scaling, rotation_axis, orientation, n_extra
-        self.dmp = JointDMP(6 + n_extra, n_bases, k, d, alpha_x, width, regularization, end_at_rest)
+        names = ("x", "y", "z", "orientation e_x", "orientation e_y", "orientation e_z",
+                 *(f"extra channel {j}" for j in range(n_extra)))
+        self.dmp = JointDMP(6 + n_extra, n_bases, k, d, alpha_x, width, regularization, end_at_rest, names)
+        self.turn_notes_: list[str] = []
 
     # ----------------------------------------------------------- learning
     def imitate(self, times: np.ndarray, poses: np.ndarray, extra: np.ndarray | None = None) -> CartesianDMP:
@@ -129,6 +160,7 @@ class CartesianDMP:
             raise InputError(f"expected {self.n_extra} extra channels, got {extra.shape[1]}")
         self.q0_ = quat.continuous(poses[:, 3:7])[0]
         vectors = np.column_stack([poses_to_vectors(poses, self.q0_), extra])
+        self.turn_notes_ = whole_turn_notes(np.asarray(times, dtype=float), poses[:, 3:7], vectors[:, 3:6])
         self.dmp.imitate(times, vectors)
         t, v, period, _ = uniform_demo(times, vectors)
         self.extent_ = float(np.max(np.linalg.norm(v[:, :3] - v[0, :3], axis=1)))
@@ -138,6 +170,11 @@ class CartesianDMP:
             self._learn_ude(t, vectors_to_poses(v[:, :6], self.q0_)[:, 3:], period)
         self.configure()
         return self
+
+    @property
+    def notes_(self) -> list[str]:
+        """What a user should know about the fit (resampling, an end still moving, a whole turn)."""
+        return [*self.dmp.notes_, *self.turn_notes_]
 
     def _learn_ude(self, t: np.ndarray, q: np.ndarray, period: float) -> None:
         tau = float(t[-1])

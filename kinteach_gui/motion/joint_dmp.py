@@ -66,6 +66,8 @@ class JointDMP(Primitive):
         In each dimension where the demonstration ends at rest (`resting_at_end`), fit the weights
         so that the replay is at the goal, at rest and with a continuous drive at t = τ (three
         linear conditions on the least squares; with fewer than 3 bases the fit stays free).
+    names : tuple of str, optional
+        The dimensions' names, for notes (default "0", "1", …).
         A recorded demonstration ends with sensor noise (3–9 mrad/s on the thesis's bags): fit
         freely, the DMP is still moving at τ and its spring wanders a few mrad off the goal and
         back after it, so the time at which a plan settles jumps with the goal. False: the plain
@@ -87,7 +89,7 @@ class JointDMP(Primitive):
 
     def __init__(self, n_dims: int, n_bases: int = 50, k: float = 100.0, d: float | None = None,
                  alpha_x: float = ALPHA_X, width: float = 1.0, regularization: float = 1e-8,
-                 end_at_rest: bool = True) -> None:
+                 end_at_rest: bool = True, names: tuple[str, ...] | None = None) -> None:
         if isinstance(n_dims, bool) or not isinstance(n_dims, int) or n_dims < 1:
             raise InputError(f"n_dims must be a positive whole number, got {n_dims!r}")
         if isinstance(n_bases, bool) or not isinstance(n_bases, int) or n_bases < 1:
@@ -104,6 +106,9 @@ class JointDMP(Primitive):
         if not isinstance(end_at_rest, (bool, np.bool_)):
             raise InputError(f"end_at_rest must be true or false, got {end_at_rest!r}")
         self.end_at_rest = bool(end_at_rest)
+        if names is not None and len(names) != n_dims:
+            raise InputError(f"{len(names)} dimension names for {n_dims} dimensions")
+        self.names = tuple(str(n) for n in names) if names is not None else tuple(str(j) for j in range(n_dims))
         self.weights_: np.ndarray | None = None
         self.notes_: list[str] = []
         self.scaling = np.eye(n_dims)
@@ -192,8 +197,8 @@ class JointDMP(Primitive):
             self.notes_.append(f"{self.n_bases} basis functions cannot also hold the end at rest (that needs 3): "
                                "fitted freely, the motion may still be moving at τ and settle after it")
         elif self.end_at_rest and not np.all(resting):
-            moving = ", ".join(str(j) for j in np.flatnonzero(~resting))
-            self.notes_.append(f"the demonstration is still moving at its end in dimension(s) {moving} (over "
+            moving = ", ".join(self.names[j] for j in np.flatnonzero(~resting))
+            self.notes_.append(f"the demonstration is still moving at its end in {moving} (over "
                                f"{END_REST_SPEED:.0%} of their peak speed): fitted freely there, they are still moving "
                                "at τ and settle after it")
         self.configure()

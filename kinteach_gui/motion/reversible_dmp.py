@@ -75,6 +75,11 @@ class ReversibleDMP:
         self.direction = 1
 
     @property
+    def notes_(self) -> list[str]:
+        """The forward fit's notes (resampling, an end still moving)."""
+        return self.forward.notes_
+
+    @property
     def active(self) -> JointDMP:
         return self.forward if self.direction > 0 else self.backward
 

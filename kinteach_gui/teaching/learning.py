@@ -203,7 +203,8 @@ def learn(demo: Demonstration, parameters: LearnParameters, model: RobotModel | 
     else:
         cls = ReversibleDMP if p.formulation == "reversible" else JointDMP
         primitive = cls(len(demo.joint_names), n_bases=p.n_bases, k=p.k, d=p.damping, alpha_x=p.alpha_x, width=p.width,
-                        regularization=p.regularization, end_at_rest=p.end_at_rest).imitate(demo.times, demo.positions)
+                        regularization=p.regularization, end_at_rest=p.end_at_rest,
+                        names=demo.joint_names).imitate(demo.times, demo.positions)
         names, values = demo.joint_names, demo.positions
     learn_ms = (time.perf_counter() - started) * 1000
     scaling_note = getattr(primitive, "scaling_note", None) if p.formulation == "cartesian" else None

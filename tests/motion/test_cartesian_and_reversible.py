@@ -52,6 +52,25 @@ def test_a_demonstration_turning_past_half_a_turn_is_reproduced(orientation: str
     assert np.degrees(quat.angle_between(out[-1, 3:], goal[3:])) < 0.1
 
 
+@pytest.mark.parametrize(("turn_deg", "tilt", "said"), [(400.0, 0.1, True), (400.0, 0.0, False), (350.0, 0.3, False)])
+def test_a_whole_turn_about_a_changing_axis_is_said(turn_deg: float, tilt: float, said: bool) -> None:
+    """Near a whole turn from the start the start-relative rotation is ill-defined when the axis
+    changes: 400° tilted by 0.1 rad is reproduced 15° off. It used to go unsaid (and a plan then
+    failed on a 'configuration flip' blamed on a singularity)."""
+    poses = planar_poses()
+    angle = np.radians(turn_deg) * BLEND
+    turn = np.column_stack([np.cos(angle / 2), 0 * angle, 0 * angle, np.sin(angle / 2)])
+    poses[:, 3:] = quat.multiply(np.column_stack([np.cos(tilt * BLEND / 2), np.sin(tilt * BLEND / 2), 0 * BLEND, 0 * BLEND]), turn)
+    dmp = CartesianDMP().imitate(T, poses)
+    notes = [n for n in dmp.notes_ if "whole turn" in n]
+    assert bool(notes) == said, dmp.notes_
+    _, out, _ = dmp.open_loop()
+    error = np.degrees(quat.angle_between(out[:, 3:], poses[:, 3:])).max()
+    assert error > 5.0 if said else error < 0.5  # the note is about a real error, and only then
+    if said:
+        assert "turns 35" in notes[0] and "learn it as a joint motion" in notes[0]
+
+
 @pytest.mark.parametrize("count", [400, 401])  # 401: samples land exactly on whole turns
 def test_continuous_rotation_vectors_unwrap_several_turns(count: int) -> None:
     angle = np.linspace(0.0, 4 * np.pi if count == 401 else 5 * np.pi, count)  # two (and a half) turns about x

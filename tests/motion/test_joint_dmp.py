@@ -209,11 +209,11 @@ def test_a_real_demonstration_is_learned_to_end_at_rest_at_tau(bag: str) -> None
 def test_a_dimension_still_moving_at_the_end_of_the_demonstration_is_fitted_freely_and_said() -> None:
     t, y = smooth_demo()
     cut = t < 3.0  # the recording stopped mid-motion: every dimension still moving (0.2–0.6 rad/s)
-    dmp = JointDMP(3).imitate(t[cut], y[cut])
-    assert "still moving at its end in dimension(s) 0, 1, 2" in dmp.notes_[-1]
+    dmp = JointDMP(3, names=("a", "b", "c")).imitate(t[cut], y[cut])
+    assert "still moving at its end in a, b, c (" in dmp.notes_[-1]
     np.testing.assert_array_equal(dmp.weights_, JointDMP(3, end_at_rest=False).imitate(t[cut], y[cut]).weights_)
     # The whole demonstration: dimensions 0 and 2 end at rest, 1 (its sine) at 0.31 rad/s.
-    assert "in dimension(s) 1 (" in JointDMP(3).imitate(t, y).notes_[-1]
+    assert "still moving at its end in 1 (" in JointDMP(3).imitate(t, y).notes_[-1]
     assert not JointDMP(2).imitate(t, y[:, [0, 2]]).notes_
 
 

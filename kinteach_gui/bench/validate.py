@@ -88,10 +88,10 @@ class NaiveFclChecker:
             mesh.beginModel(len(vertices), len(triangles))
             mesh.addSubModel(vertices, triangles)
             mesh.endModel()
-            self.objects[obj.name] = fcl.CollisionObject(mesh, fcl.Transform())
-        self.pairs = [(self.objects[p.a.name], self.objects[p.b.name], p.a, p.b) for p in world.pairs]
+            self.objects[id(obj)] = fcl.CollisionObject(mesh, fcl.Transform())  # a link may be several pieces
+        self.pairs = [(self.objects[id(p.a)], self.objects[id(p.b)], p.a, p.b) for p in world.pairs]
         for obj in world.fixed:
-            self.objects[obj.name].setTransform(fcl.Transform(obj.frame_T_object[:3, :3], obj.frame_T_object[:3, 3]))
+            self.objects[id(obj)].setTransform(fcl.Transform(obj.frame_T_object[:3, :3], obj.frame_T_object[:3, 3]))
 
     def collides(self, plan: JointPlan) -> int:
         """Index of the first colliding sample, or -1."""
@@ -101,7 +101,7 @@ class NaiveFclChecker:
             for obj in self.world.moving:
                 frame = base if obj.joint < 0 else base @ self.data.oMi[obj.joint + 1].homogeneous
                 pose = frame @ obj.frame_T_object
-                self.objects[obj.name].setTransform(fcl.Transform(pose[:3, :3], pose[:3, 3]))
+                self.objects[id(obj)].setTransform(fcl.Transform(pose[:3, :3], pose[:3, 3]))
             for fa, fb, _a, _b in self.pairs:
                 if fcl.collide(fa, fb, fcl.CollisionRequest(), fcl.CollisionResult()):
                     return index

@@ -56,14 +56,20 @@ def sampled_min_distances(model: RobotModel, samples: int, seed: int) -> dict[fr
     rng = np.random.default_rng(seed)
     q = rng.uniform(*model.sampling_bounds(), size=(samples, model.dof))
     rotation, position = joint_frames(model, q)
-    low = np.full(len(pairs), np.inf)
-    high = np.full(len(pairs), -np.inf)
+    # A link may be several convex pieces: a link pair's distance in a configuration is its pieces' closest.
+    keys = sorted({frozenset(p.names) for p in pairs}, key=sorted)
+    index = {key: k for k, key in enumerate(keys)}
+    of_pair = [index[frozenset(p.names)] for p in pairs]
+    low = np.full(len(keys), np.inf)
+    high = np.full(len(keys), -np.inf)
     for i in range(samples):
-        for k, solve in enumerate(solvers):
+        here = np.full(len(keys), np.inf)
+        for k, solve in zip(of_pair, solvers, strict=True):
             d, _ = solve(world.object_pose(solve.pair.a, rotation, position, i), world.object_pose(solve.pair.b, rotation, position, i))
-            low[k] = min(low[k], d)
-            high[k] = max(high[k], d)
-    return {frozenset(p.names): (float(lo), float(hi)) for p, lo, hi in zip(pairs, low, high, strict=True)}
+            here[k] = min(here[k], d)
+        np.minimum(low, here, out=low)
+        np.maximum(high, here, out=high)
+    return {key: (float(lo), float(hi)) for key, lo, hi in zip(keys, low, high, strict=True)}
 
 
 def compute(robot_id: str, samples: int, seed: int, never_gap: float, srdf_gap: float) -> dict:

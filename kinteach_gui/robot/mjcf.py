@@ -10,6 +10,7 @@ compiles the text.
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from collections import Counter
 
 import numpy as np
 
@@ -26,6 +27,18 @@ def _fmt(values) -> str:
 def _place(element: ET.Element, pose: np.ndarray) -> None:
     element.set("pos", _fmt(pose[:3, 3]))
     element.set("quat", _fmt(matrix_to_quaternion(pose[:3, :3])))
+
+
+def collision_geom_names(model: RobotModel) -> list[str]:
+    """The MuJoCo geom name of each of ``model.bodies``: its link, or ``link.i`` for a link covered
+    by several convex pieces (the link name is what comes before the dot)."""
+    counts = Counter(b.link for b in model.bodies)
+    seen: Counter[str] = Counter()
+    names = []
+    for body in model.bodies:
+        names.append(body.link if counts[body.link] == 1 else f"{body.link}.{seen[body.link]}")
+        seen[body.link] += 1
+    return names
 
 
 def _shape_geom(parent: ET.Element, asset: ET.Element, shape: Shape, name: str, pose: np.ndarray, rgba: str) -> None:
@@ -79,10 +92,9 @@ def build_mjcf(model: RobotModel, scene: Scene, timestep: float = 0.002) -> str:
         if np.isfinite(model.lower[j]) and np.isfinite(model.upper[j]):
             joint.set("range", _fmt([model.lower[j], model.upper[j]]))
         bodies[j] = body
-    for obj in world.links:
-        body_vertices = model.body(obj.name).vertices
-        ET.SubElement(asset, "mesh", name=f"mesh_{obj.name}", vertex=_fmt(body_vertices))
-        geom = ET.SubElement(bodies[obj.joint], "geom", name=obj.name, type="mesh", mesh=f"mesh_{obj.name}", rgba="0.6 0.75 0.85 1")
+    for obj, body, name in zip(world.links, model.bodies, collision_geom_names(model), strict=True):
+        ET.SubElement(asset, "mesh", name=f"mesh_{name}", vertex=_fmt(body.vertices))
+        geom = ET.SubElement(bodies[obj.joint], "geom", name=name, type="mesh", mesh=f"mesh_{name}", rgba="0.6 0.75 0.85 1")
         _place(geom, obj.frame_T_object)
     flange_body = bodies[model.flange_joint]
     site = ET.SubElement(flange_body, "site", name="flange", size="0.005")

@@ -243,6 +243,11 @@ class PlanValidator:
         violations.sort(key=lambda v: (v.time, list(ViolationKind).index(v.kind), v.distance_m if v.distance_m is not None else 0.0))
         if not self.options.find_all:
             violations = violations[:1]
+        else:  # a link of several convex pieces: one violation per link pair and kind, the first
+            first: dict[tuple, Violation] = {}
+            for v in violations:
+                first.setdefault((v.kind, v.joint, v.pair), v)
+            violations = list(first.values())
         certificate = None
         if not violations:
             certificate = Certificate(plan.digest(), self.model.id, self.model.digest, self.scene.digest, self.options)

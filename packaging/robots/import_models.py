@@ -8,6 +8,9 @@ Run once when a model changes, never at run time (nothing downloads while KinTea
 For every robot it writes ``<id>.urdf`` (kinematics, limits and inertials from the source; the
 collision and visual geometry replaced by the convex hull of each link's collision mesh, as
 binary STL in ``collision/``), the source's licence, and ``SOURCE.md`` saying where it came from.
+The UR arms' upper arm and forearm, a tube between two joint housings, are covered by the hulls of
+`SLABS` slabs along their long axis instead (``forearm_link.0.stl`` …): their single hull fills the
+waist between the housings, 26 mm too conservative where a folded wrist passes the UR3's forearm.
 The UR5e has no URDF in those packages: its URDF is written from robosuite's MJCF body tree.
 The Panda's hand and fingers are removed so that every robot ends at its flange and the tool
 comes from the scene. Allowed-collision pairs are computed by ``robot/allowed_collisions.py``.
@@ -27,6 +30,8 @@ from pathlib import Path
 import coal
 import numpy as np
 
+from kinteach_gui.robot.model import hull_mesh
+
 ROOT = Path(__file__).resolve().parents[2]
 OUT = ROOT / "resources" / "robots"
 ERD = "cmeel.prefix/share/example-robot-data/robots/"
@@ -38,6 +43,9 @@ URDF_ROBOTS = {
     "panda": ("panda_description/urdf/panda.urdf", "panda_description", "panda_description/srdf/panda.srdf"),
 }
 PANDA_DROP = {"panda_hand", "panda_hand_tcp", "panda_leftfinger", "panda_rightfinger"}
+#: Links covered by several convex pieces (robot → link → slabs along the mesh's principal axis).
+_UR_SLABS = {"upper_arm_link": 3, "forearm_link": 3}
+SLABS = {"ur3": _UR_SLABS, "ur5": _UR_SLABS, "ur10": _UR_SLABS, "ur5e": _UR_SLABS}
 
 
 def write_stl(path: Path, vertices: np.ndarray, triangles: np.ndarray) -> None:
@@ -61,15 +69,53 @@ def hull_of(mesh_file: Path, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return vertices, triangles
 
 
-def replace_geometry(link: ET.Element, stl_name: str) -> None:
+def slab_pieces(mesh_file: Path, scale: np.ndarray, slabs: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Convex pieces (vertices, triangles) whose union covers a mesh: the hulls of ``slabs`` equal
+    slabs along its principal axis, each of the triangles clipped to the slab (so the cut faces'
+    outlines are in both neighbours and the union holds the whole solid)."""
+    mesh = coal.MeshLoader().load(str(mesh_file), scale)
+    points = np.array(mesh.vertices())
+    triangles = points[np.array([[t[0], t[1], t[2]] for t in (mesh.tri_indices(i) for i in range(mesh.num_tris))])]
+    centre = points.mean(axis=0)
+    axis = np.linalg.svd(points - centre, full_matrices=False)[2][0]
+    height = (triangles - centre) @ axis  # (T, 3)
+    cuts = np.linspace(height.min(), height.max(), slabs + 1)
+    pieces = []
+    for low, high in zip(cuts[:-1], cuts[1:], strict=True):
+        kept = [triangles[(height >= low) & (height <= high)]]
+        for i in range(3):  # where edges cross the slab's two planes
+            p, q, hp, hq = triangles[:, i], triangles[:, (i + 1) % 3], height[:, i], height[:, (i + 1) % 3]
+            for level in (low, high):
+                crossing = (hp - level) * (hq - level) < 0
+                share = ((level - hp[crossing]) / (hq[crossing] - hp[crossing]))[:, None]
+                kept.append(p[crossing] + share * (q[crossing] - p[crossing]))
+        pieces.append(hull_mesh(np.vstack(kept)))
+    return pieces
+
+
+def replace_geometry(link: ET.Element, stl_names: list[str]) -> None:
     for tag in ("visual", "collision"):
         for element in link.findall(tag):
             link.remove(element)
     for tag in ("visual", "collision"):
-        element = ET.SubElement(link, tag)
-        ET.SubElement(element, "origin", xyz="0 0 0", rpy="0 0 0")
-        geometry = ET.SubElement(element, "geometry")
-        ET.SubElement(geometry, "mesh", filename=f"collision/{stl_name}")
+        for stl_name in stl_names:
+            element = ET.SubElement(link, tag)
+            ET.SubElement(element, "origin", xyz="0 0 0", rpy="0 0 0")
+            geometry = ET.SubElement(element, "geometry")
+            ET.SubElement(geometry, "mesh", filename=f"collision/{stl_name}")
+
+
+def write_link_geometry(robot_id: str, link: ET.Element, name: str, mesh_file: Path, scale: np.ndarray, out: Path) -> None:
+    """The link's collision STL (its hull, or slab hulls for the links in `SLABS`) and its URDF geometry."""
+    slabs = SLABS.get(robot_id, {}).get(name)
+    if slabs:
+        names = [f"{name}.{i}.stl" for i in range(slabs)]
+        for stl_name, (vertices, triangles) in zip(names, slab_pieces(mesh_file, scale, slabs), strict=True):
+            write_stl(out / "collision" / stl_name, vertices, triangles)
+    else:
+        names = [f"{name}.stl"]
+        write_stl(out / "collision" / names[0], *hull_of(mesh_file, scale))
+    replace_geometry(link, names)
 
 
 def import_urdf_robot(robot_id: str, archive: zipfile.ZipFile, scratch: Path) -> None:
@@ -100,10 +146,7 @@ def import_urdf_robot(robot_id: str, archive: zipfile.ZipFile, scratch: Path) ->
         scale = np.array([float(s) for s in collision.get("scale", "1 1 1").split()])
         mesh_file = scratch / Path(source).name
         mesh_file.write_bytes(archive.read(ERD + source))
-        vertices, triangles = hull_of(mesh_file, scale)
-        stl_name = f"{link.get('name')}.stl"
-        write_stl(out / "collision" / stl_name, vertices, triangles)
-        replace_geometry(link, stl_name)
+        write_link_geometry(robot_id, link, link.get("name"), mesh_file, scale, out)
     # Keep only world → robot: drop transmissions and gazebo tags the app never reads.
     for tag in ("transmission", "gazebo"):
         for element in root.findall(tag):
@@ -132,9 +175,17 @@ def import_urdf_robot(robot_id: str, archive: zipfile.ZipFile, scratch: Path) ->
         f"# {robot_id}\n\nFrom example-robot-data 6.0.0 (`{urdf_path}`), which redistributes {upstream}.\n"
         + (f"The SRDF's disabled-collision pairs come from `{srdf_path}` (pairs of removed links dropped).\n" if srdf_path else "")
         + "Changes: collision and visual meshes replaced by the convex hull of each link's collision mesh"
-        " (binary STL in `collision/`)" + (", hand and fingers removed (the tool comes from the scene)" if robot_id == "panda" else "")
+        " (binary STL in `collision/`)" + (_slab_words(robot_id)) + (", hand and fingers removed (the tool comes from the scene)" if robot_id == "panda" else "")
         + "; transmissions and Gazebo tags dropped.\n"
     )
+
+
+def _slab_words(robot_id: str) -> str:
+    slabs = SLABS.get(robot_id, {})
+    if not slabs:
+        return ""
+    return (", the " + " and ".join(f"{link} by {n}" for link, n in slabs.items()) + " convex hulls of equal slabs along "
+            "their long axis (`<link>.<i>.stl`), which follow the waist of the tube between the joint housings")
 
 
 def _rpy_from_quat(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
@@ -171,9 +222,7 @@ def import_ur5e(archive: zipfile.ZipFile, scratch: Path) -> None:
             (geom,) = collision
             mesh_file = scratch / Path(meshes[geom.get("mesh")]).name
             mesh_file.write_bytes(archive.read(prefix + meshes[geom.get("mesh")]))
-            vertices, triangles = hull_of(mesh_file, np.ones(3))
-            write_stl(out / "collision" / f"{name}.stl", vertices, triangles)
-            replace_geometry(link, f"{name}.stl")
+            write_link_geometry("ur5e", link, name, mesh_file, np.ones(3), out)
 
     def walk(body: ET.Element, parent: str) -> None:
         name = "base_link" if body.get("name") == "fixed_base_link" else body.get("name")
@@ -212,7 +261,7 @@ def import_ur5e(archive: zipfile.ZipFile, scratch: Path) -> None:
         "# ur5e\n\nFrom robosuite 1.5.2 (`robosuite/models/assets/robots/ur5e/robot.xml`, MIT licence).\n"
         "Changes: the MJCF body tree written as URDF (positions, orientations, joint axes and ranges,"
         " inertials; `fixed_base_link` → `base_link`, `right_hand` → `tool0`); collision meshes replaced"
-        " by their convex hulls (binary STL in `collision/`); joint speed limits from UR's UR5e data"
+        " by their convex hulls (binary STL in `collision/`)" + _slab_words("ur5e") + "; joint speed limits from UR's UR5e data"
         " (180 °/s shoulder and elbow, 360 °/s wrists).\n"
     )
 

@@ -12,6 +12,7 @@ from kinteach_gui.core.transforms import rotation_log
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.collision import load_allowed_pairs
 from kinteach_gui.robot.kinematics import IKSolver, body_poses, flange_poses, jacobian, joint_poses, tcp_poses
+from kinteach_gui.robot.mjcf import collision_geom_names
 from kinteach_gui.robot.mjcf import build_mjcf
 from kinteach_gui.robot.model import load_robot, robot_dir
 from kinteach_gui.robot.scene import default_scene
@@ -36,7 +37,11 @@ def test_every_robot_ships_complete(robot_id: str) -> None:
     assert np.all(model.lower < model.home) and np.all(model.home < model.upper)
     assert np.all(np.isfinite(model.lower)) == (robot_id != "ur3")  # the UR3's wrist 3 turns endlessly
     assert np.all(model.velocity_limits > 0) and np.all(model.acceleration_limits > 0)
-    assert len(model.bodies) == model.dof + 1  # base plus one link per joint
+    links = [b.link for b in model.bodies]
+    assert len(set(links)) == model.dof + 1  # base plus one link per joint
+    # The UR's upper arm and forearm, a tube between two housings, are three convex pieces each.
+    assert all(links.count(link) == (3 if robot_id.startswith("ur") and link in ("upper_arm_link", "forearm_link") else 1)
+               for link in set(links))
     assert all(len(body.vertices) >= 4 for body in model.bodies)
     allowed = yaml.safe_load((folder / "allowed_collisions.yaml").read_text())
     assert allowed["method"]["samples"] >= 20_000
@@ -75,8 +80,8 @@ def test_fk_agrees_with_mujoco(robot_id: str) -> None:
             np.testing.assert_allclose(data.xmat[body].reshape(3, 3), ours[i, j, :3, :3], atol=1e-8)
         np.testing.assert_allclose(data.site_xpos[site], tcp[i, :3, 3], atol=1e-8)
         drawn = body_poses(model, q[i])[0]
-        for k, body in enumerate(model.bodies):
-            geom = mj.geom(body.link)
+        for k, name in enumerate(collision_geom_names(model)):
+            geom = mj.geom(name)
             # MuJoCo re-centres a mesh geom on the mesh's own centre (mesh_pos in the mesh frame).
             centre = drawn[k, :3, :3] @ mj.mesh_pos[geom.dataid[0]] + drawn[k, :3, 3]
             np.testing.assert_allclose(data.geom_xpos[geom.id], centre, atol=1e-8)

@@ -51,11 +51,17 @@ def test_collision_verdicts_agree_with_mujoco(robot_id: str) -> None:
         rotation, position = joint_frames(model, q)
         data.qpos[:] = q
         mujoco.mj_forward(mj, data)
-        theirs = {frozenset((mj.geom(c.geom1).name, mj.geom(c.geom2).name)) for c in data.contact[: data.ncon] if c.dist < 0}
+        # A link of several convex pieces is one geom per piece ("link.i"): compare per link pair, the
+        # pieces' closest.
+        theirs = {frozenset((mj.geom(c.geom1).name.split(".")[0], mj.geom(c.geom2).name.split(".")[0]))
+                  for c in data.contact[: data.ncon] if c.dist < 0}
         ours = set()
+        closest: dict[frozenset[str], float] = {}
         for solve in solvers:
             d, _ = solve(world.object_pose(solve.pair.a, rotation, position, 0), world.object_pose(solve.pair.b, rotation, position, 0))
             key = frozenset(solve.pair.names)
+            closest[key] = min(d, closest.get(key, np.inf))
+        for key, d in closest.items():
             if abs(d) < AMBIGUOUS_M:
                 theirs.discard(key)
                 continue

@@ -16,12 +16,12 @@ allowed:
 - links:
   - forearm_link
   - upper_arm_link
-  min_distance_m: -0.0249
+  min_distance_m: -0.024
   reason: adjacent
 - links:
   - forearm_link
   - wrist_1_link
-  min_distance_m: -0.0009
+  min_distance_m: -0.0
   reason: adjacent
 - links:
   - shoulder_link
@@ -42,11 +42,11 @@ checked:
 - links:
   - base_link
   - forearm_link
-  min_distance_m: -0.1044
+  min_distance_m: -0.0991
 - links:
   - base_link
   - upper_arm_link
-  min_distance_m: -0.007
+  min_distance_m: 0.0013
 - links:
   - base_link
   - wrist_1_link
@@ -66,11 +66,11 @@ checked:
 - links:
   - forearm_link
   - wrist_2_link
-  min_distance_m: -0.024
+  min_distance_m: -0.0126
 - links:
   - forearm_link
   - wrist_3_link
-  min_distance_m: -0.0451
+  min_distance_m: -0.0337
 - links:
   - shoulder_link
   - wrist_1_link
@@ -90,11 +90,11 @@ checked:
 - links:
   - upper_arm_link
   - wrist_2_link
-  min_distance_m: -0.1413
+  min_distance_m: -0.1293
 - links:
   - upper_arm_link
   - wrist_3_link
-  min_distance_m: -0.1146
+  min_distance_m: -0.1145
 - links:
   - wrist_1_link
   - wrist_3_link

@@ -16,13 +16,18 @@ allowed:
 - links:
   - forearm_link
   - upper_arm_link
-  min_distance_m: -0.0174
+  min_distance_m: -0.0156
   reason: adjacent
 - links:
   - forearm_link
   - wrist_1_link
-  min_distance_m: -0.0061
+  min_distance_m: -0.0037
   reason: adjacent
+- links:
+  - forearm_link
+  - wrist_2_link
+  min_distance_m: 0.0052
+  reason: srdf
 - links:
   - shoulder_link
   - upper_arm_link
@@ -47,11 +52,11 @@ checked:
 - links:
   - base_link
   - forearm_link
-  min_distance_m: -0.0901
+  min_distance_m: -0.079
 - links:
   - base_link
   - upper_arm_link
-  min_distance_m: -0.0394
+  min_distance_m: -0.0158
   note: disabled by the SRDF, but collided in sampling
 - links:
   - base_link
@@ -71,13 +76,8 @@ checked:
   min_distance_m: -0.0686
 - links:
   - forearm_link
-  - wrist_2_link
-  min_distance_m: -0.0144
-  note: disabled by the SRDF, but collided in sampling
-- links:
-  - forearm_link
   - wrist_3_link
-  min_distance_m: -0.0489
+  min_distance_m: -0.0286
   note: disabled by the SRDF, but collided in sampling
 - links:
   - shoulder_link
@@ -94,12 +94,12 @@ checked:
 - links:
   - upper_arm_link
   - wrist_1_link
-  min_distance_m: -0.0887
+  min_distance_m: -0.0846
 - links:
   - upper_arm_link
   - wrist_2_link
-  min_distance_m: -0.0948
+  min_distance_m: -0.091
 - links:
   - upper_arm_link
   - wrist_3_link
-  min_distance_m: -0.0794
+  min_distance_m: -0.0738

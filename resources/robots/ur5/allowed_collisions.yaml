@@ -21,7 +21,7 @@ allowed:
 - links:
   - forearm_link
   - wrist_1_link
-  min_distance_m: -0.0014
+  min_distance_m: -0.0
   reason: adjacent
 - links:
   - shoulder_link
@@ -47,11 +47,11 @@ checked:
 - links:
   - base_link
   - forearm_link
-  min_distance_m: -0.102
+  min_distance_m: -0.0965
 - links:
   - base_link
   - upper_arm_link
-  min_distance_m: -0.0395
+  min_distance_m: -0.0336
   note: disabled by the SRDF, but collided in sampling
 - links:
   - base_link
@@ -72,12 +72,12 @@ checked:
 - links:
   - forearm_link
   - wrist_2_link
-  min_distance_m: -0.0206
+  min_distance_m: -0.0121
   note: disabled by the SRDF, but collided in sampling
 - links:
   - forearm_link
   - wrist_3_link
-  min_distance_m: -0.0447
+  min_distance_m: -0.0359
   note: disabled by the SRDF, but collided in sampling
 - links:
   - shoulder_link
@@ -98,8 +98,8 @@ checked:
 - links:
   - upper_arm_link
   - wrist_2_link
-  min_distance_m: -0.102
+  min_distance_m: -0.1009
 - links:
   - upper_arm_link
   - wrist_3_link
-  min_distance_m: -0.0952
+  min_distance_m: -0.0943

@@ -90,7 +90,7 @@ checked:
 - links:
   - upper_arm_link
   - wrist_2_link
-  min_distance_m: -0.1219
+  min_distance_m: -0.11
 - links:
   - upper_arm_link
   - wrist_3_link

@@ -8,6 +8,7 @@ import sys
 
 import pytest
 
+from kinteach_gui.backends.operator import APPROACH_S, SETTLE_S
 from kinteach_gui.bench.__main__ import GROUPS, main
 from tests.backends.ur_rig import ur_ports
 
@@ -55,7 +56,7 @@ def test_the_motion_group_compares_with_per_sample_python() -> None:
 def test_the_sim_group_measures_the_engine_loop() -> None:
     (row,) = run_group("sim", "--quick")
     assert row["name"] == "sim_realtime_factor" and row["baseline"] == "bare_mj_step"
-    assert row["params"]["simulated_s"] == pytest.approx(3.5, abs=0.01) and row["value"] > 1.0
+    assert row["params"]["simulated_s"] == pytest.approx(APPROACH_S + 2.0 + SETTLE_S, abs=0.01) and row["value"] > 1.0
 
 
 def test_an_unknown_group_lists_the_valid_ones(capsys: pytest.CaptureFixture[str]) -> None:

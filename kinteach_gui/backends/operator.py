@@ -44,6 +44,13 @@ class Hand:
         return self.stiffness * (self.target - position) - self.damping * velocity
 
 
+#: [s] from where the hand picks the tool up to the path's beginning.
+APPROACH_S = 1.5
+#: [s] the hand holds the end still before letting go, as a person ends a demonstration: the arm,
+#: pulled by a spring, lags its target, and let go at once it was still moving at 0.25 rad/s.
+SETTLE_S = 0.8
+
+
 @dataclass
 class ScriptedDemo:
     """A TCP target path p(t) [m] for a demonstration of ``duration`` [s], relative to ``origin``."""
@@ -53,7 +60,8 @@ class ScriptedDemo:
     duration: float
     seed: int = 0
     start: np.ndarray | None = None  # where the hand picks the tool up
-    approach: float = 1.5  # [s] from ``start`` to the path's beginning
+    approach: float = APPROACH_S
+    settle: float = SETTLE_S
     waypoints: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
@@ -95,8 +103,8 @@ class ScriptedDemo:
 
     @property
     def total_duration(self) -> float:
-        """Approach plus the demonstration itself [s]."""
-        return self.duration + (self.approach if self.start is not None else 0.0)
+        """Approach, the demonstration itself and the hold at its end [s]."""
+        return self.duration + self.settle + (self.approach if self.start is not None else 0.0)
 
     def targets(self, times: np.ndarray) -> np.ndarray:
         """Where the hand pulls at each of ``times`` (N,) [s]; (N, 3) [m]."""

@@ -26,8 +26,9 @@ from kinteach_gui.motion.linear import affine_scan, second_order_step
 
 ALPHA_X = math.log(100.0)  # the phase reaches 0.01 at t = τ
 #: A dimension ends at rest when its mean speed over the demonstration's last `END_WINDOW` is under
-#: this fraction of its peak speed (sensor noise on the thesis's bags: 0.2–1 %).
-END_REST_SPEED = 0.05
+#: this fraction of its peak speed: sensor noise on the thesis's bags is 0.2–1 %; a simulated
+#: demonstration trimmed 2 mrad before its rest point, up to 10 %; a recording stopped mid-motion, 50 %.
+END_REST_SPEED = 0.15
 END_WINDOW = 0.02
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from kinteach_gui.backends.operator import APPROACH_S, SETTLE_S
 from kinteach_gui import cli
 from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.robot.model import load_robot
@@ -22,7 +23,8 @@ THESIS_BAGS = ("Pick_and_place_1.bag", "polyscope_smooth_pick_place.bag")
 def test_record_learn_plan_execute(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     bag = tmp_path / "demo"
     assert cli.main(["record", "--robot", "ur3", "--demo", "curve", "--out", str(bag), "--seconds", "3", "--seed", "2"]) == 0
-    assert "recorded 2251 samples (4.502 s at 500 Hz) of 'curve'" in capsys.readouterr().out
+    samples = int((APPROACH_S + 3.0 + SETTLE_S) * 500) + 1  # the approach, the demonstration, the hold at its end
+    assert f"recorded {samples} samples ({(samples - 1) / 500 + 0.002:.3f} s at 500 Hz) of 'curve'" in capsys.readouterr().out
     demo = load_demonstration(bag)
     assert demo.robot == "ur3" and demo.tcp_pose is not None and demo.wrench is not None
     assert cli.main(["learn", str(bag), "--out", str(tmp_path / "m.yaml")]) == 0

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from kinteach_gui.backends.operator import APPROACH_S, SETTLE_S
 from kinteach_gui.backends.protocol import Mode
 from kinteach_gui.backends.registry import create_backend
 from kinteach_gui.core.errors import EngineRefused, RobotConnectionError, ValidationFailed
@@ -84,7 +85,7 @@ def test_a_scripted_demonstration_is_recorded_at_500_hz(tmp_path: Path, name: st
         made.shutdown()
     assert ended.recording.ok and ended.recording.samples_written == ended.recording.samples_recorded
     demo = load_demonstration(tmp_path / name)
-    expected = (4.0 + 1.5) * 500  # the approach, then the demonstration
+    expected = (APPROACH_S + 4.0 + SETTLE_S) * 500  # the approach, the demonstration, the hold at its end
     assert abs(len(demo.times) - expected) <= 2 and len(demo.times) == ended.recording.samples_written
     assert np.allclose(np.diff(demo.times), 0.002, atol=1e-9)  # no dropped sample
     assert demo.notes == ()

@@ -9,10 +9,11 @@ import pytest
 from kinteach_gui.bench.validate import NaiveFclChecker, pick_and_place
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.core.plan import JointPlan
-from kinteach_gui.robot.kinematics import IKSolver
+from kinteach_gui.robot.collision import CollisionWorld
+from kinteach_gui.robot.kinematics import IKSolver, joint_frames
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import default_scene, scene_from_dict
-from kinteach_gui.robot.validation import PlanValidator, ValidationOptions, ViolationKind
+from kinteach_gui.robot.validation import PlanValidator, ValidationOptions, ViolationKind, _PairDistance
 
 UR5 = load_robot("ur5")
 HALF_PI = np.pi / 2
@@ -215,3 +216,19 @@ def test_every_link_pair_is_reported_once_when_all_violations_are_asked_for() ->
     report = PlanValidator(UR5, default_scene(), ValidationOptions(find_all=True)).validate(hold([0, -0.3, 1.6, -HALF_PI, -HALF_PI, 0]))
     pairs = [v.pair for v in report.violations if v.kind is ViolationKind.SCENE_COLLISION]
     assert ("forearm_link", "table") in pairs and len(pairs) == len(set(pairs))
+
+
+def test_a_folded_wrist_beside_the_ur3_forearm_is_not_a_collision() -> None:
+    """A pose of the thesis's down_up_curve demonstration, recorded on a real UR3: the forearm's single
+    convex hull filled the waist of its tube and overlapped wrist 2 by 12.2 mm; the vendor meshes are
+    13.8 mm apart there. The forearm is now three slab hulls, and the check keeps its 5 mm clearance."""
+    ur3 = load_robot("ur3")
+    q = np.array([-0.7674, -2.352, -1.8599, 1.0785, 0.7717, 4.6589])
+    report = PlanValidator(ur3, default_scene()).validate(hold(q, ur3))
+    assert report.ok, report.first_violation
+    world = CollisionWorld(ur3, default_scene(), allowed=set())  # every pair, forearm–wrist 2 included
+    pieces = [p for p in world.pairs if set(p.names) == {"forearm_link", "wrist_2_link"}]
+    rotation, position = joint_frames(ur3, q[None])
+    gaps = [_PairDistance(p)(world.object_pose(p.a, rotation, position, 0), world.object_pose(p.b, rotation, position, 0))[0]
+            for p in pieces]
+    assert len(pieces) == 3 and 0.010 < min(gaps) < 0.016

@@ -30,6 +30,11 @@ ALPHA_X = math.log(100.0)  # the phase reaches 0.01 at t = τ
 #: demonstration trimmed 2 mrad before its rest point, up to 10 %; a recording stopped mid-motion, 50 %.
 END_REST_SPEED = 0.15
 END_WINDOW = 0.02
+NOISE_SPEED = 0.01
+END_CHUNK = 8192  # steps integrated at once for the end conditions
+#: Where the fit held at rest reproduces a dimension this many times worse than the free fit, the free one stays.
+HELD_WORSE = 1.5
+HELD_COST = 1e-3
 
 
 def phase_rate(tracking_error: np.ndarray | None, error_limit: np.ndarray | None) -> float:
@@ -114,9 +119,9 @@ class JointDMP(Primitive):
         self.notes_: list[str] = []
         self.scaling = np.eye(n_dims)
         centres = np.exp(-self.alpha_x * np.linspace(0.0, 1.0, n_bases))
-        spacing = np.abs(np.diff(centres)) if n_bases > 1 else np.array([1.0])
+        spacing = np.append(np.abs(np.diff(centres)), abs(centres[-2] - centres[-1])) if n_bases > 1 else np.array([1.0])
         self._centres = centres
-        self._widths = 1.0 / (self.width * np.append(spacing, spacing[-1])) ** 2
+        self._widths = 1.0 / (self.width * spacing) ** 2
 
     # -------------------------------------------------------------- bases
     def features(self, phase: np.ndarray) -> np.ndarray:
@@ -185,15 +190,29 @@ class JointDMP(Primitive):
         phase = np.exp(-self.alpha_x * t / tau)
         target = (tau**2 * ydd + self.d * tau * yd) / self.k - (goal - y) + (goal - start) * phase[:, None]
         phi = self.features(phase)
-        self.weights_ = ridge_weights(phi, target, self.regularization)  # also says when the bases cannot be fitted
+        free = ridge_weights(phi, target, self.regularization)  # also says when the bases cannot be fitted
+        self.weights_ = free
+        self.start_, self.goal_, self.tau_, self.period_ = start.copy(), goal.copy(), tau, period
+        self.notes_ = [note] if note else []
         held = self.end_at_rest and self.n_bases >= 3  # three conditions need three weights
         resting = self.resting_at_end(t, yd) if held else np.zeros(self.n_dims, dtype=bool)
         if np.any(resting):
             rows, values = self._end_conditions(start, goal, tau, period)
-            self.weights_[resting] = constrained_ridge_weights(phi, target[:, resting], self.regularization, rows,
-                                                               values[:, resting])
-        self.start_, self.goal_, self.tau_, self.period_ = start.copy(), goal.copy(), tau, period
-        self.notes_ = [note] if note else []
+            weights = free.copy()
+            weights[resting] = constrained_ridge_weights(phi, target[:, resting], self.regularization, rows,
+                                                         values[:, resting])
+            # Few bases cannot hold the end and follow the path too (polyscope, 20 bases: 7.3 mrad RMS
+            # held against 1.9 free): where holding costs more than `HELD_WORSE` times the free fit's
+            # error and `HELD_COST` of the largest dimension's range, the free fit stays.
+            rms_free, rms_held = self._replay_rms(t, y, free), self._replay_rms(t, y, weights)
+            costly = resting & (rms_held > HELD_WORSE * rms_free) & (rms_held - rms_free > HELD_COST * np.ptp(y, axis=0).max())
+            weights[costly] = free[costly]
+            self.weights_ = weights
+            if np.any(costly):
+                named = ", ".join(self.names[j] for j in np.flatnonzero(costly))
+                self.notes_.append(f"holding the end at rest would make the reproduction of {named} over "
+                                   f"{HELD_WORSE:g}× worse with {self.n_bases} basis functions: fitted freely there, it "
+                                   "may still be moving at τ and settle after it (more bases hold it)")
         if self.end_at_rest and not held:
             self.notes_.append(f"{self.n_bases} basis functions cannot also hold the end at rest (that needs 3): "
                                "fitted freely, the motion may still be moving at τ and settle after it")
@@ -205,17 +224,29 @@ class JointDMP(Primitive):
         self.configure()
         return self
 
+    def _replay_rms(self, t: np.ndarray, y: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """RMS (n_dims,) of the replay with ``weights`` against the demonstration y (N, n_dims) at times t (N,)."""
+        self.weights_ = weights
+        self.configure()
+        times, replay = self.open_loop()
+        return np.sqrt(np.mean((np.column_stack([np.interp(t, times, replay[:, j]) for j in range(self.n_dims)]) - y) ** 2,
+                               axis=0))
+
     @staticmethod
     def resting_at_end(times: np.ndarray, yd: np.ndarray) -> np.ndarray:
         """Which dimensions (n_dims,) bool the demonstration ends at rest in.
 
         times : (N,) [s] uniform; yd : (N, n_dims) its velocities. Mean speed over the last
-        `END_WINDOW` of the duration (at least 5 samples) under `END_REST_SPEED` of the peak.
+        `END_WINDOW` of the duration (at least 5 samples) under `END_REST_SPEED` of its own peak, or
+        under `NOISE_SPEED` of the fastest dimension's.
         """
         last = max(5, int(math.ceil(END_WINDOW * len(times))))
         speed = np.abs(yd)
         peak = speed.max(axis=0)
-        return speed[-last:].mean(axis=0) <= END_REST_SPEED * peak
+        end = speed[-last:].mean(axis=0)
+        # A dimension that hardly moves (a constant one, with sensor noise) is at rest at the noise's speed
+        # too: measured against the fastest dimension's peak.
+        return (end <= END_REST_SPEED * peak) | (end <= NOISE_SPEED * peak.max())
 
     def _end_conditions(self, start: np.ndarray, goal: np.ndarray, tau: float, period: float) -> tuple[np.ndarray, np.ndarray]:
         """Linear conditions on the weights, rows (3, n_bases) and values (3, n_dims): at the end of
@@ -226,20 +257,23 @@ class JointDMP(Primitive):
         response of the transformation system to that basis alone, all integrated at once.
         """
         steps = max(1, int(round(tau / period)))
-        phase = np.exp(-self.alpha_x * np.arange(steps + 1) * period / tau)
-        forced = self.forced(phase)
-        bases = self.k * self.features(phase) * forced[:, None]  # (steps + 1, n_bases): drive per unit weight
-        free = self.k * (goal - (goal - start) * np.where(forced, phase, 0.0)[:, None])  # (steps + 1, n_dims)
-        drive = np.vstack([bases.T, free.T])
-        n = len(drive)
+        n = self.n_bases + self.n_dims
         phi, gamma0, gamma1 = second_order_step(np.full(n, self.k), np.full(n, self.d), tau, period)
         hold = gamma0 - gamma1
-        offsets = (hold[:, 0, None] * drive[:, :-1] + gamma1[:, 0, None] * drive[:, 1:],
-                   hold[:, 1, None] * drive[:, :-1] + gamma1[:, 1, None] * drive[:, 1:])
-        initial = np.zeros((n, 2))
-        initial[self.n_bases:, 0] = start
-        y, z = affine_scan(phi, offsets, initial)
-        y_end, z_end = y[:, -1], z[:, -1]
+        state = np.zeros((n, 2))
+        state[self.n_bases:, 0] = start
+        # A chunk of steps at a time, carrying the state: only the end is needed, and a 10-minute
+        # recording's full (n_bases + n_dims) × N responses would take gigabytes.
+        for first in range(0, steps, END_CHUNK):
+            phase = np.exp(-self.alpha_x * np.arange(first, min(first + END_CHUNK, steps) + 1) * period / tau)
+            forced = self.forced(phase)
+            drive = np.vstack([(self.k * self.features(phase) * forced[:, None]).T,  # per unit weight
+                               (self.k * (goal - (goal - start) * np.where(forced, phase, 0.0)[:, None])).T])
+            offsets = (hold[:, 0, None] * drive[:, :-1] + gamma1[:, 0, None] * drive[:, 1:],
+                       hold[:, 1, None] * drive[:, :-1] + gamma1[:, 1, None] * drive[:, 1:])
+            y, z = affine_scan(phi, offsets, state)
+            state = np.column_stack([y[:, -1], z[:, -1]])
+        y_end, z_end = state[:, 0], state[:, 1]
         at_tau = math.exp(-self.alpha_x)
         rows = np.vstack([y_end[:self.n_bases], z_end[:self.n_bases], self.features(np.array([at_tau]))[0]])
         values = np.vstack([goal - y_end[self.n_bases:], -z_end[self.n_bases:], (goal - start) * at_tau])

@@ -360,6 +360,16 @@ class SpeedProfile:
         self.weights_ = (psi.T @ np.clip(nu[keep], *SPEED_BOUNDS) + rho) / (mass + rho)
         return self
 
+    def stretch(self, times: np.ndarray, duration: float) -> np.ndarray:
+        """When (N,) [s] a run at ν(t / duration) passes the samples a plan reaches at ``times`` (N,) [s], from 0.
+
+        Past ``duration`` (a plan's settling tail) ν is 1.
+        """
+        times = np.asarray(times, dtype=float)
+        middle = 0.5 * (times[:-1] + times[1:]) / positive("the duration", duration)
+        nu = np.where(middle <= 1.0, self(np.minimum(middle, 1.0)), 1.0)
+        return np.concatenate([[0.0], np.cumsum(np.diff(times) / nu)])
+
     def retime(self, times: np.ndarray, positions: np.ndarray, duration: float) -> tuple[np.ndarray, np.ndarray]:
         """A plan (times (N,) [s], uniform, from 0; positions (N, n)) run at ν(t / duration) along its own path.
 
@@ -368,9 +378,7 @@ class SpeedProfile:
         """
         times, positions = np.asarray(times, dtype=float), np.asarray(positions, dtype=float)
         dt = float(times[1] - times[0])
-        middle = 0.5 * (times[:-1] + times[1:]) / positive("the duration", duration)
-        nu = np.where(middle <= 1.0, self(np.minimum(middle, 1.0)), 1.0)
-        stretched = np.concatenate([[0.0], np.cumsum(np.diff(times) / nu)])
+        stretched = self.stretch(times, duration)
         count = int(math.floor(stretched[-1] / dt + 1e-9)) + 1
         new_times = np.arange(count) * dt
         if new_times[-1] < stretched[-1] - 1e-9:

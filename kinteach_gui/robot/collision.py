@@ -77,27 +77,44 @@ def _radius(frame_T_object: np.ndarray, points: np.ndarray) -> float:
     return float(np.max(np.linalg.norm(placed, axis=1)))
 
 
-def load_allowed_pairs(robot_id: str) -> set[frozenset[str]]:
-    """Link pairs of this robot that are never checked against each other (see its YAML file)."""
+#: Reasons of allowed pairs that hold whatever the clearance (the rest rest on distances seen in sampling).
+STRUCTURAL_REASONS = ("adjacent", "always in contact")
+#: A pair allowed because sampling never saw it closer than its ``min_distance_m`` is checked after all when
+#: the clearance asked for comes within this of that distance [m]: sampling found no closer pose, not that none exists.
+SAMPLED_GAP_MARGIN_M = 0.005
+
+
+def load_allowed_pairs(robot_id: str, clearance_m: float | None = None) -> set[frozenset[str]]:
+    """Link pairs of this robot that are not checked against each other (see its YAML file).
+
+    With ``clearance_m`` [m], a pair allowed only on the distances seen in sampling (the vendor's
+    SRDF, or never close) stays checked unless the smallest distance seen is at least
+    ``clearance_m + SAMPLED_GAP_MARGIN_M`` (the UR3's forearm and wrist 2 come within 5.2 mm).
+    """
     path = robot_dir(robot_id) / "allowed_collisions.yaml"
     if not path.exists():
         return set()
     data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    return {frozenset(entry["links"]) for entry in data["allowed"]}
+    return {frozenset(entry["links"]) for entry in data["allowed"]
+            if clearance_m is None or entry["reason"] in STRUCTURAL_REASONS
+            or entry["min_distance_m"] >= clearance_m + SAMPLED_GAP_MARGIN_M}
 
 
 class CollisionWorld:
     """Objects and pairs for ``model`` in ``scene``.
 
-    Allowed (never checked): the robot's allowed link pairs, the base link against the table it
-    stands on, and the tool against the link carrying the flange.
+    Allowed (never checked): the robot's allowed link pairs (for ``clearance_m``, see
+    `load_allowed_pairs`), the base link against the table it stands on, and the tool against the
+    link carrying the flange.
     """
 
-    def __init__(self, model: RobotModel, scene: Scene, allowed: set[frozenset[str]] | None = None) -> None:
+    def __init__(self, model: RobotModel, scene: Scene, allowed: set[frozenset[str]] | None = None,
+                 clearance_m: float | None = None) -> None:
         self.model = model
         self.scene = scene
         self.world_T_base = scene.world_T_base
-        self.allowed = load_allowed_pairs(model.id) if allowed is None else allowed
+        # The clearance a check asks for: pairs sampling saw closer than it (plus a margin) stay checked.
+        self.allowed = load_allowed_pairs(model.id, clearance_m) if allowed is None else allowed
         links = [
             CollisionObject(b.link, "link", b.joint, b.joint_T_body, b.shape, _radius(b.joint_T_body, b.vertices))
             for b in model.bodies

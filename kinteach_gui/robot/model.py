@@ -96,12 +96,6 @@ class RobotModel:
         """Position limits with endless joints taken as one turn each way (for random sampling)."""
         return np.maximum(self.lower, -2 * np.pi), np.minimum(self.upper, 2 * np.pi)
 
-    def body(self, link: str) -> CollisionBody:
-        for body in self.bodies:
-            if body.link == link:
-                return body
-        raise KinTeachError(f"robot {self.id} has no link {link!r}; links: {', '.join(b.link for b in self.bodies)}")
-
 
 def _axis_of(joint: pin.JointModel) -> np.ndarray:
     name = joint.shortname()

@@ -210,7 +210,7 @@ class PlanValidator:
         self.model = model
         self.scene = scene
         self.options = options or ValidationOptions()
-        self.world = CollisionWorld(model, scene)
+        self.world = CollisionWorld(model, scene, clearance_m=self.options.clearance_m)
         self._distances = [_PairDistance(p) for p in self.world.pairs]
         self._pin_data = model.pin_model.createData()
         flange = model.joint_T_flange @ scene.flange_T_tcp

@@ -104,6 +104,9 @@ class LearnParameters:
             raise InputError(f"end at rest must be true or false, got {self.end_at_rest!r}")
         if self.stamps not in STAMPS:
             raise UnknownChoiceError("time stamps", self.stamps, STAMPS)
+        if not self.end_at_rest and self.formulation == "rosdmp":
+            raise InputError("the ROS-DMP formulation keeps the original's fit, which is free at its end; "
+                             "--free-end (end at rest off) applies to the joint, Cartesian and reversible ones")
         if self.stamps == "index" and self.formulation != "rosdmp":
             raise InputError("learning on sample indices (stamps 'index') is the ROS-DMP formulation's; the others "
                              "learn on the recorded time stamps")

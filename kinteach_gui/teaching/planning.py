@@ -297,11 +297,17 @@ def _retrace(primitive, motion: MotionFile, request: PlanRequest) -> PlannedMoti
     # Re-fit to this plan's own path, reversed (SPEC: or the two directions drift apart): the
     # stored backward DMP generalises to a new start and goal along another path (0.12 rad away).
     back = JointDMP(forward.n_dims, forward.n_bases, forward.k, forward.d, forward.alpha_x, forward.width,
-                    forward.regularization).imitate(times, path[::-1])
+                    forward.regularization, forward.end_at_rest, forward.names).imitate(times, path[::-1])
     time_constant = back.tau
     here = path[-1] if request.retrace_from is None else back._vector("where the robot is", request.retrace_from)
     gaps = np.max(np.abs(path - here), axis=1)
-    nearest, pass_note = _nearest_pass(gaps, request.retrace_progress)
+    progress = request.retrace_progress
+    profile = motion.parameters.get("speed_profile")
+    if progress is not None and profile is not None and request.speed_profile and 0.0 <= progress <= 1.0:
+        # The stopped run was this path run at the taught speed: its share of that plan's time, on the path.
+        stretched = SpeedProfile(len(profile), profile).stretch(times, tau)
+        progress = float(np.interp(progress * stretched[-1], stretched, times)) / float(times[-1])
+    nearest, pass_note = _nearest_pass(gaps, progress)
     # Within the settle tolerance of the start is at the start: the path starts from rest, so its
     # first samples are nearly one point, and a finished retrace leaves the robot a few µrad off.
     at_start = gaps[0] <= SETTLED_RAD
@@ -356,14 +362,20 @@ def _nearest_pass(gaps: np.ndarray, progress: float | None) -> tuple[int, str | 
         raise InputError(f"the retrace progress is a share of the path from 0 to 1, got {progress!r}")
     last = len(gaps) - 1
     index = np.arange(len(gaps))
-    if progress is not None:
-        window = np.flatnonzero(np.abs(index - progress * last) <= RETRACE_WINDOW * last)
+    if progress is not None:  # at least the sample nearest to the progress, on a path of a few samples
+        window = np.flatnonzero(np.abs(index - progress * last) <= max(RETRACE_WINDOW * last, 0.5))
         best = int(window[np.argmin(gaps[window])])
         if gaps[best] <= ON_PATH_RAD:
             return best, None
     nearest = int(np.argmin(gaps))
-    others = np.flatnonzero((gaps <= ON_PATH_RAD) & (np.abs(index - nearest) > OTHER_PASS * last))
-    if gaps[nearest] > ON_PATH_RAD or others.size == 0:
+    if gaps[nearest] > ON_PATH_RAD:
+        return nearest, None
+    # Another pass: on the path again, far along it, with the path away from the robot in between (not a pause).
+    away = gaps > ON_PATH_RAD
+    left = np.maximum.accumulate(np.where(away, index, -1))  # the last sample away from the robot up to each
+    others = [int(i) for i in np.flatnonzero((gaps <= ON_PATH_RAD) & (np.abs(index - nearest) > OTHER_PASS * last))
+              if left[max(i, nearest)] > min(i, nearest)]
+    if not others:
         return nearest, None
     return nearest, (f"the path passes the robot's joints at {nearest / last:.0%} and again at {others[0] / last:.0%} "
                      f"of the way: the retrace starts at {nearest / last:.0%}, the nearest (the Execute tab knows where "

@@ -705,8 +705,9 @@ class ExecuteTab(QWidget):
         self._stopped_at = None
         if (result.kind is RunKind.PLAN and not completed and self._running is not None and not self._running[1]
                 and result.samples_total > 1):
-            self._stopped_at = (self._running[0], min(1.0, result.samples_executed / (result.samples_total - 1)),
-                                np.asarray(result.final_q, dtype=float).copy())
+            # samples_executed counts the samples passed: the last one passed is one before.
+            share = min(1.0, max(0, result.samples_executed - 1) / (result.samples_total - 1))
+            self._stopped_at = (self._running[0], share, np.asarray(result.final_q, dtype=float).copy())
         self.progress.setValue(1000 if completed else self.progress.value())
         figures = (f" Tracking error max {result.max_tracking_error * 1000:.2f} mrad, "
                    f"RMS {result.rms_tracking_error * 1000:.2f} mrad.") if result.cycles else ""

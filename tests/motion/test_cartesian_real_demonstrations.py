@@ -247,12 +247,7 @@ def test_a_retrace_starts_on_the_pass_the_robot_stopped_on_where_the_path_passes
     motion = learn(demo, LearnParameters("reversible"), MODEL, SCENE).motion
     path = plan_timed(motion, PlanRequest(), MODEL, SCENE).plan.positions
     last = len(path) - 1
-    gaps = np.max(np.abs(path[:, None, :] - path[None, :, :]), axis=2)
-    index = np.arange(len(path))
-    # i on the way back up, j on the way down, both clear of the start.
-    later, earlier = np.nonzero((gaps > 0.004) & (gaps < 0.02) & (index[:, None] - index > 0.2 * last)
-                                & (gaps[:, :1] > 0.006) & (gaps[:1, :] > 0.005))
-    i, j = int(later[0]), int(earlier[0])
+    i, j = _double_pass(path)
     stopped = path[i] + 0.9 * (path[j] - path[i])  # stopped on the later pass, a few mrad off it toward the first
     guessed = plan_timed(motion, PlanRequest(retrace_from=stopped, reverse=True), MODEL, SCENE)
     assert "the path passes the robot's joints at" in guessed.notes[-1]
@@ -263,3 +258,50 @@ def test_a_retrace_starts_on_the_pass_the_robot_stopped_on_where_the_path_passes
     assert abs(told.plan.duration - guessed.plan.duration) > 0.1 * told.plan.duration  # the loop between the passes
     with pytest.raises(InputError, match="a share of the path from 0 to 1"):
         plan_timed(motion, PlanRequest(retrace_from=stopped, reverse=True, retrace_progress=1.5), MODEL, SCENE)
+
+
+def _double_pass(path: np.ndarray) -> tuple[int, int]:
+    """A sample i on the way back up and j on the way down, 4–20 mrad apart, both clear of the start."""
+    last = len(path) - 1
+    gaps = np.max(np.abs(path[:, None, :] - path[None, :, :]), axis=2)
+    index = np.arange(len(path))
+    later, earlier = np.nonzero((gaps > 0.004) & (gaps < 0.02) & (index[:, None] - index > 0.2 * last)
+                                & (gaps[:, :1] > 0.006) & (gaps[:1, :] > 0.005))
+    return int(later[0]), int(earlier[0])
+
+
+def test_the_stopped_runs_progress_is_read_on_the_path_when_the_motion_runs_at_a_taught_speed() -> None:
+    """The Execute tab's share is of the plan it ran, re-timed by the motion's speed profile: it was read
+    as a share of the path (a stop at 60 % of the plan is at 37 % of the path with a 0.5×/2× profile)."""
+    import dataclasses
+
+    demo = load_demonstration(shared_fixture("roy_dmp/Pick_and_place_1.bag"), MODEL.joint_names)
+    learned = learn(demo, LearnParameters("reversible"), MODEL, SCENE).motion
+    profile = [1.0] * 30 + [2.0] * 40 + [0.5] * 30  # faster, then slower, along the path
+    motion = dataclasses.replace(learned, parameters=learned.parameters | {"speed_profile": profile})
+    path = plan_timed(motion, PlanRequest(speed_profile=False), MODEL, SCENE).plan.positions
+    ran = plan_timed(motion, PlanRequest(), MODEL, SCENE).plan.positions
+    i, j = _double_pass(path)
+    last = len(path) - 1
+    k = int(np.argmin(np.max(np.abs(ran - path[i]), axis=1)))  # where the run was when it stopped
+    stopped = path[i] + 0.9 * (path[j] - path[i])
+    told = plan_timed(motion, PlanRequest(retrace_from=stopped, reverse=True, retrace_progress=k / (len(ran) - 1)),
+                      MODEL, SCENE)
+    share = float(re.search(r"from (\d+)% of the way along", told.notes[0]).group(1)) / 100
+    assert abs(share - i / last) <= 0.02 and len(told.notes) == 1, told.notes
+    assert abs(k / (len(ran) - 1) - i / last) > 0.05  # the plan's share and the path's differ here
+
+
+def test_a_retrace_progress_on_a_path_of_a_few_samples_and_a_pause_are_no_passes() -> None:
+    demo = load_demonstration(shared_fixture("roy_dmp/Pick_and_place_1.bag"), MODEL.joint_names)
+    motion = learn(demo, LearnParameters("reversible"), MODEL, SCENE).motion
+    short = plan_timed(motion, PlanRequest(tau=5.0, dt=0.5), MODEL, SCENE).plan.positions  # 11 samples
+    planned = plan_timed(motion, PlanRequest(tau=5.0, dt=0.5, retrace_from=short[7], reverse=True, retrace_progress=0.5),
+                         MODEL, SCENE)
+    assert "retraces the path back to the start" in planned.notes[0]  # it used to raise on an empty window
+    # The first 21 % barely moves (4.7 mrad): a robot stopped there is not on a second pass of the path.
+    path = plan_timed(motion, PlanRequest(), MODEL, SCENE).plan.positions
+    early = int(0.2 * (len(path) - 1))
+    k = int(np.argmax(np.max(np.abs(path[:early] - path[0]), axis=1)))
+    planned = plan_timed(motion, PlanRequest(retrace_from=path[k], reverse=True), MODEL, SCENE)
+    assert len(planned.notes) == 1, planned.notes

@@ -38,13 +38,16 @@ def test_learn_plan_check(tmp_path: Path, capsys: pytest.CaptureFixture[str], ba
     assert cli.main(["check", str(plan), "--robot", "ur3"]) == 0
 
 
-def test_learn_free_end_keeps_the_plain_fit(tmp_path: Path, bag: Path) -> None:
+def test_learn_free_end_keeps_the_plain_fit(tmp_path: Path, bag: Path, capsys: pytest.CaptureFixture[str]) -> None:
     held, free = tmp_path / "held.yaml", tmp_path / "free.yaml"
     assert cli.main(["learn", str(bag), "--robot", "ur3", "--out", str(held)]) == 0
     assert cli.main(["learn", str(bag), "--robot", "ur3", "--free-end", "--out", str(free)]) == 0
     held_motion, free_motion = load_motion(held), load_motion(free)
     assert held_motion.parameters["end_at_rest"] is True and free_motion.parameters["end_at_rest"] is False
     assert not np.allclose(held_motion.weights, free_motion.weights)
+    rosdmp = tmp_path / "rosdmp.yaml"
+    assert cli.main(["learn", str(bag), "--robot", "ur3", "--formulation", "rosdmp", "--free-end", "--out", str(rosdmp)]) == 2
+    assert not rosdmp.exists() and "the ROS-DMP formulation keeps the original's fit" in capsys.readouterr().err
 
 
 def test_plan_to_a_new_goal_and_reverse(tmp_path: Path, bag: Path) -> None:

@@ -223,3 +223,37 @@ def test_two_bases_cannot_hold_the_end_and_say_so() -> None:
     assert "2 basis functions cannot also hold the end at rest" in dmp.notes_[-1]
     with pytest.raises(InputError, match="end_at_rest must be true or false"):
         JointDMP(3, end_at_rest="yes")
+
+
+def test_the_end_conditions_do_not_depend_on_the_chunks_they_are_integrated_in(monkeypatch) -> None:
+    """Integrated a chunk of steps at a time (memory stays bounded on a long recording), exactly."""
+    import kinteach_gui.motion.joint_dmp as joint_dmp
+
+    t, y = smooth_demo()
+    whole = JointDMP(3).imitate(t, y).weights_
+    monkeypatch.setattr(joint_dmp, "END_CHUNK", 7)
+    np.testing.assert_allclose(JointDMP(3).imitate(t, y).weights_, whole, rtol=0, atol=1e-9 * np.abs(whole).max())
+
+
+def test_few_bases_keep_the_free_fit_where_holding_the_end_costs_the_path() -> None:
+    """Three conditions on three weights ignore the demonstration (0.70 off on a 1 rad move, free 0.09)."""
+    t = np.linspace(0.0, 4.0, 1000)
+    s = t / 4.0
+    y = np.column_stack([10 * s**3 - 15 * s**4 + 6 * s**5] * 2)
+    for n_bases, held in ((3, False), (5, False), (50, True)):
+        dmp = JointDMP(2, n_bases=n_bases).imitate(t, y)
+        np.testing.assert_array_equal(dmp.weights_ == JointDMP(2, n_bases=n_bases, end_at_rest=False).imitate(t, y).weights_,
+                                      not held)
+        assert any("would make the reproduction of 0, 1 over 1.5× worse" in n for n in dmp.notes_) == (not held)
+    with pytest.raises(InputError, match="the number of basis functions must be at least 1"):
+        JointDMP(2, n_bases=0)
+    assert np.isfinite(JointDMP(2, n_bases=1).imitate(t, y).open_loop()[1]).all()  # one basis: its width was off by one
+
+
+def test_a_dimension_that_only_has_sensor_noise_ends_at_rest() -> None:
+    t, y = smooth_demo()
+    noisy = np.column_stack([y[:, 0], 0.2 + np.random.default_rng(0).normal(0.0, 3e-6, len(t))])  # a still joint: 0.5 % of the other's peak speed
+    dmp = JointDMP(2).imitate(t, noisy)
+    assert not dmp.notes_
+    _, plan = dmp.open_loop(duration=1.5 * dmp.tau)
+    assert np.abs(plan[-300:, 1] - dmp.goal[1]).max() < 1e-6

@@ -9,7 +9,7 @@ import pytest
 from kinteach_gui.bench.validate import NaiveFclChecker, pick_and_place
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.core.plan import JointPlan
-from kinteach_gui.robot.collision import CollisionWorld
+from kinteach_gui.robot.collision import CollisionWorld, load_allowed_pairs
 from kinteach_gui.robot.kinematics import IKSolver, joint_frames
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import default_scene, scene_from_dict
@@ -221,7 +221,8 @@ def test_every_link_pair_is_reported_once_when_all_violations_are_asked_for() ->
 def test_a_folded_wrist_beside_the_ur3_forearm_is_not_a_collision() -> None:
     """A pose of the thesis's down_up_curve demonstration, recorded on a real UR3: the forearm's single
     convex hull filled the waist of its tube and overlapped wrist 2 by 12.2 mm; the vendor meshes are
-    13.8 mm apart there. The forearm is now three slab hulls, and the check keeps its 5 mm clearance."""
+    13.8 mm apart there. The forearm is now three slab hulls (the pair is checked at a 5 mm clearance:
+    sampling saw it 5.2 mm apart)."""
     ur3 = load_robot("ur3")
     q = np.array([-0.7674, -2.352, -1.8599, 1.0785, 0.7717, 4.6589])
     report = PlanValidator(ur3, default_scene()).validate(hold(q, ur3))
@@ -232,3 +233,16 @@ def test_a_folded_wrist_beside_the_ur3_forearm_is_not_a_collision() -> None:
     gaps = [_PairDistance(p)(world.object_pose(p.a, rotation, position, 0), world.object_pose(p.b, rotation, position, 0))[0]
             for p in pieces]
     assert len(pieces) == 3 and 0.010 < min(gaps) < 0.016
+
+
+def test_a_pair_allowed_on_sampled_distances_is_checked_when_the_clearance_comes_near_them() -> None:
+    """The SRDF disables the UR3's forearm–wrist 2 pair and 20,000 samples never saw it closer than
+    5.2 mm: allowed, it was never checked, so a cell asking 10 mm passed a pose 5.19 mm apart."""
+    ur3 = load_robot("ur3")
+    pair = frozenset(("forearm_link", "wrist_2_link"))
+    assert pair in load_allowed_pairs("ur3") and pair not in load_allowed_pairs("ur3", clearance_m=0.005)
+    assert frozenset(("wrist_1_link", "wrist_3_link")) in load_allowed_pairs("ur3", clearance_m=0.005)  # 11.4 mm seen
+    folded = hold([0.0, -1.57, 1.57, 1.5708, 0.5236, 0.0], ur3)  # the closest pose of a 121 × 121 grid: 5.19 mm
+    assert PlanValidator(ur3, default_scene()).validate(folded).ok
+    report = PlanValidator(ur3, default_scene(), ValidationOptions(clearance_m=0.010)).validate(folded)
+    assert not report.ok and report.first_violation.pair == ("forearm_link", "wrist_2_link")

@@ -72,12 +72,12 @@ class JointDMP(Primitive):
         In each dimension where the demonstration ends at rest (`resting_at_end`), fit the weights
         so that the replay is at the goal, at rest and with a continuous drive at t = τ (three
         linear conditions on the least squares; with fewer than 3 bases the fit stays free).
-    names : tuple of str, optional
-        The dimensions' names, for notes (default "0", "1", …).
         A recorded demonstration ends with sensor noise (3–9 mrad/s on the thesis's bags): fit
         freely, the DMP is still moving at τ and its spring wanders a few mrad off the goal and
         back after it, so the time at which a plan settles jumps with the goal. False: the plain
         least-squares fit (Ijspeert et al.; dfki's movement_primitives).
+    names : tuple of str, optional
+        The dimensions' names, for notes (default "0", "1", …).
 
     Attributes
     ----------
@@ -119,7 +119,8 @@ class JointDMP(Primitive):
         self.notes_: list[str] = []
         self.scaling = np.eye(n_dims)
         centres = np.exp(-self.alpha_x * np.linspace(0.0, 1.0, n_bases))
-        spacing = np.append(np.abs(np.diff(centres)), abs(centres[-2] - centres[-1])) if n_bases > 1 else np.array([1.0])
+        spacing = np.abs(np.diff(centres))
+        spacing = np.append(spacing, spacing[-1]) if n_bases > 1 else np.ones(1)  # the last basis as wide as its neighbour
         self._centres = centres
         self._widths = 1.0 / (self.width * spacing) ** 2
 

@@ -302,8 +302,10 @@ def _retrace(primitive, motion: MotionFile, request: PlanRequest) -> PlannedMoti
     here = path[-1] if request.retrace_from is None else back._vector("where the robot is", request.retrace_from)
     gaps = np.max(np.abs(path - here), axis=1)
     progress = request.retrace_progress
+    if progress is not None and not (isinstance(progress, (int, float)) and math.isfinite(progress) and 0.0 <= progress <= 1.0):
+        raise InputError(f"the retrace progress is a share of the path from 0 to 1, got {progress!r}")
     profile = motion.parameters.get("speed_profile")
-    if progress is not None and profile is not None and request.speed_profile and 0.0 <= progress <= 1.0:
+    if progress is not None and profile is not None and request.speed_profile:
         # The stopped run was this path run at the taught speed: its share of that plan's time, on the path.
         stretched = SpeedProfile(len(profile), profile).stretch(times, tau)
         progress = float(np.interp(progress * stretched[-1], stretched, times)) / float(times[-1])
@@ -354,12 +356,11 @@ OTHER_PASS = 0.2
 def _nearest_pass(gaps: np.ndarray, progress: float | None) -> tuple[int, str | None]:
     """The path sample (index) the robot is at, from its distances ``gaps`` (N,) [rad] to every sample.
 
-    With ``progress`` [0, 1], the nearest sample within `RETRACE_WINDOW` of it, when that one is on
-    the path; otherwise the nearest of all, and a note when the path passes the robot's joints
-    again elsewhere (the retrace then skips, or repeats, the loop between the passes).
+    With ``progress`` [0, 1] (checked by the caller), the nearest sample within `RETRACE_WINDOW`
+    of it, when that one is on the path; otherwise the nearest of all, and a note when the path
+    passes the robot's joints again elsewhere (the retrace then skips, or repeats, the loop
+    between the passes).
     """
-    if progress is not None and not (isinstance(progress, (int, float)) and math.isfinite(progress) and 0.0 <= progress <= 1.0):
-        raise InputError(f"the retrace progress is a share of the path from 0 to 1, got {progress!r}")
     last = len(gaps) - 1
     index = np.arange(len(gaps))
     if progress is not None:  # at least the sample nearest to the progress, on a path of a few samples

@@ -53,6 +53,14 @@ def test_the_motion_group_compares_with_per_sample_python() -> None:
     assert rows[2]["params"]["baseline_difference_m"] < 2e-3  # the same motion, to within Euler's step
 
 
+def test_the_multidemo_group_compares_with_dtaidistance_and_scikit_learn() -> None:
+    rows = run_group("multidemo", "--quick")
+    assert [row["name"] for row in rows] == ["dtw_1000x3_ms", "gmm_gmr_5x1000x6_ms"]
+    assert [row["baseline"] for row in rows] == ["dtaidistance_c_cost_only", "sklearn_gaussian_mixture_fit"]
+    assert rows[0]["params"]["window"] == 100 and rows[1]["params"]["samples"] == 5000
+    assert all(row["value"] > 0 and row["baseline_value"] > 0 for row in rows)
+
+
 def test_the_sim_group_measures_the_engine_loop() -> None:
     (row,) = run_group("sim", "--quick")
     assert row["name"] == "sim_realtime_factor" and row["baseline"] == "bare_mj_step"

@@ -6,7 +6,7 @@ import argparse
 import sys
 from collections.abc import Callable, Iterator
 
-from kinteach_gui.bench import motion, refine, sim, startup, storage, ui_latency, ur, validate
+from kinteach_gui.bench import motion, multidemo, refine, sim, startup, storage, ui_latency, ur, validate
 from kinteach_gui.bench.results import BenchResult
 
 #: group name → runner(repeat, quick) yielding results; every group runs when none is named.
@@ -16,6 +16,7 @@ GROUPS: dict[str, Callable[[int, bool], Iterator[BenchResult]]] = {
     "storage": storage.run,
     "motion": motion.run,
     "refine": refine.run,
+    "multidemo": multidemo.run,
     "sim": sim.run,
     "ui_latency": ui_latency.run,
     "ur": ur.run,

@@ -67,7 +67,9 @@ def _bag(path: Path) -> dict[str, Any]:
 def _motion(motion) -> dict[str, Any]:
     return {"name": motion.name, "version": motion.version, "formulation": motion.formulation, "robot": motion.robot,
             "joints": list(motion.joint_names), "weights": list(motion.weights.shape), "duration_s": motion.duration,
-            "source": motion.source_path, "created": motion.created}
+            "source": motion.source_path, "created": motion.created} | ({
+        "model": motion.parameters.get("model"), "demonstrations": [dict(d) for d in motion.demonstrations],
+        "uncertain_parts": [dict(p) for p in motion.uncertain_parts]} if getattr(motion, "demonstrations", ()) else {})
 
 
 def run(args: argparse.Namespace) -> int:
@@ -76,5 +78,10 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(summary, indent=2))
     else:
         for key, value in summary.items():
-            print(f"{key}: {value}")
+            if key in ("demonstrations", "uncertain_parts"):
+                print(f"{key}:" + ("" if value else " none"))
+                for item in value:
+                    print("  - " + ", ".join(f"{k} {v}" for k, v in item.items()))
+            else:
+                print(f"{key}: {value}")
     return 0

@@ -22,6 +22,11 @@ Schema version 1::
     # speed pass; evenly spaced normalised Gaussian bases, `kinteach_gui.motion.refinement.SpeedProfile`)
     start_joints: [...]            # optional, Cartesian: the demonstration's first joints [rad] in
                                    # the robot's order; a plan's IK starts there (the taught branch)
+    demonstrations:                # optional: learned from several; each one's role and DTW cost to the reference
+      - {path: recordings/pick-1, sha256: 3f2a..., role: reference, cost_mm: 0.0}   # role: reference | member |
+                                                                                   # outlier | partial
+    uncertain_parts:               # optional: where to demonstrate again (times on the mean path's clock)
+      - {start_s: 2.1, end_s: 2.9, start_phase: 0.42, end_phase: 0.58, reason: ..., spread_mm: 14.2, coverage: 1}
 """
 
 from __future__ import annotations
@@ -44,8 +49,13 @@ SCHEMA_VERSION = 1
 KIND = "kinteach-motion"
 FORMULATIONS = ("joint", "cartesian", "rosdmp", "reversible")
 _KEYS = {"schema_version", "kind", "name", "version", "parent_version", "formulation", "robot", "joint_names",
-         "parameters", "weights", "start", "goal", "duration", "source", "created", "notes", "start_joints"}
-_REQUIRED = _KEYS - {"parent_version", "robot", "notes", "source", "version", "start_joints"}
+         "parameters", "weights", "start", "goal", "duration", "source", "created", "notes", "start_joints",
+         "demonstrations", "uncertain_parts"}
+_REQUIRED = _KEYS - {"parent_version", "robot", "notes", "source", "version", "start_joints", "demonstrations",
+                     "uncertain_parts"}
+DEMONSTRATION_ROLES = ("reference", "member", "outlier", "partial")
+#: Most demonstrations and uncertain parts a motion file lists.
+MAX_LISTED = 1000
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,6 +78,9 @@ class MotionFile:
     created: str = field(default_factory=lambda: dt.datetime.now(dt.UTC).isoformat(timespec="seconds"))
     notes: str = ""
     start_joints: np.ndarray | None = None
+    #: Learned from several: ({"path", "sha256", "role", "cost_mm"}, ...) and the parts to demonstrate again.
+    demonstrations: tuple[dict[str, Any], ...] = ()
+    uncertain_parts: tuple[dict[str, Any], ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -77,7 +90,9 @@ class MotionFile:
             "weights": self.weights.tolist(), "start": self.start.tolist(), "goal": self.goal.tolist(),
             "duration": float(self.duration), "source": {"path": self.source_path, "sha256": self.source_sha256},
             "created": self.created, "notes": self.notes,
-        } | ({} if self.start_joints is None else {"start_joints": self.start_joints.tolist()})
+        } | ({} if self.start_joints is None else {"start_joints": self.start_joints.tolist()}) | (
+            {"demonstrations": [_plain(d) for d in self.demonstrations],
+             "uncertain_parts": [_plain(p) for p in self.uncertain_parts]} if self.demonstrations else {})
 
     def to_yaml(self) -> str:
         return yaml.safe_dump(self.to_dict(), sort_keys=False, width=120, default_flow_style=None)
@@ -207,6 +222,8 @@ def motion_from_dict(data: Any) -> MotionFile:
         start_joints = _numbers(start_joints, "start_joints")
         if len(start_joints) > 64 or np.any(np.abs(start_joints) > MAX_JOINT_RAD):
             raise _fail("start_joints", f"expected one joint position per robot joint, each within ±{MAX_JOINT_RAD:.1f} rad")
+    demonstrations = _demonstrations(data.get("demonstrations"))
+    parts = _uncertain_parts(data.get("uncertain_parts"), float(duration))
     created = data["created"]
     try:
         dt.datetime.fromisoformat(str(created))
@@ -214,7 +231,55 @@ def motion_from_dict(data: Any) -> MotionFile:
         raise _fail("created", f"expected an ISO 8601 time, got {created!r}") from None
     return MotionFile(str(data["name"]), data["formulation"], tuple(names), dict(parameters), np.vstack(rows), start, goal,
                       float(duration), robot, version, parent, str(source.get("path", "")), str(source.get("sha256", "")),
-                      str(created), str(data.get("notes") or ""), start_joints)
+                      str(created), str(data.get("notes") or ""), start_joints, demonstrations, parts)
+
+
+def _demonstrations(value: Any) -> tuple[dict[str, Any], ...]:
+    if value is None:
+        return ()
+    if not isinstance(value, list) or len(value) > MAX_LISTED:
+        raise _fail("demonstrations", f"expected a list of at most {MAX_LISTED} mappings (path, sha256, role, cost_mm)")
+    out = []
+    for i, item in enumerate(value):
+        where = f"demonstrations[{i}]"
+        if not isinstance(item, dict) or set(item) != {"path", "sha256", "role", "cost_mm"}:
+            raise _fail(where, "expected a mapping with exactly path, sha256, role and cost_mm")
+        if not isinstance(item["path"], str) or not isinstance(item["sha256"], str):
+            raise _fail(where, "path and sha256 must be text")
+        if item["role"] not in DEMONSTRATION_ROLES:
+            raise _fail(f"{where}.role", f"unknown role {item['role']!r}; valid: {', '.join(DEMONSTRATION_ROLES)}")
+        cost = item["cost_mm"]
+        if isinstance(cost, bool) or not isinstance(cost, (int, float)) or not (math.isfinite(cost) and 0 <= cost <= 1e9):
+            raise _fail(f"{where}.cost_mm", f"expected a number of millimetres from 0 to 1e9, got {cost!r}")
+        out.append({"path": item["path"], "sha256": item["sha256"], "role": item["role"], "cost_mm": float(cost)})
+    return tuple(out)
+
+
+_PART_NUMBERS = ("start_s", "end_s", "start_phase", "end_phase", "spread_mm")
+
+
+def _uncertain_parts(value: Any, duration: float) -> tuple[dict[str, Any], ...]:
+    if value is None:
+        return ()
+    if not isinstance(value, list) or len(value) > MAX_LISTED:
+        raise _fail("uncertain_parts", f"expected a list of at most {MAX_LISTED} mappings")
+    out = []
+    for i, item in enumerate(value):
+        where = f"uncertain_parts[{i}]"
+        keys = {*_PART_NUMBERS, "reason", "coverage"}
+        if not isinstance(item, dict) or set(item) != keys:
+            raise _fail(where, f"expected a mapping with exactly {', '.join(sorted(keys))}")
+        for key in _PART_NUMBERS:
+            v = item[key]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and 0 <= v <= 1e9):
+                raise _fail(f"{where}.{key}", f"expected a non-negative number, got {v!r}")
+        if not (item["start_s"] <= item["end_s"] <= duration * (1 + 1e-6) and 0 <= item["start_phase"] <= item["end_phase"] <= 1):
+            raise _fail(where, f"expected 0 ≤ start ≤ end ≤ the duration ({duration:g} s), phases from 0 to 1")
+        if not isinstance(item["reason"], str) or isinstance(item["coverage"], bool) or not isinstance(item["coverage"], int) \
+                or not 0 <= item["coverage"] <= MAX_LISTED:
+            raise _fail(where, "expected reason as text and coverage as a whole number of demonstrations")
+        out.append(dict(item))
+    return tuple(out)
 
 
 def load_motion(path: str | Path) -> MotionFile:

@@ -179,6 +179,8 @@ class AppController(QObject):
         window.add_screen(self.move_tab, "Move")
         window.add_screen(self.library_tab, "Motions")
         window.add_screen(self.cell_tab, "Settings")
+        # "Demonstrate this part again": the robot goes to the part's start; the person records it in the Record tab.
+        self.learn_tab.redemonstrateRequested.connect(lambda _: window.tabs.setCurrentWidget(self.record_tab))
         identity = self._link.identity
         window.show_identity(identity)
         self.access_locks = [

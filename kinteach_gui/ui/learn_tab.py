@@ -1,33 +1,39 @@
-"""Learn tab (docs/screens.md): a recording and a formulation in, a previewed and saved motion out."""
+"""Learn tab (docs/screens.md): a recording (or several) and a formulation in, a previewed and saved motion out."""
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
 
-from PySide6.QtCore import Slot
+import numpy as np
+import pyqtgraph as pg
+from PySide6.QtCore import Qt, Signal, Slot
 from PySide6.QtWidgets import (
     QCheckBox,
     QComboBox,
     QFormLayout,
     QGroupBox,
     QLineEdit,
+    QListWidget,
+    QListWidgetItem,
     QProgressBar,
     QPushButton,
     QVBoxLayout,
     QWidget,
 )
 
-from kinteach_gui.core.errors import InputError
+from kinteach_gui.core.errors import InputError, KinTeachError
 from kinteach_gui.core.roles import Permission
 from kinteach_gui.motion.joint_dmp import ALPHA_X
+from kinteach_gui.motion.several_demonstrations import SPREAD_LIMIT_M, UncertainPart
 from kinteach_gui.storage.demonstration import load_demonstration
 from kinteach_gui.storage.motion_file import MotionFile
 from kinteach_gui.storage.workspace import EntryKind, validate_name
 from kinteach_gui.teaching.learning import FORMULATION_LABELS, PARAMETERS_BY_FORMULATION, LearnParameters, LearnResult, learn
 from kinteach_gui.ui.access import denied
 from kinteach_gui.ui.fields import ERROR_STYLE, CheckedField, number_parser
-from kinteach_gui.ui.plots import make_plot, pen
+from kinteach_gui.teaching.learning_several import SeveralResult, learn_several
+from kinteach_gui.ui.plots import AXIS_NAMES, SERIES_COLORS, make_plot, pen
 from kinteach_gui.ui.scene_view import SceneView
 from kinteach_gui.ui.session import Session
 from kinteach_gui.ui.tab_layout import lay_out_tab, note_label, refill_combo, select_data
@@ -54,13 +60,30 @@ PARAMETER_TIPS = {
 }
 
 
+MODEL_LABELS = {"gmr": "GMR: a Gaussian mixture (K by BIC)",
+                "bgmm": "Bayesian GMM: uncertain where demonstrations are missing"}
+EXTRA_TIP = ("Tick other demonstrations of the same motion to learn their aligned mean. Click twice for a partial "
+             "demonstration (▣): one of a part only, aligned to where it matches the motion.")
+
+
 class LearnTab(QWidget):
-    """Choose a recording and a formulation, set the parameters, learn in the background, preview, save."""
+    """Choose a recording (or several) and a formulation, set the parameters, learn in the background, preview, save.
+
+    Signals
+    -------
+    redemonstrateRequested(object)
+        The `UncertainPart` the person is asked to demonstrate again (the robot is on its way to its start;
+        the app shows the Record tab).
+    """
+
+    redemonstrateRequested = Signal(object)
 
     def __init__(self, session: Session, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.session = session
         self.result: LearnResult | None = None
+        self.several: SeveralResult | None = None
+        self._known_recordings: set[str] | None = None  # while a part is demonstrated again: the ones before
         self.saved_path: Path | None = None
         self._job: Job | None = None
         self._build()
@@ -75,7 +98,7 @@ class LearnTab(QWidget):
         f = QFormLayout(source)
         self.recording_combo = QComboBox()
         self.recording_combo.setObjectName("learnRecording")
-        self.recording_combo.currentIndexChanged.connect(lambda _: self._invalidate("another recording is selected"))
+        self.recording_combo.currentIndexChanged.connect(lambda _: self._main_changed())
         self.recording_combo.setToolTip("The demonstration to learn from (recorded in the Record tab, or imported)")
         f.addRow("Recording", self.recording_combo)
         self.formulation_combo = QComboBox()
@@ -85,6 +108,19 @@ class LearnTab(QWidget):
         self.formulation_combo.setToolTip("How the motion is represented: in joint space, as a tool path (Cartesian), "
                                           "ROS-DMP compatible, or reversible (it can run backwards along its path)")
         f.addRow("Formulation", self.formulation_combo)
+        self.extra_list = QListWidget()
+        self.extra_list.setObjectName("learnExtraRecordings")
+        self.extra_list.setMaximumHeight(96)
+        self.extra_list.setToolTip(EXTRA_TIP)
+        self.extra_list.itemChanged.connect(self._extras_changed)
+        f.addRow("Also from", self.extra_list)
+        self.model_combo = QComboBox()
+        self.model_combo.setObjectName("learnModel")
+        for key, label in MODEL_LABELS.items():
+            self.model_combo.addItem(label, key)
+        self.model_combo.currentIndexChanged.connect(lambda _: self._invalidate("the model changed"))
+        self.model_combo.setToolTip("How several demonstrations are combined into one mean path with its spread")
+        f.addRow("Model", self.model_combo)
         controls.addWidget(source)
 
         params = QGroupBox("2 · Parameters")
@@ -150,6 +186,23 @@ class LearnTab(QWidget):
         self.result_label = note_label("Choose a recording and press Learn.", "")
         self.result_label.setObjectName("learnResult")
         r.addWidget(self.result_label)
+        self.parts_list = QListWidget()
+        self.parts_list.setObjectName("learnUncertainParts")
+        self.parts_list.setMaximumHeight(90)
+        self.parts_list.setWordWrap(True)
+        self.parts_list.setToolTip("Where the demonstrations disagree, or too few cover the motion: "
+                                   "demonstrate that part again")
+        self.parts_list.currentRowChanged.connect(lambda _: self._update_redemonstrate())
+        self.parts_list.setVisible(False)
+        r.addWidget(self.parts_list)
+        self.redemonstrate_button = QPushButton("Demonstrate this part again")
+        self.redemonstrate_button.setObjectName("redemonstrateButton")
+        self.redemonstrate_button.setToolTip("Moves the robot (slowly, checked) to the part's start; then record the "
+                                             "part in the Record tab. The recording is added here as a partial "
+                                             "demonstration: press Learn to update the motion with it")
+        self.redemonstrate_button.clicked.connect(self.redemonstrate)
+        self.redemonstrate_button.setVisible(False)
+        r.addWidget(self.redemonstrate_button)
         controls.addWidget(run)
 
         self.save_box = save = QGroupBox("4 · Save to the motion library")
@@ -191,7 +244,78 @@ class LearnTab(QWidget):
                       if e.kind is EntryKind.RECORDING and e.damaged is None]
         if refill_combo(self.recording_combo, recordings):
             self._invalidate("another recording is selected")
+        self._refill_extras(recordings)
         self._update_learn_button()
+
+    def _refill_extras(self, recordings: list[tuple[str, str]]) -> None:
+        """The other recordings, ticked as they were; a recording made to demonstrate a part again comes ticked partial."""
+        states = {self.extra_list.item(i).data(Qt.ItemDataRole.UserRole): self.extra_list.item(i).checkState()
+                  for i in range(self.extra_list.count())}
+        new = [] if self._known_recordings is None else [p for _, p in recordings if p not in self._known_recordings]
+        for path in new:
+            states[path] = Qt.CheckState.PartiallyChecked
+        if new:
+            self._known_recordings = None
+        self.extra_list.blockSignals(True)
+        self.extra_list.clear()
+        for name, path in recordings:
+            item = QListWidgetItem(name)
+            item.setData(Qt.ItemDataRole.UserRole, path)
+            item.setFlags(item.flags() | Qt.ItemFlag.ItemIsUserCheckable | Qt.ItemFlag.ItemIsUserTristate)
+            item.setCheckState(states.get(path, Qt.CheckState.Unchecked))
+            self.extra_list.addItem(item)
+        self.extra_list.blockSignals(False)
+        self._main_changed()
+        self._extras_changed()
+        if new:
+            self.result_label.setText(f"{Path(new[0]).name} is added as a partial demonstration (▣); press Learn to "
+                                      "update the motion with it.")
+            self.result_label.setStyleSheet(STALE_STYLE)
+
+    def _main_changed(self) -> None:
+        """The main recording is not offered among the others (greyed)."""
+        main = self.recording_combo.currentData()
+        self.extra_list.blockSignals(True)
+        for i in range(self.extra_list.count()):
+            item = self.extra_list.item(i)
+            enabled = item.data(Qt.ItemDataRole.UserRole) != main
+            flags = item.flags()
+            item.setFlags(flags | Qt.ItemFlag.ItemIsEnabled if enabled else flags & ~Qt.ItemFlag.ItemIsEnabled)
+            item.setToolTip("" if enabled else "the recording chosen above")
+        self.extra_list.blockSignals(False)
+        self._invalidate("another recording is selected")
+
+    def set_extra(self, path: Path, state: Qt.CheckState = Qt.CheckState.Checked) -> None:
+        """Tick ``path`` among the other demonstrations (``PartiallyChecked``: as a partial one)."""
+        if str(path) == self.recording_combo.currentData():
+            raise InputError(f"{Path(path).name} is the recording chosen above; tick other demonstrations of the motion")
+        for i in range(self.extra_list.count()):
+            item = self.extra_list.item(i)
+            if item.data(Qt.ItemDataRole.UserRole) == str(path):
+                item.setCheckState(state)
+                return
+        raise InputError(f"the recording {path} is not in the library; choose one of those listed")
+
+    def extras(self) -> tuple[list[Path], list[Path]]:
+        """The ticked other recordings: (whole, partial), without the main one."""
+        main = self.recording_combo.currentData()
+        whole, partial = [], []
+        for i in range(self.extra_list.count()):
+            item = self.extra_list.item(i)
+            path = item.data(Qt.ItemDataRole.UserRole)
+            if path == main:
+                continue
+            if item.checkState() is Qt.CheckState.Checked:
+                whole.append(Path(path))
+            elif item.checkState() is Qt.CheckState.PartiallyChecked:
+                partial.append(Path(path))
+        return whole, partial
+
+    @Slot()
+    def _extras_changed(self, *_) -> None:
+        whole, partial = self.extras()
+        self.model_combo.setEnabled(bool(whole or partial))
+        self._invalidate("the demonstrations changed")
 
     def select_recording(self, path: Path) -> None:
         select_data(self.recording_combo, str(path), f"the recording {path.name}")
@@ -257,6 +381,8 @@ class LearnTab(QWidget):
         """An input changed: the preview no longer matches it and must not be saved."""
         if self.result is not None:
             self.result = None
+            self.several = None
+            self._show_parts(())
             self.result_label.setText(f"The preview is out of date ({why}); press Learn again.")
             self.result_label.setStyleSheet(STALE_STYLE)
         # "Saved … v001" was said of the last preview; under another it reads as this one's.
@@ -276,17 +402,24 @@ class LearnTab(QWidget):
             return
         path = Path(self.recording_combo.currentData())
         model, scene, trim = self.session.model, self.session.scene, self.session.trim_threshold
+        whole, partial = self.extras()
+        method = self.model_combo.currentData()
 
-        def work() -> LearnResult:
+        def work() -> LearnResult | SeveralResult:
             demo = load_demonstration(path, model.joint_names, trim_threshold=trim)
-            return learn(demo, parameters, model, scene, name=path.name)
+            if not (whole or partial):
+                return learn(demo, parameters, model, scene, name=path.name)
+            others = [load_demonstration(p, model.joint_names, trim_threshold=trim) for p in whole]
+            parts = [load_demonstration(p, model.joint_names, trim_threshold=trim) for p in partial]
+            return learn_several([demo, *others], parameters, model, scene, name=path.name, method=method, partial=parts)
 
         self.result = None
         self._job = Job(work, self)
         self._job.finished.connect(self._learned)
         self._job.failed.connect(self._learn_failed)
         self.progress.setRange(0, 0)  # busy
-        self.result_label.setText(f"Learning from {path.name}…")
+        self.result_label.setText(f"Learning from {path.name}" + (f" and {len(whole) + len(partial)} more…" if whole or partial
+                                                                 else "…"))
         self.result_label.setStyleSheet("")
         self._job.start()
         self._update_learn_button()
@@ -297,19 +430,27 @@ class LearnTab(QWidget):
         return self._job is not None and self._job.running
 
     @Slot(object)
-    def _learned(self, result: LearnResult) -> None:
+    def _learned(self, outcome: LearnResult | SeveralResult) -> None:
         self.progress.setRange(0, 1)
         self.progress.setValue(1)
-        self.result = result
+        several = outcome if isinstance(outcome, SeveralResult) else None
+        result = several.learned if several else outcome
+        self.result, self.several = result, several
         notes = "".join(f"\nNote: {note[0].upper()}{note[1:]}." for note in result.notes)
+        combined = (f"Combined: {several.summary()} (aligned in {several.alignment_ms:.0f} ms, modelled in "
+                    f"{several.model_ms:.0f} ms).\n" if several else "")
         self.result_label.setText(
-            f"Learned: {FORMULATION_LABELS[result.motion.formulation]}, from {len(result.times)} samples "
+            f"{combined}Learned: {FORMULATION_LABELS[result.motion.formulation]}, from {len(result.times)} samples "
             f"({result.times[-1]:.2f} s) in {result.learn_ms:.1f} ms.\n"
             f"Reproduction error: {result.summary()}.{notes}")
         self.result_label.setStyleSheet(OK_STYLE)
         if not self.name_edit.text().strip():
             self.name_edit.setText(result.demonstration.source.name)
-        self._plot(result)
+        self._show_parts(several.parts if several else ())
+        if several:
+            self._plot_several(several)
+        else:
+            self._plot(result)
         self._update_learn_button()
         self._check_save()
 
@@ -324,6 +465,10 @@ class LearnTab(QWidget):
     def _plot(self, result: LearnResult) -> None:
         plot = self.joint_plot
         plot.clear()
+        plot.setTitle("Demonstration (solid) vs reproduction (dashed)")
+        self.error_plot.setTitle("Reproduction − demonstration")
+        self.view.set_path("mean", None)
+        self.view.set_tube(None, None)
         plot.setLabel("left", "TCP position" if result.unit == "m" else "q", units=result.unit)
         errors = self.error_plot
         errors.clear()
@@ -335,6 +480,82 @@ class LearnTab(QWidget):
         self.view.set_path("demo", result.demonstrated_tcp)
         self.view.set_path("reproduction", result.reproduced_tcp)
         self.view.set_configuration(result.demonstrated[0] if result.unit == "rad" else self.session.model.home)
+
+    def _plot_several(self, several: SeveralResult) -> None:
+        """Aligned demonstrations (thin), the mean with its ±2σ band per axis; the spread with the parts to redo."""
+        path = several.mean_path
+        t = path.times
+        plot = self.joint_plot
+        plot.clear()
+        plot.setTitle("Aligned demonstrations (thin), mean ± 2σ (band)")
+        plot.setLabel("left", "TCP position", units="m")
+        band = path.position_band()
+        for axis in range(3):
+            color = SERIES_COLORS[axis]
+            for aligned, role in zip(several.aligned_tcp, several.roles, strict=True):
+                style = Qt.PenStyle.DotLine if role == "outlier" else Qt.PenStyle.SolidLine
+                plot.plot(t, aligned[:, axis], pen=pg.mkPen((*color, 110), width=1, style=style), connect="finite")
+            low = plot.plot(t, path.position[:, axis] - band[:, axis], pen=pg.mkPen((*color, 60)))
+            high = plot.plot(t, path.position[:, axis] + band[:, axis], pen=pg.mkPen((*color, 60)))
+            plot.addItem(pg.FillBetweenItem(low, high, brush=pg.mkBrush(*color, 50)))
+            plot.plot(t, path.position[:, axis], pen=pen(axis, width=2.4), name=f"{AXIS_NAMES[axis]} mean")
+        spread = self.error_plot
+        spread.clear()
+        spread.setTitle("Spread of the demonstrations: 2σ of the TCP position (shaded: demonstrate again)")
+        spread.setLabel("left", "2σ", units="mm")
+        spread.plot(t, path.position_spread * 1000, pen=pen(0, width=2), name="2σ")
+        spread.addItem(pg.InfiniteLine(SPREAD_LIMIT_M * 1000, angle=0, pen=pg.mkPen((200, 60, 40), style=Qt.PenStyle.DashLine),
+                                       label="limit", labelOpts={"position": 0.95, "color": (200, 60, 40)}))
+        for part in several.parts:
+            spread.addItem(pg.LinearRegionItem((part.start_s, part.end_s), movable=False, brush=pg.mkBrush(230, 120, 40, 60)))
+        self.view.set_path("demo", None)
+        self.view.set_path("reproduction", several.learned.reproduced_tcp)
+        self.view.set_path("mean", path.position)
+        self.view.set_tube(path.position, path.position_spread)
+        self.view.set_configuration(several.learned.demonstration.positions[0])
+
+    def _show_parts(self, parts: tuple[UncertainPart, ...]) -> None:
+        self.parts_list.clear()
+        for part in parts:
+            text = f"{part.start_s:.2f}–{part.end_s:.2f} s: {part.reason}"
+            item = QListWidgetItem(text)
+            item.setToolTip(f"{text} (phase {part.start_phase:.2f}–{part.end_phase:.2f}; 2σ up to "
+                            f"{part.spread_m * 1000:.1f} mm; covered by {part.coverage})")
+            self.parts_list.addItem(item)
+        self.parts_list.setVisible(bool(parts))
+        self.redemonstrate_button.setVisible(bool(parts))
+        if parts:
+            self.parts_list.setCurrentRow(0)
+        self._update_redemonstrate()
+
+    def _update_redemonstrate(self) -> None:
+        ok = self.several is not None and 0 <= self.parts_list.currentRow() < len(self.several.parts)
+        self.redemonstrate_button.setEnabled(ok)
+
+    @Slot()
+    def redemonstrate(self) -> None:
+        """Move (checked, slowly) to the chosen part's start and ask for a partial demonstration of it."""
+        if self.several is None or not 0 <= self.parts_list.currentRow() < len(self.several.parts):
+            return
+        if (why := denied(self.session.engine.identity, Permission.RECORD)) is not None:
+            self.result_label.setText(f"Not moved: {why}.")
+            self.result_label.setStyleSheet(ERROR_STYLE)
+            return
+        part = self.several.parts[self.parts_list.currentRow()]
+        demo = self.several.learned.demonstration
+        q = demo.positions[int(np.searchsorted(demo.times, part.start_s))]  # the joints there (Cartesian: the reference's)
+        try:
+            self.session.engine.move_to(q)
+        except KinTeachError as exc:
+            self.result_label.setText(f"Not moved to the part's start: {exc}")
+            self.result_label.setStyleSheet(ERROR_STYLE)
+            return
+        self._known_recordings = {self.extra_list.item(i).data(Qt.ItemDataRole.UserRole)
+                                  for i in range(self.extra_list.count())}
+        self.result_label.setText(f"Moving to the start of {part.start_s:.2f}–{part.end_s:.2f} s. Record that part in the "
+                                  "Record tab; the recording is added here as a partial demonstration.")
+        self.result_label.setStyleSheet(STALE_STYLE)
+        self.redemonstrateRequested.emit(part)
 
     # -------------------------------------------------------------- saving
     @Slot()

@@ -25,7 +25,8 @@ NUDGE_M = 0.01
 NUDGE_STEPS = {Qt.Key.Key_Left: (-1, 0, 0), Qt.Key.Key_Right: (1, 0, 0), Qt.Key.Key_Up: (0, 1, 0),
                Qt.Key.Key_Down: (0, -1, 0), Qt.Key.Key_PageUp: (0, 0, 1), Qt.Key.Key_PageDown: (0, 0, -1)}
 PATH_LABELS = {"demo": "demonstration", "reproduction": "reproduction", "plan": "plan", "live": "TCP path",
-               "unreachable": "out of reach", "original": "path held", "refined": "refined path"}
+               "unreachable": "out of reach", "original": "path held", "refined": "refined path",
+               "mean": "mean of the demonstrations"}
 PATH_COLORS = {
     "demo": (0.20, 0.45, 0.85, 1.0),
     "reproduction": (0.95, 0.55, 0.10, 1.0),
@@ -34,7 +35,27 @@ PATH_COLORS = {
     "unreachable": (0.90, 0.10, 0.10, 1.0),
     "original": (0.45, 0.50, 0.55, 1.0),
     "refined": (0.10, 0.60, 0.85, 1.0),
+    "mean": (0.20, 0.45, 0.85, 1.0),
 }
+TUBE_COLOR = (0.20, 0.45, 0.85, 0.35)
+#: The ±2σ tube is drawn as rings around the path: this many rings at most, of this many points.
+TUBE_RINGS = 60
+TUBE_RING_POINTS = 16
+
+
+def tube_rings(points: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """Rings of ``radius`` (N,) [m] across the path ``points`` (N, 3) [m], as segment pairs (2·R·P, 3) for line drawing."""
+    index = np.unique(np.linspace(0, len(points) - 1, min(TUBE_RINGS, len(points))).astype(int))
+    tangent = np.gradient(points, axis=0)[index]
+    tangent /= np.maximum(np.linalg.norm(tangent, axis=1), 1e-12)[:, None]
+    helper = np.where(np.abs(tangent[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
+    u = np.cross(tangent, helper)
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    v = np.cross(tangent, u)
+    angles = np.linspace(0, 2 * np.pi, TUBE_RING_POINTS + 1)
+    ring = (points[index, None, :] + radius[index, None, None]
+            * (np.cos(angles)[None, :, None] * u[:, None, :] + np.sin(angles)[None, :, None] * v[:, None, :]))
+    return np.stack([ring[:, :-1], ring[:, 1:]], axis=2).reshape(-1, 3)
 ROBOT_COLOR = (0.72, 0.76, 0.80, 1.0)
 TOOL_COLOR = (0.35, 0.35, 0.40, 1.0)
 TABLE_COLOR = (0.62, 0.50, 0.36, 1.0)
@@ -106,6 +127,7 @@ class SceneView(QWidget):
         self.tcp: np.ndarray = np.zeros(3)
         self.q: np.ndarray | None = None
         self.paths: dict[str, np.ndarray] = {}
+        self.tube: np.ndarray | None = None  # segment pairs of the ±2σ rings
         self.markers = np.zeros((0, 3))
         self.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
         layout = QVBoxLayout(self)
@@ -154,6 +176,7 @@ class SceneView(QWidget):
         self.set_configuration(q)
         for key, points in self.paths.items():
             self._impl.draw_path(key, points)
+        self._impl.draw_tube(self.tube)
         self._impl.draw_markers(self.markers)
         self._impl.draw_hand(self.hand_target)
 
@@ -166,10 +189,19 @@ class SceneView(QWidget):
         self._impl.draw_path(key, self.paths.get(key))
         self._update_legend()
 
+    def set_tube(self, points: np.ndarray | None, radius: np.ndarray | None) -> None:
+        """Show a tube of ``radius`` (N,) [m] around ``points`` (N, 3) [m] (the ±2σ of several
+        demonstrations), or with None hide it."""
+        self.tube = None if points is None or radius is None or len(points) < 2 else tube_rings(
+            np.asarray(points, dtype=float)[:, :3], np.asarray(radius, dtype=float))
+        self._impl.draw_tube(self.tube)
+        self._update_legend()
+
     def _update_legend(self) -> None:
         self.legend.setText("  ".join(
             f"<span style='color: rgb({int(255 * PATH_COLORS[k][0])}, {int(255 * PATH_COLORS[k][1])}, "
             f"{int(255 * PATH_COLORS[k][2])});'>■</span> {PATH_LABELS[k]}" for k in PATH_COLORS if k in self.paths)
+            + ("  <span style='color: rgb(51, 115, 217);'>◯</span> ±2σ" if self.tube is not None else "")
             + ("  <span style='color: rgb(230, 20, 20);'>✖</span> violation" if len(self.markers) else ""))
 
     def set_markers(self, points: np.ndarray | None) -> None:
@@ -247,6 +279,10 @@ def _gl_scene_class():
                 line.setVisible(False)
                 self.addItem(line)
                 self.lines[key] = line
+            self.tube_item = gl.GLLinePlotItem(pos=np.zeros((2, 3)), color=TUBE_COLOR, width=1.0, mode="lines",
+                                               antialias=True)
+            self.tube_item.setVisible(False)
+            self.addItem(self.tube_item)
             self.marker_item = gl.GLScatterPlotItem(pos=np.zeros((1, 3)), color=MARKER_COLOR, size=18, glOptions="opaque")
             self.marker_item.setVisible(False)
             self.addItem(self.marker_item)
@@ -272,6 +308,11 @@ def _gl_scene_class():
             line.setVisible(points is not None and len(points) > 1)
             if points is not None and len(points) > 1:
                 line.setData(pos=points)
+
+        def draw_tube(self, segments: np.ndarray | None) -> None:
+            self.tube_item.setVisible(segments is not None)
+            if segments is not None:
+                self.tube_item.setData(pos=segments)
 
         def draw_markers(self, points: np.ndarray) -> None:
             self.marker_item.setVisible(len(points) > 0)
@@ -337,6 +378,7 @@ class _ProjectionScene(QWidget):
         layout = QHBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         self.views = []
+        self.tubes = []
         for title, axes in (("Top view (X–Y)", (0, 1)), ("Side view (X–Z)", (0, 2))):
             plot = _DragPlot(self, axes)
             plot.setBackground((244, 246, 248))
@@ -350,6 +392,7 @@ class _ProjectionScene(QWidget):
                 self._outline(plot, obstacle, axes, OBSTACLE_COLOR)
             arm = plot.plot(pen=pg.mkPen((90, 100, 110), width=4), symbol="o", symbolSize=6, symbolBrush=(60, 70, 80))
             lines = {key: plot.plot(pen=pg.mkPen(tuple(int(255 * c) for c in color), width=2)) for key, color in PATH_COLORS.items()}
+            tube = plot.plot(pen=pg.mkPen(tuple(int(255 * c) for c in TUBE_COLOR), width=1), connect="pairs")
             markers = pg.ScatterPlotItem(size=14, brush=pg.mkBrush(230, 20, 20), pen=pg.mkPen("w"), symbol="x")
             hand = pg.ScatterPlotItem(size=12, brush=pg.mkBrush(255, 200, 30), pen=pg.mkPen((120, 90, 0)))
             plot.addItem(markers)
@@ -360,6 +403,7 @@ class _ProjectionScene(QWidget):
             plot.getPlotItem().disableAutoRange()
             layout.addWidget(plot)
             self.views.append((plot, axes, arm, lines, markers, hand))
+            self.tubes.append(tube)
 
     @staticmethod
     def _extent(owner: SceneView, axes: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
@@ -399,6 +443,13 @@ class _ProjectionScene(QWidget):
                 lines[key].setData([], [])
             else:
                 lines[key].setData(points[:, axes[0]], points[:, axes[1]])
+
+    def draw_tube(self, segments: np.ndarray | None) -> None:
+        for (_, axes, *_), tube in zip(self.views, self.tubes, strict=True):
+            if segments is None:
+                tube.setData([], [])
+            else:
+                tube.setData(segments[:, axes[0]], segments[:, axes[1]])
 
     def draw_markers(self, points: np.ndarray) -> None:
         for _, axes, _, _, markers, _ in self.views:

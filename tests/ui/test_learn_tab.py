@@ -6,8 +6,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from PySide6.QtCore import Qt
 
-from kinteach_gui.storage.demonstration import load_demonstration
+from kinteach_gui.storage.demonstration import Demonstration, load_demonstration, write_demonstration_csv
 from kinteach_gui.storage.motion_file import load_motion
 from kinteach_gui.teaching.learning import LearnParameters, learn
 from kinteach_gui.ui.fields import format_vector
@@ -212,3 +213,80 @@ def test_every_parameter_explains_itself_and_resets_to_its_default(app: App, rec
     assert {key: field.text() for key, field in tab.fields.items()} == defaults
     assert tab.link_d.isChecked() and tab.stamps_combo.currentData() == "recorded" and tab.end_at_rest_check.isChecked()
     assert tab.learn_button.isEnabled()
+
+
+def _imported(app: App, name: str, seconds: float) -> Path:
+    path = app.import_demo(name, seconds=seconds)
+    app.window.tabs.setCurrentWidget(app.learn)
+    app.wait(lambda: app.learn.extra_list.count() > 0 and app.learn.recording_combo.findData(str(path)) >= 0)
+    return path
+
+
+def test_several_recordings_learn_their_mean_with_its_band_and_save_where_it_came_from(app: App) -> None:
+    paths = [_imported(app, f"pick {i}", seconds) for i, seconds in enumerate((3.0, 3.3, 3.6))]
+    tab = app.learn
+    tab.select_recording(paths[0])
+    tab.set_extra(paths[1])
+    tab.set_extra(paths[2])
+    assert tab.extras() == ([paths[1], paths[2]], []) and tab.model_combo.isEnabled()
+    learn_now(app)
+    several = tab.several
+    assert several is not None, tab.result_label.text()
+    assert sorted(several.roles) == ["member", "member", "reference"]
+    assert "Combined: 3 of 3 demonstrations, GMR with" in tab.result_label.text()
+    # Per axis: three aligned demonstrations, the band's two edges and the mean.
+    assert len(tab.joint_plot.getPlotItem().listDataItems()) == 3 * (3 + 3)
+    spread = tab.error_plot.getPlotItem().listDataItems()[0].getOriginalDataset()[1]
+    assert np.allclose(spread, several.mean_path.position_spread * 1000)
+    assert "mean of the demonstrations" in tab.view.legend.text() and "±2σ" in tab.view.legend.text()
+    tab.name_edit.setText("pick mean")
+    motion = load_motion(tab.save_motion())
+    assert [d["path"] for d in motion.demonstrations] == [str(p) for p in paths]
+    assert motion.parameters["model"] == "gmr"
+    tab.set_extra(paths[2], Qt.CheckState.Unchecked)
+    assert tab.result is None and tab.several is None and not tab.redemonstrate_button.isVisible()
+
+
+def _imported_part(app: App, name: str, source: Path, span: tuple[float, float], tmp: Path) -> Path:
+    """The part ``span`` (fractions of its duration) of the recording ``source``, imported as ``name``."""
+    demo = load_demonstration(source, app.engine.model.joint_names)
+    keep = (demo.times >= span[0] * demo.times[-1]) & (demo.times <= span[1] * demo.times[-1])
+    csv = tmp / f"{name}.csv"
+    write_demonstration_csv(Demonstration(demo.times[keep] - demo.times[keep][0], demo.positions[keep], demo.joint_names,
+                                          csv, ""), csv)
+    app.window.tabs.setCurrentWidget(app.record)
+    path = app.record.import_file(csv)
+    assert path is not None, app.record.library_message.text()
+    app.idle_library()
+    app.window.tabs.setCurrentWidget(app.learn)
+    app.wait(lambda: app.learn.recording_combo.findData(str(path)) >= 0)
+    return path
+
+
+def test_a_part_covered_once_is_offered_again_and_its_new_recording_comes_in_as_partial(app: App, tmp_path: Path) -> None:
+    main = _imported(app, "pick whole", 3.0)
+    part = _imported_part(app, "pick start", _imported(app, "pick other", 3.4), (0.0, 0.5), tmp_path)
+    tab = app.learn
+    tab.select_recording(main)
+    tab.set_extra(part, Qt.CheckState.PartiallyChecked)
+    assert tab.extras() == ([], [part])
+    learn_now(app)
+    several = tab.several
+    assert several is not None, tab.result_label.text()
+    assert several.roles == ("reference", "partial") and several.parts, tab.result_label.text()
+    assert tab.parts_list.count() == len(several.parts) and tab.redemonstrate_button.isEnabled()
+    assert "only 1 demonstration covers it" in tab.parts_list.item(0).text()
+    app.hold_still()
+    app.window.tabs.setCurrentWidget(tab)
+    tab.redemonstrate()
+    assert app.window.tabs.currentWidget() is app.record  # the person records the part there
+    start = several.learned.demonstration.positions[int(np.searchsorted(several.learned.demonstration.times,
+                                                                        several.parts[0].start_s))]
+    app.wait(lambda: np.max(np.abs(app.engine.status.q - start)) < 2e-3, 60)  # the checked move went there
+    again = app.import_demo("pick again", seconds=3.2)  # what the person records
+    app.window.tabs.setCurrentWidget(tab)
+    app.wait(lambda: any(tab.extra_list.item(i).data(Qt.ItemDataRole.UserRole) == str(again)
+                         for i in range(tab.extra_list.count())))
+    whole, partial = tab.extras()
+    assert whole == [] and sorted(partial) == sorted([part, again])
+    assert "added as a partial demonstration" in tab.result_label.text()

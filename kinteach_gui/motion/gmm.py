@@ -1,0 +1,262 @@
+"""Gaussian mixture models by EM and Gaussian mixture regression (numpy only).
+
+Seed 004: several demonstrations, aligned in time, are modelled as a GMM on (time, values); GMR
+conditions it on time and gives the mean path and its covariance (the law of total covariance
+over the components). The EM is the textbook one (Bishop, PRML §9.2) with k-means
+initialisation and a diagonal regularisation, so it agrees with scikit-learn's
+``GaussianMixture(covariance_type="full")`` started from the same parameters; GMR agrees with
+the ``gmr`` package.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from kinteach_gui.core.errors import InputError
+
+#: Mean log-likelihood change per sample that ends EM.
+TOLERANCE = 1e-4
+MAX_ITERATIONS = 300
+KMEANS_ITERATIONS = 30
+
+
+@dataclass(frozen=True, eq=False)
+class GaussianMixture:
+    """A mixture of K Gaussians in D dimensions.
+
+    Attributes
+    ----------
+    weights : (K,) array, summing to 1
+    means : (K, D) array
+    covariances : (K, D, D) array, symmetric positive definite
+    log_likelihood : float
+        Of the data it was fitted to (sum over samples); NaN when not fitted.
+    n_iter : int
+        EM iterations run.
+    """
+
+    weights: np.ndarray
+    means: np.ndarray
+    covariances: np.ndarray
+    log_likelihood: float = float("nan")
+    n_iter: int = 0
+
+    @property
+    def n_components(self) -> int:
+        return len(self.weights)
+
+    def n_parameters(self) -> int:
+        d = self.means.shape[1]
+        return (self.n_components - 1) + self.n_components * (d + d * (d + 1) // 2)
+
+    def bic(self, n_samples: int) -> float:
+        """Bayesian information criterion on the fitted data: −2 log L + p ln N (lower is better)."""
+        return -2.0 * self.log_likelihood + self.n_parameters() * np.log(n_samples)
+
+    def log_density(self, x: np.ndarray) -> np.ndarray:
+        """log p(x) for x (N, D): (N,)."""
+        return _logsumexp(_log_weighted_gaussians(np.asarray(x, dtype=float), self))
+
+    def regress(self, t: np.ndarray, inputs: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """GMR: the mean and covariance of the last D - ``inputs`` dimensions given the first ones.
+
+        Parameters
+        ----------
+        t : (T,) or (T, inputs) array
+            Values of the input dimensions (time [s]).
+
+        Returns
+        -------
+        mean : (T, D - inputs) array
+        covariance : (T, D - inputs, D - inputs) array
+        """
+        return condition(t, self.weights, self.means, self.covariances, inputs)
+
+
+def condition(t: np.ndarray, weights: np.ndarray, means: np.ndarray, covariances: np.ndarray, inputs: int = 1,
+              dof: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Condition a Gaussian (``dof`` None) or Student-t mixture on its first ``inputs`` dimensions.
+
+    For a Student-t component (dof ν, scale Σ) the conditional is a Student-t with ν + d_in
+    degrees of freedom whose scale grows with the input's Mahalanobis distance δ² from the
+    component: (ν + δ²)/(ν + d_in) · Σ_y|t; its covariance is that × (ν + d_in)/(ν + d_in − 2).
+    The mixture's covariance is the law of total covariance over the components.
+    """
+    x = np.asarray(t, dtype=float).reshape(len(t), -1)
+    if x.shape[1] != inputs:
+        raise InputError(f"GMR: expected inputs of {inputs} dimension(s), got shape {x.shape}")
+    mu_in, mu_out = means[:, :inputs], means[:, inputs:]
+    s_in = covariances[:, :inputs, :inputs]
+    s_cross = covariances[:, inputs:, :inputs]
+    s_out = covariances[:, inputs:, inputs:]
+    gain = np.linalg.solve(s_in, np.transpose(s_cross, (0, 2, 1))).transpose(0, 2, 1)  # (K, out, in)
+    s_cond = s_out - gain @ np.transpose(s_cross, (0, 2, 1))
+    diff = x[None, :, :] - mu_in[:, None, :]  # (K, T, in)
+    chol = np.linalg.cholesky(s_in)
+    z = np.linalg.solve(chol[:, None], diff[..., None])[..., 0]  # (K, T, in)
+    maha = np.sum(z**2, axis=2)  # (K, T)
+    log_det = 2.0 * np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)  # (K,)
+    if dof is None:
+        log_p = -0.5 * (maha + log_det[:, None] + inputs * np.log(2 * np.pi))
+        scale = np.ones_like(maha)
+    else:
+        nu = dof[:, None]
+        log_p = (_gammaln((nu + inputs) / 2) - _gammaln(nu / 2) - 0.5 * inputs * np.log(nu * np.pi)
+                 - 0.5 * log_det[:, None] - 0.5 * (nu + inputs) * np.log1p(maha / nu))
+        scale = (nu + maha) / (nu + inputs) * (nu + inputs) / (nu + inputs - 2)
+    log_h = np.log(weights)[:, None] + log_p
+    h = np.exp(log_h - _logsumexp(log_h.T)[None, :])  # (K, T)
+    cond_means = mu_out[:, None, :] + np.einsum("koi,kti->kto", gain, diff)  # (K, T, out)
+    mean = np.einsum("kt,kto->to", h, cond_means)
+    second = np.einsum("kt,kop->top", h * scale, s_cond) + np.einsum("kt,kto,ktp->top", h, cond_means, cond_means)
+    covariance = second - mean[:, :, None] * mean[:, None, :]
+    return mean, 0.5 * (covariance + np.transpose(covariance, (0, 2, 1)))
+
+
+def fit_gmm(x: np.ndarray, n_components: int, regularization: np.ndarray | float = 1e-6,
+            initial: GaussianMixture | None = None, rng: np.random.Generator | None = None,
+            max_iter: int = MAX_ITERATIONS, tol: float = TOLERANCE) -> GaussianMixture:
+    """EM from ``initial`` (else from k-means) until the mean log-likelihood changes by < ``tol``.
+
+    Parameters
+    ----------
+    x : (N, D) array
+    regularization : float or (D,) array
+        Added to each covariance's diagonal in every M-step (units² of each dimension).
+    """
+    data = _check_data(x, n_components)
+    reg = np.broadcast_to(np.asarray(regularization, dtype=float), (data.shape[1],))
+    centre = data.mean(axis=0)
+    data = data - centre
+    outer = (data[:, :, None] * data[:, None, :]).reshape(len(data), -1)
+    if initial is not None:
+        mixture = GaussianMixture(initial.weights, initial.means - centre, initial.covariances)
+    else:
+        mixture = kmeans_init(data, n_components, reg, rng or np.random.default_rng(0))
+    previous = -np.inf
+    log_likelihood = -np.inf
+    iterations = 0
+    for iterations in range(1, max_iter + 1):
+        log_r = _log_weighted_gaussians(data, mixture)
+        norm = _logsumexp(log_r)
+        log_likelihood = float(np.sum(norm))
+        log_r -= norm[:, None]
+        mixture = _m_step(data, np.exp(log_r, out=log_r), reg, outer)
+        if abs(log_likelihood - previous) / len(data) < tol:
+            break
+        previous = log_likelihood
+    return GaussianMixture(mixture.weights, mixture.means + centre, mixture.covariances, log_likelihood, iterations)
+
+
+def select_by_bic(x: np.ndarray, components, regularization: np.ndarray | float, n_init: int = 3,
+                  seed: int = 0, patience: int = 2) -> GaussianMixture:
+    """The mixture with the lowest BIC over ``components`` (ascending), ``n_init`` k-means starts each.
+
+    The search stops once ``patience`` sizes in a row have not lowered the BIC (it rises past its
+    minimum: every size after costs more parameters than it explains).
+    """
+    data = _check_data(x, min(components))
+    rng = np.random.default_rng(seed)
+    best, best_bic, worse = None, np.inf, 0
+    for k in components:
+        if k > len(data):
+            break
+        improved = False
+        for _ in range(n_init):
+            mixture = fit_gmm(data, k, regularization, rng=rng)
+            bic = mixture.bic(len(data))
+            if bic < best_bic:
+                best, best_bic, improved = mixture, bic, True
+        worse = 0 if improved else worse + 1
+        if worse >= patience:
+            break
+    return best
+
+
+def kmeans_init(x: np.ndarray, n_components: int, regularization: np.ndarray, rng: np.random.Generator) -> GaussianMixture:
+    """A mixture from k-means (k-means++ seeding, Lloyd's iterations on standardised data)."""
+    scale = np.std(x, axis=0)
+    z = x / np.where(scale > 0, scale, 1.0)
+    centres = [z[rng.integers(len(z))]]
+    nearest = np.sum((z - centres[0]) ** 2, axis=1)
+    for _ in range(1, n_components):
+        total = nearest.sum()
+        pick = rng.choice(len(z), p=nearest / total) if total > 0 else rng.integers(len(z))
+        centres.append(z[pick])
+        nearest = np.minimum(nearest, np.sum((z - z[pick]) ** 2, axis=1))
+    c = np.array(centres)
+    labels = np.zeros(len(z), dtype=int)
+    for _ in range(KMEANS_ITERATIONS):
+        distance = np.sum(z**2, axis=1)[:, None] - 2 * z @ c.T + np.sum(c**2, axis=1)[None, :]
+        labels = np.argmin(distance, axis=1)
+        moved = np.array([z[labels == k].mean(axis=0) if np.any(labels == k) else c[k] for k in range(n_components)])
+        if np.allclose(moved, c):
+            break
+        c = moved
+    resp = np.zeros((len(x), n_components))
+    resp[np.arange(len(x)), labels] = 1.0
+    return _m_step(x, resp, regularization)
+
+
+def _m_step(x: np.ndarray, resp: np.ndarray, reg: np.ndarray, outer: np.ndarray | None = None) -> GaussianMixture:
+    """Weights, means and covariances from responsibilities (N, K); ``outer`` is x xᵀ per sample, (N, D·D)."""
+    n, d = x.shape
+    nk = resp.sum(axis=0) + 10 * np.finfo(float).eps
+    means = resp.T @ x / nk[:, None]
+    if outer is None:
+        outer = (x[:, :, None] * x[:, None, :]).reshape(n, d * d)
+    # E[x xᵀ] − μ μᵀ in one product; EM runs on data centred on its mean, so the difference keeps its digits.
+    covariances = (resp.T @ outer).reshape(-1, d, d) / nk[:, None, None] - means[:, :, None] * means[:, None, :]
+    covariances = 0.5 * (covariances + np.transpose(covariances, (0, 2, 1)))
+    covariances[:, np.arange(d), np.arange(d)] += reg
+    return GaussianMixture(nk / n, means, covariances)
+
+
+def _log_weighted_gaussians(x: np.ndarray, mixture: GaussianMixture) -> np.ndarray:
+    """log(π_k N(x_n | μ_k, Σ_k)): (N, K)."""
+    n, d = x.shape
+    k = mixture.n_components
+    # Whitening by the precision's Cholesky factor U (Σ⁻¹ = U Uᵀ), every component in one (N, D) @ (D, K·D) product.
+    chol = np.linalg.cholesky(mixture.covariances)
+    whiten = np.transpose(np.linalg.inv(chol), (0, 2, 1))  # (K, D, D)
+    log_det = np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
+    y = x @ np.transpose(whiten, (1, 0, 2)).reshape(d, k * d)
+    y -= np.einsum("kd,kde->ke", mixture.means, whiten).reshape(1, k * d)
+    y *= y
+    out = y.reshape(n, k, d).sum(axis=2)
+    out *= -0.5
+    out += np.log(mixture.weights) - log_det - 0.5 * d * np.log(2 * np.pi)
+    return out
+
+
+def _logsumexp(a: np.ndarray) -> np.ndarray:
+    """log Σ_k exp(a[n, k]): (N,)."""
+    top = np.max(a, axis=1)
+    return top + np.log(np.sum(np.exp(a - top[:, None]), axis=1))
+
+
+def _check_data(x: np.ndarray, n_components: int) -> np.ndarray:
+    data = np.asarray(x, dtype=float)
+    if data.ndim != 2 or not np.all(np.isfinite(data)):
+        raise InputError(f"GMM: the data must be a finite (N, D) array, got shape {data.shape}")
+    if not 1 <= n_components <= len(data):
+        raise InputError(f"GMM: {n_components} components need at least as many samples; got {len(data)}")
+    return data
+
+
+def _gammaln(x: np.ndarray) -> np.ndarray:
+    """log Γ(x) for x > 0 (Lanczos, |error| < 1e-13), elementwise."""
+    g = 7
+    coef = (0.99999999999980993, 676.5203681218851, -1259.1392167224028, 771.32342877765313, -176.61502916214059,
+            12.507343278686905, -0.13857109526572012, 9.9843695780195716e-6, 1.5056327351493116e-7)
+    x = np.asarray(x, dtype=float)
+    small = x < 0.5
+    y = np.where(small, 1 - x, x) - 1
+    a = np.full_like(y, coef[0])
+    for i in range(1, g + 2):
+        a = a + coef[i] / (y + i)
+    tt = y + g + 0.5
+    value = 0.5 * np.log(2 * np.pi) + (y + 0.5) * np.log(tt) - tt + np.log(a)
+    return np.where(small, np.log(np.pi / np.abs(np.sin(np.pi * x))) - value, value)

@@ -42,6 +42,11 @@ class Warping:
     cost: float
     path: np.ndarray
 
+    @property
+    def rms(self) -> float:
+        """RMS distance between matched samples along the path [units of the values]."""
+        return self.cost / np.sqrt(len(self.path))
+
     def reference_index(self, n: int) -> np.ndarray:
         """For each query sample, the mean reference index it is matched to: (n,) float."""
         sums = np.bincount(self.path[:, 0], weights=self.path[:, 1], minlength=n)

@@ -31,6 +31,9 @@ from kinteach_gui.motion.gmm import fit_gmm, select_by_bic
 MODELS = ("gmr", "bgmm")
 #: A demonstration whose DTW cost to the reference is more than this × the median is an outlier.
 OUTLIER_RATIO = 3.0
+#: A partial demonstration matched farther than this [m RMS] (and than `OUTLIER_RATIO` × the whole ones'
+#: RMS distance) from the part it matches best is an outlier: it shows no part of this motion.
+PARTIAL_MATCH_M = 0.02
 #: Ask again where 2σ of the TCP position exceeds this [m] for at least `MIN_PART_S`.
 SPREAD_LIMIT_M = 0.010
 MIN_PART_S = 0.2
@@ -75,6 +78,12 @@ class AlignedSet:
     costs: np.ndarray
     outliers: tuple[int, ...]
     warpings: tuple[Warping, ...]
+
+
+def partial_fits(warping: Warping, members: list[Warping]) -> bool:
+    """Whether a partial demonstration's best match (``warping``, subsequence) is close enough to keep."""
+    typical = float(np.median([w.rms for w in members])) if members else 0.0
+    return warping.rms <= max(OUTLIER_RATIO * typical, PARTIAL_MATCH_M)
 
 
 def align_to_medoid(paths: list[np.ndarray], window: int | None = None) -> AlignedSet:

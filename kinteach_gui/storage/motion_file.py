@@ -234,24 +234,32 @@ def motion_from_dict(data: Any) -> MotionFile:
                       str(created), str(data.get("notes") or ""), start_joints, demonstrations, parts)
 
 
-def _demonstrations(value: Any) -> tuple[dict[str, Any], ...]:
+def _mappings(value: Any, key: str, keys: tuple[str, ...]) -> list[tuple[str, dict[str, Any]]]:
+    """The entries of the list ``key``: (where, mapping) each, with exactly ``keys``."""
     if value is None:
-        return ()
+        return []
     if not isinstance(value, list) or len(value) > MAX_LISTED:
-        raise _fail("demonstrations", f"expected a list of at most {MAX_LISTED} mappings (path, sha256, role, cost_mm)")
-    out = []
+        raise _fail(key, f"expected a list of at most {MAX_LISTED} mappings ({', '.join(keys)})")
     for i, item in enumerate(value):
-        where = f"demonstrations[{i}]"
-        if not isinstance(item, dict) or set(item) != {"path", "sha256", "role", "cost_mm"}:
-            raise _fail(where, "expected a mapping with exactly path, sha256, role and cost_mm")
+        if not isinstance(item, dict) or set(item) != set(keys):
+            raise _fail(f"{key}[{i}]", f"expected a mapping with exactly {', '.join(keys)}")
+    return [(f"{key}[{i}]", item) for i, item in enumerate(value)]
+
+
+def _bounded(value: Any, where: str, top: float = 1e9) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and 0 <= value <= top):
+        raise _fail(where, f"expected a number from 0 to {top:g}, got {value!r}")
+    return float(value)
+
+
+def _demonstrations(value: Any) -> tuple[dict[str, Any], ...]:
+    out = []
+    for where, item in _mappings(value, "demonstrations", ("path", "sha256", "role", "cost_mm")):
         if not isinstance(item["path"], str) or not isinstance(item["sha256"], str):
             raise _fail(where, "path and sha256 must be text")
         if item["role"] not in DEMONSTRATION_ROLES:
             raise _fail(f"{where}.role", f"unknown role {item['role']!r}; valid: {', '.join(DEMONSTRATION_ROLES)}")
-        cost = item["cost_mm"]
-        if isinstance(cost, bool) or not isinstance(cost, (int, float)) or not (math.isfinite(cost) and 0 <= cost <= 1e9):
-            raise _fail(f"{where}.cost_mm", f"expected a number of millimetres from 0 to 1e9, got {cost!r}")
-        out.append({"path": item["path"], "sha256": item["sha256"], "role": item["role"], "cost_mm": float(cost)})
+        out.append({**item, "cost_mm": _bounded(item["cost_mm"], f"{where}.cost_mm")})
     return tuple(out)
 
 
@@ -259,26 +267,17 @@ _PART_NUMBERS = ("start_s", "end_s", "start_phase", "end_phase", "spread_mm")
 
 
 def _uncertain_parts(value: Any, duration: float) -> tuple[dict[str, Any], ...]:
-    if value is None:
-        return ()
-    if not isinstance(value, list) or len(value) > MAX_LISTED:
-        raise _fail("uncertain_parts", f"expected a list of at most {MAX_LISTED} mappings")
     out = []
-    for i, item in enumerate(value):
-        where = f"uncertain_parts[{i}]"
-        keys = {*_PART_NUMBERS, "reason", "coverage"}
-        if not isinstance(item, dict) or set(item) != keys:
-            raise _fail(where, f"expected a mapping with exactly {', '.join(sorted(keys))}")
-        for key in _PART_NUMBERS:
-            v = item[key]
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and 0 <= v <= 1e9):
-                raise _fail(f"{where}.{key}", f"expected a non-negative number, got {v!r}")
-        if not (item["start_s"] <= item["end_s"] <= duration * (1 + 1e-6) and 0 <= item["start_phase"] <= item["end_phase"] <= 1):
+    for where, item in _mappings(value, "uncertain_parts", (*_PART_NUMBERS, "reason", "coverage")):
+        numbers = {key: _bounded(item[key], f"{where}.{key}") for key in _PART_NUMBERS}
+        if not (numbers["start_s"] <= numbers["end_s"] <= duration * (1 + 1e-6)
+                and numbers["start_phase"] <= numbers["end_phase"] <= 1):
             raise _fail(where, f"expected 0 ≤ start ≤ end ≤ the duration ({duration:g} s), phases from 0 to 1")
-        if not isinstance(item["reason"], str) or isinstance(item["coverage"], bool) or not isinstance(item["coverage"], int) \
-                or not 0 <= item["coverage"] <= MAX_LISTED:
+        coverage = item["coverage"]
+        if not isinstance(item["reason"], str) or isinstance(coverage, bool) or not isinstance(coverage, int) \
+                or not 0 <= coverage <= MAX_LISTED:
             raise _fail(where, "expected reason as text and coverage as a whole number of demonstrations")
-        out.append(dict(item))
+        out.append({**item, **numbers})
     return tuple(out)
 
 

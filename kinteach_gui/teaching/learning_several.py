@@ -17,8 +17,8 @@ import numpy as np
 from kinteach_gui.core.errors import InputError, UnknownChoiceError
 from kinteach_gui.motion import quaternions as quat
 from kinteach_gui.motion.dtw import dtw
-from kinteach_gui.motion.several_demonstrations import (MODELS, OUTLIER_RATIO, MeanPath, UncertainPart, align_to_medoid,
-                                                        fit_mean_path, uncertain_parts)
+from kinteach_gui.motion.several_demonstrations import (MODELS, MeanPath, UncertainPart, align_to_medoid, fit_mean_path,
+                                                        partial_fits, uncertain_parts)
 from kinteach_gui.robot.model import RobotModel
 from kinteach_gui.robot.scene import Scene
 from kinteach_gui.storage.demonstration import Demonstration, resample
@@ -26,8 +26,8 @@ from kinteach_gui.teaching.learning import LearnParameters, LearnResult, _tcp_pa
 
 #: The alignment's sampling period [s] (SPEC §3: 100 Hz).
 ALIGN_PERIOD_S = 0.01
-#: Most demonstrations one motion is learned from.
-MAX_DEMONSTRATIONS = 50
+#: Most demonstrations one motion is learned from (the medoid costs a DTW per pair: 190 for 20).
+MAX_DEMONSTRATIONS = 20
 #: Regularisation of each kind of value [units²]: (0.1 mrad)², (0.1 mm)², (0.1 mrad)² (see
 #: `several_demonstrations.POSITION_REGULARISATION` for why not the SPEC's (1 mm)²).
 REGULARISATION = {"joint": 1e-8, "position": 1e-8, "rotation": 1e-8}
@@ -111,10 +111,11 @@ def learn_several(demos: list[Demonstration], parameters: LearnParameters, model
     for i in range(len(full)):
         roles.append("reference" if i == aligned_set.reference else "outlier" if i in aligned_set.outliers else "member")
         costs.append(float(aligned_set.costs[i]))
+    members = [aligned_set.warpings[i] for i, role in enumerate(roles) if role == "member"]
     for prepared in parts_in:
         warping = dtw(prepared.xyz, reference.xyz, subsequence=True)
         warpings.append(warping)
-        roles.append("partial")
+        roles.append("partial" if partial_fits(warping, members) else "outlier")
         costs.append(warping.cost)
     for prepared, warping in zip([*full, *parts_in], warpings, strict=True):
         on_reference = warping.query_mean_on_reference(prepared.values, m)
@@ -195,8 +196,8 @@ def _mean_demonstration(path: MeanPath, reference: _Prepared, cartesian: bool, r
     notes = [f"the mean of {kept} aligned demonstrations ({path.model.upper()}, {path.n_components} components)"]
     for demo, role, cost in zip(demos, roles, costs, strict=True):
         if role == "outlier":
-            notes.append(f"{demo.source.name} left out: its DTW cost to the reference, {cost * 1000:.1f} mm, is more than "
-                         f"{OUTLIER_RATIO:g}× the median; it is not the same motion, or was demonstrated very differently")
+            notes.append(f"{demo.source.name} left out: far from the others (DTW cost {cost * 1000:.1f} mm); it is not "
+                         "the same motion, or was demonstrated very differently")
     if cartesian:
         orientation = quat.normalise(quat.multiply(reference.orientation, quat.exp(path.mean)))
         positions, pose = reference.values[:, :reference.n_joints], np.column_stack([path.position, orientation])

@@ -139,3 +139,15 @@ def test_cartesian_from_several(base: Demonstration) -> None:
     # The DMP follows the mean as it follows one demonstration (this trimmed recording starts moving: ≈ 10 mm each).
     single = learn(demos[result.roles.index("reference")], LearnParameters("cartesian"), model, scene)
     assert result.learned.rms_error < 1.5 * single.rms_error
+
+
+def test_a_partial_demonstration_of_another_motion_is_left_out(base: Demonstration) -> None:
+    model, scene = load_robot("ur3"), default_scene()
+    piece = variant(base, 60, span=(0.3, 0.6))
+    elsewhere = Demonstration(piece.times, piece.positions + np.array([0.4, 0.3, 0, 0, 0, 0]), piece.joint_names,
+                              Path("elsewhere.csv"), "1" * 64, robot="ur3")
+    result = learn_several([variant(base, 61), variant(base, 62)], LearnParameters("joint"), model, scene,
+                           partial=[piece, elsewhere])
+    assert result.roles[2:] == ("partial", "outlier")
+    assert any("elsewhere.csv left out: far from the others" in note for note in result.learned.notes)
+    assert result.learned.motion.demonstrations[3]["role"] == "outlier"

@@ -22,6 +22,19 @@ def motion(**changes) -> MotionFile:
     return MotionFile(**(fields | changes))
 
 
+PART = {"start_s": 1.0, "end_s": 2.0, "start_phase": 0.2, "end_phase": 0.4, "reason": "the demonstrations disagree",
+        "spread_mm": 14.0, "coverage": 5}
+
+
+def test_a_motion_from_several_demonstrations_keeps_them_and_its_uncertain_parts(tmp_path: Path) -> None:
+    sources = ({"path": "recordings/a", "sha256": "1" * 64, "role": "reference", "cost_mm": 0.0},
+               {"path": "recordings/b", "sha256": "2" * 64, "role": "partial", "cost_mm": 81.5})
+    original = motion(demonstrations=sources, uncertain_parts=(PART,))
+    again = load_motion(save_motion(original, tmp_path / "m.yaml"))
+    assert again.demonstrations == sources and again.uncertain_parts == (PART,)
+    assert "demonstrations" not in motion().to_dict()  # one recording: the file is as before
+
+
 def test_round_trip(tmp_path: Path) -> None:
     original = motion()
     again = load_motion(save_motion(original, tmp_path / "m.yaml"))
@@ -59,6 +72,18 @@ def _broken(tmp_path: Path, **edits) -> Path:
         ({"version": 2, "parent_version": 5}, "parent_version: expected null or a version below 2"),
         ({"created": "yesterday"}, "created: expected an ISO 8601 time"),
         ({"extra": 1}, "unknown key 'extra'"),
+        ({"demonstrations": "a.bag"}, "demonstrations: expected a list of at most 1000 mappings"),
+        ({"demonstrations": [{"path": "a", "sha256": "b", "role": "boss", "cost_mm": 0}]},
+         "demonstrations[0].role: unknown role 'boss'; valid: reference, member, outlier, partial"),
+        ({"demonstrations": [{"path": "a", "sha256": "b", "role": "member", "cost_mm": float("nan")}]},
+         "demonstrations[0].cost_mm: expected a number from 0 to 1e+09, got nan"),
+        ({"demonstrations": [{"path": "a", "role": "member", "cost_mm": 1}]},
+         "demonstrations[0]: expected a mapping with exactly path, sha256, role, cost_mm"),
+        ({"demonstrations": [{"path": "a", "sha256": "b", "role": "member", "cost_mm": 1}] * 1001},
+         "demonstrations: expected a list of at most 1000"),
+        ({"uncertain_parts": [PART | {"end_s": 99.0}]}, "uncertain_parts[0]: expected 0 ≤ start ≤ end ≤ the duration (4.5 s)"),
+        ({"uncertain_parts": [PART | {"spread_mm": -1}]}, "uncertain_parts[0].spread_mm: expected a number from 0"),
+        ({"uncertain_parts": [PART | {"coverage": 1.5}]}, "coverage as a whole number of demonstrations"),
     ],
 )
 def test_validation_names_the_first_problem(tmp_path: Path, edits: dict, problem: str) -> None:

@@ -69,7 +69,8 @@ def _motion(motion) -> dict[str, Any]:
             "joints": list(motion.joint_names), "weights": list(motion.weights.shape), "duration_s": motion.duration,
             "source": motion.source_path, "created": motion.created} | ({
         "model": motion.parameters.get("model"), "demonstrations": [dict(d) for d in motion.demonstrations],
-        "uncertain_parts": [dict(p) for p in motion.uncertain_parts]} if getattr(motion, "demonstrations", ()) else {})
+        "uncertain_parts": [dict(p) for p in motion.uncertain_parts]}
+        if getattr(motion, "demonstrations", ()) or getattr(motion, "uncertain_parts", ()) else {})
 
 
 def run(args: argparse.Namespace) -> int:

@@ -84,7 +84,11 @@ def run(args: argparse.Namespace) -> int:
     else:
         demo = demos[0]
         result = learn(demo, parameters, model, scene if model else None, name=args.name or demo.source.stem)
-    save_motion(result.motion, args.out, exclusive=True)  # motions are never overwritten
+    try:
+        save_motion(result.motion, args.out, exclusive=True)  # motions are never overwritten
+    except FileExistsError:
+        raise InputError(f"{args.out} appeared while learning (another program wrote it); it is left as it is: "
+                         "choose a new file name") from None
     print(f"learned a {result.motion.formulation} motion from {len(result.demonstration.times)} samples "
           f"({result.demonstration.duration:.3f} s) in {result.learn_ms:.1f} ms")
     print(f"reproduction error: {result.summary()}")

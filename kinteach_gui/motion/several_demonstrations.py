@@ -31,8 +31,8 @@ from kinteach_gui.motion.gmm import fit_gmm, select_by_bic
 MODELS = ("gmr", "bgmm")
 #: A demonstration whose DTW cost to the reference is more than this × the median is an outlier.
 OUTLIER_RATIO = 3.0
-#: A partial demonstration matched farther than this [m RMS] (and than `OUTLIER_RATIO` × the whole ones'
-#: RMS distance) from the part it matches best is an outlier: it shows no part of this motion.
+#: A demonstration matched farther than this [m RMS] from the reference (a partial one: from the part it matches
+#: best), and than `OUTLIER_RATIO` × the others' distance, is an outlier: it is not this motion.
 PARTIAL_MATCH_M = 0.02
 #: Ask again where 2σ of the TCP position exceeds this [m] for at least `MIN_PART_S`.
 SPREAD_LIMIT_M = 0.010
@@ -53,6 +53,8 @@ N_INIT = 3
 #: 0.3 m/s motion by 0.3 × 0.025 = 7.5 mm on a 5 s motion: the conditional spread then shows the
 #: regularisation, not the demonstrations (measured: 4.5 mm per axis for a 1 mm spread).
 TIME_REGULARISATION = 1e-4
+#: The nominal path is the demonstrations' pointwise mean smoothed over this (Gaussian σ) [s].
+NOMINAL_SMOOTHING_S = 0.04
 #: Regularisation of the TCP position [m²]: (0.1 mm)². The SPEC's (1 mm)² adds 1 mm² to every variance: a 1 mm
 #: spread showed as 2σ = 2.8 mm instead of 2.0 (measured, GMR, five demonstrations).
 POSITION_REGULARISATION = 1e-8
@@ -69,15 +71,18 @@ class AlignedSet:
     costs : (N,) array
         Each demonstration's DTW cost to the reference [m] (the reference's own: 0).
     outliers : tuple of int
-        Demonstrations left out (cost > `OUTLIER_RATIO` × the median).
+        Demonstrations left out (see `align_to_medoid`).
     warpings : tuple of Warping
         Each demonstration's alignment to the reference (the reference's own is the identity).
+    reasons : tuple of (str or None)
+        Why each outlier was left out, in words (None for the others).
     """
 
     reference: int
     costs: np.ndarray
     outliers: tuple[int, ...]
     warpings: tuple[Warping, ...]
+    reasons: tuple[str | None, ...] = ()
 
 
 def partial_fits(warping: Warping, members: list[Warping]) -> bool:
@@ -87,7 +92,13 @@ def partial_fits(warping: Warping, members: list[Warping]) -> bool:
 
 
 def align_to_medoid(paths: list[np.ndarray], window: int | None = None) -> AlignedSet:
-    """Align TCP paths to their medoid.
+    """Align TCP paths to their medoid, leaving out those that are not the same motion.
+
+    A demonstration is an outlier when it lasts under half or over twice the median duration, or
+    when it is matched farther (RMS distance along its warping path) from the medoid than
+    `OUTLIER_RATIO` × the median distance between the other demonstrations and than
+    `PARTIAL_MATCH_M`. (SPEC §3's "cost > 3× the median" misses an outlier among three — the median
+    of two costs is their mean — and calls any local bump an outlier when the others agree to 1 mm.)
 
     Parameters
     ----------
@@ -99,19 +110,31 @@ def align_to_medoid(paths: list[np.ndarray], window: int | None = None) -> Align
     count = len(paths)
     if count < 1:
         raise InputError("several demonstrations: no demonstration given")
-    pairwise = np.zeros((count, count))
-    for i in range(count):
-        for j in range(i + 1, count):
-            pairwise[i, j] = pairwise[j, i] = dtw(paths[i], paths[j], window).cost
-    reference = int(np.argmin(pairwise.sum(axis=1)))
-    costs = pairwise[reference].copy()
-    others = np.delete(costs, reference)
-    median = float(np.median(others)) if len(others) else 0.0
-    outliers = tuple(int(i) for i in range(count) if i != reference and median > 0 and costs[i] > OUTLIER_RATIO * median)
+    lengths = np.array([len(p) for p in paths], dtype=float)
+    typical_length = float(np.median(lengths))
+    reasons: dict[int, str] = {
+        i: f"it lasts {lengths[i] / typical_length:.2f}× the median duration (from half to twice is the same motion)"
+        for i in range(count) if not 0.5 <= lengths[i] / typical_length <= 2.0}
+    kept = [i for i in range(count) if i not in reasons]
+    rms = np.zeros((count, count))
+    for a_index, i in enumerate(kept):
+        for j in kept[a_index + 1:]:
+            rms[i, j] = rms[j, i] = dtw(paths[i], paths[j], window).rms
+    reference = kept[int(np.argmin(rms[np.ix_(kept, kept)].sum(axis=1)))]
     warpings = tuple(
         Warping(0.0, np.column_stack([np.arange(len(paths[i]))] * 2)) if i == reference else dtw(paths[i], paths[reference], window)
         for i in range(count))
-    return AlignedSet(reference, costs, outliers, warpings)
+    for i in kept:
+        if i == reference:
+            continue
+        others = [k for k in kept if k != i]
+        between = [rms[a, b] for x, a in enumerate(others) for b in others[x + 1:]]
+        limit = max(OUTLIER_RATIO * float(np.median(between)) if between else 0.0, PARTIAL_MATCH_M)
+        if warpings[i].rms > limit:
+            reasons[i] = (f"it is {warpings[i].rms * 1000:.1f} mm RMS from the reference, more than "
+                          f"{limit * 1000:.1f} mm")
+    costs = np.array([w.cost for w in warpings])
+    return AlignedSet(reference, costs, tuple(sorted(reasons)), warpings, tuple(reasons.get(i) for i in range(count)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -223,13 +246,60 @@ def fit_mean_path(times: np.ndarray, positions: list[np.ndarray], values: list[n
     # One BLAS thread: EM's products are small, and a threaded BLAS on a busy 2-core machine spins for each one
     # (measured: 98 ms per EM iteration instead of 2.4 ms at K = 10, 1,075 samples × 7 dimensions, load 6).
     with threadpool_limits(limits=1, user_api="blas"):
-        position_mean, position_cov, k = _regress(t, positions, np.full(3, POSITION_REGULARISATION), model, seed)
+        position_mean, position_cov, k = _regress_deviations(t, positions, np.full(3, POSITION_REGULARISATION), model, seed,
+                                                             epistemic=True)
         if values is None:
             mean, covariance = position_mean, position_cov
         else:
             reg = np.full(values[0].shape[1], POSITION_REGULARISATION) if regularisation is None else regularisation
-            mean, covariance, k = _regress(t, values, np.asarray(reg, dtype=float), model, seed)
+            mean, covariance, k = _regress_deviations(t, values, np.asarray(reg, dtype=float), model, seed)
     return MeanPath(t - t[0], mean, covariance, position_mean, position_cov, coverage, k, model)
+
+
+def nominal_path(times: np.ndarray, aligned: list[np.ndarray], smoothing_s: float = NOMINAL_SMOOTHING_S) -> np.ndarray:
+    """The demonstrations' pointwise mean, smoothed (Gaussian, σ = ``smoothing_s``): (M, D).
+
+    Where no demonstration covers a sample the mean is interpolated in time between the covered ones.
+    """
+    stack = np.stack(aligned)  # (N, M, D)
+    covered = np.all(np.isfinite(stack), axis=2)  # (N, M)
+    count = covered.sum(axis=0)
+    total = np.where(covered[:, :, None], stack, 0.0).sum(axis=0)
+    mean = np.full(total.shape, np.nan)
+    mean[count > 0] = total[count > 0] / count[count > 0, None]
+    hit = count > 0
+    for k in range(mean.shape[1]):
+        mean[~hit, k] = np.interp(times[~hit], times[hit], mean[hit, k])
+    sigma = smoothing_s / float(np.median(np.diff(times)))
+    half = int(np.ceil(4 * sigma))
+    if half < 1:
+        return mean
+    kernel = np.exp(-0.5 * (np.arange(-half, half + 1) / sigma) ** 2)
+    kernel /= kernel.sum()
+    # Point-symmetric padding: a trend runs on past the ends, so the smoothed path still ends where the mean does.
+    padded = np.pad(mean, ((half, half), (0, 0)), mode="reflect", reflect_type="odd")
+    return np.column_stack([np.convolve(padded[:, k], kernel, "valid") for k in range(mean.shape[1])])
+
+
+def _regress_deviations(t: np.ndarray, aligned: list[np.ndarray], regularisation: np.ndarray, model: str,
+                        seed: int, epistemic: bool = False) -> tuple[np.ndarray, np.ndarray, int]:
+    """The model of each demonstration's deviation from the nominal path, and its regression added to the nominal.
+
+    A mixture on the values themselves must follow the path's every bend with straight lines, and
+    what it misses shows as spread: two copies of one 60 s recording had 2σ = 92 mm. The
+    deviations are small and slow; their model's mean corrects the nominal, its covariance is the spread.
+    ``epistemic`` (the TCP position's model, Bayesian GMM): the covariance is that of a model of the values
+    themselves.
+    """
+    nominal = nominal_path(t, aligned)
+    mean, covariance, k = _regress(t, [a - nominal for a in aligned], regularisation, model, seed)
+    if model == "bgmm" and epistemic:
+        # The uncertainty from the values themselves: where nobody demonstrated, the components on either side
+        # extrapolate their own stretches of the path and part, and their Student-t predictives widen (measured:
+        # 2σ 29–42× the covered parts' in a 1 s gap). The deviations' model sees flat data there and does not
+        # (1.3–1.5×). On a long, winding motion this covariance also holds the mixture's misfit (see the README).
+        _, covariance, k = _regress(t, aligned, regularisation, model, seed)
+    return nominal + mean, covariance, k
 
 
 def _regress(t: np.ndarray, aligned: list[np.ndarray], regularisation: np.ndarray, model: str,

@@ -92,7 +92,8 @@ class MotionFile:
             "created": self.created, "notes": self.notes,
         } | ({} if self.start_joints is None else {"start_joints": self.start_joints.tolist()}) | (
             {"demonstrations": [_plain(d) for d in self.demonstrations],
-             "uncertain_parts": [_plain(p) for p in self.uncertain_parts]} if self.demonstrations else {})
+             "uncertain_parts": [_plain(p) for p in self.uncertain_parts]} if self.demonstrations or self.uncertain_parts
+            else {})
 
     def to_yaml(self) -> str:
         return yaml.safe_dump(self.to_dict(), sort_keys=False, width=120, default_flow_style=None)

@@ -26,6 +26,8 @@ from kinteach_gui.teaching.learning import LearnParameters, LearnResult, _tcp_pa
 
 #: The alignment's sampling period [s] (SPEC §3: 100 Hz).
 ALIGN_PERIOD_S = 0.01
+#: Longest demonstration learned with others [s]: two of 90 s at 100 Hz need 1.6·10⁷ DTW cells (the limit is 2·10⁷).
+MAX_DURATION_S = 90.0
 #: Most demonstrations one motion is learned from (the medoid costs a DTW per pair: 190 for 20).
 MAX_DEMONSTRATIONS = 20
 #: Regularisation of each kind of value [units²]: (0.1 mrad)², (0.1 mm)², (0.1 mrad)² (see
@@ -66,7 +68,7 @@ class SeveralResult:
     def summary(self) -> str:
         used = sum(r in ("reference", "member", "partial") for r in self.roles)
         text = (f"{used} of {len(self.roles)} demonstrations, {self.mean_path.model.upper()} with "
-                f"{self.mean_path.n_components} components; mean 2σ of the TCP {np.median(self.mean_path.position_spread) * 1000:.1f} mm")
+                f"{self.mean_path.n_components} components; median 2σ of the TCP {np.median(self.mean_path.position_spread) * 1000:.1f} mm")
         return text + (f"; {len(self.parts)} part(s) to demonstrate again" if self.parts else "")
 
 
@@ -90,6 +92,15 @@ def learn_several(demos: list[Demonstration], parameters: LearnParameters, model
         raise InputError("learning from several demonstrations needs at least one whole demonstration")
     if len(everything) > MAX_DEMONSTRATIONS:
         raise InputError(f"{len(everything)} demonstrations given; at most {MAX_DEMONSTRATIONS} are learned together")
+    seen: dict[str, Demonstration] = {}
+    for demo in everything:
+        if demo.sha256 and demo.sha256 in seen:
+            raise InputError(f"{demo.source} and {seen[demo.sha256].source} are the same recording twice (sha256 "
+                             f"{demo.sha256[:12]}…); give each demonstration once")
+        seen[demo.sha256] = demo
+        if demo.duration > MAX_DURATION_S:
+            raise InputError(f"{demo.source} lasts {demo.duration:.1f} s; demonstrations learned together may last at most "
+                             f"{MAX_DURATION_S:g} s each (their alignment grows with the square of it): trim or split it")
     names = demos[0].joint_names
     for demo in everything[1:]:
         if tuple(demo.joint_names) != tuple(names):
@@ -111,11 +122,14 @@ def learn_several(demos: list[Demonstration], parameters: LearnParameters, model
     for i in range(len(full)):
         roles.append("reference" if i == aligned_set.reference else "outlier" if i in aligned_set.outliers else "member")
         costs.append(float(aligned_set.costs[i]))
+    reasons = list(aligned_set.reasons)
     members = [aligned_set.warpings[i] for i, role in enumerate(roles) if role == "member"]
     for prepared in parts_in:
         warping = dtw(prepared.xyz, reference.xyz, subsequence=True)
         warpings.append(warping)
-        roles.append("partial" if partial_fits(warping, members) else "outlier")
+        fits = partial_fits(warping, members)
+        roles.append("partial" if fits else "outlier")
+        reasons.append(None if fits else f"the part it matches best is {warping.rms * 1000:.1f} mm RMS away")
         costs.append(warping.cost)
     for prepared, warping in zip([*full, *parts_in], warpings, strict=True):
         on_reference = warping.query_mean_on_reference(prepared.values, m)
@@ -131,7 +145,7 @@ def learn_several(demos: list[Demonstration], parameters: LearnParameters, model
     mean_path = fit_mean_path(reference.times, positions, used, regularisation, method)
     model_ms = (time.perf_counter() - started) * 1000
     parts = tuple(uncertain_parts(mean_path))
-    mean_demo = _mean_demonstration(mean_path, reference, cartesian, roles, costs, everything)
+    mean_demo = _mean_demonstration(mean_path, reference, cartesian, roles, reasons, everything)
     learned = learn(mean_demo, parameters, model, scene, name=name or demos[aligned_set.reference].source.stem)
     sources = tuple({"path": str(d.source), "sha256": d.sha256, "role": role, "cost_mm": round(cost * 1000, 3)}
                     for d, role, cost in zip(everything, roles, costs, strict=True))
@@ -187,17 +201,17 @@ def _model_values(values: np.ndarray, reference: _Prepared, n_joints: int, carte
     return rotation
 
 
-def _mean_demonstration(path: MeanPath, reference: _Prepared, cartesian: bool, roles: list[str], costs: list[float],
-                        demos: list[Demonstration]) -> Demonstration:
+def _mean_demonstration(path: MeanPath, reference: _Prepared, cartesian: bool, roles: list[str],
+                        reasons: list[str | None], demos: list[Demonstration]) -> Demonstration:
     """The mean path as one demonstration for `learning.learn` (joints; Cartesian: the TCP pose, and the
     reference's joints for the IK branch)."""
     source = demos[roles.index("reference")]
     kept = sum(r != "outlier" for r in roles)
     notes = [f"the mean of {kept} aligned demonstrations ({path.model.upper()}, {path.n_components} components)"]
-    for demo, role, cost in zip(demos, roles, costs, strict=True):
+    for demo, role, reason in zip(demos, roles, reasons, strict=True):
         if role == "outlier":
-            notes.append(f"{demo.source.name} left out: far from the others (DTW cost {cost * 1000:.1f} mm); it is not "
-                         "the same motion, or was demonstrated very differently")
+            notes.append(f"{demo.source.name} left out: {reason}; it is not the same motion, or was demonstrated very "
+                         "differently")
     if cartesian:
         orientation = quat.normalise(quat.multiply(reference.orientation, quat.exp(path.mean)))
         positions, pose = reference.values[:, :reference.n_joints], np.column_stack([path.position, orientation])

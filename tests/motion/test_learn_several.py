@@ -89,7 +89,8 @@ def test_a_part_where_the_demonstrations_disagree_is_listed_by_info(tmp_path: Pa
     parts = json.loads(capsys.readouterr().out)["uncertain_parts"]
     assert len(parts) == 1, parts
     part = parts[0]
-    assert 0.38 <= part["start_phase"] and part["end_phase"] <= 0.62 and part["end_phase"] - part["start_phase"] > 0.08
+    # Within the bump, around its peak at 50 %, where the spread passes 10 mm.
+    assert 0.38 <= part["start_phase"] < 0.5 < part["end_phase"] <= 0.62
     assert part["spread_mm"] > 10 and "disagree" in part["reason"] and part["coverage"] == 5
     assert 0 <= part["start_s"] < part["end_s"] <= load_motion(motion).duration
 
@@ -149,5 +150,29 @@ def test_a_partial_demonstration_of_another_motion_is_left_out(base: Demonstrati
     result = learn_several([variant(base, 61), variant(base, 62)], LearnParameters("joint"), model, scene,
                            partial=[piece, elsewhere])
     assert result.roles[2:] == ("partial", "outlier")
-    assert any("elsewhere.csv left out: far from the others" in note for note in result.learned.notes)
+    assert any("elsewhere.csv left out: the part it matches best is" in note for note in result.learned.notes)
     assert result.learned.motion.demonstrations[3]["role"] == "outlier"
+
+
+def test_an_outlier_among_three_a_too_short_one_and_the_same_recording_twice(base: Demonstration) -> None:
+    model, scene = load_robot("ur3"), default_scene()
+    a, b = variant(base, 70), variant(base, 71)
+    other = Demonstration(a.times, a.positions[::-1].copy(), a.joint_names, Path("backwards.csv"), "7" * 64, robot="ur3")
+    result = learn_several([a, b, other], LearnParameters("joint"), model, scene)
+    assert result.roles[2] == "outlier" and sorted(result.roles[:2]) == ["member", "reference"]
+    assert any("backwards.csv left out: it is" in note and "mm RMS from the reference" in note for note in result.learned.notes)
+    short = Demonstration(a.times[:40], a.positions[:40], a.joint_names, Path("short.csv"), "8" * 64, robot="ur3")
+    result = learn_several([a, b, short], LearnParameters("joint"), model, scene)
+    assert result.roles[2] == "outlier"
+    assert any("short.csv left out: it lasts 0.04× the median duration" in note for note in result.learned.notes)
+    with pytest.raises(InputError, match="the same recording twice"):
+        learn_several([a, b, a], LearnParameters("joint"), model, scene)
+
+
+def test_a_local_bump_in_one_of_five_is_a_part_to_redo_not_an_outlier(base: Demonstration) -> None:
+    demos = [variant(base, 80 + i, tremor_rad=0.0005) for i in range(4)] + [variant(base, 84, tremor_rad=0.0005,
+                                                                                  offset=(1, 0.08, 0.75, 0.85))]
+    result = learn_several(demos, LearnParameters("joint"), load_robot("ur3"), default_scene())
+    assert "outlier" not in result.roles
+    assert result.parts and all(0.72 <= p.start_phase and p.end_phase <= 0.88 for p in result.parts), \
+        [p.to_dict() for p in result.parts]

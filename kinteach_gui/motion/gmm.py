@@ -139,11 +139,14 @@ def fit_gmm(x: np.ndarray, n_components: int, regularization: np.ndarray | float
     log_likelihood = -np.inf
     iterations = 0
     for iterations in range(1, max_iter + 1):
-        log_r = _log_weighted_gaussians(data, mixture)
-        norm = _logsumexp(log_r)
-        log_likelihood = float(np.sum(norm))
-        log_r -= norm[:, None]
-        mixture = _m_step(data, np.exp(log_r, out=log_r), reg, outer)
+        resp = _log_weighted_gaussians(data, mixture, outer)
+        top = np.max(resp, axis=1)
+        resp -= top[:, None]
+        np.exp(resp, out=resp)
+        total = resp.sum(axis=1)
+        log_likelihood = float(np.sum(top) + np.sum(np.log(total)))
+        resp /= total[:, None]  # the responsibilities, from one pass of exp
+        mixture = _m_step(data, resp, reg, outer)
         if abs(log_likelihood - previous) / len(data) < tol:
             break
         previous = log_likelihood
@@ -188,13 +191,15 @@ def kmeans_init(x: np.ndarray, n_components: int, regularization: np.ndarray, rn
         nearest = np.minimum(nearest, np.sum((z - z[pick]) ** 2, axis=1))
     c = np.array(centres)
     labels = np.zeros(len(z), dtype=int)
-    for _ in range(KMEANS_ITERATIONS):
-        distance = np.sum(z**2, axis=1)[:, None] - 2 * z @ c.T + np.sum(c**2, axis=1)[None, :]
-        labels = np.argmin(distance, axis=1)
-        moved = np.array([z[labels == k].mean(axis=0) if np.any(labels == k) else c[k] for k in range(n_components)])
-        if np.allclose(moved, c):
+    for iteration in range(KMEANS_ITERATIONS):
+        distance = -2 * z @ c.T + np.sum(c**2, axis=1)[None, :]  # |z|² is the same for every centre
+        new = np.argmin(distance, axis=1)
+        if iteration and np.array_equal(new, labels):
             break
-        c = moved
+        labels = new
+        counts = np.bincount(labels, minlength=n_components)
+        sums = np.column_stack([np.bincount(labels, weights=z[:, j], minlength=n_components) for j in range(z.shape[1])])
+        c = np.where(counts[:, None] > 0, sums / np.maximum(counts, 1)[:, None], c)  # an empty cluster keeps its centre
     resp = np.zeros((len(x), n_components))
     resp[np.arange(len(x)), labels] = 1.0
     return _m_step(x, resp, regularization)
@@ -214,18 +219,26 @@ def _m_step(x: np.ndarray, resp: np.ndarray, reg: np.ndarray, outer: np.ndarray 
     return GaussianMixture(nk / n, means, covariances)
 
 
-def _log_weighted_gaussians(x: np.ndarray, mixture: GaussianMixture) -> np.ndarray:
-    """log(π_k N(x_n | μ_k, Σ_k)): (N, K)."""
+def _log_weighted_gaussians(x: np.ndarray, mixture: GaussianMixture, outer: np.ndarray | None = None) -> np.ndarray:
+    """log(π_k N(x_n | μ_k, Σ_k)): (N, K); ``outer`` is x xᵀ per sample, (N, D·D), when the caller has it.
+
+    The Mahalanobis distances of every sample to every component come from two products,
+    (x xᵀ)·P − 2 x·Pμ + μᵀPμ with P = Σ⁻¹: EM calls this every iteration, and the whitening of each
+    sample per component cost three times as much (EM runs on data centred on its mean, so the
+    expansion keeps its digits).
+    """
     n, d = x.shape
-    k = mixture.n_components
-    # Whitening by the precision's Cholesky factor U (Σ⁻¹ = U Uᵀ), every component in one (N, D) @ (D, K·D) product.
     chol = np.linalg.cholesky(mixture.covariances)
-    whiten = np.transpose(np.linalg.inv(chol), (0, 2, 1))  # (K, D, D)
+    inverse = np.linalg.inv(chol)
+    precision = np.transpose(inverse, (0, 2, 1)) @ inverse  # (K, D, D)
     log_det = np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
-    y = x @ np.transpose(whiten, (1, 0, 2)).reshape(d, k * d)
-    y -= np.einsum("kd,kde->ke", mixture.means, whiten).reshape(1, k * d)
-    y *= y
-    out = y.reshape(n, k, d).sum(axis=2)
+    if outer is None:
+        outer = (x[:, :, None] * x[:, None, :]).reshape(n, d * d)
+    p_mean = np.einsum("kde,ke->kd", precision, mixture.means)  # (K, D)
+    out = outer @ precision.reshape(len(precision), d * d).T  # (N, K)
+    out -= 2.0 * (x @ p_mean.T)
+    out += np.einsum("kd,kd->k", mixture.means, p_mean)
+    np.maximum(out, 0.0, out=out)  # a distance: rounding may leave -1e-12
     out *= -0.5
     out += np.log(mixture.weights) - log_det - 0.5 * d * np.log(2 * np.pi)
     return out

@@ -74,7 +74,7 @@ class BayesianMixture:
         """The predictive mean (T, D − inputs) and covariance (T, D − inputs, D − inputs) given the inputs.
 
         Components the data left empty (under one sample's worth: the truncated process's unused
-        sticks, whose Student-t has no finite variance) are left out.
+        sticks, whose predictive is the prior's, not the data's) are left out.
         """
         nu, locations, scales = self.predictive()
         used = self.counts >= 1.0

@@ -1,12 +1,14 @@
-"""Dynamic time warping with a band, vectorised over anti-diagonals (numpy only).
+"""Dynamic time warping with a band, vectorised along each row (numpy only).
 
 The accumulated cost follows dtaidistance's definition, so it serves as an oracle: squared
 Euclidean distances summed along the warping path, the cost being its square root; a band
 ``window`` allows ``-(max(0, n - m) + window - 1) <= j - i <= max(0, m - n) + window - 1``.
 
-Cells on one anti-diagonal (i + j = const) depend only on the two before it, so each diagonal is
-one vectorised step. The table is stored banded — row i holds the band's columns — with one
-column of ∞ on each side, so the three predecessors of a cell are at constant flat offsets.
+A row's cells depend on the row above (diagonal and upper predecessors: one vectorised minimum)
+and on their left neighbour, a recursion that unrolls into a running minimum over prefix sums
+(`numpy.minimum.accumulate`), so each row is a few vectorised steps and there is no loop over
+cells. The table is stored banded — row i holds the band's columns — with one column of ∞ on
+each side.
 """
 
 from __future__ import annotations

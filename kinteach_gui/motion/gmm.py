@@ -150,6 +150,8 @@ def fit_gmm(x: np.ndarray, n_components: int, regularization: np.ndarray | float
         if abs(log_likelihood - previous) / len(data) < tol:
             break
         previous = log_likelihood
+    # The log-likelihood of the parameters returned (the loop's is of those before the last M-step): BIC uses it.
+    log_likelihood = float(np.sum(_logsumexp(_log_weighted_gaussians(data, mixture, outer))))
     return GaussianMixture(mixture.weights, mixture.means + centre, mixture.covariances, log_likelihood, iterations)
 
 

@@ -18,6 +18,7 @@ The mean path is then learned by any DMP formulation, so planning and execution 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,7 +123,9 @@ def align_to_medoid(paths: list[np.ndarray], window: int | None = None) -> Align
             rms[i, j] = rms[j, i] = dtw(paths[i], paths[j], window).rms
     reference = kept[int(np.argmin(rms[np.ix_(kept, kept)].sum(axis=1)))]
     warpings = tuple(
-        Warping(0.0, np.column_stack([np.arange(len(paths[i]))] * 2)) if i == reference else dtw(paths[i], paths[reference], window)
+        Warping(0.0, np.column_stack([np.arange(len(paths[i]))] * 2)) if i == reference
+        else _proportional(paths[i], paths[reference]) if i in reasons  # not the same motion: shown, not aligned
+        else dtw(paths[i], paths[reference], window)
         for i in range(count))
     for i in kept:
         if i == reference:
@@ -135,6 +138,13 @@ def align_to_medoid(paths: list[np.ndarray], window: int | None = None) -> Align
                           f"{limit * 1000:.1f} mm")
     costs = np.array([w.cost for w in warpings])
     return AlignedSet(reference, costs, tuple(sorted(reasons)), warpings, tuple(reasons.get(i) for i in range(count)))
+
+
+def _proportional(query: np.ndarray, reference: np.ndarray) -> Warping:
+    """Sample i of the query against the reference's sample at the same fraction of its duration."""
+    i = np.arange(len(query))
+    j = np.rint(i * (len(reference) - 1) / max(len(query) - 1, 1)).astype(int)
+    return Warping(float(np.sqrt(np.sum((query - reference[j]) ** 2))), np.column_stack([i, j]))
 
 
 @dataclass(frozen=True, eq=False)
@@ -164,7 +174,8 @@ class UncertainPart:
     coverage: int
 
     def to_dict(self) -> dict[str, object]:
-        return {"start_s": round(self.start_s, 4), "end_s": round(self.end_s, 4),
+        # Rounded down: a part that ends at τ must not end after it in the file.
+        return {"start_s": math.floor(self.start_s * 1e4) / 1e4, "end_s": math.floor(self.end_s * 1e4) / 1e4,
                 "start_phase": round(self.start_phase, 5), "end_phase": round(self.end_phase, 5),
                 "reason": self.reason, "spread_mm": round(self.spread_m * 1000, 3), "coverage": self.coverage}
 
@@ -337,7 +348,9 @@ def uncertain_parts(path: MeanPath, spread_limit_m: float = SPREAD_LIMIT_M, min_
     t = path.times
     duration = float(t[-1]) if t[-1] > 0 else 1.0
     wide = path.position_spread > spread_limit_m
-    thin = path.coverage < MIN_COVERAGE if path.model == "gmr" else np.zeros(len(t), dtype=bool)
+    # GMR needs two demonstrations to tell a spread; the Bayesian model's own uncertainty says where one is too
+    # few, but not where none is at all when the parts on either side agree.
+    thin = path.coverage < (MIN_COVERAGE if path.model == "gmr" else 1)
     parts = []
     for flags, kind in ((thin, "coverage"), (wide & ~thin, "spread")):
         for first, last in _runs(flags):
@@ -349,8 +362,6 @@ def uncertain_parts(path: MeanPath, spread_limit_m: float = SPREAD_LIMIT_M, min_
             if kind == "coverage":
                 reason = ("no demonstration covers it" if least == 0 else
                           f"only {least} demonstration covers it; at least {MIN_COVERAGE} are needed to know its spread")
-            elif path.model == "bgmm" and least == 0:
-                reason = f"no demonstration covers it: the model is uncertain there (2σ up to {spread * 1000:.1f} mm)"
             else:
                 reason = (f"the demonstrations disagree: 2σ of the TCP position up to {spread * 1000:.1f} mm "
                           f"(limit {spread_limit_m * 1000:.1f} mm)")

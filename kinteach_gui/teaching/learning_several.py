@@ -149,6 +149,9 @@ def learn_several(demos: list[Demonstration], parameters: LearnParameters, model
     learned = learn(mean_demo, parameters, model, scene, name=name or demos[aligned_set.reference].source.stem)
     sources = tuple({"path": str(d.source), "sha256": d.sha256, "role": role, "cost_mm": round(cost * 1000, 3)}
                     for d, role, cost in zip(everything, roles, costs, strict=True))
+    # A dt of its own resamples the mean path, and τ becomes the last whole period: the parts on that clock.
+    scale = learned.motion.duration / float(mean_path.times[-1])
+    parts = tuple(dataclasses.replace(p, start_s=p.start_s * scale, end_s=p.end_s * scale) for p in parts)
     motion = dataclasses.replace(
         learned.motion, demonstrations=sources, uncertain_parts=tuple(p.to_dict() for p in parts),
         parameters={**learned.motion.parameters, "model": method, "n_components": mean_path.n_components})

@@ -22,7 +22,8 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from kinteach_gui.core.errors import InputError, KinTeachError
+from kinteach_gui.core.errors import InputError
+from kinteach_gui.engine.states import EngineState
 from kinteach_gui.core.roles import Permission
 from kinteach_gui.motion.joint_dmp import ALPHA_X
 from kinteach_gui.motion.several_demonstrations import SPREAD_LIMIT_M, UncertainPart
@@ -62,8 +63,11 @@ PARAMETER_TIPS = {
 
 MODEL_LABELS = {"gmr": "GMR: a Gaussian mixture (K by BIC)",
                 "bgmm": "Bayesian GMM: uncertain where demonstrations are missing"}
-EXTRA_TIP = ("Tick other demonstrations of the same motion to learn their aligned mean. Click twice for a partial "
-             "demonstration (▣): one of a part only, aligned to where it matches the motion.")
+EXTRA_TIP = ("Tick other demonstrations of the same motion to learn their aligned mean. Click again for a partial "
+             "demonstration (▣): one of a part only, aligned to where it matches the motion; a third click unticks it.")
+#: A click moves a recording on: not used → a whole demonstration → a partial one → not used.
+NEXT_STATE = {Qt.CheckState.Unchecked: Qt.CheckState.Checked, Qt.CheckState.Checked: Qt.CheckState.PartiallyChecked,
+              Qt.CheckState.PartiallyChecked: Qt.CheckState.Unchecked}
 
 
 class LearnTab(QWidget):
@@ -84,6 +88,10 @@ class LearnTab(QWidget):
         self.result: LearnResult | None = None
         self.several: SeveralResult | None = None
         self._known_recordings: set[str] | None = None  # while a part is demonstrated again: the ones before
+        self._extra_states: dict[str, Qt.CheckState] = {}  # as last shown: a click's new state follows from it
+        self._chosen: tuple[object, tuple, tuple] | None = None  # (main, whole, partial) the preview was learned from
+        self._setting = False  # set_extra is setting a state (not a click)
+        self._move_job: Job | None = None
         self.saved_path: Path | None = None
         self._job: Job | None = None
         self._build()
@@ -99,6 +107,7 @@ class LearnTab(QWidget):
         self.recording_combo = QComboBox()
         self.recording_combo.setObjectName("learnRecording")
         self.recording_combo.currentIndexChanged.connect(lambda _: self._main_changed())
+        # (the other recordings' list is built below; the combo is filled once it exists)
         self.recording_combo.setToolTip("The demonstration to learn from (recorded in the Record tab, or imported)")
         f.addRow("Recording", self.recording_combo)
         self.formulation_combo = QComboBox()
@@ -112,7 +121,7 @@ class LearnTab(QWidget):
         self.extra_list.setObjectName("learnExtraRecordings")
         self.extra_list.setMaximumHeight(96)
         self.extra_list.setToolTip(EXTRA_TIP)
-        self.extra_list.itemChanged.connect(self._extras_changed)
+        self.extra_list.itemChanged.connect(self._item_clicked)
         f.addRow("Also from", self.extra_list)
         self.model_combo = QComboBox()
         self.model_combo.setObjectName("learnModel")
@@ -249,8 +258,7 @@ class LearnTab(QWidget):
 
     def _refill_extras(self, recordings: list[tuple[str, str]]) -> None:
         """The other recordings, ticked as they were; a recording made to demonstrate a part again comes ticked partial."""
-        states = {self.extra_list.item(i).data(Qt.ItemDataRole.UserRole): self.extra_list.item(i).checkState()
-                  for i in range(self.extra_list.count())}
+        states = dict(self._extra_states)
         new = [] if self._known_recordings is None else [p for _, p in recordings if p not in self._known_recordings]
         for path in new:
             states[path] = Qt.CheckState.PartiallyChecked
@@ -258,15 +266,16 @@ class LearnTab(QWidget):
             self._known_recordings = None
         self.extra_list.blockSignals(True)
         self.extra_list.clear()
+        self._extra_states = {}
         for name, path in recordings:
             item = QListWidgetItem(name)
             item.setData(Qt.ItemDataRole.UserRole, path)
-            item.setFlags(item.flags() | Qt.ItemFlag.ItemIsUserCheckable | Qt.ItemFlag.ItemIsUserTristate)
+            item.setFlags(item.flags() | Qt.ItemFlag.ItemIsUserCheckable)
             item.setCheckState(states.get(path, Qt.CheckState.Unchecked))
+            self._extra_states[path] = item.checkState()
             self.extra_list.addItem(item)
         self.extra_list.blockSignals(False)
         self._main_changed()
-        self._extras_changed()
         if new:
             self.result_label.setText(f"{Path(new[0]).name} is added as a partial demonstration (▣); press Learn to "
                                       "update the motion with it.")
@@ -283,7 +292,19 @@ class LearnTab(QWidget):
             item.setFlags(flags | Qt.ItemFlag.ItemIsEnabled if enabled else flags & ~Qt.ItemFlag.ItemIsEnabled)
             item.setToolTip("" if enabled else "the recording chosen above")
         self.extra_list.blockSignals(False)
-        self._invalidate("another recording is selected")
+        self._extras_changed()
+
+    @Slot(QListWidgetItem)
+    def _item_clicked(self, item: QListWidgetItem) -> None:
+        """A click: the recording moves on from its last state (Qt's own cycle puts "partial" first)."""
+        path = item.data(Qt.ItemDataRole.UserRole)
+        before = self._extra_states.get(path, Qt.CheckState.Unchecked)
+        wanted = item.checkState() if self._setting else NEXT_STATE[before]
+        self.extra_list.blockSignals(True)
+        item.setCheckState(wanted)
+        self.extra_list.blockSignals(False)
+        self._extra_states[path] = wanted
+        self._extras_changed()
 
     def set_extra(self, path: Path, state: Qt.CheckState = Qt.CheckState.Checked) -> None:
         """Tick ``path`` among the other demonstrations (``PartiallyChecked``: as a partial one)."""
@@ -292,7 +313,11 @@ class LearnTab(QWidget):
         for i in range(self.extra_list.count()):
             item = self.extra_list.item(i)
             if item.data(Qt.ItemDataRole.UserRole) == str(path):
-                item.setCheckState(state)
+                self._setting = True
+                try:
+                    item.setCheckState(state)
+                finally:
+                    self._setting = False
                 return
         raise InputError(f"the recording {path} is not in the library; choose one of those listed")
 
@@ -311,11 +336,13 @@ class LearnTab(QWidget):
                 partial.append(Path(path))
         return whole, partial
 
-    @Slot()
-    def _extras_changed(self, *_) -> None:
+    def _extras_changed(self) -> None:
         whole, partial = self.extras()
         self.model_combo.setEnabled(bool(whole or partial))
-        self._invalidate("the demonstrations changed")
+        chosen = (self.recording_combo.currentData(), tuple(whole), tuple(partial))
+        if chosen != self._chosen:  # a library refresh that changes nothing keeps the preview
+            self._chosen = chosen
+            self._invalidate("the demonstrations changed")
 
     def select_recording(self, path: Path) -> None:
         select_data(self.recording_combo, str(path), f"the recording {path.name}")
@@ -382,6 +409,7 @@ class LearnTab(QWidget):
         if self.result is not None:
             self.result = None
             self.several = None
+            self._known_recordings = None  # a recording made later is not the part asked for
             self._show_parts(())
             self.result_label.setText(f"The preview is out of date ({why}); press Learn again.")
             self.result_label.setStyleSheet(STALE_STYLE)
@@ -414,6 +442,8 @@ class LearnTab(QWidget):
             return learn_several([demo, *others], parameters, model, scene, name=path.name, method=method, partial=parts)
 
         self.result = None
+        self.several = None
+        self._show_parts(())
         self._job = Job(work, self)
         self._job.finished.connect(self._learned)
         self._job.failed.connect(self._learn_failed)
@@ -456,6 +486,8 @@ class LearnTab(QWidget):
 
     @Slot(str)
     def _learn_failed(self, message: str) -> None:
+        self.several = None
+        self._show_parts(())
         self.progress.setRange(0, 1)
         self.progress.setValue(0)
         self.result_label.setText(f"Not learned: {message}")
@@ -544,18 +576,24 @@ class LearnTab(QWidget):
         part = self.several.parts[self.parts_list.currentRow()]
         demo = self.several.learned.demonstration
         q = demo.positions[int(np.searchsorted(demo.times, part.start_s))]  # the joints there (Cartesian: the reference's)
-        try:
-            self.session.engine.move_to(q)
-        except KinTeachError as exc:
-            self.result_label.setText(f"Not moved to the part's start: {exc}")
-            self.result_label.setStyleSheet(ERROR_STYLE)
-            return
+        engine = self.session.engine
+        if engine.status.state is EngineState.FREEDRIVE:
+            engine.set_freedrive(False)  # the arm holds for the move, as the Move tab's moves do
+        self._move_job = Job(lambda: engine.move_to(q), self)  # the gate's check off the GUI thread
+        self._move_job.failed.connect(self._move_failed)
+        self._move_job.start()
         self._known_recordings = {self.extra_list.item(i).data(Qt.ItemDataRole.UserRole)
                                   for i in range(self.extra_list.count())}
         self.result_label.setText(f"Moving to the start of {part.start_s:.2f}–{part.end_s:.2f} s. Record that part in the "
                                   "Record tab; the recording is added here as a partial demonstration.")
         self.result_label.setStyleSheet(STALE_STYLE)
         self.redemonstrateRequested.emit(part)
+
+    @Slot(str)
+    def _move_failed(self, message: str) -> None:
+        self._known_recordings = None
+        self.result_label.setText(f"Not moved to the part's start: {message}")
+        self.result_label.setStyleSheet(ERROR_STYLE)
 
     # -------------------------------------------------------------- saving
     @Slot()

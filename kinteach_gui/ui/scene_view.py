@@ -50,7 +50,7 @@ def tube_rings(points: np.ndarray, radius: np.ndarray) -> np.ndarray:
     tangent /= np.maximum(np.linalg.norm(tangent, axis=1), 1e-12)[:, None]
     helper = np.where(np.abs(tangent[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
     u = np.cross(tangent, helper)
-    u /= np.linalg.norm(u, axis=1)[:, None]
+    u /= np.maximum(np.linalg.norm(u, axis=1), 1e-12)[:, None]  # a path at rest has no tangent: a point, not NaN
     v = np.cross(tangent, u)
     angles = np.linspace(0, 2 * np.pi, TUBE_RING_POINTS + 1)
     ring = (points[index, None, :] + radius[index, None, None]

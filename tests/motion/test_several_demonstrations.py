@@ -255,10 +255,35 @@ def test_the_bayesian_model_is_uncertain_where_nobody_demonstrated_and_one_parti
 
 
 def test_the_bayesian_model_leaves_out_components_it_did_not_use():
-    reference, values = _gapped(23)
-    mixture_data = np.vstack([np.column_stack([reference[0], v]) for v in values])
-    mixture_data = mixture_data[np.all(np.isfinite(mixture_data), axis=1)][::4]
-    posterior = fit_bayesian_gmm(mixture_data, 40, np.array([1e-8, 1e-8, 1e-8, 1e-8]))
-    mean, covariance = posterior.regress(reference[0])
+    rng = np.random.default_rng(23)
+    centres = np.array([[0.0, 0.0], [1.0, 0.5], [2.0, -0.5]])  # three clusters of (time, value)
+    data = np.vstack([c + 0.05 * rng.standard_normal((200, 2)) for c in centres])
+    posterior = fit_bayesian_gmm(data, 12, np.array([1e-6, 1e-6]))
+    unused = posterior.counts < 1
+    assert np.sort(posterior.counts)[-3:].sum() > 0.85 * len(data), posterior.counts  # three clusters, three components
+    t = np.linspace(-0.5, 2.5, 31)
+    mean, covariance = posterior.regress(t)
     assert np.all(np.isfinite(mean)) and np.all(np.isfinite(covariance))
-    assert np.sum(posterior.counts >= 1) <= 40
+    # What the regression uses: the same as conditioning on the kept components alone.
+    from kinteach_gui.motion.gmm import condition
+    nu, locations, scales = posterior.predictive()
+    kept = posterior.weights[~unused] / posterior.weights[~unused].sum()
+    expected = condition(t, kept, locations[~unused], scales[~unused], dof=nu[~unused])
+    np.testing.assert_allclose(mean, expected[0])
+    np.testing.assert_allclose(covariance, expected[1])
+
+
+def test_the_student_t_conditional_matches_sampling():
+    rng = np.random.default_rng(12)
+    nu, mean = 6.0, np.array([1.0, 2.0, -1.0])
+    scale = np.array([[0.5, 0.2, 0.1], [0.2, 0.4, 0.05], [0.1, 0.05, 0.3]])
+    from kinteach_gui.motion.gmm import condition
+    t0 = 1.8
+    got_mean, got_cov = condition(np.array([t0]), np.array([1.0]), mean[None], scale[None], dof=np.array([nu]))
+    # Sample the joint Student-t, keep the samples whose first value is near t0.
+    z = rng.multivariate_normal(np.zeros(3), scale, size=4_000_000)
+    w = rng.chisquare(nu, size=len(z)) / nu
+    x = mean + z / np.sqrt(w)[:, None]
+    near = np.abs(x[:, 0] - t0) < 0.01
+    np.testing.assert_allclose(got_mean[0], x[near, 1:].mean(axis=0), atol=0.02)
+    np.testing.assert_allclose(got_cov[0], np.cov(x[near, 1:].T), atol=0.03)

@@ -290,3 +290,22 @@ def test_a_part_covered_once_is_offered_again_and_its_new_recording_comes_in_as_
     whole, partial = tab.extras()
     assert whole == [] and sorted(partial) == sorted([part, again])
     assert "added as a partial demonstration" in tab.result_label.text()
+
+
+def test_a_click_ticks_a_whole_demonstration_a_second_a_partial_one_and_a_refresh_keeps_the_preview(app: App) -> None:
+    main, other = _imported(app, "pick a", 3.0), _imported(app, "pick b", 3.3)
+    tab = app.learn
+    tab.select_recording(main)
+    item = next(tab.extra_list.item(i) for i in range(tab.extra_list.count())
+                if tab.extra_list.item(i).data(Qt.ItemDataRole.UserRole) == str(other))
+    seen = []
+    for _ in range(3):  # what a click does: Qt flips the box, the tab moves the recording on from its last state
+        item.setCheckState(Qt.CheckState.Unchecked if item.checkState() is Qt.CheckState.Checked else Qt.CheckState.Checked)
+        seen.append(tab.extras())
+    assert seen == [([other], []), ([], [other]), ([], [])]
+    tab.set_extra(other)
+    learn_now(app)
+    assert tab.several is not None, tab.result_label.text()
+    app.controller.session.refresh_library()  # as saving or a rename elsewhere does
+    app.idle_library()
+    assert tab.several is not None and tab.result is not None and tab.save_button.isEnabled()

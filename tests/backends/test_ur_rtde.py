@@ -96,7 +96,10 @@ def test_each_fault_stops_motion_reports_its_cause_and_nothing_resumes(fault) ->
         # The cause goes away (door closed, button released, slider back, data flows again); a careless
         # client keeps streaming; ur-rtde may reconnect on its own. Nothing moves until acknowledged.
         emulator.inject("clear")
-        state, i = _ramp(backend, q0, i, 30)  # the arm settles where the stop left it
+        state, i = _ramp(backend, q0, i, 30)
+        # The arm settles where the stop left it: in the controller's own time. With stale time stamps the client's
+        # 30 cycles do not wait for the controller's, and on a loaded machine the arm was still braking (1.9 mrad).
+        wait_for(lambda: np.max(np.abs(emulator.status()["qd"])) < 1e-3, 10.0, "the arm to come to rest after the stop")
         q_stopped = np.array(emulator.status()["q"])
         state, i = _ramp(backend, q0, i, 60)
         after = emulator.status()

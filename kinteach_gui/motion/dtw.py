@@ -125,16 +125,18 @@ def dtw(query: np.ndarray, reference: np.ndarray, window: int | None = None, sub
         local = np.zeros(cols.shape)
         local[inside] = np.sum((a[np.broadcast_to(rows, cols.shape)[inside]] - b[cols[inside]]) ** 2, axis=1)
         prefix = np.cumsum(local, axis=1)
+        step_less_prefix = local - prefix
+        buffer = np.empty(width)
         for r, i in enumerate(range(first, first + len(rows))):
             c0 = max(1, 1 - low - i)  # first column with j >= 0
             c1 = min(width - 2, m - i - low) + 1  # past the last column with j <= m - 1
             # D[j] = step[j] + min(diagonal, upper, D[j - 1]) unrolled along the row: D[j] = min over k <= j of
             # (above[k] + step[k..j]), a running minimum over prefix sums P: D = P + min.accumulate(above + step - P).
-            p = prefix[r, c0:c1]
-            above = np.minimum(table[i, c0:c1], table[i, c0 + 1:c1 + 1])
-            above += local[r, c0:c1]
-            above -= p
-            table[i + 1, c0:c1] = np.minimum.accumulate(above) + p
+            above = buffer[:c1 - c0]
+            np.minimum(table[i, c0:c1], table[i, c0 + 1:c1 + 1], out=above)
+            above += step_less_prefix[r, c0:c1]
+            np.minimum.accumulate(above, out=above)
+            np.add(above, prefix[r, c0:c1], out=table[i + 1, c0:c1])
     table = table.ravel()
     last_row = table[n * width:(n + 1) * width]
     if subsequence:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinteach_gui.motion.gmm import _check_data, _log_weighted_gaussians, _logsumexp, condition, kmeans_init
+from kinteach_gui.motion.gmm import _check_data, _log_weighted_gaussians, _logsumexp, _m_step, condition, kmeans_init
 
 MAX_ITERATIONS = 300
 #: Mean change of the responsibilities per iteration that ends the updates.
@@ -145,22 +145,20 @@ class _Prior:
 
 
 def _update(x: np.ndarray, resp: np.ndarray, reg: np.ndarray, prior: _Prior) -> BayesianMixture:
-    n, d = x.shape
-    nk = resp.sum(axis=0) + 10 * np.finfo(float).eps
-    xk = resp.T @ x / nk[:, None]
+    # The weighted counts, means and scatters (regularised) are EM's M-step; on data centred on the prior's mean,
+    # the data's own, so the M-step's E[x xᵀ] − μ μᵀ keeps its digits.
+    n = len(x)
+    moments = _m_step(x - prior.mean, resp, reg)
+    nk = moments.weights * n
+    offsets = moments.means  # x̄_k − m₀
+    xk = offsets + prior.mean
     later = np.cumsum(nk[::-1])[::-1] - nk  # data in the components after k
     concentration = np.column_stack([1.0 + nk, prior.concentration + later])
     beta = prior.mean_precision + nk
     means = (prior.mean_precision * prior.mean + nk[:, None] * xk) / beta[:, None]
     dof = prior.dof + nk
-    scale_inverse = np.empty((len(nk), d, d))
-    for k in range(len(nk)):
-        diff = x - xk[k]
-        scatter = (resp[:, k, None] * diff).T @ diff / nk[k]
-        scatter[np.diag_indices(d)] += reg
-        offset = xk[k] - prior.mean
-        scale_inverse[k] = (prior.scale_inverse + nk[k] * scatter
-                            + (nk[k] * prior.mean_precision / beta[k]) * np.outer(offset, offset))
+    scale_inverse = (prior.scale_inverse + nk[:, None, None] * moments.covariances
+                     + (nk * prior.mean_precision / beta)[:, None, None] * offsets[:, :, None] * offsets[:, None, :])
     return BayesianMixture(concentration, beta, means, dof, scale_inverse)
 
 

@@ -14,7 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinteach_gui.motion.gmm import _check_data, _log_weighted_gaussians, _logsumexp, _m_step, condition, kmeans_init
+from kinteach_gui.motion.gmm import (_check_data, _log_weighted_gaussians, _m_step, _pair_products, condition, kmeans_init,
+                                     normalise, squared_mahalanobis)
 
 MAX_ITERATIONS = 300
 #: Mean change of the responsibilities per iteration that ends the updates.
@@ -119,19 +120,22 @@ def fit_bayesian_gmm(x: np.ndarray, n_components: int, regularization: np.ndarra
     prior = _Prior(1.0 / n_components if concentration_prior is None else float(concentration_prior),
                    float(mean_precision_prior), data.mean(axis=0), float(d),
                    d * (np.diag(reg) if covariance_prior is None else np.asarray(covariance_prior, dtype=float)))
-    start = kmeans_init(data, n_components, reg, rng or np.random.default_rng(0))
-    resp = np.exp(_log_normalised(data, start))
-    posterior = _update(data, resp, reg, prior)
+    # The updates run on data centred on the prior's mean, the data's own: the moments' E[x xᵀ] − μ μᵀ and the
+    # Mahalanobis expansion keep their digits.
+    centred = data - prior.mean
+    outer = _pair_products(centred)
+    start = kmeans_init(centred, n_components, reg, rng or np.random.default_rng(0))
+    resp = normalise(_log_weighted_gaussians(centred, start, outer))[0]
+    posterior = _update(centred, resp, reg, prior, outer)
     iterations = 0
     for iterations in range(1, max_iter + 1):
-        log_r = _expected_log_joint(data, posterior)
-        new = np.exp(log_r - _logsumexp(log_r)[:, None])
-        posterior = _update(data, new, reg, prior)
+        new = normalise(_expected_log_joint(centred, posterior, outer))[0]
+        posterior = _update(centred, new, reg, prior, outer)
         change = float(np.mean(np.abs(new - resp)))
         resp = new
         if change < tol:
             break
-    return BayesianMixture(posterior.concentration, posterior.mean_precision, posterior.means, posterior.dof,
+    return BayesianMixture(posterior.concentration, posterior.mean_precision, posterior.means + prior.mean, posterior.dof,
                            posterior.scale_inverse, iterations)
 
 
@@ -144,53 +148,45 @@ class _Prior:
     scale_inverse: np.ndarray
 
 
-def _update(x: np.ndarray, resp: np.ndarray, reg: np.ndarray, prior: _Prior) -> BayesianMixture:
-    # The weighted counts, means and scatters (regularised) are EM's M-step; on data centred on the prior's mean,
-    # the data's own, so the M-step's E[x xᵀ] − μ μᵀ keeps its digits.
-    n = len(x)
-    moments = _m_step(x - prior.mean, resp, reg)
+def _update(centred: np.ndarray, resp: np.ndarray, reg: np.ndarray, prior: _Prior, outer: np.ndarray) -> BayesianMixture:
+    """The posterior from responsibilities (N, K) on data centred on the prior's mean (its means centred too).
+
+    The weighted counts, means and regularised scatters are EM's M-step.
+    """
+    n = len(centred)
+    moments = _m_step(centred, resp, reg, outer)
     nk = moments.weights * n
     offsets = moments.means  # x̄_k − m₀
-    xk = offsets + prior.mean
     later = np.cumsum(nk[::-1])[::-1] - nk  # data in the components after k
     concentration = np.column_stack([1.0 + nk, prior.concentration + later])
     beta = prior.mean_precision + nk
-    means = (prior.mean_precision * prior.mean + nk[:, None] * xk) / beta[:, None]
+    means = (nk / beta)[:, None] * offsets  # (β₀ m₀ + N_k x̄_k) / β_k − m₀
     dof = prior.dof + nk
     scale_inverse = (prior.scale_inverse + nk[:, None, None] * moments.covariances
                      + (nk * prior.mean_precision / beta)[:, None, None] * offsets[:, :, None] * offsets[:, None, :])
     return BayesianMixture(concentration, beta, means, dof, scale_inverse)
 
 
-def _expected_log_joint(x: np.ndarray, q: BayesianMixture) -> np.ndarray:
-    """E[log π_k] + E[log N(x_n | μ_k, Λ_k⁻¹)] under the posterior: (N, K)."""
-    n, d = x.shape
+def _expected_log_joint(centred: np.ndarray, q: BayesianMixture, outer: np.ndarray) -> np.ndarray:
+    """E[log π_k] + E[log N(x_n | μ_k, Λ_k⁻¹)] under the posterior (means centred like the data): (N, K)."""
+    d = centred.shape[1]
     a, b = q.concentration[:, 0], q.concentration[:, 1]
     total = digamma(a + b)
     log_w = digamma(a) - total + np.concatenate([[0.0], np.cumsum(digamma(b) - total)[:-1]])
-    out = np.empty((n, len(a)))
-    for k in range(len(a)):
-        chol = np.linalg.cholesky(q.scale_inverse[k])  # W_k⁻¹ = L Lᵀ, so (x − m)ᵀ W_k (x − m) = |L⁻¹ (x − m)|²
-        z = np.linalg.solve(chol, (x - q.means[k]).T)
-        log_det_w = -2.0 * np.sum(np.log(np.diag(chol)))
-        log_lambda = np.sum(digamma(0.5 * (q.dof[k] - np.arange(d)))) + d * np.log(2.0) + log_det_w
-        out[:, k] = (log_w[k] + 0.5 * log_lambda - 0.5 * d / q.mean_precision[k]
-                     - 0.5 * q.dof[k] * np.sum(z**2, axis=0) - 0.5 * d * np.log(2 * np.pi))
+    chol = np.linalg.cholesky(q.scale_inverse)  # W_k⁻¹ = L Lᵀ: (x − m)ᵀ W_k (x − m) is a Mahalanobis distance under W_k⁻¹
+    log_det_w = -2.0 * np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
+    log_lambda = np.sum(digamma(0.5 * (q.dof[:, None] - np.arange(d))), axis=1) + d * np.log(2.0) + log_det_w
+    out = squared_mahalanobis(centred, q.means, chol, outer)
+    out *= -0.5 * q.dof
+    out += log_w + 0.5 * log_lambda - 0.5 * d / q.mean_precision - 0.5 * d * np.log(2 * np.pi)
     return out
 
 
-def _log_normalised(x: np.ndarray, mixture) -> np.ndarray:
-    log_r = _log_weighted_gaussians(x, mixture)
-    return log_r - _logsumexp(log_r)[:, None]
-
-
 def digamma(x: np.ndarray) -> np.ndarray:
-    """ψ(x) for x > 0, elementwise (recurrence to x ≥ 10, then the asymptotic series; |error| < 1e-13)."""
-    x = np.array(x, dtype=float)
-    result = np.zeros_like(x)
-    while np.any(x < 10):
-        small = x < 10
-        result[small] -= 1.0 / x[small]
-        x[small] += 1
-    inv2 = 1.0 / (x * x)
-    return result + np.log(x) - 0.5 / x - inv2 * (1 / 12 - inv2 * (1 / 120 - inv2 * (1 / 252 - inv2 * (1 / 240 - inv2 / 132))))
+    """ψ(x) for x > 0, elementwise (recurrence to x + 10, then the asymptotic series; relative error < 1e-14)."""
+    x = np.asarray(x, dtype=float)
+    shifted = x + 10.0
+    inv2 = 1.0 / (shifted * shifted)
+    series = (np.log(shifted) - 0.5 / shifted
+              - inv2 * (1 / 12 - inv2 * (1 / 120 - inv2 * (1 / 252 - inv2 * (1 / 240 - inv2 / 132)))))
+    return series - np.sum(1.0 / (x[..., None] + np.arange(10.0)), axis=-1)

@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from kinteach_gui.core.errors import InputError
 
@@ -116,20 +117,31 @@ def dtw(query: np.ndarray, reference: np.ndarray, window: int | None = None, sub
         table[0, 1 - low:] = 0.0  # a path may start against any reference sample
     else:
         table[0, 1 - low] = 0.0  # the virtual cell before (0, 0)
+    # The reference padded with zeros so that row i's band, reference samples i - 1 + low ... i + width - 2 + low, is
+    # the window starting at i of each padded coordinate: a strided view, no gather.
+    pad = 1 - low
+    padded = np.zeros((pad + m + width, a.shape[1]))
+    padded[pad:pad + m] = b
+    windows = [sliding_window_view(padded[:, k], width) for k in range(a.shape[1])]
+    # Each row's columns with a reference sample (0 <= j <= m - 1), [c0, c1).
+    c0s = np.maximum(1, 1 - low - np.arange(n)).tolist()
+    c1s = (np.minimum(width - 2, m - np.arange(n) - low) + 1).tolist()
+    buffer = np.empty(width)
     for first in range(0, n, BLOCK_ROWS):
         # Squared distances of a block of rows' band cells at once (0 outside the reference: the prefix sums stay
         # finite); in blocks, so only the table itself grows with the recordings.
-        rows = np.arange(first, min(n, first + BLOCK_ROWS))[:, None]
-        cols = rows + np.arange(width)[None, :] - 1 + low
-        inside = (cols >= 0) & (cols < m)
-        local = np.zeros(cols.shape)
-        local[inside] = np.sum((a[np.broadcast_to(rows, cols.shape)[inside]] - b[cols[inside]]) ** 2, axis=1)
+        last = min(n, first + BLOCK_ROWS)
+        local = np.zeros((last - first, width))
+        for k, window in enumerate(windows):
+            difference = window[first:last] - a[first:last, k, None]
+            difference *= difference
+            local += difference
+        columns = np.arange(first, last)[:, None] + np.arange(width)[None, :] - 1 + low  # reference index j
+        local[(columns < 0) | (columns >= m)] = 0.0
         prefix = np.cumsum(local, axis=1)
         step_less_prefix = local - prefix
-        buffer = np.empty(width)
-        for r, i in enumerate(range(first, first + len(rows))):
-            c0 = max(1, 1 - low - i)  # first column with j >= 0
-            c1 = min(width - 2, m - i - low) + 1  # past the last column with j <= m - 1
+        for r, i in enumerate(range(first, last)):
+            c0, c1 = c0s[i], c1s[i]
             # D[j] = step[j] + min(diagonal, upper, D[j - 1]) unrolled along the row: D[j] = min over k <= j of
             # (above[k] + step[k..j]), a running minimum over prefix sums P: D = P + min.accumulate(above + step - P).
             above = buffer[:c1 - c0]

@@ -19,6 +19,8 @@ from kinteach_gui.core.errors import InputError
 #: Mean log-likelihood change per sample that ends EM.
 TOLERANCE = 1e-4
 MAX_ITERATIONS = 300
+#: A sample's log-density terms this far below its largest are left out of its sum (they are below its precision).
+LOG_NEGLIGIBLE = 50.0
 KMEANS_ITERATIONS = 30
 
 
@@ -130,7 +132,7 @@ def fit_gmm(x: np.ndarray, n_components: int, regularization: np.ndarray | float
     reg = np.broadcast_to(np.asarray(regularization, dtype=float), (data.shape[1],))
     centre = data.mean(axis=0)
     data = data - centre
-    outer = (data[:, :, None] * data[:, None, :]).reshape(len(data), -1)
+    outer = _pair_products(data)
     if initial is not None:
         mixture = GaussianMixture(initial.weights, initial.means - centre, initial.covariances)
     else:
@@ -139,19 +141,14 @@ def fit_gmm(x: np.ndarray, n_components: int, regularization: np.ndarray | float
     log_likelihood = -np.inf
     iterations = 0
     for iterations in range(1, max_iter + 1):
-        resp = _log_weighted_gaussians(data, mixture, outer)
-        top = np.max(resp, axis=1)
-        resp -= top[:, None]
-        np.exp(resp, out=resp)
-        total = resp.sum(axis=1)
-        log_likelihood = float(np.sum(top) + np.sum(np.log(total)))
-        resp /= total[:, None]  # the responsibilities, from one pass of exp
+        resp, log_totals = normalise(_log_weighted_gaussians(data, mixture, outer))
+        log_likelihood = float(np.sum(log_totals))
         mixture = _m_step(data, resp, reg, outer)
         if abs(log_likelihood - previous) / len(data) < tol:
             break
         previous = log_likelihood
     # The log-likelihood of the parameters returned (the loop's is of those before the last M-step): BIC uses it.
-    log_likelihood = float(np.sum(_logsumexp(_log_weighted_gaussians(data, mixture, outer))))
+    log_likelihood = float(np.sum(normalise(_log_weighted_gaussians(data, mixture, outer))[1]))
     return GaussianMixture(mixture.weights, mixture.means + centre, mixture.covariances, log_likelihood, iterations)
 
 
@@ -194,7 +191,7 @@ def kmeans_init(x: np.ndarray, n_components: int, regularization: np.ndarray, rn
     c = np.array(centres)
     labels = np.zeros(len(z), dtype=int)
     for iteration in range(KMEANS_ITERATIONS):
-        distance = -2 * z @ c.T + np.sum(c**2, axis=1)[None, :]  # |z|² is the same for every centre
+        distance = z @ (-2.0 * c.T) + np.sum(c**2, axis=1)[None, :]  # |z|² is the same for every centre
         new = np.argmin(distance, axis=1)
         if iteration and np.array_equal(new, labels):
             break
@@ -208,41 +205,88 @@ def kmeans_init(x: np.ndarray, n_components: int, regularization: np.ndarray, rn
 
 
 def _m_step(x: np.ndarray, resp: np.ndarray, reg: np.ndarray, outer: np.ndarray | None = None) -> GaussianMixture:
-    """Weights, means and covariances from responsibilities (N, K); ``outer`` is x xᵀ per sample, (N, D·D)."""
+    """Weights, means and covariances from responsibilities (N, K); ``outer`` is `_pair_products` of x."""
     n, d = x.shape
     nk = resp.sum(axis=0) + 10 * np.finfo(float).eps
     means = resp.T @ x / nk[:, None]
     if outer is None:
-        outer = (x[:, :, None] * x[:, None, :]).reshape(n, d * d)
+        outer = _pair_products(x)
     # E[x xᵀ] − μ μᵀ in one product; EM runs on data centred on its mean, so the difference keeps its digits.
-    covariances = (resp.T @ outer).reshape(-1, d, d) / nk[:, None, None] - means[:, :, None] * means[:, None, :]
-    covariances = 0.5 * (covariances + np.transpose(covariances, (0, 2, 1)))
+    rows, cols = np.triu_indices(d)
+    second = np.empty((len(nk), d, d))
+    second[:, rows, cols] = second[:, cols, rows] = resp.T @ outer
+    covariances = second / nk[:, None, None] - means[:, :, None] * means[:, None, :]
     covariances[:, np.arange(d), np.arange(d)] += reg
     return GaussianMixture(nk / n, means, covariances)
 
 
 def _log_weighted_gaussians(x: np.ndarray, mixture: GaussianMixture, outer: np.ndarray | None = None) -> np.ndarray:
-    """log(π_k N(x_n | μ_k, Σ_k)): (N, K); ``outer`` is x xᵀ per sample, (N, D·D), when the caller has it.
-
-    The Mahalanobis distances of every sample to every component come from two products,
-    (x xᵀ)·P − 2 x·Pμ + μᵀPμ with P = Σ⁻¹: EM calls this every iteration, and the whitening of each
-    sample per component cost three times as much (EM runs on data centred on its mean, so the
-    expansion keeps its digits).
-    """
-    n, d = x.shape
+    """log(π_k N(x_n | μ_k, Σ_k)): (N, K); ``outer`` is `_pair_products` of x when the caller has it."""
+    d = x.shape[1]
     chol = np.linalg.cholesky(mixture.covariances)
-    inverse = np.linalg.inv(chol)
-    precision = np.transpose(inverse, (0, 2, 1)) @ inverse  # (K, D, D)
     log_det = np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
-    if outer is None:
-        outer = (x[:, :, None] * x[:, None, :]).reshape(n, d * d)
-    p_mean = np.einsum("kde,ke->kd", precision, mixture.means)  # (K, D)
-    out = outer @ precision.reshape(len(precision), d * d).T  # (N, K)
-    out -= 2.0 * (x @ p_mean.T)
-    out += np.einsum("kd,kd->k", mixture.means, p_mean)
-    np.maximum(out, 0.0, out=out)  # a distance: rounding may leave -1e-12
+    out = squared_mahalanobis(x, mixture.means, chol, outer)
     out *= -0.5
     out += np.log(mixture.weights) - log_det - 0.5 * d * np.log(2 * np.pi)
+    return out
+
+
+def squared_mahalanobis(x: np.ndarray, means: np.ndarray, chol: np.ndarray, outer: np.ndarray | None = None) -> np.ndarray:
+    """(x_n − μ_k)ᵀ Σ_k⁻¹ (x_n − μ_k) for every sample and component: (N, K).
+
+    Parameters
+    ----------
+    x : (N, D) array, centred near its mean (the expansion below then keeps its digits)
+    means : (K, D) array
+    chol : (K, D, D) array
+        Lower Cholesky factors of the Σ_k.
+    outer : (N, D(D+1)/2) array, optional
+        `_pair_products` of x, when the caller has it (EM does, for every iteration).
+
+    Notes
+    -----
+    Two products, (x xᵀ)·P − 2 x·Pμ + μᵀPμ with P = Σ⁻¹ and x xᵀ's upper triangle: whitening each
+    sample per component cost three times as much.
+    """
+    d = x.shape[1]
+    inverse = np.linalg.inv(chol)
+    precision = np.transpose(inverse, (0, 2, 1)) @ inverse  # (K, D, D)
+    if outer is None:
+        outer = _pair_products(x)
+    p_mean = np.einsum("kde,ke->kd", precision, means)  # (K, D)
+    rows, cols = np.triu_indices(d)
+    out = outer @ (precision[:, rows, cols] * np.where(rows == cols, 1.0, 2.0)).T  # xᵀPx by symmetry
+    out -= 2.0 * (x @ p_mean.T)
+    out += np.einsum("kd,kd->k", means, p_mean)
+    np.maximum(out, 0.0, out=out)  # a distance: rounding may leave -1e-12
+    return out
+
+
+def normalise(log_joint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Responsibilities from log joint densities (N, K), in place, and log Σ_k of each row: ((N, K), (N,)).
+
+    Terms below e^-50 of a row's largest (K · 2e-22 against at least 1) do not change its sum in
+    double precision: they are set to 0, and exp (10 ns a value without AVX-512) runs only on the
+    few that count (about one in ten for a trajectory's mixture).
+    """
+    top = np.max(log_joint, axis=1)
+    log_joint -= top[:, None]
+    significant = log_joint > -LOG_NEGLIGIBLE
+    log_joint[significant] = np.exp(log_joint[significant])
+    log_joint[~significant] = 0.0
+    total = log_joint.sum(axis=1)
+    log_joint /= total[:, None]
+    return log_joint, top + np.log(total)
+
+
+def _pair_products(x: np.ndarray) -> np.ndarray:
+    """x_a x_b per sample for a <= b (the upper triangle of x xᵀ, row by row): (N, D(D+1)/2)."""
+    n, d = x.shape
+    out = np.empty((n, d * (d + 1) // 2))
+    start = 0
+    for a in range(d):  # a row of the triangle at a time: a column gather costs three times as much
+        np.multiply(x[:, a:a + 1], x[:, a:], out=out[:, start:start + d - a])
+        start += d - a
     return out
 
 

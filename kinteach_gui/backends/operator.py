@@ -33,6 +33,7 @@ class Hand:
     active: bool = False
     on_tool: bool = False
     push: np.ndarray | None = None  # (3,) [N]: a scripted person's force, applied as it is (no spring)
+    upright: bool = False  # the hand also keeps the tool pointing straight down (a pen held to write)
 
     def force(self, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         if not self.active:
@@ -44,8 +45,23 @@ class Hand:
         return self.stiffness * (self.target - position) - self.damping * velocity
 
 
+#: The writing demonstration's strokes on the table [m, from its origin] (an "H"), how deep the hand presses the
+#: pen below the surface in each (at the hand's 400 N/m: 4, 6 and 5 N), and how high it lifts the pen between them.
+WRITE_STROKES = (((0.0, 0.0), (0.0, 0.08)), ((0.06, 0.0), (0.06, 0.08)), ((0.0, 0.04), (0.06, 0.04)))
+WRITE_PRESS_M = (0.010, 0.015, 0.0125)
+WRITE_LIFT_M = 0.02
+WRITE_TOUCH_M = 0.003
+#: The touch-down's and lift-off's share of the demonstration, as a leg's length [m] would be.
+WRITE_TOUCH_WEIGHT = 0.04
+#: [N s/m] a hand holding a pen to write grips more firmly than one guiding the arm: at 60 the pen rang at 6–11 Hz
+#: on the table after each touch-down (3.4–5.2 N around 4 N).
+WRITE_HAND_DAMPING = 120.0
+
 #: [s] from where the hand picks the tool up to the path's beginning.
 APPROACH_S = 1.5
+#: [s] the same for writing, from higher up: a pressing motion moves at most 0.25 m/s (rule 7), and 1.5 s from the
+#: home pose down to the table is 0.35 m/s at its fastest.
+WRITE_APPROACH_S = 3.0
 #: [s] the hand holds the end still before letting go, as a person ends a demonstration: the arm,
 #: pulled by a spring, lags its target, and let go at once it was still moving at 0.25 rad/s.
 SETTLE_S = 0.8
@@ -83,23 +99,26 @@ class ScriptedDemo:
             # over, down, up, across, down, up: a pick at +y, a place at −y
             keys = np.array([[0, 0, 0], [0.05, 0.15, 0], [0.05, 0.15, -0.12], [0.05, 0.15, 0],
                              [0.05, -0.15, 0], [0.05, -0.15, -0.12], [0.05, -0.15, 0]])
-            s = u * (len(keys) - 1)
-            i = np.minimum(s.astype(int), len(keys) - 2)
-            f = s - i
-            f = 10 * f**3 - 15 * f**4 + 6 * f**5  # each leg starts and ends at rest
-            return keys[i] + (keys[i + 1] - keys[i]) * f[:, None]
+            return _legs(keys, np.ones(len(keys) - 1), u)
         if self.name == "curve":
             # a line with three loops, like the thesis's curve_line_with_circles
             x = 0.3 * u
             loops = 0.035 * np.sin(2 * np.pi * 3 * u)
             return np.column_stack([x + loops * 0, 0.04 * (1 - np.cos(2 * np.pi * 3 * u)) * 0.5 + loops, 0.03 * np.sin(np.pi * u)])
-        # write: three strokes of a letter on the table, pen pressed 6 mm below the surface
-        strokes = np.array([[0.0, 0.0], [0.0, 0.08], [0.04, 0.04], [0.08, 0.08], [0.08, 0.0]])
-        s = u * (len(strokes) - 1)
-        i = np.minimum(s.astype(int), len(strokes) - 2)
-        f = s - i
-        xy = strokes[i] + (strokes[i + 1] - strokes[i]) * f[:, None]
-        return np.column_stack([xy, np.full(len(u), -0.006)])
+        # write: the three strokes of an "H" on the table, each pressed as deep as WRITE_PRESS_M says (the hand's spring
+        # then presses the pen with that depth × its stiffness), the pen lifted WRITE_LIFT_M between them.
+        # A person slows down before the pen touches: each touch-down stops WRITE_TOUCH_M above the table, then presses
+        # down slowly (and lifts the same way).
+        keys, weights = [np.array([*WRITE_STROKES[0][0], WRITE_LIFT_M])], []
+        for (a, b), depth in zip(WRITE_STROKES, WRITE_PRESS_M, strict=True):
+            legs = [([*a, WRITE_LIFT_M], None), ([*a, WRITE_TOUCH_M], None), ([*a, -depth], WRITE_TOUCH_WEIGHT),
+                    ([*b, -depth], None), ([*b, WRITE_TOUCH_M], WRITE_TOUCH_WEIGHT), ([*b, WRITE_LIFT_M], None)]
+            for key, weight in legs:
+                key = np.array(key)
+                weights.append(max(float(np.linalg.norm(key - keys[-1])), 0.03) if weight is None else weight)
+                keys.append(key)
+        keys, weights = np.array(keys[1:]), np.array(weights[1:])
+        return _legs(keys, weights, u)
 
     @property
     def total_duration(self) -> float:
@@ -132,6 +151,16 @@ class ScriptedDemo:
     def target(self, t: float) -> np.ndarray:
         """Where the hand pulls at time t [s]."""
         return self.targets(np.array([t]))[0]
+
+
+def _legs(keys: np.ndarray, weights: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Straight legs between ``keys`` (K, 3), each from rest to rest (minimum jerk), leg k taking a share of
+    u ∈ [0, 1] in proportion to ``weights[k]``: (N, 3)."""
+    bounds = np.concatenate([[0.0], np.cumsum(weights) / np.sum(weights)])
+    i = np.clip(np.searchsorted(bounds, u, side="right") - 1, 0, len(keys) - 2)
+    f = np.clip((u - bounds[i]) / (bounds[i + 1] - bounds[i]), 0.0, 1.0)
+    f = 10 * f**3 - 15 * f**4 + 6 * f**5
+    return keys[i] + (keys[i + 1] - keys[i]) * f[:, None]
 
 
 class HandOperator:
@@ -180,11 +209,14 @@ class HandOperator:
         if demo == "write":
             origin[:2] *= 0.75  # over the table
             origin[2] = self.scene.table.parent_T_shape[2, 3] + self.scene.table.size[2] / 2
-        script = ScriptedDemo(demo, origin, seconds, int(seed), start=self._tcp.copy())
+        script = ScriptedDemo(demo, origin, seconds, int(seed), start=self._tcp.copy(),
+                              approach=WRITE_APPROACH_S if demo == "write" else APPROACH_S)
         self._script, self._block = script, None
         self._samples = int(script.total_duration * self.rate_hz) + 2
         self._started = self._t
         self.hand.active, self.hand.on_tool, self.hand.target = True, False, self._target(0)
+        self.hand.upright = demo == "write"
+        self.hand.damping = WRITE_HAND_DAMPING if demo == "write" else Hand.damping
         return script.total_duration
 
     def _target(self, k: int) -> np.ndarray:
@@ -236,3 +268,4 @@ class HandOperator:
         self._block = None
         self._intent = None
         self.hand.push = None
+        self.hand.upright = False

@@ -58,7 +58,12 @@ FREEDRIVE_DAMPING = 0.8  # N m s/rad
 #: Bandwidth of joint tracking and hold [rad/s] (12 Hz).
 JOINT_OMEGA = 2 * np.pi * 12.0
 
+#: A hand holding a pen upright: its grip's rotational stiffness [N m/rad] and damping [N m s/rad].
+UPRIGHT_STIFFNESS = 20.0
+UPRIGHT_DAMPING = 3.0
+
 _ZERO3 = np.zeros(3)
+_DOWN = np.array([0.0, 0.0, -1.0])
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -94,15 +99,22 @@ class SimulationBackend:
         Pace `sync` to the wall clock.
     q0 : (n_joints,) array, optional
         Starting configuration (default: the robot's home).
+    tcp_force_bias : (3,) array, optional
+        A force [N, world frame] on the tool that no controller knows of and the wrench sensor does
+        not measure: a payload calibration error (0.2 kg too light: (0, 0, −2)).
     """
 
     CONTROL_MODES = frozenset(ControlMode)
 
-    def __init__(self, robot: str, scene: Scene | None = None, realtime: bool = False, q0: np.ndarray | None = None) -> None:
+    def __init__(self, robot: str, scene: Scene | None = None, realtime: bool = False, q0: np.ndarray | None = None,
+                 tcp_force_bias: np.ndarray | None = None) -> None:
         self.model = load_robot(robot)
         self.scene = scene or default_scene()
         self.realtime = realtime
         self._q0 = self.model.home.copy() if q0 is None else np.array(q0, dtype=float)
+        self._bias = None if tcp_force_bias is None else np.array(tcp_force_bias, dtype=float)
+        if self._bias is not None and (self._bias.shape != (3,) or not np.all(np.isfinite(self._bias))):
+            raise InputError(f"the tool's force bias must be 3 finite numbers [N], got {tcp_force_bias!r}")
         self._operator: HandOperator | None = None
         self._mj = None
         self._info: BackendInfo | None = None
@@ -195,6 +207,9 @@ class SimulationBackend:
         tcp = data.site_xpos[self._tcp_site]
         self._operator.advance(float(data.time), tcp)
         hand = self._apply_hand(tcp)
+        if self._bias is not None:
+            data.xfrc_applied[self._flange_body, :3] += self._bias
+            data.xfrc_applied[self._flange_body, 3:] += _cross(tcp - data.xipos[self._flange_body], self._bias)
         self._last_tcp = tcp.copy()
         mujoco.mj_step2(mj, data)
         contact = self._contact_wrench()
@@ -265,7 +280,12 @@ class SimulationBackend:
         force = hand.force(tcp, velocity)
         # xfrc_applied acts at the body's centre of mass: add the moment of acting at the TCP.
         data.xfrc_applied[self._flange_body, :3] = force
-        data.xfrc_applied[self._flange_body, 3:] = _cross(tcp - data.xipos[self._flange_body], force)
+        torque = _cross(tcp - data.xipos[self._flange_body], force)
+        if hand.upright:  # a rotational spring toward the tool pointing down, yaw left free, and its damper
+            axis = data.site_xmat[self._tcp_site].reshape(3, 3)[:, 2]
+            mujoco.mj_jacSite(self._mj, data, None, self._jacr, self._tcp_site)
+            torque += UPRIGHT_STIFFNESS * _cross(axis, _DOWN) - UPRIGHT_DAMPING * (self._jacr @ data.qvel)
+        data.xfrc_applied[self._flange_body, 3:] = torque
         return force
 
     def _contact_wrench(self) -> np.ndarray:

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.engine.cell import cell_options, cell_scene
+from kinteach_gui.engine.gate import PRESSING_LIMITS, check_pressing, compliant_options
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import default_scene, load_scene
@@ -68,6 +69,9 @@ def run(args: argparse.Namespace) -> int:
         options = ValidationOptions(clearance_m=given.get("--clearance", defaults.clearance_m),
                                     joint_margin_rad=given.get("--joint-margin", defaults.joint_margin_rad),
                                     speed_limit=given.get("--speed-limit", defaults.speed_limit), find_all=args.all)
+    if plan.force is not None:  # a plan that presses: checked as the engine checks it, with its declared contact
+        check_pressing(plan, scene, PRESSING_LIMITS)
+        options = compliant_options(options, scene, PRESSING_LIMITS, presses=True)
     try:
         report = PlanValidator(model, scene, options).validate(plan)
     except InputError as exc:  # joints that do not match the robot

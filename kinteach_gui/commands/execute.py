@@ -26,6 +26,7 @@ from kinteach_gui.engine.cell import cell_scene
 from kinteach_gui.engine.connection import ConnectionSettings
 from kinteach_gui.engine.engine import START_TOLERANCE, Engine
 from kinteach_gui.engine.events import RunResult
+from kinteach_gui.engine.gate import PRESSING_LIMITS
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.scene import load_scene
 from kinteach_gui.storage.approvals import unapproved_plan
@@ -83,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
             return 3
         raise
     try:
-        verdict = engine.validate(plan)
+        presses = plan.force is not None  # run by the hybrid force controller, checked as a compliant motion
+        verdict = engine.validate(plan, limits=PRESSING_LIMITS if presses else None)
         if not verdict.ok:
             message = verdict.report.first_violation.message
             _report(args, {**_failure("not_safe", message, len(plan.times)), "check": verdict.report.to_dict()},
@@ -106,7 +108,8 @@ def run(args: argparse.Namespace) -> int:
             approach = engine.wait_for_run(ticket.approach_id, 60 + 2 * ticket.approach.duration)
             result = engine.wait_for_run(ticket.plan_id, limit)
         else:
-            result = engine.wait_for_run(engine.execute(certified, speed=args.speed), limit)
+            run = engine.execute_compliant(certified, speed=args.speed) if presses else engine.execute(certified, speed=args.speed)
+            result = engine.wait_for_run(run, limit)
         if writer is not None:  # the recording may have ended already (a failed disk): wait for its end since it began
             engine.stop_recording()
             recording = engine.wait_for_event(lambda e: e.recording is not None, 60, since=since).recording

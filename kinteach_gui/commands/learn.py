@@ -42,6 +42,9 @@ def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--free-end", action="store_true",
                         help="fit the weights freely (plain least squares): the motion may still be moving at τ with the "
                              "recording's end noise; default: at its goal and at rest at τ where the demonstration ends at rest")
+    parser.add_argument("--force", action="store_true",
+                        help="learn the contact force along the tool axis too (force_z [N], pressing positive; joint "
+                             "formulation; the recording needs a wrench)")
     parser.add_argument("--name", help="motion name (default: the recording's)")
     add_user_argument(parser)
     return run
@@ -54,12 +57,15 @@ def run(args: argparse.Namespace) -> int:
         check_name(args.name, "--name")
     # Options first: a bad value is refused before the recording is read (seconds for a long bag on a busy machine).
     parameters = LearnParameters(args.formulation, n_bases=args.bases, k=args.k, d=args.d, stamps=args.stamps,
-                                 end_at_rest=not args.free_end)
+                                 end_at_rest=not args.free_end, force=args.force)
     try:
         parameters.check()
     except InputError as exc:
-        raise InputError(f"{exc} (options --bases, --k, --d, --stamps)") from None
+        raise InputError(f"{exc} (options --bases, --k, --d, --stamps, --formulation, --force)") from None
     several = len(args.recording) > 1 or args.model is not None or args.partial
+    if several and args.force:
+        raise InputError("--force learns the contact force of one recording; several demonstrations are learned "
+                         "without it (leave out --force, or give one recording)")
     if several and args.formulation == "rosdmp":
         raise InputError("several demonstrations are learned with the joint, Cartesian or reversible formulation; the "
                          "ROS-DMP one reproduces a single recording as the ROS DMP package does")

@@ -16,6 +16,10 @@ MAX_PLAN_SAMPLES = 200_000
 MAX_PLAN_TIME = 86_400.0
 #: Largest joint value of a plan [rad]: ten turns (no robot joint turns further).
 MAX_JOINT_RAD = 20 * np.pi
+#: Largest contact force a plan may ask for [N] (SPEC §3: the force controller's limit).
+MAX_PLAN_FORCE_N = 200.0
+#: The column of a plan's contact force in a plan CSV, after the joints.
+FORCE_COLUMN = "force_z"
 
 
 def check_sample_count(duration: float, dt: float, what: str) -> int:
@@ -44,11 +48,15 @@ class JointPlan:
     positions : (N, n_joints) array [rad]
     joint_names : tuple of str
         Column order of ``positions``.
+    force : (N,) array [N] or None
+        The contact force the tool is to press with along its own z axis at each sample (pressing
+        positive, 0 in the air); None for a motion that touches nothing.
     """
 
     times: np.ndarray
     positions: np.ndarray
     joint_names: tuple[str, ...]
+    force: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         # Copies, never views: a plan that is checked must not change when the caller's array does.
@@ -83,6 +91,16 @@ class JointPlan:
         if np.any(steps <= 0):
             i = int(np.argmax(steps <= 0)) + 1
             raise InputError(f"plan sample {i}: time {times[i]} s does not increase (previous {times[i - 1]} s); times must strictly increase")
+        if self.force is not None:
+            force = np.array(self.force, dtype=float, copy=True)
+            if force.shape != times.shape:
+                raise InputError(f"a plan's contact force needs one value per sample ({len(times)}), got shape {force.shape}")
+            bad = np.flatnonzero(~np.isfinite(force) | (force < 0) | (force > MAX_PLAN_FORCE_N))
+            if len(bad):
+                raise InputError(f"plan sample {bad[0]}: {FORCE_COLUMN} is {force[bad[0]]:g} N; a contact force is a "
+                                 f"finite number from 0 to {MAX_PLAN_FORCE_N:g} N (pressing along the tool axis)")
+            force.setflags(write=False)
+            object.__setattr__(self, "force", force)
         times.setflags(write=False)
         positions.setflags(write=False)
         object.__setattr__(self, "times", times)
@@ -94,15 +112,19 @@ class JointPlan:
         return float(self.times[-1] - self.times[0])
 
     def digest(self) -> str:
-        """sha256 of names, times and positions (float64, little endian)."""
-        return JointPlan.digest_of(self.joint_names, self.times, self.positions)
+        """sha256 of names, times, positions and the contact force (float64, little endian)."""
+        return JointPlan.digest_of(self.joint_names, self.times, self.positions, self.force)
 
     @staticmethod
-    def digest_of(joint_names: tuple[str, ...], times: np.ndarray, positions: np.ndarray) -> str:
+    def digest_of(joint_names: tuple[str, ...], times: np.ndarray, positions: np.ndarray,
+                  force: np.ndarray | None = None) -> str:
         """`digest` of plan arrays that are not (yet) a plan."""
         h = hashlib.sha256("\n".join(joint_names).encode())
         h.update(np.ascontiguousarray(times, dtype="<f8").tobytes())
         h.update(np.ascontiguousarray(positions, dtype="<f8").tobytes())
+        if force is not None:  # a plan without one keeps the digest it always had
+            h.update(FORCE_COLUMN.encode())
+            h.update(np.ascontiguousarray(force, dtype="<f8").tobytes())
         return h.hexdigest()
 
     def in_order(self, joint_names: tuple[str, ...]) -> JointPlan:
@@ -119,4 +141,4 @@ class JointPlan:
                 + f"; expected: {', '.join(joint_names)}"
             )
         order = [self.joint_names.index(n) for n in joint_names]
-        return JointPlan(self.times, self.positions[:, order], tuple(joint_names))
+        return JointPlan(self.times, self.positions[:, order], tuple(joint_names), self.force)

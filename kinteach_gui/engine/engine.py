@@ -42,6 +42,7 @@ from kinteach_gui.backends.protocol import (
     Mode,
     RobotBackend,
     RobotState,
+    WrenchSource,
     states_after,
 )
 from kinteach_gui.core.errors import (
@@ -84,6 +85,7 @@ from kinteach_gui.engine.jogging import (
 from kinteach_gui.engine.recorder import Recorder, Sink
 from kinteach_gui.engine.refinement import SNAPSHOT_EVERY, RefinementTracker, RefineSettings
 from kinteach_gui.engine.states import Action, EngineState, next_state
+from kinteach_gui.engine.hybrid import HybridSettings, HybridTracker
 from kinteach_gui.engine.tracker import CompliantTracker, JointTracker, TrackingLimits, SpeedRamp
 from kinteach_gui.motion.quaternions import continuous
 from kinteach_gui.motion.refinement import PathGeometry
@@ -125,6 +127,16 @@ class _QueuedRun:
     tcp_path: np.ndarray | None = None  # (N, 7) of a compliant motion, computed before it is queued
     gate: Gate | None = None  # the gate (the cell's settings) it was checked by, taken before the check
     refine: RefineSettings | None = None  # a refinement run (`RunKind.REFINE`) of a compliant path
+    hybrid: HybridSettings | None = None  # a compliant path that presses (its plan has a contact force)
+
+
+def _monitors(gate: Gate) -> tuple[PlanValidator, PlanValidator | None]:
+    """The engine thread's own validators watching compliant motions in ``gate``'s cell: one for every pair, and one
+    leaving out the tool against the declared contact's surface (`Gate.watch_options`: for motions that press; None
+    when the scene declares no contact)."""
+    options = gate.validator.options
+    contact = PlanValidator(gate.model, gate.scene, gate.watch_options()) if gate.scene.contact is not None else None
+    return PlanValidator(gate.model, gate.scene, options), contact
 
 
 def _session_identity(settings: ConnectionSettings) -> Identity:
@@ -554,7 +566,8 @@ class Engine:
         self.identity.require(Permission.SAFETY)
         self._require_state()
         model = self._model
-        self._commands.put(CommandKind.CELL, (Gate(model, scene, options), PlanValidator(model, scene, options)))
+        gate = Gate(model, scene, options)
+        self._commands.put(CommandKind.CELL, (gate, *_monitors(gate)))
 
     @property
     def identity(self) -> Identity:
@@ -640,6 +653,9 @@ class Engine:
         if not isinstance(settings, RefineSettings):
             raise InputError("refinement settings must be a RefineSettings")
         queued = self._admit(certified, 1.0)
+        if queued.plan.force is not None:
+            raise InputError("this motion presses on its surface (it has a contact force); refining it by pushing is "
+                             "not possible yet: refine a motion learned without the force")
         PathGeometry(queued.plan.times / max(queued.plan.times[-1], 1e-9), queued.tcp_path[:, :3])  # a path to push along
         return dataclasses.replace(queued, refine=settings)
 
@@ -668,11 +684,23 @@ class Engine:
             raise InputError("the simulated person needs a script (a ScriptedPerson: CorrectiveIntent, SteadyPush)")
         self._commands.put(CommandKind.GUIDE, intent, moves=True)
 
-    def execute_compliant(self, certified: CertifiedPlan, speed: float = 1.0) -> int:
-        """`execute`, for a plan that must be held compliantly: refuses one that was checked as a stiff motion."""
+    def execute_compliant(self, certified: CertifiedPlan, speed: float = 1.0, hybrid: HybridSettings | None = None) -> int:
+        """`execute`, for a plan that must be held compliantly: refuses one that was checked as a stiff motion.
+
+        A plan that presses (it has a contact force) runs with the hybrid force controller, with ``hybrid``'s
+        settings (default `HybridSettings`).
+        """
         if isinstance(certified, CertifiedPlan) and certified.kind is not RunKind.COMPLIANT:
             raise ValidationFailed("this plan was checked as a stiff motion; check it with compliance limits")
-        return self.execute(certified, speed)
+        if hybrid is not None and not isinstance(hybrid, HybridSettings):
+            raise InputError("the hybrid controller's settings must be a HybridSettings")
+        queued = self._admit(certified, speed)
+        if hybrid is not None and queued.plan.force is None:
+            raise InputError("hybrid settings are for a plan that presses (with a contact force); this one has none")
+        self._check_start(queued.plan)
+        run_id = next(self._run_ids)
+        self._queue_runs([dataclasses.replace(queued, run_id=run_id, hybrid=hybrid)], certified.epoch)
+        return run_id
 
     # ================================================================ waiting
     def wait_for_run(self, run_id: int, timeout_s: float, heartbeat: bool = True) -> RunResult:
@@ -760,6 +788,11 @@ class Engine:
         tcp_path = None
         if limits is not None:
             self._require_mode(ControlMode.CARTESIAN_IMPEDANCE)
+            if plan.force is not None:  # a motion that presses needs a force-controlled axis and a force to control
+                self._require_mode(ControlMode.FORCE_AXIS)
+                if self.info.wrench_source is WrenchSource.NONE:
+                    raise EngineRefused(f"this motion presses on its surface, but the {self.info.robot} here measures "
+                                        "no force on its tool (no force/torque sensor); run it on a robot that does")
             scene = self._scene
             # Once, here, not in the control loop; quaternions made continuous so that neighbours blend.
             tcp_path = matrices_to_poses(tcp_poses(self._model, plan.positions, scene.flange_T_tcp, scene.world_T_base))
@@ -844,7 +877,7 @@ class Engine:
                     settings = dataclasses.replace(settings, scene=settings.workspace / "scenes" / cell.scene)
             options = cell_options(cell)
             self._gate = Gate(self._model, self._scene, options)
-            self._monitor = PlanValidator(self._model, self._scene, options)  # the engine thread's own (compliant)
+            self._monitor, self._contact_monitor = _monitors(self._gate)
             if cancel.is_set():
                 raise ConnectionCancelled("cancelled")
             backend = self._factory(settings)
@@ -1086,14 +1119,14 @@ class Engine:
             if self._state is not EngineState.IDLE or self._recorder is not None:
                 busy = "recording" if self._recorder is not None else self._state.value
                 raise EngineRefused(f"the cell's settings can change only while the robot is idle; it is {busy}")
-            gate, monitor = arg
+            gate, monitor, contact_monitor = arg
             scene = gate.scene
             gap, pair = gate.clearance_at(measured.q)
             if pair is not None and gap < 0:  # the simulation would push the arm out of it, with no plan
                 raise EngineRefused(f"the arm stands inside the new scene ({pair[0]} and {pair[1]} {-gap * 1000:.1f} mm "
                                     "inside each other); move or resize it, or move the arm away first")
             backend.set_scene(scene)
-            self._scene, self._gate, self._monitor = scene, gate, monitor
+            self._scene, self._gate, self._monitor, self._contact_monitor = scene, gate, monitor, contact_monitor
             if self._operator is not None:  # the simulated hand of the rebuilt world
                 self._operator = backend.operator
             self._publish(message="new safety settings", safety=gate.safety_sha256)
@@ -1117,6 +1150,12 @@ class Engine:
             validator = self._monitor
             self._tracker = RefinementTracker(queued.run_id, queued.plan, queued.tcp_path, queued.limits, queued.refine,
                                               rate, validator.clearance_at, validator.options.clearance_m)
+        elif queued.kind is RunKind.COMPLIANT and queued.plan.force is not None:
+            validator = self._contact_monitor
+            self._tracker = HybridTracker(queued.run_id, queued.plan, queued.tcp_path, queued.limits,
+                                          queued.speed, rate, validator.clearance_at, validator.options.clearance_m,
+                                          self.limits.settle_timeout, self.limits.hold_timeout,
+                                          self._ramp_rate(queued.plan), settings=queued.hybrid)
         elif queued.kind is RunKind.COMPLIANT:
             validator = self._monitor
             self._tracker = CompliantTracker(queued.run_id, queued.plan, queued.tcp_path, queued.limits,
@@ -1126,7 +1165,7 @@ class Engine:
         else:
             self._tracker = JointTracker(queued.run_id, queued.kind, queued.plan, queued.speed, rate, self.limits,
                                          self._ramp_rate(queued.plan))
-        self._publish(run_id=queued.run_id, run_kind=self._tracker.kind, progress=0.0, tracking_error=0.0,
+        self._publish(run_id=queued.run_id, run_kind=self._tracker.kind, progress=0.0, tracking_error=0.0, contact=None,
                       message="moving to the start" if queued.kind is RunKind.APPROACH else "executing")
         self._event(EventKind.RUN_STARTED, queued.kind.value, run_id=queued.run_id)
 
@@ -1148,7 +1187,9 @@ class Engine:
         if target is not None:
             backend.command(target)
             if tracker.cycles % 10 == 0:
-                self._publish(progress=tracker.progress, tracking_error=tracker.tracking_error, commanded=tracker.commanded)
+                contact = tracker.snapshot() if isinstance(tracker, HybridTracker) else None
+                self._publish(progress=tracker.progress, tracking_error=tracker.tracking_error, commanded=tracker.commanded,
+                              contact=contact)
             return
         backend.stop()
         outcome = tracker.outcome

@@ -189,6 +189,24 @@ class EngineEvent:
     command: str | None = None
 
 
+class ContactMode(str, enum.Enum):
+    """What a motion that presses does along its tool axis (`engine.hybrid`)."""
+
+    AIR = "air"  # impedance around the path: no force wanted
+    APPROACH = "approach"  # force wanted, no contact: moving along the tool axis to find the surface
+    CONTACT = "contact"  # pressing with the force wanted (force control)
+
+
+@dataclass(frozen=True, slots=True)
+class ContactSnapshot:
+    """A pressing motion's force along its tool axis this cycle [N, pressing positive]."""
+
+    mode: ContactMode
+    wanted: float  # the plan's
+    commanded: float  # what the controller asks of the robot
+    measured: float  # low-passed
+
+
 @dataclass(frozen=True, slots=True)
 class EngineStatus:
     """A snapshot for screens: never changes after it is published."""
@@ -208,6 +226,7 @@ class EngineStatus:
     faults: tuple[str, ...] = ()
     fault_id: int = 0  # which fault `faults` describe (counts up); an acknowledge names the one it saw
     safety: str = ""  # sha256 of the safety settings the gate checks under (`validation.safety_digest`)
+    contact: ContactSnapshot | None = None  # a motion that presses, while it runs
 
 
 class EngineListener(Protocol):

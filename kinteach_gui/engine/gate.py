@@ -71,6 +71,38 @@ class CompliantLimits:
         object.__setattr__(self, "stiffness", stiffness)
 
 
+#: The bounds a plan that presses is checked and run with when its caller names none (rule 7): a 50 mm tube (room for
+#: the approach's 30 mm beyond the path), 60 N, 10 N m, 0.25 m/s.
+PRESSING_LIMITS = CompliantLimits(tube_m=0.05, max_force_n=60.0, max_torque_nm=10.0)
+
+
+def compliant_options(options: ValidationOptions, scene: Scene, limits: CompliantLimits | None,
+                      presses: bool) -> ValidationOptions:
+    """What ``options`` become for a compliant motion with ``limits`` (its tool keeps its tube's radius more from
+    the scene) that presses (``presses``: the scene's declared contact, the one pair it does not keep apart)."""
+    if presses:
+        options = dataclasses.replace(options, contact=scene.contact)
+    if limits is None:
+        return options
+    return dataclasses.replace(options, tool_clearance_m=options.clearance_m + limits.tube_m)
+
+
+def check_pressing(plan: JointPlan, scene: Scene, limits: CompliantLimits | None) -> None:
+    """Refuse a plan that presses (it has a contact force) where it cannot be checked: without compliance limits,
+    in a scene that declares no contact, or asking for more force than its limits allow."""
+    if plan.force is None:
+        return
+    if limits is None:
+        raise InputError("this plan presses on a surface (it has a contact force): check it as a compliant motion, "
+                         "with compliance limits")
+    if scene.contact is None:
+        raise ValidationFailed(f"this plan presses on a surface, but the scene {scene.name!r} declares no contact; "
+                               "add contact: {tool: <a tool shape>, surface: <table or an obstacle>} to it")
+    peak = float(np.max(plan.force))
+    if peak > limits.max_force_n:
+        raise ValidationFailed(f"this plan presses with up to {peak:.1f} N, more than its limit of {limits.max_force_n:g} N")
+
+
 @dataclass(frozen=True, eq=False, slots=True)
 class CertifiedPlan:
     """A plan that passed the gate. Only `Gate.check` makes one that `Gate.admit` accepts.
@@ -134,8 +166,9 @@ class Gate:
         """
         if (kind is RunKind.COMPLIANT) != (limits is not None):
             raise InputError("a compliant motion needs its limits, and only a compliant motion has them")
+        check_pressing(plan, self.scene, limits)
         ordered = plan.in_order(self.model.joint_names)
-        options = self._options(limits, kind)
+        options = self._options(limits, kind, plan.force is not None)
         if limits is not None:
             report = PlanValidator(self.model, self.scene, options).validate(ordered)
         else:
@@ -180,28 +213,32 @@ class Gate:
             raise ValidationFailed("the plan's joints are not in the robot's order; check it again")
         times = np.array(plan.times, dtype=np.float64, copy=True)
         positions = np.array(plan.positions, dtype=np.float64, copy=True)
+        force = None if plan.force is None else np.array(plan.force, dtype=np.float64, copy=True)
         try:
             limits = None if certified.limits is None else _rebuilt(certified.limits)
         except (InputError, TypeError, ValueError, AttributeError) as exc:
             raise ValidationFailed(f"the compliance limits changed after the check ({exc}); check it again") from None
         if certified.certificate.robot_sha256 != self.model.digest or certified.certificate.scene_sha256 != self.scene.digest:
             raise ValidationFailed("the certificate is for another robot model, scene or set of limits; check the plan again")
-        digest = JointPlan.digest_of(names, times, positions)
+        digest = JointPlan.digest_of(names, times, positions, force)
         if digest != certified.certificate.plan_sha256:
             raise ValidationFailed("the plan changed after it was checked; check it again")
         expected = Certificate(digest, self.model.id, self.model.digest, self.scene.digest,
-                               self._options(limits, certified.kind))
+                               self._options(limits, certified.kind, force is not None))
         if not hmac.compare_digest(self._seal(expected, certified.kind, epoch, limits), str(certified.seal)):
             raise ValidationFailed("this plan was not certified by this robot's gate; check it again")
-        return JointPlan(times, positions, names), limits
+        return JointPlan(times, positions, names, force), limits
 
-    def _options(self, limits: CompliantLimits | None, kind: RunKind) -> ValidationOptions:
+    def _options(self, limits: CompliantLimits | None, kind: RunKind, presses: bool = False) -> ValidationOptions:
         options = self.validator.options
         if kind in ESCAPING_KINDS:
             options = dataclasses.replace(options, escape_start=True)
-        if limits is None:
-            return options
-        return dataclasses.replace(options, tool_clearance_m=options.clearance_m + limits.tube_m)
+        return compliant_options(options, self.scene, limits, presses)
+
+    def watch_options(self) -> ValidationOptions:
+        """The options a pressing motion is watched under while it runs: no tool shape against its declared surface
+        (`ValidationOptions.contact_whole_tool`)."""
+        return dataclasses.replace(self.validator.options, contact=self.scene.contact, contact_whole_tool=True)
 
     def _seal(self, certificate: Certificate, kind: RunKind, epoch: int, limits: CompliantLimits | None) -> str:
         text = f"{certificate.digest}|{kind.value}|{epoch}|{limits!r}"

@@ -32,6 +32,7 @@ import numpy as np
 
 from kinteach_gui.backends.protocol import CartesianTarget, RobotState
 from kinteach_gui.core.errors import InputError
+from kinteach_gui.core.ranges import check_ranges
 from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.engine.events import RefinementSnapshot, RefineMode, RunKind, RunOutcome, RunResult
 from kinteach_gui.engine.gate import MAX_CONTACT_SPEED, CompliantLimits
@@ -118,11 +119,7 @@ class RefineSettings:
                   ("forgetting", 0.9, 1.0), ("learning_gain", 0.0, 2.0), ("idle_timeout_s", 1.0, 3600.0),
                   ("fixture_stiffness", 10.0, 5000.0), ("fixture_radius_m", 0.005, 0.04), ("admittance_mass", 0.5, 50.0),
                   ("admittance_damping", 5.0, 1000.0))
-        for name, low, high in ranges:
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value)
-                                                                                       and low <= value <= high):
-                raise InputError(f"the refinement's {name} must be a number from {low:g} to {high:g}, got {value!r}")
+        check_ranges(self, ranges, "the refinement's")
         if isinstance(self.n_bases, bool) or not isinstance(self.n_bases, int) or not 2 <= self.n_bases <= 200:
             raise InputError(f"the refinement needs 2 to 200 basis functions, got {self.n_bases!r}")
 

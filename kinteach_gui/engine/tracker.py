@@ -386,20 +386,22 @@ class CompliantTracker(_Run):
                           f"(at least {self._clearance_m * 1000:.1f} mm required)")
         return breach
 
-    def _advance(self, measured: RobotState, reference: np.ndarray) -> CartesianTarget | None:
+    def _advance(self, measured: RobotState, reference: np.ndarray, rate: float = 1.0) -> CartesianTarget | None:
+        """The next reference, the plan's time advanced by dt × speed × the controller's scaling × ``rate`` in [0, 1]."""
         position = measured.tcp_pose[:3]
         end = float(self.plan.times[-1])
-        if measured.speed_scaling < STALLED_RATE and self.t_plan < end:
+        if measured.speed_scaling * rate < STALLED_RATE and self.t_plan < end:
             self.stalled += 1
             self._still_since = measured.t if self._still_since is None else self._still_since
             if measured.t - self._still_since >= self.hold_timeout:
-                self.end(RunOutcome.HELD_TOO_LONG, f"the motion stood still for {self.hold_timeout:g} s: the "
-                         f"controller's speed scaling is {measured.speed_scaling * 100:.2g} %", measured)
+                why = (f"the controller's speed scaling is {measured.speed_scaling * 100:.2g} %" if measured.speed_scaling < STALLED_RATE
+                       else "the arm was held away from its path; release it")
+                self.end(RunOutcome.HELD_TOO_LONG, f"the motion stood still for {self.hold_timeout:g} s: {why}", measured)
                 return None
         else:
             self._still_since = None
         self._ramp()
-        self.t_plan = min(end, self.t_plan + self.dt * self.speed * measured.speed_scaling)
+        self.t_plan = min(end, self.t_plan + self.dt * self.speed * measured.speed_scaling * rate)
         pose = self._pose(self.t_plan)
         twist = np.zeros(6)
         twist[:3] = (pose[:3] - reference[:3]) / self.dt

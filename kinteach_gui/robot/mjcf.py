@@ -29,6 +29,10 @@ def _place(element: ET.Element, pose: np.ndarray) -> None:
     element.set("quat", _fmt(matrix_to_quaternion(pose[:3, :3])))
 
 
+#: Time constant of the tool's contacts [s] (critically damped).
+TOOL_CONTACT_TIME_CONSTANT_S = 0.035
+
+
 def collision_geom_names(model: RobotModel) -> list[str]:
     """The MuJoCo geom name of each of ``model.bodies``: its link, or ``link.i`` for a link covered
     by several convex pieces (the link name is what comes before the dot)."""
@@ -103,6 +107,14 @@ def build_mjcf(model: RobotModel, scene: Scene, timestep: float = 0.002) -> str:
     _place(tcp, model.joint_T_flange @ scene.flange_T_tcp)
     for shape, obj in zip(scene.tool_shapes, world.tool, strict=True):
         _shape_geom(flange_body, asset, shape, obj.name, obj.frame_T_object, "0.3 0.3 0.3 1")
+        # The tool's contacts are frictionless (a pen's tip, a wiper; the priority makes its condim the contact's): with
+        # MuJoCo's friction (0.1–1) a tip sliding under an arm in freedrive made and lost its contact every 4–8 steps,
+        # the measured force swinging by 2–11 N (std).
+        flange_body[-1].set("condim", "1")
+        flange_body[-1].set("priority", "1")
+        # A softer contact than MuJoCo's default (0.02 s): a pen's felt tip gives a little (at the default a touch-down at
+        # 1 cm/s struck 13–16 N where the hand pressed with 4).
+        flange_body[-1].set("solref", f"{TOOL_CONTACT_TIME_CONSTANT_S:g} 1")
 
     # Six dampers acting at the TCP in world directions (their directions and gains set each cycle by a Cartesian
     # controller, zero otherwise): MuJoCo's implicit integrator then integrates Cartesian damping implicitly.

@@ -21,6 +21,7 @@ Schema (version 1), lengths in metres, angles in radians::
       - {name: ball, type: sphere, radius: 0.05, xyz: [...]}
       - {name: fixture, type: mesh, file: fixture.stl, scale: 1.0, xyz: [...]}   # its convex hull
     workspace: {type: sphere, center: [0, 0, 0.1], radius: 0.6}   # or {type: box, min: [..], max: [..]}
+    contact: {tool: tip, surface: table}   # the one contact a motion that presses may make (rule 7)
 """
 
 from __future__ import annotations
@@ -98,6 +99,7 @@ class Scene:
     obstacles: tuple[Shape, ...]
     workspace: Workspace | None
     source: dict[str, Any] = field(repr=False)
+    contact: tuple[str, str] | None = None  # (a tool shape's name, the table's or an obstacle's): declared contact
 
     @functools.cached_property  # a frozen scene: hashed once, not at every admission of a plan
     def digest(self) -> str:
@@ -194,8 +196,8 @@ class _Reader:
 def scene_from_dict(data: Any, base_dir: Path | None = None) -> Scene:
     """Build and check a scene from parsed YAML; mesh files are relative to ``base_dir``."""
     r = _Reader(base_dir)
-    top = r.mapping(data, "top level", {"schema_version", "name", "robot_base", "table", "tool", "obstacles", "workspace"},
-                    {"schema_version", "table"})
+    top = r.mapping(data, "top level", {"schema_version", "name", "robot_base", "table", "tool", "obstacles", "workspace",
+                                        "contact"}, {"schema_version", "table"})
     if top["schema_version"] != SCHEMA_VERSION:
         raise r.fail("schema_version", f"version {top['schema_version']!r} is not supported; this KinTeach reads version {SCHEMA_VERSION}")
     base = r.mapping(top.get("robot_base", {}), "robot_base", {"xyz", "rpy"})
@@ -242,8 +244,17 @@ def scene_from_dict(data: Any, base_dir: Path | None = None) -> Scene:
             if np.any(low >= high):
                 raise r.fail("workspace", f"min {low.tolist()} must be below max {high.tolist()} on every axis")
             workspace = Workspace("box", low=low, high=high)
+    contact = None
+    if top.get("contact") is not None:
+        c = r.mapping(top["contact"], "contact", {"tool", "surface"}, {"tool", "surface"})
+        tips = [shape.name for shape in tool_shapes]
+        if c["tool"] not in tips:
+            raise r.fail("contact.tool", f"{c['tool']!r} is not one of the tool's shapes; valid: {', '.join(tips) or 'none (the tool has no shapes)'}")
+        if c["surface"] not in names:
+            raise r.fail("contact.surface", f"{c['surface']!r} is not in the scene; valid: {', '.join(names)}")
+        contact = (str(c["tool"]), str(c["surface"]))
     return Scene(str(top.get("name", "scene")), world_T_base, table_shape, str(tool.get("name", "tool")), tcp,
-                 tool_shapes, obstacles, workspace, _jsonable(data))
+                 tool_shapes, obstacles, workspace, _jsonable(data), contact)
 
 
 def _jsonable(data: Any) -> Any:

@@ -64,6 +64,16 @@ class ValidationOptions:
     speed_limit : float
         The share (0, 1] of each joint's rated velocity and acceleration limits a plan may use (the
         cell's speed limit, set by its safety administrator).
+    contact : (str, str) or None
+        The scene's declared contact (a tool shape's name, the surface's), for a motion that
+        presses on it (rule 7): that pair is not checked, and the tool's other shapes keep
+        ``clearance_m`` from that surface (not ``tool_clearance_m``: the motion's tube reaches
+        into the surface along the tool axis, where the force controller bounds it). None: every
+        pair keeps its clearance.
+    contact_whole_tool : bool
+        With ``contact``: no tool shape is checked against the surface. A pressing motion's watch
+        while it runs: the surface may lie lower than the cell's model says, by as much as the
+        controller's approach may travel to find it (its force limit and travel bound it there).
     """
 
     joint_margin_rad: float = 0.01
@@ -73,6 +83,8 @@ class ValidationOptions:
     tool_clearance_m: float | None = None
     escape_start: bool = False
     speed_limit: float = 1.0
+    contact: tuple[str, str] | None = None
+    contact_whole_tool: bool = False
 
     def __post_init__(self) -> None:
         if not (isinstance(self.speed_limit, (int, float)) and 0.0 < self.speed_limit <= 1.0):
@@ -85,7 +97,15 @@ class ValidationOptions:
     def clearance_for(self, pair: CollisionPair) -> float:
         """The gap ``pair`` must keep [m]."""
         tool_to_scene = pair.a.kind == "tool" and pair.b.kind == "scene"
+        if tool_to_scene and self.contact is not None and pair.b.name == self.contact[1]:
+            return self.clearance_m
         return self.tool_clearance_m if tool_to_scene and self.tool_clearance_m is not None else self.clearance_m
+
+    def in_contact(self, pair: CollisionPair) -> bool:
+        """Whether ``pair`` is the declared contact, the one pair a pressing motion does not keep apart."""
+        if self.contact is None or pair.b.name != self.contact[1]:
+            return False
+        return pair.a.kind == "tool" if self.contact_whole_tool else pair.a.name == f"tool:{self.contact[0]}"
 
 
 #: How much closer than it started a pair may come on an escaping move [m] (rounding of the distance solver).
@@ -211,7 +231,7 @@ class PlanValidator:
         self.scene = scene
         self.options = options or ValidationOptions()
         self.world = CollisionWorld(model, scene, clearance_m=self.options.clearance_m)
-        self._distances = [_PairDistance(p) for p in self.world.pairs]
+        self._distances = [_PairDistance(p) for p in self.world.pairs if not self.options.in_contact(p)]
         self._pin_data = model.pin_model.createData()
         flange = model.joint_T_flange @ scene.flange_T_tcp
         self._joint_T_tcp = flange

@@ -42,6 +42,10 @@ MAX_DURATION_S = plan_limits.MAX_PLAN_TIME
 MIN_PERIOD_S = 1e-4
 #: Largest time stamp [s]: the year 2100 in seconds since 1970 (nanoseconds of it fit in 64 bits).
 MAX_STAMP_S = 4.1e9
+#: A recording CSV's force and torque on the tool, after its joints [N, N m] (world frame, torque about the TCP).
+WRENCH_COLUMNS = ("wrench_fx", "wrench_fy", "wrench_fz", "wrench_tx", "wrench_ty", "wrench_tz")
+#: Largest force [N] or torque [N m] a recording may hold (a damaged file beyond it).
+MAX_WRENCH = 1e4
 
 
 @dataclass(frozen=True, eq=False)
@@ -402,11 +406,32 @@ def _read_csv(path: Path, wanted: tuple[str, ...] | None) -> Demonstration:
         row = int(np.argmax(np.abs(times) > MAX_STAMP_S))
         raise InputError(f"{path}: line {row + 2}: time {times[row]:g} s; times are seconds (from the start, or since "
                          f"1970) up to {MAX_STAMP_S:g}")
+    wrench = None
+    if names[-len(WRENCH_COLUMNS):] == WRENCH_COLUMNS:  # the force and torque on the tool, after the joints
+        names, wrench, values = names[:-len(WRENCH_COLUMNS)], values[:, -len(WRENCH_COLUMNS):], values[:, :-len(WRENCH_COLUMNS)]
+        if not names:
+            raise InputError(f"{path}: the header has the wrench columns but no joints; expected "
+                             f"'t,<joint names>,{','.join(WRENCH_COLUMNS)}'")
+        bad = np.argwhere(np.abs(wrench) > MAX_WRENCH)
+        if len(bad):
+            row, col = bad[0]
+            raise InputError(f"{path}: line {row + 2}, column {WRENCH_COLUMNS[col]!r}: {wrench[row, col]:g}; a force [N] "
+                             f"or torque [N m] on the tool is within ±{MAX_WRENCH:g}")
+    elif any(n in WRENCH_COLUMNS for n in names):
+        raise InputError(f"{path}: the wrench columns must come last and all six, in the order {', '.join(WRENCH_COLUMNS)}")
     order = _order(path, names, wanted or names)
-    regular = _regularise(path, np.round(times * 1e9).astype(np.int64), values[:, order], tuple(wanted or names))
-    return Demonstration(regular.times, regular.positions, tuple(wanted or names), path, file_sha256(path), notes=regular.notes)
+    stamps = np.round(times * 1e9).astype(np.int64)
+    regular = _regularise(path, stamps, values[:, order], tuple(wanted or names))
+    if wrench is not None:
+        wrench = _align(list(zip(stamps.tolist(), wrench, strict=True)), regular.start_ns, regular.times)
+    return Demonstration(regular.times, regular.positions, tuple(wanted or names), path, file_sha256(path),
+                         wrench=wrench, notes=regular.notes)
 
 
 def write_demonstration_csv(demo: Demonstration, path: Path) -> None:
-    """Export joint positions as CSV (``t,<joint names>``), atomically."""
-    write_joint_csv(Path(path), demo.joint_names, demo.times, demo.positions)
+    """Export joint positions as CSV (``t,<joint names>``), atomically; a recorded wrench follows the joints as
+    `WRENCH_COLUMNS` [N, N m, world frame, torque about the TCP]."""
+    if demo.wrench is None:
+        write_joint_csv(Path(path), demo.joint_names, demo.times, demo.positions)
+    else:
+        write_joint_csv(Path(path), (*demo.joint_names, *WRENCH_COLUMNS), demo.times, np.column_stack([demo.positions, demo.wrench]))

@@ -1,5 +1,8 @@
 """Joint trajectory CSV (docs/command-line.md): header ``t,<joint names>``, seconds and radians, one row per sample.
 
+A plan that presses on something has one more column after the joints, ``force_z``: the contact
+force [N] along the tool axis, pressing positive.
+
 Plans and recordings share the format; `read_joint_csv` checks every cell once for both.
 """
 
@@ -14,7 +17,7 @@ import numpy as np
 
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.core.files import read_text_file
-from kinteach_gui.core.plan import JointPlan
+from kinteach_gui.core.plan import FORCE_COLUMN, JointPlan
 from kinteach_gui.storage.atomic import atomic_write_text
 
 #: Largest joint CSV file read [bytes] (a million rows of seven joints).
@@ -87,12 +90,22 @@ def read_plan_csv(path: str | Path) -> JointPlan:
     """Read a plan; raises `InputError` naming the row and column of the first problem."""
     path = Path(path)
     times, names, positions = read_joint_csv(path, "plan file")
+    force = None
+    if FORCE_COLUMN in names:
+        if names[-1] != FORCE_COLUMN:
+            raise InputError(f"{path}: the column {FORCE_COLUMN!r} (the contact force [N]) must come last, after the joints")
+        names, force, positions = names[:-1], positions[:, -1], positions[:, :-1]
+        if not names:
+            raise InputError(f"{path}: the header has {FORCE_COLUMN!r} but no joints; expected 't,<joint names>,{FORCE_COLUMN}'")
     try:
-        return JointPlan(times, positions, names)
+        return JointPlan(times, positions, names, force)
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
 
 
 def write_plan_csv(plan: JointPlan, path: str | Path) -> None:
-    """Write a plan atomically."""
-    write_joint_csv(Path(path), plan.joint_names, plan.times, plan.positions)
+    """Write a plan atomically (its contact force, if it has one, as the last column)."""
+    if plan.force is None:
+        write_joint_csv(Path(path), plan.joint_names, plan.times, plan.positions)
+    else:
+        write_joint_csv(Path(path), (*plan.joint_names, FORCE_COLUMN), plan.times, np.column_stack([plan.positions, plan.force]))

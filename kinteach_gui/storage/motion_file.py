@@ -41,7 +41,7 @@ import numpy as np
 import yaml
 
 from kinteach_gui.core.errors import InputError
-from kinteach_gui.core.plan import MAX_JOINT_RAD, MAX_PLAN_TIME
+from kinteach_gui.core.plan import FORCE_COLUMN, MAX_JOINT_RAD, MAX_PLAN_TIME
 from kinteach_gui.core.yaml_files import load_yaml
 from kinteach_gui.storage.atomic import atomic_write_text
 
@@ -81,6 +81,21 @@ class MotionFile:
     #: Learned from several: ({"path", "sha256", "role", "cost_mm"}, ...) and the parts to demonstrate again.
     demonstrations: tuple[dict[str, Any], ...] = ()
     uncertain_parts: tuple[dict[str, Any], ...] = ()
+
+    @property
+    def presses(self) -> bool:
+        """Whether the motion carries a contact force (its last dimension, `core.plan.FORCE_COLUMN` [N])."""
+        return self.joint_names[-1] == FORCE_COLUMN
+
+    @property
+    def joint_start(self) -> np.ndarray:
+        """The start without the contact force: what a robot's joints (or the Cartesian pose's dimensions) start at."""
+        return self.start[:-1] if self.presses else self.start
+
+    @property
+    def joint_goal(self) -> np.ndarray:
+        """The goal without the contact force."""
+        return self.goal[:-1] if self.presses else self.goal
 
     def to_dict(self) -> dict[str, Any]:
         return {

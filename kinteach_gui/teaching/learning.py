@@ -12,10 +12,11 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from kinteach_gui.core.errors import InputError, UnknownChoiceError
-from kinteach_gui.core.plan import check_sample_count
+from kinteach_gui.core.plan import FORCE_COLUMN, check_sample_count
 from kinteach_gui.core.transforms import matrices_to_poses
 from kinteach_gui.motion import FORMULATIONS, CartesianDMP, JointDMP, ReversibleDMP, RosDMP
 from kinteach_gui.motion import quaternions as quat
+from kinteach_gui.motion.contact_force import demonstrated_force
 from kinteach_gui.motion.joint_dmp import ALPHA_X
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.model import RobotModel
@@ -28,7 +29,7 @@ CARTESIAN_NAMES = ("x", "y", "z", "ex", "ey", "ez")
 STAMPS = ("recorded", "index")
 #: Parameters each formulation uses (the others do not apply and are ignored).
 PARAMETERS_BY_FORMULATION = {
-    "joint": ("n_bases", "k", "d", "width", "alpha_x", "dt", "regularization", "end_at_rest"),
+    "joint": ("n_bases", "k", "d", "width", "alpha_x", "dt", "regularization", "end_at_rest", "force"),
     "reversible": ("n_bases", "k", "d", "width", "alpha_x", "dt", "regularization", "end_at_rest"),
     "cartesian": ("n_bases", "k", "d", "width", "alpha_x", "dt", "regularization", "end_at_rest"),
     "rosdmp": ("n_bases", "k", "d", "dt", "stamps"),
@@ -68,6 +69,10 @@ class LearnParameters:
         Fit so that the motion is at its goal and at rest at τ wherever the demonstration ends at
         rest (`JointDMP`'s ``end_at_rest``); False: the plain least-squares fit, still moving at τ
         with the recording's end noise. Not the ROS-DMP's (it keeps the original's fit).
+    force : bool
+        Learn the contact force along the tool axis as one more dimension (``force_z`` [N], pressing
+        positive), with the joints and on their phase; it keeps its own start and goal (0 in the air)
+        whatever start and goal the joints are given. The joint formulation only.
     """
 
     formulation: str = "joint"
@@ -80,6 +85,7 @@ class LearnParameters:
     regularization: float = 1e-8
     stamps: str = "recorded"
     end_at_rest: bool = True
+    force: bool = False
 
     @property
     def damping(self) -> float:
@@ -110,6 +116,11 @@ class LearnParameters:
         if self.stamps == "index" and self.formulation != "rosdmp":
             raise InputError("learning on sample indices (stamps 'index') is the ROS-DMP formulation's; the others "
                              "learn on the recorded time stamps")
+        if not isinstance(self.force, bool):
+            raise InputError(f"the force channel is on or off (true or false), got {self.force!r}")
+        if self.force and self.formulation != "joint":
+            raise InputError(f"the contact-force channel is learned with the joint formulation, not {self.formulation!r}; "
+                             "choose 'joint', or learn without the force channel")
         if self.dt is not None and not (math.isfinite(self.dt) and 1e-4 <= self.dt <= 0.1):
             raise InputError(f"dt must be a period from 0.0001 to 0.1 s (or the recording's own), got {self.dt!r}")
         return self
@@ -139,6 +150,10 @@ class LearnResult:
         the demonstrated position (Euclidean).
     orientation_rms_error, orientation_max_error : float or None [rad]
         Cartesian: of the angle between the demonstrated and reproduced tool orientations.
+    demonstrated_force, reproduced_force : (N,) arrays or None [N]
+        With the force channel: the contact force along the tool axis, pressing positive (the
+        joints' errors above leave it out).
+    force_rms_error : float or None [N]
     notes : tuple of str
         What the user should know about the learned motion (resampling, scaling).
     """
@@ -158,6 +173,9 @@ class LearnResult:
     orientation_rms_error: float | None = None
     orientation_max_error: float | None = None
     notes: tuple[str, ...] = ()
+    demonstrated_force: np.ndarray | None = None
+    reproduced_force: np.ndarray | None = None
+    force_rms_error: float | None = None
 
     def summary(self) -> str:
         """The reproduction error in words, with units."""
@@ -168,7 +186,10 @@ class LearnResult:
                          f"({np.degrees(self.orientation_rms_error):.3f}°), max {self.orientation_max_error * 1000:.2f} mrad "
                          f"({np.degrees(self.orientation_max_error):.3f}°)")
             return text
-        return f"RMS {self.rms_error * 1000:.2f} mrad, max {self.max_error * 1000:.2f} mrad (over every joint)"
+        text = f"RMS {self.rms_error * 1000:.2f} mrad, max {self.max_error * 1000:.2f} mrad (over every joint)"
+        if self.force_rms_error is not None:
+            text += f"; contact force RMS {self.force_rms_error:.2f} N"
+        return text
 
 
 def learn(demo: Demonstration, parameters: LearnParameters, model: RobotModel | None = None, scene: Scene | None = None,
@@ -205,10 +226,20 @@ def learn(demo: Demonstration, parameters: LearnParameters, model: RobotModel | 
         names, values = demo.joint_names, demo.positions
     else:
         cls = ReversibleDMP if p.formulation == "reversible" else JointDMP
-        primitive = cls(len(demo.joint_names), n_bases=p.n_bases, k=p.k, d=p.damping, alpha_x=p.alpha_x, width=p.width,
-                        regularization=p.regularization, end_at_rest=p.end_at_rest,
-                        names=demo.joint_names).imitate(demo.times, demo.positions)
+
+        def fitted(n: int, names: tuple[str, ...], values: np.ndarray):
+            return cls(n, n_bases=p.n_bases, k=p.k, d=p.damping, alpha_x=p.alpha_x, width=p.width,
+                       regularization=p.regularization, end_at_rest=p.end_at_rest, names=names).imitate(demo.times, values)
+
         names, values = demo.joint_names, demo.positions
+        primitive = fitted(len(names), names, values)
+        if p.force:
+            # Fitted apart, on the same phase, then joined: its newtons must not weigh in the joints' end conditions
+            # (judged against the fastest dimension's speed and the largest range): joined before, the joints of a
+            # writing demonstration were reproduced to 3.05 mrad RMS instead of 0.16.
+            force = demonstrated_force(demo.times, demo_tcp, demo.wrench)
+            primitive = _joined(primitive, fitted(1, (FORCE_COLUMN,), force[:, None]))
+            names, values = (*names, FORCE_COLUMN), np.column_stack([values, force])
     learn_ms = (time.perf_counter() - started) * 1000
     scaling_note = getattr(primitive, "scaling_note", None) if p.formulation == "cartesian" else None
     notes = (*demo.notes, *getattr(primitive, "notes_", []), *([scaling_note] if scaling_note else []))
@@ -221,6 +252,11 @@ def learn(demo: Demonstration, parameters: LearnParameters, model: RobotModel | 
     times = demo.times - demo.times[0]
     replay_t, replay = replay_motion(motion)
     orientation_rms = orientation_max = None
+    force_demo = force_replay = force_rms = None
+    if p.force:
+        force_demo, values = values[:, -1], values[:, :-1]
+        force_replay, replay = _at(times, replay_t, replay[:, -1:])[:, 0], replay[:, :-1]
+        force_rms = float(np.sqrt(np.mean((force_replay - force_demo) ** 2)))
     if p.formulation == "cartesian":
         demonstrated = values[:, :3]
         reproduced = _at(times, replay_t, replay[:, :3])
@@ -237,10 +273,22 @@ def learn(demo: Demonstration, parameters: LearnParameters, model: RobotModel | 
             tcp_poses(model, reproduced, scene.flange_T_tcp, scene.world_T_base))[:, :3]
         error = reproduced - demonstrated
         rms, worst = float(np.sqrt(np.mean(error**2))), float(np.max(np.abs(error)))
-    return LearnResult(motion, demo, tuple(names), times, demonstrated, reproduced,
+    return LearnResult(motion, demo, tuple(names[:-1] if p.force else names), times, demonstrated, reproduced,
                        None if demo_tcp is None else demo_tcp[:, :3], reproduced_tcp,
                        "m" if p.formulation == "cartesian" else "rad", rms, worst, learn_ms,
-                       orientation_rms, orientation_max, notes)
+                       orientation_rms, orientation_max, notes, force_demo, force_replay, force_rms)
+
+
+def _joined(joints: JointDMP, force: JointDMP) -> JointDMP:
+    """One DMP of ``joints``'s dimensions then ``force``'s (both fitted on the same demonstration's phase)."""
+    both = JointDMP(joints.n_dims + force.n_dims, n_bases=joints.n_bases, k=joints.k, d=joints.d, alpha_x=joints.alpha_x,
+                    width=joints.width, regularization=joints.regularization, end_at_rest=joints.end_at_rest,
+                    names=(*joints.names, *force.names))
+    both.weights_ = np.vstack([joints.weights_, force.weights_])
+    both.start_, both.goal_ = np.concatenate([joints.start_, force.start_]), np.concatenate([joints.goal_, force.goal_])
+    both.tau_, both.period_ = joints.tau_, joints.period_
+    both.notes_ = [*joints.notes_, *force.notes_]
+    return both.configure()
 
 
 def replay_motion(motion: MotionFile) -> tuple[np.ndarray, np.ndarray]:

@@ -87,6 +87,9 @@ def learn_several(demos: list[Demonstration], parameters: LearnParameters, model
     """
     if method not in MODELS:
         raise UnknownChoiceError("model", method, MODELS)
+    if parameters.force:
+        raise InputError("the contact force is learned from one recording; several demonstrations are learned without "
+                         "it (leave the force out, or learn from one recording)")
     everything = [*demos, *partial]
     if not demos:
         raise InputError("learning from several demonstrations needs at least one whole demonstration")

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from kinteach_gui.core.errors import InputError, ValidationFailed
-from kinteach_gui.core.plan import MAX_PLAN_SAMPLES, JointPlan, check_sample_count
+from kinteach_gui.core.plan import FORCE_COLUMN, MAX_PLAN_FORCE_N, MAX_PLAN_SAMPLES, JointPlan, check_sample_count
 from kinteach_gui.core.transforms import poses_to_matrices
 from kinteach_gui.motion import quaternions as quat
 from kinteach_gui.motion.joint_dmp import JointDMP
@@ -24,6 +24,8 @@ SETTLE_FACTOR = 3.0
 #: Plan periods and durations a request may ask for [s].
 MIN_DT, MAX_DT, MAX_TAU = 1e-4, 1.0, 3600.0
 SETTLED_RAD = 2e-3  # joint formulations (≈ 1 mm at half a metre)
+#: A motion's contact force counts as settled at its goal (0 in the air) this close to it [N].
+SETTLED_FORCE_N = 0.1
 SETTLED_M = 1e-3  # Cartesian formulation, TCP position
 SETTLED_ORIENTATION_RAD = 2e-3  # Cartesian formulation, TCP orientation (0.11°)
 
@@ -116,6 +118,13 @@ def plan_timed(motion: MotionFile, request: PlanRequest, model: RobotModel | Non
     if request.tau is not None and not (math.isfinite(request.tau) and 0 < request.tau <= MAX_TAU):
         raise InputError(f"tau must be a positive number of seconds up to {MAX_TAU:g}, got {request.tau}")
     primitive = primitive_from_motion(motion)
+    presses = motion.presses
+    if presses and motion.formulation != "joint":
+        raise InputError(f"motion {motion.name!r} has a contact force ({FORCE_COLUMN}) but the {motion.formulation!r} "
+                         "formulation; a force is learned with the joint formulation only")
+    if presses and request.reverse:
+        raise InputError(f"motion {motion.name!r} presses on its surface ({FORCE_COLUMN}) and runs forward only: run "
+                         "back, it would press where it lifted off")
     notes: list[str] = []
     backward = motion.formulation == "reversible" and request.reverse
     if motion.formulation == "cartesian":
@@ -141,7 +150,11 @@ def plan_timed(motion: MotionFile, request: PlanRequest, model: RobotModel | Non
         return _retrace(primitive, motion, request)
     else:
         dmp = primitive.forward if motion.formulation == "reversible" else primitive
-        dmp.configure(start=request.start, goal=request.goal, tau=request.tau)
+        start, goal = request.start, request.goal
+        if presses:  # the force keeps the start and goal it was learned with (0 in the air)
+            start = None if start is None else np.append(np.asarray(start, dtype=float), dmp.start_[-1])
+            goal = None if goal is None else np.append(np.asarray(goal, dtype=float), dmp.goal_[-1])
+        dmp.configure(start=start, goal=goal, tau=request.tau)
         dt = request.dt if request.dt is not None else dmp.period_
         tau = time_constant = dmp.tau
         if motion.formulation == "rosdmp":  # its own end rule (goal_thresh), as the ROS server plans
@@ -150,13 +163,14 @@ def plan_timed(motion: MotionFile, request: PlanRequest, model: RobotModel | Non
             # The server's first point is one step after the start: the robot is at the start at t = 0.
             times, values = np.concatenate([[0.0], times]), np.vstack([dmp.start, values])
         else:
-            times, values, time_constant = _arrive_at_tau(_joint_run(dmp), tau, dt, notes, request.tau is not None)
-        plan = JointPlan(times - times[0], values, motion.joint_names)
+            times, values, time_constant = _arrive_at_tau(_joint_run(dmp, presses), tau, dt, notes, request.tau is not None)
+        plan = _joint_plan(times - times[0], values, motion.joint_names)
     profile = motion.parameters.get("speed_profile")
     if profile is not None and request.speed_profile:
-        times, positions = SpeedProfile(len(profile), profile).retime(plan.times, plan.positions, tau)
+        values = plan.positions if plan.force is None else np.column_stack([plan.positions, plan.force])
+        times, values = SpeedProfile(len(profile), profile).retime(plan.times, values, tau)
         check_sample_count(float(times[-1]), float(times[1] - times[0]), "the plan at its taught speed")
-        plan = JointPlan(times, positions, plan.joint_names)
+        plan = _joint_plan(times, values, motion.joint_names)
         notes.append(f"runs at the speed taught along its path ({min(profile):.2f}× to {max(profile):.2f}× its own)")
     if request.reverse and not backward:  # the same samples in reverse order
         plan = JointPlan(plan.times, plan.positions[::-1], plan.joint_names)
@@ -270,14 +284,27 @@ ON_PATH_RAD = 0.02
 RETRACE_RAMP = 0.1
 
 
-def _joint_run(dmp):
-    """`_arrive_at_tau`'s ``run`` for a joint-space DMP (its start and goal as configured)."""
+def _joint_run(dmp, presses: bool = False):
+    """`_arrive_at_tau`'s ``run`` for a joint-space DMP (its start and goal as configured); ``presses``: its last
+    dimension is a contact force [N], settled within `SETTLED_FORCE_N`."""
+    tolerance = np.full(dmp.n_dims, SETTLED_RAD)
+    if presses:
+        tolerance[-1] = SETTLED_FORCE_N
+
     def run(time_constant: float, duration: float, step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         dmp.tau = time_constant
         times, values = dmp.open_loop(step, duration=duration)
-        return times, values, np.max(np.abs(values - dmp.goal), axis=1) / SETTLED_RAD
+        return times, values, np.max(np.abs(values - dmp.goal) / tolerance, axis=1)
 
     return run
+
+
+def _joint_plan(times: np.ndarray, values: np.ndarray, names: tuple[str, ...]) -> JointPlan:
+    """A plan of a joint motion's values; a last value named `FORCE_COLUMN` is its contact force, never below 0
+    (the tool presses, it cannot pull) nor above `MAX_PLAN_FORCE_N`."""
+    if names[-1] != FORCE_COLUMN:
+        return JointPlan(times, values, names)
+    return JointPlan(times, values[:, :-1], names[:-1], np.clip(values[:, -1], 0.0, MAX_PLAN_FORCE_N) + 0.0)  # no -0.0
 
 
 def _retrace(primitive, motion: MotionFile, request: PlanRequest) -> PlannedMotion:

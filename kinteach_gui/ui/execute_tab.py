@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import QSettings, Slot
+from PySide6.QtCore import QSettings, Qt, Slot
 from PySide6.QtWidgets import (
     QCheckBox,
     QComboBox,
@@ -27,8 +27,9 @@ from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.core.roles import Permission
 from kinteach_gui.core.transforms import matrices_to_poses
 from kinteach_gui.engine.engine import START_TOLERANCE
-from kinteach_gui.engine.events import EngineEvent, EventKind, RunKind, RunResult
-from kinteach_gui.engine.gate import Verdict
+from kinteach_gui.engine.events import ContactMode, EngineEvent, EventKind, RunKind, RunResult
+from kinteach_gui.engine.gate import PRESSING_LIMITS, Verdict
+from kinteach_gui.engine.hybrid import HybridSettings
 from kinteach_gui.engine.states import EngineState
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.validation import ValidationReport
@@ -49,6 +50,8 @@ PASS_STYLE = "background: #e5f4e7; color: #1b5e20; border: 1px solid #7cb684; bo
 FAIL_STYLE = "background: #fdecea; color: #8e1b10; border: 1px solid #e39a92; border-radius: 4px; padding: 6px;"
 NEUTRAL_STYLE = "background: #eef1f4; color: #34434d; border: 1px solid #c8d0d6; border-radius: 4px; padding: 6px;"
 FIRST_RUN_SPEED = 0.5
+CONTACT_WORDS = {ContactMode.AIR: "in the air", ContactMode.APPROACH: "looking for the surface",
+                 ContactMode.CONTACT: "pressing"}
 
 
 @dataclass(frozen=True, eq=False)
@@ -280,10 +283,19 @@ class ExecuteTab(QWidget):
         self.commanded = RollingPlot(self.track_widget, tuple("" for _ in names), window_s=15, rate_hz=40, legend=False)
         for i, curve in enumerate(self.commanded.curves):
             curve.setPen(pen(i, dashed=True, width=2.2))
+        self.force_widget = make_plot("Contact force along the tool axis: planned (dotted), commanded (dashed), "
+                                      "measured (solid)", "force", "N", grid=False)
+        self.force_live = RollingPlot(self.force_widget, ("planned", "commanded", "measured"), window_s=15, rate_hz=40)
+        planned, commanded, measured = self.force_live.curves
+        planned.setPen(pg.mkPen((110, 120, 130), width=2, style=Qt.PenStyle.DotLine))
+        commanded.setPen(pen(1, dashed=True, width=2))
+        measured.setPen(pen(2, width=2))
+        self.force_widget.hide()  # for a motion that presses
         self.view = SceneView(self.session.model, self.session.scene)
         self._planned_under = ""  # the safety checksum in force when the last check was planned
         self.session.sceneChanged.connect(self._cell_changed)
-        lay_out_tab(self, controls, [self.view, self.plan_plot, self.track_widget], [380, 200, 200], (360, 470))
+        lay_out_tab(self, controls, [self.view, self.plan_plot, self.track_widget, self.force_widget], [330, 180, 180, 210],
+                    (360, 470))
 
     # ---------------------------------------------------------- conversions
     def pose_of(self, q: np.ndarray) -> np.ndarray:
@@ -358,7 +370,7 @@ class ExecuteTab(QWidget):
             self.motion_label.setText(f"{m.formulation} motion from {Path(m.source_path).name or 'unknown'}, "
                                       f"{m.duration:.2f} s, created {m.created}.")
             cartesian = m.formulation == "cartesian"
-            ends = (m.start, m.goal)
+            ends = (m.joint_start, m.joint_goal)
             if cartesian:
                 primitive = primitive_from_motion(m)
                 ends = (primitive.start_pose_, primitive.goal_pose_)
@@ -432,7 +444,9 @@ class ExecuteTab(QWidget):
             except PathOutOfReach as exc:
                 return exc  # drawn, not just said
             # the gate brings it into the robot's order
-            return CheckedPlan(planned.plan, engine.validate(planned.plan), q_now, planned.notes)
+            # A plan that presses is checked as a compliant motion, with its declared contact.
+            limits = PRESSING_LIMITS if planned.plan.force is not None else None
+            return CheckedPlan(planned.plan, engine.validate(planned.plan, limits=limits), q_now, planned.notes)
 
         self._job = Job(work, self)
         self._job.finished.connect(self._checked)
@@ -515,6 +529,15 @@ class ExecuteTab(QWidget):
             self.plan_plot.plot(plan.times, positions[:, i], pen=pen(i), name=name)
         self.plan_plot.addItem(self.violation_line)
         self.violation_line.hide()
+        self.force_widget.setVisible(plan.force is not None)
+        if plan.force is not None:  # the mode along the plan: shaded where it presses
+            wanted = np.concatenate([[0], (plan.force > HybridSettings().wanted_n).astype(int), [0]])
+            edges = np.flatnonzero(np.diff(wanted))
+            for a, b in zip(edges[::2], edges[1::2], strict=True):
+                region = pg.LinearRegionItem((plan.times[a], plan.times[b - 1]), movable=False,
+                                             brush=pg.mkBrush(40, 120, 200, 40))
+                region.setToolTip(f"pressing: up to {plan.force[a:b].max():.1f} N along the tool axis")
+                self.plan_plot.addItem(region)
 
     def _use_slower(self) -> None:
         if self.checked is None:
@@ -606,6 +629,8 @@ class ExecuteTab(QWidget):
                 ticket = engine.move_to_start(certified, speed=speed)
                 return (f"Moving to the start ({ticket.approach.duration:.1f} s, checked), then executing…",
                         {ticket.approach_id, ticket.plan_id})
+            if certified.plan.force is not None:  # the hybrid force controller presses as planned
+                return "Executing (pressing as taught)…", {engine.execute_compliant(certified, speed=speed)}
             return "Executing…", {engine.execute(certified, speed=speed)}
 
         self._job = Job(start, self)
@@ -618,6 +643,7 @@ class ExecuteTab(QWidget):
         self._running = (str(self.motion_combo.currentData()), self.reverse.isChecked())
         self.measured.clear()
         self.commanded.clear()
+        self.force_live.clear()
         self._job.start()
         self._update_buttons()
 
@@ -661,19 +687,29 @@ class ExecuteTab(QWidget):
             self.measured.append(batch.t, batch.q)
             if status.commanded is not None:
                 self.commanded.append(np.array([status.t]), status.commanded[None])
+            if status.contact is not None:
+                c = status.contact
+                self.force_live.append(np.array([status.t]), np.array([[c.wanted, c.commanded, c.measured]]))
         # One drawing per poll, in turn (10 Hz each): each event-loop pass stays short.
         self._frame = (self._frame + 1) % 3
         if self._frame == 0 and self._executing:
             self.measured.redraw()
             self.commanded.redraw()
+            if status.contact is not None:
+                self.force_live.redraw()
         elif self._frame == 1 and status.q is not None and (self._executing or self.checked is None):
             self.view.set_configuration(status.q)
         elif self._frame == 2 and self._executing:
             self.progress.setValue(int(1000 * status.progress))
             # The bar shows the running part: the approach to the start, then the motion itself.
             what = "Moving to the start" if status.run_kind is RunKind.APPROACH else "Executing"
-            self.run_label.setText(f"{what}: {100 * status.progress:.0f} %, tracking error "
-                                   f"{status.tracking_error * 1000:.1f} mrad")
+            if status.contact is not None:  # a compliant motion's error is the TCP's, in mm
+                self.run_label.setText(f"{what}: {100 * status.progress:.0f} %, {CONTACT_WORDS[status.contact.mode]} "
+                                       f"(wanted {status.contact.wanted:.1f} N, measured {status.contact.measured:.1f} N), "
+                                       f"TCP {status.tracking_error * 1000:.1f} mm off the path")
+            else:
+                self.run_label.setText(f"{what}: {100 * status.progress:.0f} %, tracking error "
+                                       f"{status.tracking_error * 1000:.1f} mrad")
 
     @Slot(object)
     def _on_status(self, status) -> None:

@@ -70,6 +70,11 @@ NEXT_STATE = {Qt.CheckState.Unchecked: Qt.CheckState.Checked, Qt.CheckState.Chec
               Qt.CheckState.PartiallyChecked: Qt.CheckState.Unchecked}
 
 
+FORCE_TIP = ("Learn the force the tool pressed with along its own axis (force_z [N]) as one more dimension, on the "
+             "joints' phase; it keeps its own start and goal (0 in the air) whatever start and goal the motion is given. "
+             "The recording needs a force/torque sensor between flange and tool; the joint formulation only")
+
+
 class LearnTab(QWidget):
     """Choose a recording (or several) and a formulation, set the parameters, learn in the background, preview, save.
 
@@ -171,6 +176,11 @@ class LearnTab(QWidget):
         self.end_at_rest_check.toggled.connect(lambda _: self._parameters_edited())
         self.end_at_rest_check.setToolTip(END_AT_REST_TIP)
         p.addRow("End", self.end_at_rest_check)
+        self.force_check = QCheckBox("learn the contact force too")
+        self.force_check.setObjectName("param_force")
+        self.force_check.toggled.connect(lambda _: self._parameters_edited())
+        self.force_check.setToolTip(FORCE_TIP)
+        p.addRow("Force", self.force_check)
         self.defaults_button = QPushButton("Reset to defaults")
         self.defaults_button.setObjectName("learnDefaults")
         self.defaults_button.setToolTip("K 100, D 20 (linked: 2√K), 50 basis functions of width 1, α_x = ln 100, "
@@ -234,7 +244,11 @@ class LearnTab(QWidget):
         self.error_plot = make_plot("Reproduction − demonstration", "error", "mrad")
         self.view = SceneView(self.session.model, self.session.scene)
         self.session.sceneChanged.connect(lambda: self.view.set_scene(self.session.scene))
-        lay_out_tab(self, controls, [self.joint_plot, self.error_plot, self.view], [300, 190, 330], (340, 440))
+        self.force_plot = make_plot("Contact force along the tool axis: demonstration (solid), reproduction (dashed)",
+                                    "force", "N")
+        self.force_plot.hide()  # for a motion learned with its force
+        lay_out_tab(self, controls, [self.joint_plot, self.error_plot, self.force_plot, self.view], [300, 190, 160, 330],
+                    (340, 440))
         self._check_save()
 
     # ------------------------------------------------------------ inputs
@@ -246,6 +260,7 @@ class LearnTab(QWidget):
             field.setText(self._defaults[key])
         self.stamps_combo.setCurrentIndex(0)
         self.end_at_rest_check.setChecked(True)
+        self.force_check.setChecked(False)
 
     @Slot()
     def refresh_recordings(self) -> None:
@@ -360,6 +375,10 @@ class LearnTab(QWidget):
         self.end_at_rest_check.setEnabled("end_at_rest" in used)
         self.end_at_rest_check.setToolTip(END_AT_REST_TIP if "end_at_rest" in used
                                           else "the ROS-DMP formulation keeps the original's fit")
+        self.force_check.setEnabled("force" in used)
+        if "force" not in used:
+            self.force_check.setChecked(False)
+        self.force_check.setToolTip(FORCE_TIP if "force" in used else "the contact force is learned with the joint formulation")
         self._invalidate("the formulation changed")
 
     @Slot(bool)
@@ -389,6 +408,9 @@ class LearnTab(QWidget):
                 continue
             if key == "end_at_rest":
                 values["end_at_rest"] = self.end_at_rest_check.isChecked()
+                continue
+            if key == "force":
+                values["force"] = self.force_check.isChecked()
                 continue
             values[key] = self.fields[key].value()
         if "n_bases" in values:
@@ -479,6 +501,7 @@ class LearnTab(QWidget):
         self._show_parts(several.parts if several else ())
         if several:
             self._plot_several(several)
+            self._plot_force(None)
         else:
             self._plot(result)
         self._update_learn_button()
@@ -512,6 +535,18 @@ class LearnTab(QWidget):
         self.view.set_path("demo", result.demonstrated_tcp)
         self.view.set_path("reproduction", result.reproduced_tcp)
         self.view.set_configuration(result.demonstrated[0] if result.unit == "rad" else self.session.model.home)
+        self._plot_force(result)
+
+    def _plot_force(self, result: LearnResult | None) -> None:
+        """The learned contact force against the demonstration's, or nothing for a motion without one."""
+        force = self.force_plot
+        force.clear()
+        if result is None or result.demonstrated_force is None:
+            force.hide()
+            return
+        force.plot(result.times, result.demonstrated_force, pen=pen(2), name="demonstrated")
+        force.plot(result.times, result.reproduced_force, pen=pen(2, dashed=True, width=2.2), name="reproduced")
+        force.show()
 
     def _plot_several(self, several: SeveralResult) -> None:
         """Aligned demonstrations (thin), the mean with its ±2σ band per axis; the spread with the parts to redo."""

@@ -8,3 +8,5 @@ tool:
   shapes:
     - {name: pen, type: cylinder, radius: 0.008, length: 0.12, xyz: [0, 0, 0.07]}
     - {name: tip, type: sphere, radius: 0.004, xyz: [0, 0, 0.136]}
+# The pen's tip writes on the table: the one contact a motion that presses may make.
+contact: {tool: tip, surface: table}

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kinteach_gui.backends.operator import APPROACH_S, SETTLE_S
+from kinteach_gui.backends.operator import APPROACH_S, SETTLE_S, WRITE_APPROACH_S
 from kinteach_gui.backends.protocol import Mode
 from kinteach_gui.backends.registry import create_backend
 from kinteach_gui.core.errors import EngineRefused, RobotConnectionError, ValidationFailed
@@ -85,15 +85,18 @@ def test_a_scripted_demonstration_is_recorded_at_500_hz(tmp_path: Path, name: st
         made.shutdown()
     assert ended.recording.ok and ended.recording.samples_written == ended.recording.samples_recorded
     demo = load_demonstration(tmp_path / name)
-    expected = (APPROACH_S + 4.0 + SETTLE_S) * 500  # the approach, the demonstration, the hold at its end
+    approach = WRITE_APPROACH_S if name == "write" else APPROACH_S
+    expected = (approach + 4.0 + SETTLE_S) * 500  # the approach, the demonstration, the hold at its end
     assert abs(len(demo.times) - expected) <= 2 and len(demo.times) == ended.recording.samples_written
     assert np.allclose(np.diff(demo.times), 0.002, atol=1e-9)  # no dropped sample
     assert demo.notes == ()
     assert np.max(np.ptp(demo.tcp_pose[:, :3], axis=0)) > 0.05  # the hand moved the arm
     if name == "write":
-        writing = demo.times > 2.0
-        assert np.mean(demo.wrench[writing, 2]) > 0.5  # the table pushes back on the pen
-        assert np.abs(demo.tcp_pose[writing, 2]).max() < 0.01  # the pen stays on the table
+        pressed = demo.wrench[:, 2] > 0.5  # the table pushes back on the pen ...
+        assert np.abs(demo.tcp_pose[pressed, 2]).max() < 0.002  # ... where it is on the table
+        touch_downs = np.flatnonzero(np.diff(pressed.astype(int)) == 1)
+        assert len(touch_downs) == 3 and np.all(np.diff(demo.times[touch_downs]) > 0.5)  # three strokes, lifted between
+        assert demo.tcp_pose[pressed.argmax() - 500:pressed.argmax() - 250, 2].min() > 0.001  # in the air before
 
 
 def test_demonstrations_are_deterministic(tmp_path: Path) -> None:

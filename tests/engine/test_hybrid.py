@@ -1,0 +1,302 @@
+"""Writing with a force: a scripted demonstration with touch-downs, learned with its contact force and run by the
+hybrid controller on the simulation with a calibration error, a lowered board, and a person holding the arm."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kinteach_gui import cli
+from kinteach_gui.backends.protocol import CartesianTarget, ControlMode, WrenchSource
+from kinteach_gui.backends.simulation import SimulationBackend
+from kinteach_gui.core.errors import EngineRefused, InputError, ValidationFailed
+from kinteach_gui.core.plan import JointPlan
+from kinteach_gui.core.resources import resource_path
+from kinteach_gui.engine.connection import ConnectionSettings
+from kinteach_gui.engine.engine import Engine
+from kinteach_gui.engine.events import RunKind, RunOutcome
+from kinteach_gui.engine.gate import CompliantLimits, Gate
+from kinteach_gui.engine.hybrid import HybridSettings
+from kinteach_gui.motion.contact_force import pressing_force
+from kinteach_gui.motion.dtw import dtw
+from kinteach_gui.robot.model import load_robot
+from kinteach_gui.robot.scene import load_scene, scene_from_dict
+from kinteach_gui.storage.demonstration import load_demonstration
+from kinteach_gui.teaching.learning import LearnParameters, learn
+from kinteach_gui.teaching.planning import PlanRequest, plan_timed
+
+pytestmark = pytest.mark.slow
+
+PEN = resource_path("scenes", "pen.yaml")
+UR5E = load_robot("ur5e")
+LIMITS = CompliantLimits(tube_m=0.05, max_force_n=60.0)
+#: A payload 0.2 kg lighter than the controller believes: 2 N down on the tool that only the force loop sees.
+BIAS = np.array([0.0, 0.0, -2.0])
+
+
+@dataclasses.dataclass
+class Writing:
+    times: np.ndarray  # the demonstration's, from 0 [s]
+    force: np.ndarray  # its pressing force [N]
+    tcp: np.ndarray  # its TCP path (N, 3) [m]
+    plan: JointPlan
+
+
+@pytest.fixture(scope="module")
+def writing(tmp_path_factory) -> Writing:
+    out = tmp_path_factory.mktemp("write") / "write"
+    assert cli.main(["record", "--robot", "ur5e", "--demo", "write", "--out", str(out), "--seconds", "12"]) == 0
+    demo = load_demonstration(out, UR5E.joint_names)
+    result = learn(demo, LearnParameters(force=True, n_bases=100), UR5E, load_scene(PEN))
+    plan = plan_timed(result.motion, PlanRequest(dt=0.002), UR5E, load_scene(PEN)).plan
+    return Writing(result.times, result.demonstrated_force, result.demonstrated_tcp, plan)
+
+
+class _Run:
+    """One execution of the writing plan on the simulation: what the arm did, cycle by cycle."""
+
+    def __init__(self, tmp_path: Path, writing: Writing, settings: HybridSettings | None = None, scene=None,
+                 on_cycle=None) -> None:
+        made: list[SimulationBackend] = []
+
+        def factory(_settings):
+            made.append(SimulationBackend("ur5e", scene or load_scene(PEN), q0=writing.plan.positions[0],
+                                          tcp_force_bias=BIAS))
+            return made[-1]
+
+        engine = Engine(factory, require_heartbeat=False)
+        engine.connect(ConnectionSettings("ur5e", "sim", workspace=tmp_path, scene=PEN))
+        try:
+            verdict = engine.validate(writing.plan, limits=LIMITS)
+            assert verdict.ok, verdict.report.first_violation
+            backend = made[0]
+            started: list[float] = []  # the backend's time of the run's first command
+            command = backend.command
+
+            def commanded(target):
+                if not started and isinstance(target, CartesianTarget):
+                    started.append(backend.latest_state().t)
+                command(target)
+
+            backend.command = commanded
+            if on_cycle is not None:
+                original = backend.sync
+
+                def sync():
+                    on_cycle(backend, engine)
+                    return original()
+
+                backend.sync = sync
+            self.result = engine.wait_for_run(engine.execute_compliant(verdict.certified, hybrid=settings), 300,
+                                              heartbeat=False)
+        finally:
+            engine.shutdown()
+        start = started[0]
+        states = [s for s in made[0].samples_since(start - 1e-9) if s.t <= start + self.result.duration_s + 0.01]
+        self.t = np.array([s.t for s in states]) - states[0].t
+        self.tcp = np.array([s.tcp_pose for s in states])
+        self.force = pressing_force(self.tcp, np.array([s.wrench for s in states]))
+
+    def aligned(self, writing: Writing) -> tuple[float, float, np.ndarray, np.ndarray]:
+        """Force RMS [N] and position RMS [m] after DTW on the TCP path (every 5th sample), and the aligned pairs' times."""
+        warping = dtw(self.tcp[::5, :3], writing.tcp[::5])
+        i, j = warping.path[:, 0], warping.path[:, 1]
+        error = self.force[::5][i] - writing.force[::5][j]
+        return float(np.sqrt(np.mean(error**2))), warping.rms, error, writing.times[::5][j]
+
+
+def _edges(writing: Writing) -> np.ndarray:
+    """The demonstration's touch-downs and lift-offs [s]."""
+    pressing = (writing.force > 0.5).astype(int)
+    return writing.times[np.flatnonzero(np.diff(pressing))]
+
+
+def test_writing_follows_the_taught_force_and_path_despite_a_calibration_error(tmp_path: Path, writing: Writing) -> None:
+    on = _Run(tmp_path / "on", writing)
+    assert on.result.outcome is RunOutcome.COMPLETED, on.result.reason
+    force_rms, position_rms, error, when = on.aligned(writing)
+    assert position_rms <= 0.002  # seed 003: 8.5 mm
+    assert on.result.duration_s <= 1.05 * writing.times[-1]
+    assert force_rms <= 0.8  # measured 0.50 N (seed 003: 0.39 N on its own demonstration)
+    raw = np.sqrt(np.mean((np.interp(writing.times, on.t, on.force) - writing.force) ** 2))
+    assert raw <= 1.3  # without alignment (seed 003: 1.3 N); measured 0.86 N
+    # In steady contact, 0.3 s from any touch-down or lift-off, the force stays with the demonstration's.
+    steady = (np.min(np.abs(when[:, None] - _edges(writing)[None, :]), axis=1) > 0.3) & (
+        np.interp(when, writing.times, writing.force) > 0.5)
+    assert np.sqrt(np.mean(error[steady] ** 2)) <= 1.0
+    # Without the force loop the calibration error shows: at least twice as far from the demonstration.
+    off = _Run(tmp_path / "off", writing, HybridSettings(force_loop=False))
+    assert off.result.outcome is RunOutcome.COMPLETED, off.result.reason
+    assert off.aligned(writing)[0] >= 2 * force_rms
+
+
+def test_a_lowered_board_is_found_by_approaching_at_the_set_speed(tmp_path: Path, writing: Writing) -> None:
+    source = copy.deepcopy(load_scene(PEN).source)
+    source["table"]["top"] = -0.02  # the board is 20 mm lower than the cell (and the check) believe
+    lowered = _Run(tmp_path, writing, scene=scene_from_dict(source))
+    assert lowered.result.outcome is RunOutcome.COMPLETED, lowered.result.reason
+    first = writing.times[np.argmax(writing.force > 0.5)]  # the demonstration's first touch-down
+    wanted = lowered.t[np.argmax(np.interp(lowered.t, writing.plan.times, writing.plan.force) > 0.5)]
+    touched = lowered.t[np.argmax(lowered.force > 0.5)]
+    assert touched - wanted <= 1.3, (first, wanted, touched)
+    speed = -np.diff(lowered.tcp[:, 2]) / np.diff(lowered.t)
+    looking = (lowered.t[1:] > wanted + 0.2) & (lowered.t[1:] < touched - 0.05)
+    assert np.all(speed[looking] <= 0.02 * 1.2) and np.median(speed[looking]) >= 0.02 * 0.8
+    assert lowered.force.max() <= writing.force.max() + 2.0
+    assert lowered.tcp[:, 2].min() < -0.015  # it wrote on the board where it was
+
+
+def test_holding_the_arm_in_the_air_stalls_the_motion_and_it_resumes_on_its_path(tmp_path: Path, writing: Writing) -> None:
+    free = _Run(tmp_path / "free", writing)
+    # [s of the run]: the pen in the air, on its way down and (2 s later than planned) between the first two strokes.
+    holds = [(1.2, 3.2), (8.6, 10.6)]
+    seen: dict[str, list] = {"progress": [], "hand": []}
+
+    def person(backend, engine) -> None:
+        t = backend.latest_state().t - start[0] if start else 0.0
+        if not start:
+            start.append(backend.latest_state().t)
+        holding = any(a <= t < b for a, b in holds)
+        hand = backend.operator.hand
+        if holding and not hand.active:
+            backend.operator.hold(backend.latest_state().tcp_pose[:3], stiffness=4000.0)
+        elif not holding and hand.active:
+            backend.operator.stop()
+        if hand.active:
+            seen["hand"].append(float(np.linalg.norm(hand.force(backend.latest_state().tcp_pose[:3], np.zeros(3)))))
+        seen["progress"].append((t, engine.status.progress))
+
+    start: list[float] = []
+    held = _Run(tmp_path / "held", writing, on_cycle=person)
+    assert held.result.outcome is RunOutcome.COMPLETED, held.result.reason
+    progress = np.array(seen["progress"])
+    for a, b in holds:
+        during = progress[(progress[:, 0] >= a + 0.3) & (progress[:, 0] < b)]  # once the hand has taken it
+        assert np.ptp(during[:, 1]) <= 0.01, (a, b, np.ptp(during[:, 1]))
+    assert max(seen["hand"]) <= 20.0
+    # After the last release the arm goes on along the path it would have taken.
+    after = held.tcp[held.t > holds[-1][1] + 0.5, :3][::5]
+    gaps = np.min(np.linalg.norm(after[:, None, :] - free.tcp[None, ::5, :3], axis=2), axis=1)
+    assert np.max(gaps) <= 0.001
+
+
+def test_a_pressing_plan_needs_a_declared_contact_and_a_compliant_check(writing: Writing) -> None:
+    pen = load_scene(PEN)
+    gate = Gate(UR5E, pen)
+    assert gate.check(writing.plan, 0, RunKind.COMPLIANT, LIMITS).ok
+    with pytest.raises(InputError, match="compliant motion"):
+        gate.check(writing.plan, 0)
+    source = copy.deepcopy(pen.source)
+    del source["contact"]
+    with pytest.raises(ValidationFailed, match="declares no contact"):
+        Gate(UR5E, scene_from_dict(source)).check(writing.plan, 0, RunKind.COMPLIANT, LIMITS)
+    # The declared contact is for motions that press: the same path without its force touches the table.
+    untouched = JointPlan(writing.plan.times, writing.plan.positions, writing.plan.joint_names)
+    report = gate.check(untouched, 0, RunKind.COMPLIANT, LIMITS).report
+    assert not report.ok and set(report.first_violation.pair) == {"tool:tip", "table"}
+    # Every other pair keeps its clearance: with the table 12 mm higher the pen's body reaches it.
+    source = copy.deepcopy(pen.source)
+    source["table"]["top"] = 0.012
+    report = Gate(UR5E, scene_from_dict(source)).check(writing.plan, 0, RunKind.COMPLIANT, LIMITS).report
+    assert not report.ok and set(report.first_violation.pair) == {"tool:pen", "table"}
+
+
+@pytest.mark.parametrize(("contact", "message"), [
+    ({"tool": "nib", "surface": "table"}, "valid: pen, tip"),
+    ({"tool": "tip", "surface": "wall"}, "valid: table"),
+    ({"tool": "tip"}, "surface"),
+])
+def test_a_declared_contact_names_a_tool_shape_and_a_surface_of_the_scene(contact: dict, message: str) -> None:
+    source = copy.deepcopy(load_scene(PEN).source)
+    source["contact"] = contact
+    with pytest.raises(InputError, match=message):
+        scene_from_dict(source)
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"contact_off_n": 0.6}, "must end below"),
+    ({"force_gain": -1.0}, "force_gain"),
+    ({"stiffness": (1.0, 2.0)}, "6 values"),
+    ({"stall_full_m": 0.001, "stall_start_m": 0.002}, "must stop"),
+])
+def test_hybrid_settings_say_what_is_wrong(change: dict, message: str) -> None:
+    with pytest.raises(InputError, match=message):
+        HybridSettings(**change)
+
+
+def test_the_command_line_learns_plans_checks_and_runs_a_pressing_motion(tmp_path: Path, capsys) -> None:
+    demo, motion, plan, run = (tmp_path / n for n in ("write", "write.yaml", "write.csv", "run"))
+    assert cli.main(["record", "--robot", "ur5e", "--demo", "write", "--out", str(demo), "--seconds", "6"]) == 0
+    assert cli.main(["learn", str(demo), "--force", "--robot", "ur5e", "--scene", str(PEN), "--out", str(motion)]) == 0
+    assert "contact force RMS" in capsys.readouterr().out
+    assert cli.main(["plan", str(motion), "--out", str(plan)]) == 0
+    assert plan.read_text().splitlines()[0].endswith(",force_z")
+    assert cli.main(["check", str(plan), "--robot", "ur5e", "--scene", str(PEN)]) == 0
+    capsys.readouterr()
+    assert cli.main(["check", str(plan), "--robot", "ur5e"]) == 1  # not safe there: the built-in cell declares no contact
+    assert "declares no contact" in capsys.readouterr().err
+    assert cli.main(["execute", str(plan), "--robot", "ur5e", "--scene", str(PEN), "--speed", "1", "--record", str(run),
+                     "--json", "--workspace", str(tmp_path)]) == 0
+    assert '"completed": true' in capsys.readouterr().out
+    executed = load_demonstration(run, UR5E.joint_names)
+    pressed = pressing_force(executed.tcp_pose, executed.wrench)
+    assert pressed.max() > 2.0 and executed.tcp_pose[:, 2].min() < 0.002  # it wrote: pressed on the table
+    # Several recordings learn without the force channel, and other formulations have none.
+    assert cli.main(["learn", str(demo), str(demo), "--force", "--out", str(tmp_path / "x.yaml")]) == 2
+    assert cli.main(["learn", str(demo), "--force", "--formulation", "cartesian", "--robot", "ur5e",
+                     "--out", str(tmp_path / "y.yaml")]) == 2
+    assert "joint formulation" in capsys.readouterr().err
+
+
+class _Sensorless:
+    """The simulation, told to have no force-controlled axis, or no force sensor, or a sensor that fails mid-run."""
+
+    def __init__(self, backend: SimulationBackend, change: str) -> None:
+        self._backend, self._change, self._cycles = backend, change, 0
+
+    def __getattr__(self, name):
+        return getattr(self._backend, name)
+
+    def connect(self, *args, **kwargs):
+        info = self._backend.connect(*args, **kwargs)
+        if self._change == "no_force_axis":
+            return dataclasses.replace(info, control_modes=info.control_modes - {ControlMode.FORCE_AXIS})
+        if self._change == "no_sensor":
+            return dataclasses.replace(info, wrench_source=WrenchSource.NONE)
+        return info
+
+    def sync(self):
+        state = self._backend.sync()
+        self._cycles += 1
+        if self._change == "nan" and self._cycles > 1500:
+            return dataclasses.replace(state, wrench=np.full(6, np.nan))
+        return state
+
+
+@pytest.mark.parametrize(("change", "message"), [("no_force_axis", "force_axis"), ("no_sensor", "no force/torque sensor"),
+                                                 ("nan", "not a number")])
+def test_bad_force_input_stops_or_refuses_the_motion_with_the_reason(tmp_path: Path, writing: Writing, change: str,
+                                                                     message: str) -> None:
+    made: list = []
+
+    def factory(_settings):
+        made.append(_Sensorless(SimulationBackend("ur5e", load_scene(PEN), q0=writing.plan.positions[0]), change))
+        return made[-1]
+
+    engine = Engine(factory, require_heartbeat=False)
+    engine.connect(ConnectionSettings("ur5e", "sim", workspace=tmp_path, scene=PEN))
+    try:
+        verdict = engine.validate(writing.plan, limits=LIMITS)
+        assert verdict.ok
+        if change != "nan":
+            with pytest.raises(EngineRefused, match=message):
+                engine.execute_compliant(verdict.certified)
+            return
+        result = engine.wait_for_run(engine.execute_compliant(verdict.certified), 120, heartbeat=False)
+        assert not result.completed and message in result.reason and result.duration_s < 5.0
+    finally:
+        engine.shutdown()

@@ -431,10 +431,13 @@ class Engine:
         Refused (raised here, with the reason) unless ``certified`` came from this engine's
         `validate` since the last STOP, is unchanged, and the robot stands at its start.
         """
-        queued = self._admit(certified, speed)
+        return self._run_from_here(self._admit(certified, speed), certified.epoch)
+
+    def _run_from_here(self, queued: _QueuedRun, epoch: int) -> int:
+        """Queue an admitted motion that starts where the robot stands; its run id."""
         self._check_start(queued.plan)
         run_id = next(self._run_ids)
-        self._queue_runs([dataclasses.replace(queued, run_id=run_id)], certified.epoch)
+        self._queue_runs([dataclasses.replace(queued, run_id=run_id)], epoch)
         return run_id
 
     def move_to_start(self, certified: CertifiedPlan, speed: float = 1.0,
@@ -697,10 +700,7 @@ class Engine:
         queued = self._admit(certified, speed)
         if hybrid is not None and queued.plan.force is None:
             raise InputError("hybrid settings are for a plan that presses (with a contact force); this one has none")
-        self._check_start(queued.plan)
-        run_id = next(self._run_ids)
-        self._queue_runs([dataclasses.replace(queued, run_id=run_id, hybrid=hybrid)], certified.epoch)
-        return run_id
+        return self._run_from_here(dataclasses.replace(queued, hybrid=hybrid), certified.epoch)
 
     # ================================================================ waiting
     def wait_for_run(self, run_id: int, timeout_s: float, heartbeat: bool = True) -> RunResult:

@@ -103,9 +103,8 @@ class HybridSettings:
         object.__setattr__(self, "stiffness", stiffness)
         ranges = (("force_gain", 0.0, 5.0), ("force_integral", 0.0, 100.0), ("wanted_n", 0.05, 20.0),
                   ("contact_on_n", 0.05, 20.0), ("contact_off_n", 0.0, 20.0), ("approach_speed", 0.001, 0.1),
-                  ("approach_travel_m", 0.001, 0.1), ("approach_force_n", 0.1, 50.0), ("liftoff_fade_s", 0.0, 5.0), ("force_filter_s", 0.0, 0.5),
-                  ("stall_start_m", 0.0, 0.05),
-                  ("stall_full_m", 0.001, 0.1))
+                  ("approach_travel_m", 0.001, 0.1), ("approach_force_n", 0.1, 50.0), ("liftoff_fade_s", 0.0, 5.0),
+                  ("force_filter_s", 0.0, 0.5), ("stall_start_m", 0.0, 0.05), ("stall_full_m", 0.001, 0.1))
         check_ranges(self, ranges, "the hybrid controller's")
         if self.contact_off_n >= self.contact_on_n:
             raise InputError(f"contact must end below the force it begins at: contact_off_n {self.contact_off_n:g} N "
@@ -171,8 +170,9 @@ class HybridTracker(CompliantTracker):
             mode = ContactMode.APPROACH if rising and self._descent_ahead(reference, axis) <= DESCENT_M else ContactMode.AIR
         if mode is not self.mode:
             self._switch(mode, measured, reference, axis)
+        offset = self._faded_offset(measured.t)  # the lift-off offset still carried (0 once faded)
         # Along the tool axis the force decides where the tool is: while pressing, only the error across it counts.
-        counted = error - (error @ axis) * axis if mode is not ContactMode.AIR else error + self._faded_offset(measured.t)
+        counted = error - (error @ axis) * axis if mode is not ContactMode.AIR else error + offset
         self._account(counted, measured)
         breach = self.breach(measured)
         if breach is not None:
@@ -195,7 +195,7 @@ class HybridTracker(CompliantTracker):
         pose = np.array(target.pose)
         frame = quaternion_to_matrix(pose[3:])
         if mode is ContactMode.AIR:
-            pose[:3] += self._faded_offset(measured.t)
+            pose[:3] += offset
             self.force_commanded = 0.0
             return CartesianTarget(pose, target.twist, self._hybrid_stiffness, frame)
         if mode is ContactMode.APPROACH:

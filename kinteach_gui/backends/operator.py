@@ -15,7 +15,11 @@ import numpy as np
 from kinteach_gui.backends.corrective_intent import ScriptedPerson
 from kinteach_gui.core.errors import InputError, UnknownChoiceError
 
-DEMOS = ("pick_place", "curve", "write")
+DEMOS = ("pick_place", "curve", "write", "wipe")
+#: The demonstrations that press on a surface: the hand holds the tool upright, and its height is the surface's.
+PRESSING_DEMOS = ("write", "wipe")
+#: The built-in scene (``resources/scenes``) each pressing demonstration is made for.
+DEMO_SCENES = {"write": "pen.yaml", "wipe": "wipe.yaml"}
 
 
 @dataclass
@@ -56,6 +60,13 @@ WRITE_TOUCH_WEIGHT = 0.04
 #: [N s/m] a hand holding a pen to write grips more firmly than one guiding the arm: at 60 the pen rang at 6–11 Hz
 #: on the table after each touch-down (3.4–5.2 N around 4 N).
 WRITE_HAND_DAMPING = 120.0
+
+#: The wiping demonstration on the scene's declared contact surface [m, from the middle of its top]: three strokes
+#: along x, the tool kept on the surface between them, each pressed as deep as WIPE_PRESS_M says (with the hand's
+#: 400 N/m in series with a 2000 N/m sprung plate: 6.7, 8.3 and 10 N).
+WIPE_HALF_LENGTH_M = 0.09
+WIPE_ROWS_M = (-0.05, 0.0, 0.05)
+WIPE_PRESS_M = (0.020, 0.025, 0.030)
 
 #: [s] from where the hand picks the tool up to the path's beginning.
 APPROACH_S = 1.5
@@ -105,6 +116,8 @@ class ScriptedDemo:
             x = 0.3 * u
             loops = 0.035 * np.sin(2 * np.pi * 3 * u)
             return np.column_stack([x + loops * 0, 0.04 * (1 - np.cos(2 * np.pi * 3 * u)) * 0.5 + loops, 0.03 * np.sin(np.pi * u)])
+        if self.name == "wipe":
+            return _legs(*_wipe_keys(), u)
         # write: the three strokes of an "H" on the table, each pressed as deep as WRITE_PRESS_M says (the hand's spring
         # then presses the pen with that depth × its stiffness), the pen lifted WRITE_LIFT_M between them.
         # A person slows down before the pen touches: each touch-down stops WRITE_TOUCH_M above the table, then presses
@@ -143,14 +156,44 @@ class ScriptedDemo:
         i = np.minimum(u.astype(int), len(self._grid) - 2)
         f = (u - i)[:, None]
         tremor = np.sin(np.outer(t[late], self._tremor_freq) + self._tremor_phase) @ self._tremor_gain
-        if self.name == "write":
-            tremor[:, 2] = 0.0  # the table, not the hand, decides the pen's height
+        if self.name in PRESSING_DEMOS:
+            tremor[:, 2] = 0.0  # the surface, not the hand, decides the tool's height
         out[late] = self.origin + self.waypoints[i] * (1.0 - f) + self.waypoints[i + 1] * f + tremor
         return out
 
     def target(self, t: float) -> np.ndarray:
         """Where the hand pulls at time t [s]."""
         return self.targets(np.array([t]))[0]
+
+
+def _wipe_keys() -> tuple[np.ndarray, np.ndarray]:
+    """The wipe's key points (K, 3) [m] and its legs' weights (K − 1,): down onto the surface, three strokes pressed
+    WIPE_PRESS_M deep, up again. Touch-downs and lift-offs are slow, as in writing."""
+    x, lift = WIPE_HALF_LENGTH_M, WRITE_LIFT_M
+    keys = [[-x, WIPE_ROWS_M[0], lift], [-x, WIPE_ROWS_M[0], WRITE_TOUCH_M]]
+    weights = [0.03]
+    for k, (y, depth) in enumerate(zip(WIPE_ROWS_M, WIPE_PRESS_M, strict=True)):
+        start = -x if k % 2 == 0 else x
+        if k == 0:
+            keys.append([start, y, -depth])
+            weights.append(WRITE_TOUCH_WEIGHT)
+        else:
+            keys.append([start, y, -depth])  # across to the next row, still pressing
+            weights.append(abs(y - WIPE_ROWS_M[k - 1]))
+        keys.append([-start, y, -depth])
+        weights.append(2 * x)
+    keys += [[keys[-1][0], WIPE_ROWS_M[-1], WRITE_TOUCH_M], [keys[-1][0], WIPE_ROWS_M[-1], lift]]
+    weights += [WRITE_TOUCH_WEIGHT, 0.03]
+    return np.array(keys), np.array(weights)
+
+
+def surface_top(scene, name: str) -> np.ndarray:
+    """The middle of the top of the scene's shape ``name`` (the table or an obstacle), at rest: (3,) [m, world]."""
+    shape = scene.table if name == "table" else next(s for s in scene.obstacles if s.name == name)
+    half = {"box": lambda: shape.size[2] / 2, "cylinder": lambda: shape.length / 2, "sphere": lambda: shape.radius}
+    if shape.type not in half:
+        raise InputError(f"the wiping demonstration needs a box, cylinder or sphere to wipe; {name!r} is a {shape.type}")
+    return shape.parent_T_shape[:3, 3] + shape.parent_T_shape[:3, 2] * half[shape.type]()
 
 
 def _legs(keys: np.ndarray, weights: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -209,14 +252,20 @@ class HandOperator:
         if demo == "write":
             origin[:2] *= 0.75  # over the table
             origin[2] = self.scene.table.parent_T_shape[2, 3] + self.scene.table.size[2] / 2
+        elif demo == "wipe":
+            if self.scene.contact is None:
+                raise InputError(f"the wiping demonstration wipes the scene's declared contact surface, and the scene "
+                                 f"{self.scene.name!r} declares none: connect with a scene that does (the built-in "
+                                 f"wipe.yaml: a wiper and a sprung plate)")
+            origin = surface_top(self.scene, self.scene.contact[1])
         script = ScriptedDemo(demo, origin, seconds, int(seed), start=self._tcp.copy(),
-                              approach=WRITE_APPROACH_S if demo == "write" else APPROACH_S)
+                              approach=WRITE_APPROACH_S if demo in PRESSING_DEMOS else APPROACH_S)
         self._script, self._block = script, None
         self._samples = int(script.total_duration * self.rate_hz) + 2
         self._started = self._t
         self.hand.active, self.hand.on_tool, self.hand.target = True, False, self._target(0)
-        self.hand.upright = demo == "write"
-        self.hand.damping = WRITE_HAND_DAMPING if demo == "write" else Hand.damping
+        self.hand.upright = demo in PRESSING_DEMOS
+        self.hand.damping = WRITE_HAND_DAMPING if demo in PRESSING_DEMOS else Hand.damping
         return script.total_duration
 
     def _target(self, k: int) -> np.ndarray:

@@ -47,7 +47,7 @@ from kinteach_gui.backends.protocol import (
     states_after,
 )
 from kinteach_gui.core.errors import ConnectionCancelled, InputError, RobotConnectionError
-from kinteach_gui.robot.mjcf import build_mjcf
+from kinteach_gui.robot.mjcf import build_mjcf, sprung_joint_name
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import Scene, default_scene
 
@@ -147,7 +147,8 @@ class SimulationBackend:
         except Exception as exc:  # MuJoCo raises ValueError for a model it cannot compile
             raise RobotConnectionError(f"the simulation could not be built: {exc}") from None
         data = mujoco.MjData(mj)
-        data.qpos[:] = q
+        self._n = n = self.model.dof  # the arm's joints come first; a sprung surface's slide joint after them (`mjcf`)
+        data.qpos[:n] = q
         data.time = t
         mujoco.mj_forward(mj, data)
         self._mj, self._data, self.scene = mj, data, scene
@@ -160,13 +161,14 @@ class SimulationBackend:
         self._jacr = np.zeros((3, mj.nv))
         self._mass = np.zeros((mj.nv, mj.nv))
         self._accel = np.zeros(mj.nv)
+        self._wanted = np.zeros(mj.nv)
         self._last_tcp = data.site_xpos[self._tcp_site].copy()
         self._operator = HandOperator(scene, 1.0 / TIMESTEP)
 
     def set_scene(self, scene: Scene) -> None:
         if self._mj is None:
             raise RobotConnectionError("the simulation is not connected")
-        q = self._data.qpos.copy()
+        q = self._data.qpos[:self._n].copy()
         self._build(scene, q, float(self._data.time))
         self._hold = q.copy()
         self._target = JointTarget.of(q)
@@ -200,10 +202,10 @@ class SimulationBackend:
         elif self._mode is Mode.TRACKING:
             tau = self._joint(self._target.q, self._target.qd)
         elif self._mode is Mode.FREEDRIVE:
-            tau = -FREEDRIVE_DAMPING * data.qvel
+            tau = -FREEDRIVE_DAMPING * data.qvel[:self._n]
         else:  # HOLD and FAULT hold still
             tau = self._joint(self._hold, None)
-        np.clip(tau + data.qfrc_bias, -self._effort, self._effort, out=data.qfrc_applied)
+        np.clip(tau + data.qfrc_bias[:self._n], -self._effort, self._effort, out=data.qfrc_applied[:self._n])
         tcp = data.site_xpos[self._tcp_site]
         self._operator.advance(float(data.time), tcp)
         hand = self._apply_hand(tcp)
@@ -223,17 +225,20 @@ class SimulationBackend:
         return self._latest
 
     def _joint(self, q_ref: np.ndarray, qd_ref: np.ndarray | None) -> np.ndarray:
-        data = self._data
-        velocity_error = -data.qvel if qd_ref is None else qd_ref - data.qvel
-        wanted = JOINT_OMEGA**2 * (q_ref - data.qpos) + 2.0 * JOINT_OMEGA * velocity_error
-        mujoco.mj_mulM(self._mj, data, self._accel, wanted)
-        return self._accel.copy()
+        data, n = self._data, self._n
+        qvel = data.qvel[:n]
+        velocity_error = -qvel if qd_ref is None else qd_ref - qvel
+        self._wanted[:n] = JOINT_OMEGA**2 * (q_ref - data.qpos[:n]) + 2.0 * JOINT_OMEGA * velocity_error
+        mujoco.mj_mulM(self._mj, data, self._accel, self._wanted)
+        return self._accel[:n].copy()
 
     def _cartesian(self, target: CartesianTarget) -> np.ndarray:
         mj, data = self._mj, self._data
         mujoco.mj_jacSite(mj, data, self._jacp, self._jacr, self._tcp_site)
-        jacobian = np.vstack([self._jacp, self._jacr])  # (6, nv), world frame, at the TCP
+        n = self._n
+        jacobian = np.vstack([self._jacp[:, :n], self._jacr[:, :n]])  # (6, n_joints), world frame, at the TCP
         mujoco.mj_fullM(mj, data, self._mass)
+        mass = self._mass[:n, :n]  # the arm's block: a sprung surface is a tree of its own
         rotation = target.world_R_frame
         stiffness = target.stiffness.copy()
         if target.force_axis is not None:
@@ -246,7 +251,7 @@ class SimulationBackend:
         error_r = _rotation_error(target.pose[3:], measured)
         wrench = np.concatenate([k_p @ error_p, k_r @ error_r])
         # Critical damping for the apparent inertia Λ = (J M⁻¹ Jᵀ)⁻¹ on each stiff axis: D = 2ζ √(K Λ) (per block).
-        mass_inv_jt = np.linalg.solve(self._mass, jacobian.T)
+        mass_inv_jt = np.linalg.solve(mass, jacobian.T)
         apparent = np.linalg.pinv(jacobian @ mass_inv_jt, rcond=1e-6)
         damping = np.zeros((6, 6))
         for block, k in ((slice(0, 3), k_p), (slice(3, 6), k_r)):
@@ -319,7 +324,15 @@ class SimulationBackend:
         hand = self._operator.hand
         if hand.on_tool and hand.active:
             wrench[:3] += hand_force  # the hand grips at the TCP: no torque about it
-        return RobotState(float(data.time), data.qpos.copy(), data.qvel.copy(), pose, wrench, self._mode, self._faults)
+        return RobotState(float(data.time), data.qpos[:self._n].copy(), data.qvel[:self._n].copy(), pose, wrench,
+                          self._mode, self._faults)
+
+    def sprung(self) -> dict[str, float]:
+        """How far [m] each sprung surface of the scene (`Spring`) is pushed down from where it stands, by name."""
+        if self._mj is None:
+            raise RobotConnectionError("the simulation is not connected")
+        return {shape.name: -float(self._data.qpos[self._mj.joint(sprung_joint_name(shape)).qposadr[0]])
+                for shape in self.scene.obstacles if shape.spring is not None}
 
     @property
     def behind(self) -> int:
@@ -336,7 +349,7 @@ class SimulationBackend:
         if self._mode is Mode.FAULT:
             return
         self._mode = Mode.FREEDRIVE if enabled else Mode.HOLD
-        self._hold = self._data.qpos.copy()
+        self._hold = self._data.qpos[:self._n].copy()
 
     def command(self, target: Target) -> None:
         self.info.accepts(target)
@@ -348,20 +361,20 @@ class SimulationBackend:
         self._mode = Mode.TRACKING
 
     def stop(self) -> None:
-        self._hold = self._data.qpos.copy()
+        self._hold = self._data.qpos[:self._n].copy()
         if self._mode is not Mode.FAULT:
             self._mode = Mode.HOLD
 
     def fault(self, reason: str) -> None:
         """Enter a protective stop (tests and fault injection)."""
-        self._hold = self._data.qpos.copy()
+        self._hold = self._data.qpos[:self._n].copy()
         self._mode = Mode.FAULT
         self._faults = (*self._faults, reason)
 
     def acknowledge_fault(self) -> None:
         if self._mode is Mode.FAULT:
             self._faults = ()
-            self._hold = self._data.qpos.copy()
+            self._hold = self._data.qpos[:self._n].copy()
             self._mode = Mode.HOLD
 
     def reset_cell(self, q: np.ndarray) -> None:
@@ -370,7 +383,8 @@ class SimulationBackend:
             raise InputError(f"a reset of the {self.model.id} needs {self.model.dof} finite joint positions [rad]")
         data = self._data
         self._operator.stop()
-        data.qpos[:] = q
+        data.qpos[:self._n] = q
+        data.qpos[self._n:] = 0.0  # a sprung surface back where it stands
         data.qvel[:] = 0.0
         data.qacc[:] = 0.0
         data.qfrc_applied[:] = 0.0

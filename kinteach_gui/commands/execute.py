@@ -1,10 +1,13 @@
-"""``kinteach-cli execute PLAN.csv --robot R [--backend sim] [--json] [--record OUT]``: check a plan, then run it.
+"""``kinteach-cli execute PLAN.csv --robot R [--backend sim] [--json] [--record OUT] [--pressing force|soft-axis]``:
+check a plan, then run it.
 
 The plan goes through the engine's gate as in the app: brought into the robot's joint order,
 validated and certified; what runs is exactly what was certified. When the robot is not at
 the plan's start, a slow approach is planned, certified and run first. The command waits on
 the runs' typed results, never on status text. Exit 0 when the plan completed, 1 when it is
-not safe, 3 when the robot did not complete it (stopped, faulted, could not follow).
+not safe, 3 when the robot did not complete it (stopped, faulted, could not follow). A plan that presses (with a
+``force_z`` column) runs compliantly, its force controlled (``--pressing force``) or left to a soft tool axis
+(``--pressing soft-axis``, ``--soft-stiffness``).
 """
 
 from __future__ import annotations
@@ -27,12 +30,16 @@ from kinteach_gui.engine.connection import ConnectionSettings
 from kinteach_gui.engine.engine import START_TOLERANCE, Engine
 from kinteach_gui.engine.events import RunResult
 from kinteach_gui.engine.gate import PRESSING_LIMITS
+from kinteach_gui.engine.hybrid import SoftAxisSettings
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.scene import load_scene
 from kinteach_gui.storage.approvals import unapproved_plan
 from kinteach_gui.storage.cell_settings import read_cell_settings
 from kinteach_gui.storage.joint_csv import read_plan_csv
 from kinteach_gui.storage.recording import RecordingInfo, RecordingWriter
+
+
+PRESSING_CHOICES = ("force", "soft-axis")
 
 
 def add_arguments(parser: argparse.ArgumentParser):
@@ -47,6 +54,13 @@ def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--speed", type=float, default=0.5, metavar="F",
                         help="speed scale in [0.01, 1] (default 0.5: a new motion runs slowly first)")
     parser.add_argument("--record", type=Path, metavar="OUT", help="record the run (approach included) into a new bag folder")
+    parser.add_argument("--pressing", choices=PRESSING_CHOICES, default="force",
+                        help="how a plan that presses (a force_z column) holds its contact: force (a force loop on the "
+                             "tool axis, default) or soft-axis (a soft spring along the tool axis, no force loop: a "
+                             "surface higher or lower than taught changes the force by the spring's stiffness)")
+    parser.add_argument("--soft-stiffness", type=float, default=SoftAxisSettings().stiffness[2], metavar="N/M",
+                        help=f"with --pressing soft-axis: the tool axis's stiffness [N/m] (default "
+                             f"{SoftAxisSettings().stiffness[2]:g}; 10 to 10000)")
     add_user_argument(parser)
     parser.add_argument("--json", action="store_true",
                         help="print one JSON object: completed, reason, samples executed, duration_s, "
@@ -57,12 +71,21 @@ def add_arguments(parser: argparse.ArgumentParser):
 def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.speed) and 0.01 <= args.speed <= 1.0):
         raise InputError(f"--speed must be in [0.01, 1], got {args.speed}")
+    pressing = None
+    if args.pressing == "soft-axis":
+        if not (math.isfinite(args.soft_stiffness) and 10.0 <= args.soft_stiffness <= 1e4):
+            raise InputError(f"--soft-stiffness must be in [10, 10000] N/m, got {args.soft_stiffness}")
+        stiffness = list(SoftAxisSettings().stiffness)
+        stiffness[2] = args.soft_stiffness
+        pressing = SoftAxisSettings(stiffness=tuple(stiffness))
     if backend_choice(args.backend).needs_host and not args.host.strip():
         raise InputError(f"--host is required with --backend {args.backend}: the robot's address, e.g. 192.168.1.10")
     identity = signed_in(args, Permission.RUN, simulation=not backend_choice(args.backend).needs_host)
     if not identity.may(Permission.RUN_UNAPPROVED) and (why := unapproved_plan(args.plan)) is not None:
         raise AccessDenied(f"an operator runs plans of approved motion versions only: {why}; {identity.describe()}")
     plan = read_plan_csv(args.plan)
+    if pressing is not None and plan.force is None:
+        raise InputError(f"--pressing soft-axis is for a plan that presses (with a force_z column); {args.plan} has none")
     workspace = Path.cwd() if args.workspace is None else args.workspace
     if not workspace.is_dir():
         raise InputError(f"--workspace {workspace} is not a folder; expected a KinTeach workspace")
@@ -102,13 +125,14 @@ def run(args: argparse.Namespace) -> int:
         approach = None
         limit = 120 + 4 * plan.duration / args.speed
         if np.max(np.abs(engine.status.q - certified.start)) > START_TOLERANCE:
-            ticket = engine.move_to_start(certified, speed=args.speed)
+            ticket = engine.move_to_start(certified, speed=args.speed, hybrid=pressing if presses else None)
             if not args.json:
                 print(f"moving to the start ({ticket.approach.duration:.1f} s, checked)", flush=True)
             approach = engine.wait_for_run(ticket.approach_id, 60 + 2 * ticket.approach.duration)
             result = engine.wait_for_run(ticket.plan_id, limit)
         else:
-            run = engine.execute_compliant(certified, speed=args.speed) if presses else engine.execute(certified, speed=args.speed)
+            run = (engine.execute_compliant(certified, speed=args.speed, hybrid=pressing) if presses
+                   else engine.execute(certified, speed=args.speed))
             result = engine.wait_for_run(run, limit)
         if writer is not None:  # the recording may have ended already (a failed disk): wait for its end since it began
             engine.stop_recording()

@@ -10,7 +10,7 @@ import argparse
 import math
 from pathlib import Path
 
-from kinteach_gui.backends.operator import DEMOS
+from kinteach_gui.backends.operator import DEMO_SCENES, DEMOS
 from kinteach_gui.backends.registry import create_backend
 from kinteach_gui.commands.sign_in import add_user_argument, signed_in
 from kinteach_gui.core.errors import InputError, RobotConnectionError
@@ -32,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--out", required=True, type=Path, metavar="FOLDER", help="new recording (ROS 2 bag folder)")
     parser.add_argument("--seconds", type=float, default=8.0, metavar="S", help="length of the demonstration (default 8)")
     parser.add_argument("--seed", type=int, default=0, metavar="N", help="tremor and speed variation, 0 to 2^32-1 (default 0)")
-    parser.add_argument("--scene", type=Path, help="scene (default: the built-in cell; the pen scene for 'write')")
+    parser.add_argument("--scene", type=Path, help="scene (default: the built-in cell; the pen scene for 'write', the sprung plate for 'wipe')")
     add_user_argument(parser)
     return run
 
@@ -43,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--seconds must be between 0.5 and 600, got {args.seconds}")
     if not (0 <= args.seed < 2**32):
         raise InputError(f"--seed must be between 0 and 2^32-1, got {args.seed}")
-    scene = args.scene or (resource_path("scenes", "pen.yaml") if args.demo == "write" else None)
+    scene = args.scene or (resource_path("scenes", DEMO_SCENES[args.demo]) if args.demo in DEMO_SCENES else None)
     if scene is not None:
         load_scene(check_scene(scene))  # a bad scene is bad input, said before anything starts
     model = load_robot(args.robot)

@@ -85,7 +85,7 @@ from kinteach_gui.engine.jogging import (
 from kinteach_gui.engine.recorder import Recorder, Sink
 from kinteach_gui.engine.refinement import SNAPSHOT_EVERY, RefinementTracker, RefineSettings
 from kinteach_gui.engine.states import Action, EngineState, next_state
-from kinteach_gui.engine.hybrid import HybridSettings, HybridTracker
+from kinteach_gui.engine.hybrid import HybridSettings, HybridTracker, PressingTracker, SoftAxisSettings, SoftAxisTracker
 from kinteach_gui.engine.tracker import CompliantTracker, JointTracker, TrackingLimits, SpeedRamp
 from kinteach_gui.motion.quaternions import continuous
 from kinteach_gui.motion.refinement import PathGeometry
@@ -127,7 +127,7 @@ class _QueuedRun:
     tcp_path: np.ndarray | None = None  # (N, 7) of a compliant motion, computed before it is queued
     gate: Gate | None = None  # the gate (the cell's settings) it was checked by, taken before the check
     refine: RefineSettings | None = None  # a refinement run (`RunKind.REFINE`) of a compliant path
-    hybrid: HybridSettings | None = None  # a compliant path that presses (its plan has a contact force)
+    hybrid: HybridSettings | SoftAxisSettings | None = None  # how a compliant path that presses (with a contact force) does
 
 
 def _monitors(gate: Gate) -> tuple[PlanValidator, PlanValidator | None]:
@@ -440,10 +440,12 @@ class Engine:
         self._queue_runs([dataclasses.replace(queued, run_id=run_id)], epoch)
         return run_id
 
-    def move_to_start(self, certified: CertifiedPlan, speed: float = 1.0,
-                      approach_speed: float = APPROACH_SPEED) -> Ticket:
-        """A slow approach to ``certified``'s start, itself checked by the gate, then the plan."""
-        return self._after_approach(self._admit(certified, speed), approach_speed, certified.epoch, "the start")
+    def move_to_start(self, certified: CertifiedPlan, speed: float = 1.0, approach_speed: float = APPROACH_SPEED,
+                      hybrid: HybridSettings | SoftAxisSettings | None = None) -> Ticket:
+        """A slow approach to ``certified``'s start, itself checked by the gate, then the plan (pressing as ``hybrid``
+        says: `execute_compliant`)."""
+        return self._after_approach(self._admit_pressing(certified, speed, hybrid), approach_speed, certified.epoch,
+                                    "the start")
 
     def _after_approach(self, queued: _QueuedRun, approach_speed: float, epoch: int, what: str) -> Ticket:
         """Queue a slow approach to ``queued``'s start (checked by the gate it was checked by), then ``queued``."""
@@ -687,20 +689,28 @@ class Engine:
             raise InputError("the simulated person needs a script (a ScriptedPerson: CorrectiveIntent, SteadyPush)")
         self._commands.put(CommandKind.GUIDE, intent, moves=True)
 
-    def execute_compliant(self, certified: CertifiedPlan, speed: float = 1.0, hybrid: HybridSettings | None = None) -> int:
+    def execute_compliant(self, certified: CertifiedPlan, speed: float = 1.0,
+                          hybrid: HybridSettings | SoftAxisSettings | None = None) -> int:
         """`execute`, for a plan that must be held compliantly: refuses one that was checked as a stiff motion.
 
-        A plan that presses (it has a contact force) runs with the hybrid force controller, with ``hybrid``'s
-        settings (default `HybridSettings`).
+        A plan that presses (it has a contact force) runs with the hybrid force controller (``hybrid`` a
+        `HybridSettings`, or None for its defaults), or on a soft tool axis without a force loop (a
+        `SoftAxisSettings`).
         """
         if isinstance(certified, CertifiedPlan) and certified.kind is not RunKind.COMPLIANT:
             raise ValidationFailed("this plan was checked as a stiff motion; check it with compliance limits")
-        if hybrid is not None and not isinstance(hybrid, HybridSettings):
-            raise InputError("the hybrid controller's settings must be a HybridSettings")
-        queued = self._admit(certified, speed)
+        return self._run_from_here(self._admit_pressing(certified, speed, hybrid), certified.epoch)
+
+    def _admit_pressing(self, certified: CertifiedPlan, speed: float,
+                        hybrid: HybridSettings | SoftAxisSettings | None) -> _QueuedRun:
+        """`_admit`, with how the plan presses (``hybrid``; None: the default force control, or no pressing at all)."""
+        if hybrid is not None and not isinstance(hybrid, (HybridSettings, SoftAxisSettings)):
+            raise InputError("how a plan presses is set by a HybridSettings (force control) or a SoftAxisSettings "
+                             f"(a soft axis), not a {type(hybrid).__name__}")
+        queued = self._admit(certified, speed, force_axis=not isinstance(hybrid, SoftAxisSettings))
         if hybrid is not None and queued.plan.force is None:
-            raise InputError("hybrid settings are for a plan that presses (with a contact force); this one has none")
-        return self._run_from_here(dataclasses.replace(queued, hybrid=hybrid), certified.epoch)
+            raise InputError("settings for pressing are for a plan that presses (with a contact force); this one has none")
+        return dataclasses.replace(queued, hybrid=hybrid)
 
     # ================================================================ waiting
     def wait_for_run(self, run_id: int, timeout_s: float, heartbeat: bool = True) -> RunResult:
@@ -773,8 +783,11 @@ class Engine:
             raise RobotConnectionError("not connected")
         return latest
 
-    def _admit(self, certified: CertifiedPlan, speed: float) -> _QueuedRun:
-        """The queued form of a certified plan (run id 0, to be set): the gate's verified private copies."""
+    def _admit(self, certified: CertifiedPlan, speed: float, force_axis: bool = True) -> _QueuedRun:
+        """The queued form of a certified plan (run id 0, to be set): the gate's verified private copies.
+
+        A plan that presses needs a force on the tool to watch, and (``force_axis``: unless it runs on a soft axis) a
+        force-controlled axis."""
         if not (isinstance(speed, (int, float)) and np.isfinite(speed) and 0.01 <= speed <= 1.0):
             raise InputError(f"the speed scale must be in [0.01, 1], got {speed}")
         status = self.status
@@ -788,8 +801,9 @@ class Engine:
         tcp_path = None
         if limits is not None:
             self._require_mode(ControlMode.CARTESIAN_IMPEDANCE)
-            if plan.force is not None:  # a motion that presses needs a force-controlled axis and a force to control
-                self._require_mode(ControlMode.FORCE_AXIS)
+            if plan.force is not None:  # a motion that presses needs a force to control (or watch) on its tool
+                if force_axis:
+                    self._require_mode(ControlMode.FORCE_AXIS)
                 if self.info.wrench_source is WrenchSource.NONE:
                     raise EngineRefused(f"this motion presses on its surface, but the {self.info.robot} here measures "
                                         "no force on its tool (no force/torque sensor); run it on a robot that does")
@@ -1152,10 +1166,11 @@ class Engine:
                                               rate, validator.clearance_at, validator.options.clearance_m)
         elif queued.kind is RunKind.COMPLIANT and queued.plan.force is not None:
             validator = self._contact_monitor
-            self._tracker = HybridTracker(queued.run_id, queued.plan, queued.tcp_path, queued.limits,
-                                          queued.speed, rate, validator.clearance_at, validator.options.clearance_m,
-                                          self.limits.settle_timeout, self.limits.hold_timeout,
-                                          self._ramp_rate(queued.plan), settings=queued.hybrid)
+            pressing = SoftAxisTracker if isinstance(queued.hybrid, SoftAxisSettings) else HybridTracker
+            self._tracker = pressing(queued.run_id, queued.plan, queued.tcp_path, queued.limits,
+                                     queued.speed, rate, validator.clearance_at, validator.options.clearance_m,
+                                     self.limits.settle_timeout, self.limits.hold_timeout,
+                                     self._ramp_rate(queued.plan), settings=queued.hybrid)
         elif queued.kind is RunKind.COMPLIANT:
             validator = self._monitor
             self._tracker = CompliantTracker(queued.run_id, queued.plan, queued.tcp_path, queued.limits,
@@ -1187,7 +1202,7 @@ class Engine:
         if target is not None:
             backend.command(target)
             if tracker.cycles % 10 == 0:
-                contact = tracker.snapshot() if isinstance(tracker, HybridTracker) else None
+                contact = tracker.snapshot() if isinstance(tracker, PressingTracker) else None
                 self._publish(progress=tracker.progress, tracking_error=tracker.tracking_error, commanded=tracker.commanded,
                               contact=contact)
             return

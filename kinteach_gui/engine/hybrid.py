@@ -1,4 +1,5 @@
-"""A motion that presses: the certified path held by Cartesian impedance, the contact force along the tool axis controlled (seed 003).
+"""A motion that presses: the certified path held by Cartesian impedance, with its contact force along the tool axis
+either controlled (seed 003, `HybridTracker`) or left to a soft axis (seed 004, `SoftAxisTracker`).
 
 `HybridTracker` is a `CompliantTracker` (rule 7's tube, force, torque, speed and clearance bounds,
 checked every cycle) whose plan carries a contact force f_d(t) [N] along the tool's z axis. Along
@@ -9,7 +10,10 @@ that axis, each cycle, it is in one of three modes (`ContactMode`):
   out over `HybridSettings.liftoff_fade_s`, so the reference does not jump.
 * **contact** (force wanted and measured): the axis is force-controlled (stiffness 0 there); the
   force commanded is f_d + k_p e + k_i ∫e with e = f_d − f_measured, clamped to [0, the limit].
-  The integrator is reset at every switch.
+  The integrator is reset at every switch. A surface higher than taught, touched where no force
+  is wanted yet and keeping the tool more than ``stall_start_m`` short of its path, is contact too:
+  the tool rests on it with `RESTING_N` (pressed by the path's stiffness it would stall the plan,
+  or strike it) until the path comes up off it.
 * **approach** (force wanted and rising, no contact measured, and the path going no further
   toward the surface within `LOOK_AHEAD_S`): the tool moves along its axis at
   `HybridSettings.approach_speed` and the plan's time waits; if it has travelled
@@ -23,6 +27,11 @@ Contact is measured on the force low-passed over `HybridSettings.force_filter_s`
 ``contact_off_n``. The plan's time advances at 1 − min(1, (e − e₀)/(e₁ − e₀)) of its rate, e the
 position error (across the tool axis while pressing): an arm held by a person waits, and a steady
 impedance offset below e₀ (the dead zone) does not slow every run.
+
+`SoftAxisTracker` has no force loop: the tool axis is a soft spring (`SoftAxisSettings`, 100 N/m) whose
+reference lies f_d(t)/k deeper than the taught path, so on the taught surface it presses with the taught force, and
+a surface higher or lower by Δh changes the force by only about k·Δh (1.5 N for 15 mm, where the 2000 N/m of a stiff
+axis would give 30). The force is measured only to be shown and bounded.
 """
 
 from __future__ import annotations
@@ -45,6 +54,9 @@ from kinteach_gui.motion.contact_force import pressing_force, tool_axes
 #: toward the surface by more than `DESCENT_M` within `LOOK_AHEAD_S`, the surface is still ahead, not missing.
 LOOK_AHEAD_S = 0.3
 DESCENT_M = 0.002
+#: [N] Where a surface higher than taught stops the tool before the plan wants force, the tool rests on it with this
+#: force (held in contact, not pressed into it by the path's impedance) until the plan wants more.
+RESTING_N = 1.0
 
 
 @dataclass(frozen=True)
@@ -97,46 +109,82 @@ class HybridSettings:
     stall_full_m: float = 0.005
 
     def __post_init__(self) -> None:
-        stiffness = tuple(float(v) for v in self.stiffness)
-        if len(stiffness) != 6 or not all(math.isfinite(v) and 0 < v <= 1e4 for v in stiffness):
-            raise InputError(f"the hybrid stiffness needs 6 values in (0, 1e4] (N/m ×3, N m/rad ×3), got {self.stiffness}")
-        object.__setattr__(self, "stiffness", stiffness)
         ranges = (("force_gain", 0.0, 5.0), ("force_integral", 0.0, 100.0), ("wanted_n", 0.05, 20.0),
-                  ("contact_on_n", 0.05, 20.0), ("contact_off_n", 0.0, 20.0), ("approach_speed", 0.001, 0.1),
-                  ("approach_travel_m", 0.001, 0.1), ("approach_force_n", 0.1, 50.0), ("liftoff_fade_s", 0.0, 5.0),
-                  ("force_filter_s", 0.0, 0.5), ("stall_start_m", 0.0, 0.05), ("stall_full_m", 0.001, 0.1))
-        check_ranges(self, ranges, "the hybrid controller's")
-        if self.contact_off_n >= self.contact_on_n:
-            raise InputError(f"contact must end below the force it begins at: contact_off_n {self.contact_off_n:g} N "
-                             f"is not below contact_on_n {self.contact_on_n:g} N")
-        if self.stall_full_m <= self.stall_start_m:
-            raise InputError("the plan's time must stop (stall_full_m) at a larger error than it starts slowing (stall_start_m)")
+                  ("approach_speed", 0.001, 0.1), ("approach_travel_m", 0.001, 0.1), ("approach_force_n", 0.1, 50.0),
+                  ("liftoff_fade_s", 0.0, 5.0))
+        _check_settings(self, ranges, "the hybrid controller's")
         if not isinstance(self.force_loop, bool):
             raise InputError(f"force_loop is true or false, got {self.force_loop!r}")
 
 
-class HybridTracker(CompliantTracker):
-    """Streams a certified path with its contact force; see the module's description.
+@dataclass(frozen=True)
+class SoftAxisSettings:
+    """The soft-axis variant's parameters (SPEC §3, "Hybrid execution on a soft surface"; seed 004).
 
-    Parameters are `CompliantTracker`'s, and ``settings`` (`HybridSettings`). The plan's
-    ``force`` (N,) [N] is the contact force wanted at each sample.
+    Attributes
+    ----------
+    stiffness : (6,) tuple [N/m ×3, N m/rad ×3]
+        Along the tool's axes (x, y, z, then rotations); z, toward the surface, is the soft one.
+    contact_on_n, contact_off_n : float [N]
+        The mode shown is contact above the first, air below the second (it changes nothing in the control).
+    force_filter_s : float [s]
+        Time constant of the measured force's low-pass filter (0: none).
+    stall_start_m, stall_full_m : float [m]
+        The plan's time slows from a position error across the tool axis of the first and stops at the second.
+    search_travel_m : float [m]
+        Where force is wanted and none is measured, the tool may go this far beyond the path along its axis before
+        the run ends (the surface is missing or much lower than taught).
     """
 
-    def __init__(self, *args, settings: HybridSettings | None = None, **kwargs) -> None:
+    stiffness: tuple[float, ...] = (1000.0, 1000.0, 100.0, 300.0, 300.0, 300.0)
+    contact_on_n: float = 0.5
+    contact_off_n: float = 0.2
+    force_filter_s: float = 0.01
+    stall_start_m: float = 0.0015
+    stall_full_m: float = 0.005
+    search_travel_m: float = 0.03
+
+    def __post_init__(self) -> None:
+        _check_settings(self, (("search_travel_m", 0.001, 0.1),), "the soft axis's")
+        soft = self.stiffness[2]
+        if soft < 10.0:
+            raise InputError(f"the soft axis needs at least 10 N/m (its reference lies f/k deeper than the path: at "
+                             f"{soft:g} N/m, 1 N is {1 / soft:.2g} m), got {soft:g}")
+
+
+def _check_settings(settings, ranges: tuple, what: str) -> None:
+    """What `HybridSettings` and `SoftAxisSettings` share: 6 stiffnesses (stored as floats), the contact hysteresis,
+    the filter and the stall's bounds, checked with their own ``ranges`` ((name, low, high), ...)."""
+    stiffness = tuple(float(v) for v in settings.stiffness)
+    if len(stiffness) != 6 or not all(math.isfinite(v) and 0 < v <= 1e4 for v in stiffness):
+        raise InputError(f"{what} stiffness needs 6 values in (0, 1e4] (N/m ×3, N m/rad ×3), got {settings.stiffness}")
+    object.__setattr__(settings, "stiffness", stiffness)
+    shared = (("contact_on_n", 0.05, 20.0), ("contact_off_n", 0.0, 20.0), ("force_filter_s", 0.0, 0.5),
+              ("stall_start_m", 0.0, 0.05), ("stall_full_m", 0.001, 0.1))
+    check_ranges(settings, shared + tuple(ranges), what)
+    if settings.contact_off_n >= settings.contact_on_n:
+        raise InputError(f"contact must end below the force it begins at: contact_off_n {settings.contact_off_n:g} N "
+                         f"is not below contact_on_n {settings.contact_on_n:g} N")
+    if settings.stall_full_m <= settings.stall_start_m:
+        raise InputError("the plan's time must stop (stall_full_m) at a larger error than it starts slowing (stall_start_m)")
+
+
+class PressingTracker(CompliantTracker):
+    """What both ways of pressing share: the plan's force f_d(t), the measured force low-passed (a sensor that
+    reports no number ends the run), and the mode shown (`snapshot`).
+
+    Parameters are `CompliantTracker`'s; the plan's ``force`` (N,) [N] is the contact force wanted at each sample.
+    """
+
+    def __init__(self, *args, force_filter_s: float, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         if self.plan.force is None:
-            raise InputError("a hybrid run needs a plan with a contact force")
-        self.settings = settings or HybridSettings()
+            raise InputError("a motion that presses needs a plan with a contact force")
         self.mode = ContactMode.AIR
         self.force_wanted = 0.0  # f_d this cycle [N]
-        self.force_measured = 0.0  # [N], pressing positive
+        self.force_measured = 0.0  # [N], pressing positive, low-passed
         self.force_commanded = 0.0  # [N]
-        self._integral = 0.0
-        self._in_contact = False
-        self._approach_from: np.ndarray | None = None  # where the approach began, (3,) [m]
-        self._offset = np.zeros(3)  # along the tool axis at lift-off [m]
-        self._lifted_at: float | None = None
-        self._hybrid_stiffness = np.array(self.settings.stiffness)
+        self._force_filter_s = force_filter_s
 
     def snapshot(self) -> ContactSnapshot:
         return ContactSnapshot(self.mode, self.force_wanted, self.force_commanded, self.force_measured)
@@ -144,23 +192,55 @@ class HybridTracker(CompliantTracker):
     def _wanted(self, t: float) -> float:
         return float(np.interp(t, self.plan.times, self.plan.force))
 
+    def _measure_force(self, measured: RobotState) -> bool:
+        """Take this cycle's force into `force_measured`; False (the run ended) if the sensor reported no number."""
+        raw = float(pressing_force(measured.tcp_pose[None], measured.wrench[None])[0])
+        if not math.isfinite(raw):
+            self.end(RunOutcome.TUBE, f"the force sensor reported {measured.wrench.tolist()}, not a number, at plan time "
+                     f"{self.t_plan - self.plan.times[0]:.2f} s: the force cannot be controlled", measured)
+            return False
+        tau = self._force_filter_s
+        share = 1.0 if tau <= 0 or self.cycles == 0 else self.dt / (tau + self.dt)
+        self.force_measured += share * (raw - self.force_measured)
+        return True
+
+    def _stall_rate(self, counted: np.ndarray, start_m: float, full_m: float) -> float:
+        """The share [0, 1] of its rate the plan's time advances at, for the position error ``counted`` (3,) [m]."""
+        e = float(np.linalg.norm(counted))
+        return 1.0 - min(1.0, max(0.0, (e - start_m) / (full_m - start_m)))
+
+
+class HybridTracker(PressingTracker):
+    """Streams a certified path with its contact force under force control; see the module's description.
+
+    Parameters are `CompliantTracker`'s, and ``settings`` (`HybridSettings`).
+    """
+
+    def __init__(self, *args, settings: HybridSettings | None = None, **kwargs) -> None:
+        settings = settings or HybridSettings()
+        super().__init__(*args, force_filter_s=settings.force_filter_s, **kwargs)
+        self.settings = settings
+        self._integral = 0.0
+        self._in_contact = False
+        self._approach_from: np.ndarray | None = None  # where the approach began, (3,) [m]
+        self._offset = np.zeros(3)  # along the tool axis at lift-off [m]
+        self._lifted_at: float | None = None
+        self._hybrid_stiffness = np.array(self.settings.stiffness)
+
     def step(self, measured: RobotState) -> CartesianTarget | None:
         s = self.settings
         position = measured.tcp_pose[:3]
         reference = self._last_pose
         axis = tool_axes(reference[None])[0]
         error = reference[:3] - position
-        raw = float(pressing_force(measured.tcp_pose[None], measured.wrench[None])[0])
-        if not math.isfinite(raw):
-            self.end(RunOutcome.TUBE, f"the force sensor reported {measured.wrench.tolist()}, not a number, at plan time "
-                     f"{self.t_plan - self.plan.times[0]:.2f} s: the force cannot be controlled", measured)
+        if not self._measure_force(measured):
             return None
-        share = 1.0 if s.force_filter_s <= 0 or self.cycles == 0 else self.dt / (s.force_filter_s + self.dt)
-        self.force_measured += share * (raw - self.force_measured)
         self._in_contact = self.force_measured > (s.contact_off_n if self._in_contact else s.contact_on_n)
         self.force_wanted = self._wanted(self.t_plan)
+        # A surface higher than taught stops the tool short of its path before force is wanted: it rests on it.
+        blocked = self._in_contact and float(error @ axis) > (0.0 if self.mode is ContactMode.CONTACT else s.stall_start_m)
         if self.force_wanted <= s.wanted_n:
-            mode = ContactMode.AIR
+            mode = ContactMode.CONTACT if blocked else ContactMode.AIR
         elif self._in_contact:
             mode = ContactMode.CONTACT
         elif self.mode is ContactMode.APPROACH:
@@ -187,8 +267,7 @@ class HybridTracker(CompliantTracker):
                 return None
             rate = 0.0  # the plan waits for the surface
         else:
-            e = float(np.linalg.norm(counted))
-            rate = 1.0 - min(1.0, max(0.0, (e - s.stall_start_m) / (s.stall_full_m - s.stall_start_m)))
+            rate = self._stall_rate(counted, s.stall_start_m, s.stall_full_m)
         target = self._advance(measured, reference, rate)
         if target is None:
             return None
@@ -202,8 +281,9 @@ class HybridTracker(CompliantTracker):
             self.force_commanded = min(max(self.force_wanted, s.approach_force_n), self.limits.max_force_n)
             return CartesianTarget(pose, target.twist, self._hybrid_stiffness, frame, force_axis=2,
                                    force=self.force_commanded, max_speed=s.approach_speed)
-        difference = self.force_wanted - self.force_measured
-        command = self.force_wanted
+        wanted = max(self.force_wanted, RESTING_N) if self.force_wanted <= s.wanted_n else self.force_wanted
+        difference = wanted - self.force_measured
+        command = wanted
         if s.force_loop:
             self._integral += difference * self.dt
             command += s.force_gain * difference + s.force_integral * self._integral
@@ -240,3 +320,46 @@ class HybridTracker(CompliantTracker):
             return np.zeros(3)
         return self._offset * (1.0 - (3 * f * f - 2 * f**3))
 
+
+class SoftAxisTracker(PressingTracker):
+    """Streams a certified path with its contact force on a soft tool axis, without a force loop (seed 004).
+
+    Parameters are `CompliantTracker`'s, and ``settings`` (`SoftAxisSettings`). Each cycle the reference is the path
+    moved f_d(t)/k_z along the tool axis (toward the surface), held with ``settings.stiffness`` in the tool's frame.
+    Along that axis the tool is where the surface lets it be, so only the error across it stalls the plan.
+    """
+
+    def __init__(self, *args, settings: SoftAxisSettings | None = None, **kwargs) -> None:
+        settings = settings or SoftAxisSettings()
+        super().__init__(*args, force_filter_s=settings.force_filter_s, **kwargs)
+        self.settings = settings
+        self._soft_stiffness = np.array(settings.stiffness)
+
+    def step(self, measured: RobotState) -> CartesianTarget | None:
+        s = self.settings
+        reference = self._last_pose
+        axis = tool_axes(reference[None])[0]
+        if not self._measure_force(measured):
+            return None
+        on = self.mode is ContactMode.CONTACT
+        self.mode = ContactMode.CONTACT if self.force_measured > (s.contact_off_n if on else s.contact_on_n) else ContactMode.AIR
+        error = reference[:3] - measured.tcp_pose[:3]
+        counted = error - (error @ axis) * axis
+        beyond = -float(error @ axis)  # how far past the path along the tool axis [m]
+        if self.mode is ContactMode.AIR and self._wanted(self.t_plan) > s.contact_on_n and beyond > s.search_travel_m:
+            self.end(RunOutcome.TUBE, f"no surface found: the tool went {beyond * 1000:.0f} mm past its path along its "
+                     f"axis (at most {s.search_travel_m * 1000:.0f} mm) where it should press with "
+                     f"{self._wanted(self.t_plan):.1f} N, at plan time {self.t_plan - self.plan.times[0]:.2f} s", measured)
+            return None
+        self._account(counted, measured)
+        breach = self.breach(measured)
+        if breach is not None:
+            self.end(RunOutcome.TUBE, f"{breach} at plan time {self.t_plan - self.plan.times[0]:.2f} s", measured)
+            return None
+        target = self._advance(measured, reference, self._stall_rate(counted, s.stall_start_m, s.stall_full_m))
+        if target is None:
+            return None
+        pose = np.array(target.pose)
+        self.force_wanted = self.force_commanded = self._wanted(self.t_plan)
+        pose[:3] += tool_axes(pose[None])[0] * (self.force_wanted / self._soft_stiffness[2])
+        return CartesianTarget(pose, target.twist, self._soft_stiffness, quaternion_to_matrix(pose[3:]))

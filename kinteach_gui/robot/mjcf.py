@@ -63,6 +63,33 @@ def _shape_geom(parent: ET.Element, asset: ET.Element, shape: Shape, name: str, 
         geom.set("mesh", f"mesh_{name}")
 
 
+#: [kg] what a sprung surface weighs (a plate: with a 2000 N/m spring, 10 Hz).
+SPRUNG_MASS_KG = 0.5
+
+
+def sprung_joint_name(shape: Shape) -> str:
+    """The MuJoCo slide joint a sprung surface (``shape.spring``) moves on."""
+    return f"spring:{shape.name}"
+
+
+def _sprung_bodies(worldbody: ET.Element, asset: ET.Element, scene: Scene) -> list[str]:
+    """Each sprung obstacle as a body on a slide joint along its own z axis (stops at ``-travel`` and where it stands),
+    its weight carried (``gravcomp``) so it stands where the scene puts it; the bodies' names."""
+    names = []
+    for shape in scene.obstacles:
+        if shape.spring is None:
+            continue
+        body = ET.SubElement(worldbody, "body", name=f"sprung:{shape.name}", gravcomp="1")
+        _place(body, shape.parent_T_shape)
+        spring = shape.spring
+        ET.SubElement(body, "joint", name=sprung_joint_name(shape), type="slide", axis="0 0 1",
+                      stiffness=f"{spring.stiffness:g}", damping=f"{spring.damping:g}", range=_fmt([-spring.travel, 0.0]))
+        _shape_geom(body, asset, shape, shape.name, np.eye(4), "0.55 0.7 0.55 1")
+        body[-1].set("mass", f"{SPRUNG_MASS_KG:g}")
+        names.append(body.get("name"))
+    return names
+
+
 def build_mjcf(model: RobotModel, scene: Scene, timestep: float = 0.002) -> str:
     """MJCF text (string) of ``model`` standing in ``scene``. Geom names equal collision-object names."""
     world = CollisionWorld(model, scene)
@@ -73,7 +100,8 @@ def build_mjcf(model: RobotModel, scene: Scene, timestep: float = 0.002) -> str:
     worldbody = ET.SubElement(root, "worldbody")
     ET.SubElement(worldbody, "light", pos="0 0 3", dir="0 0 -1", directional="true")
     for shape in (scene.table, *scene.obstacles):
-        _shape_geom(worldbody, asset, shape, shape.name, shape.parent_T_shape, "0.75 0.7 0.6 1")
+        if shape.spring is None:
+            _shape_geom(worldbody, asset, shape, shape.name, shape.parent_T_shape, "0.75 0.7 0.6 1")
 
     bodies: dict[int, ET.Element] = {}
     base = ET.SubElement(worldbody, "body", name="robot_base")
@@ -116,6 +144,8 @@ def build_mjcf(model: RobotModel, scene: Scene, timestep: float = 0.002) -> str:
         # 1 cm/s struck 13–16 N where the hand pressed with 4).
         flange_body[-1].set("solref", f"{TOOL_CONTACT_TIME_CONSTANT_S:g} 1")
 
+    sprung = _sprung_bodies(worldbody, asset, scene)  # after the arm: its joints come first in qpos and qvel
+
     # Six dampers acting at the TCP in world directions (their directions and gains set each cycle by a Cartesian
     # controller, zero otherwise): MuJoCo's implicit integrator then integrates Cartesian damping implicitly.
     ET.SubElement(worldbody, "site", name="world_frame", pos="0 0 0", size="0.001")
@@ -133,5 +163,7 @@ def build_mjcf(model: RobotModel, scene: Scene, timestep: float = 0.002) -> str:
         body_b = next((names[o.joint] for o in world.links if o.name == b), None)
         if body_a and body_b and body_a != body_b:
             ET.SubElement(contact, "exclude", body1=body_a, body2=body_b)
+    for body in sprung:  # a sprung surface stands on the table (or beside the others) and slides without touching them
+        ET.SubElement(contact, "exclude", body1="world", body2=body)
     ET.indent(root)
     return ET.tostring(root, encoding="unicode")

@@ -20,6 +20,8 @@ Schema (version 1), lengths in metres, angles in radians::
       - {name: post, type: cylinder, radius: 0.03, length: 0.5, xyz: [...]}
       - {name: ball, type: sphere, radius: 0.05, xyz: [...]}
       - {name: fixture, type: mesh, file: fixture.stl, scale: 1.0, xyz: [...]}   # its convex hull
+      - {name: pad, type: box, size: [...], xyz: [...],                           # mounted on a spring along
+         spring: {stiffness: 2000, damping: 40, travel: 0.03}}                    # its z axis (the contact surface)
     workspace: {type: sphere, center: [0, 0, 0.1], radius: 0.6}   # or {type: box, min: [..], max: [..]}
     contact: {tool: tip, surface: table}   # the one contact a motion that presses may make (rule 7)
 """
@@ -50,6 +52,23 @@ SHAPE_TYPES = ("box", "cylinder", "sphere", "mesh")
 MAX_SCENE_VALUE = 1e3
 #: A mesh's vertices must spread this far [m, RMS] in their thinnest direction.
 MIN_MESH_THICKNESS_M = 1e-4
+#: What a sprung surface may be (`Spring`): stiffness [N/m], damping [N s/m], travel [m].
+SPRING_RANGES = {"stiffness": (10.0, 1e5), "damping": (0.0, 1e4), "travel": (0.001, 0.1)}
+
+
+@dataclass(frozen=True)
+class Spring:
+    """A surface mounted on a spring along its own z axis: pushed down, it gives ``stiffness`` [N/m] per metre, damped
+    with ``damping`` [N s/m], until it rests on a stop ``travel`` [m] below where it stands.
+
+    Only the scene's declared contact surface may be sprung: the check takes every obstacle where it stands at rest,
+    and only that surface is pressed on. The simulation mounts it so (its weight carried, as a spring preloaded to
+    hold it where it stands would carry it).
+    """
+
+    stiffness: float
+    damping: float = 40.0
+    travel: float = 0.03
 
 
 @dataclass(frozen=True)
@@ -67,6 +86,7 @@ class Shape:
     radius: float | None = None
     length: float | None = None
     vertices: np.ndarray | None = field(default=None, repr=False)
+    spring: Spring | None = None
 
 
 @dataclass(frozen=True)
@@ -132,12 +152,12 @@ class _Reader:
             raise self.fail(where, f"missing key {missing[0]!r}")
         return value
 
-    def number(self, value: Any, where: str, positive: bool = False) -> float:
+    def number(self, value: Any, where: str, positive: bool = False, limit: float = MAX_SCENE_VALUE) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(where, f"expected a number, got {value!r}")
-        number = float(value)
-        if not math.isfinite(number) or abs(number) > MAX_SCENE_VALUE:
-            raise self.fail(where, f"expected a finite number up to {MAX_SCENE_VALUE:g} in size, got {value!r}")
+        number = float(value) if abs(value) <= 1e300 else math.inf  # a 400-digit integer is not a float
+        if not math.isfinite(number) or abs(number) > limit:
+            raise self.fail(where, f"expected a finite number up to {limit:g} in size, got {value!r}")
         if positive and number <= 0:
             raise self.fail(where, f"expected a positive length, got {number}")
         return number
@@ -152,8 +172,9 @@ class _Reader:
         rpy = self.vector(item.get("rpy", [0, 0, 0]), f"{where}.rpy", 3)
         return pose_from_xyz_rpy(xyz, rpy)
 
-    def shape(self, item: Any, where: str, default_name: str) -> Shape:
-        common = {"name", "type", "xyz", "rpy"}
+    def shape(self, item: Any, where: str, default_name: str, sprung: bool = False) -> Shape:
+        """One shape; an obstacle (``sprung``) may carry a ``spring``."""
+        common = {"name", "type", "xyz", "rpy"} | ({"spring"} if sprung else set())
         if not isinstance(item, dict) or item.get("type") not in SHAPE_TYPES:
             kind = item.get("type") if isinstance(item, dict) else item
             raise self.fail(f"{where}.type", f"unknown shape type {kind!r}; valid: {', '.join(SHAPE_TYPES)}")
@@ -162,15 +183,28 @@ class _Reader:
         self.mapping(item, where, common | extra, {"type"} | (extra - {"scale"}))
         name = str(item.get("name", default_name))
         placement = self.placement(item, where)
+        spring = self.spring(item["spring"], f"{where}.spring") if item.get("spring") is not None else None
         if kind == "box":
             size = tuple(float(v) for v in self.vector(item["size"], f"{where}.size", 3, positive=True))
-            return Shape(name, kind, placement, size=size)
+            return Shape(name, kind, placement, size=size, spring=spring)
         if kind == "cylinder":
             return Shape(name, kind, placement, radius=self.number(item["radius"], f"{where}.radius", True),
-                         length=self.number(item["length"], f"{where}.length", True))
+                         length=self.number(item["length"], f"{where}.length", True), spring=spring)
         if kind == "sphere":
-            return Shape(name, kind, placement, radius=self.number(item["radius"], f"{where}.radius", True))
-        return Shape(name, kind, placement, vertices=self.mesh_vertices(item, where))
+            return Shape(name, kind, placement, radius=self.number(item["radius"], f"{where}.radius", True), spring=spring)
+        return Shape(name, kind, placement, vertices=self.mesh_vertices(item, where), spring=spring)
+
+    def spring(self, value: Any, where: str) -> Spring:
+        self.mapping(value, where, set(SPRING_RANGES), {"stiffness"})
+        numbers = {}
+        for key, (low, high) in SPRING_RANGES.items():
+            if key in value:
+                number = self.number(value[key], f"{where}.{key}", limit=math.inf)  # its range is said below
+                if not low <= number <= high:
+                    unit = {"stiffness": "N/m", "damping": "N s/m", "travel": "m"}[key]
+                    raise self.fail(f"{where}.{key}", f"expected {low:g} to {high:g} {unit}, got {number:g}")
+                numbers[key] = number
+        return Spring(**numbers)
 
     def mesh_vertices(self, item: dict, where: str) -> np.ndarray:
         scale = self.number(item.get("scale", 1.0), f"{where}.scale", positive=True)
@@ -223,7 +257,7 @@ def scene_from_dict(data: Any, base_dir: Path | None = None) -> Scene:
     obstacles_in = top.get("obstacles", [])
     if not isinstance(obstacles_in, list):
         raise r.fail("obstacles", "expected a list of shapes")
-    obstacles = tuple(r.shape(s, f"obstacles[{i}]", f"obstacle_{i}") for i, s in enumerate(obstacles_in))
+    obstacles = tuple(r.shape(s, f"obstacles[{i}]", f"obstacle_{i}", sprung=True) for i, s in enumerate(obstacles_in))
     names = [s.name for s in obstacles] + ["table"]
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
@@ -253,6 +287,10 @@ def scene_from_dict(data: Any, base_dir: Path | None = None) -> Scene:
         if c["surface"] not in names:
             raise r.fail("contact.surface", f"{c['surface']!r} is not in the scene; valid: {', '.join(names)}")
         contact = (str(c["tool"]), str(c["surface"]))
+    for i, shape in enumerate(obstacles):
+        if shape.spring is not None and (contact is None or contact[1] != shape.name):
+            raise r.fail(f"obstacles[{i}].spring", f"{shape.name!r} is sprung, but only the declared contact surface may be "
+                         f"(contact: {{tool: ..., surface: {shape.name}}}); the check takes every other obstacle to stand still")
     return Scene(str(top.get("name", "scene")), world_T_base, table_shape, str(tool.get("name", "tool")), tcp,
                  tool_shapes, obstacles, workspace, _jsonable(data), contact)
 

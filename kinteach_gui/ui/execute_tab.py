@@ -29,7 +29,7 @@ from kinteach_gui.core.transforms import matrices_to_poses
 from kinteach_gui.engine.engine import START_TOLERANCE
 from kinteach_gui.engine.events import ContactMode, EngineEvent, EventKind, RunKind, RunResult
 from kinteach_gui.engine.gate import PRESSING_LIMITS, Verdict
-from kinteach_gui.engine.hybrid import HybridSettings
+from kinteach_gui.engine.hybrid import HybridSettings, SoftAxisSettings
 from kinteach_gui.engine.states import EngineState
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.validation import ValidationReport
@@ -167,6 +167,7 @@ class ExecuteTab(QWidget):
         self._runs_in_flight: set[int] = set()  # run ids of the motion handed to the engine (approach, plan)
         self._freedrive_stopped = False  # Execute turned freedrive off (said if the run is then refused)
         self._run_speed = FIRST_RUN_SPEED  # the speed the running motion was handed over with
+        self._pressing_how = ""  # how the running motion holds its contact, in words
         self._running: tuple[str, bool] | None = None  # the motion handed over, and whether reversed
         # Where a forward run stopped part-way: (motion, share of its samples done, robot joints [rad]);
         # a Reverse then retraces from that pass of the path (`PlanRequest.retrace_progress`).
@@ -258,6 +259,32 @@ class ExecuteTab(QWidget):
         self.fit_button.clicked.connect(self._use_fitting)
         c.addWidget(self.fit_button)
         self._fitting: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
+        self.pressing_box = QWidget()  # for a motion that presses
+        p = QFormLayout(self.pressing_box)
+        p.setContentsMargins(0, 0, 0, 0)
+        self.pressing = QComboBox()
+        self.pressing.setObjectName("pressingMode")
+        self.pressing.addItem("Force control", "force")
+        self.pressing.addItem("Soft axis (no force loop)", "soft")
+        self.pressing.setToolTip("How the tool holds its contact. Force control: a force loop on the tool axis "
+                                 "keeps the taught force wherever the surface is. Soft axis: a soft spring along the "
+                                 "tool axis presses with the taught force on the taught surface; a surface higher or "
+                                 "lower changes it by the spring's stiffness times the difference (no force loop)")
+        p.addRow("Contact", self.pressing)
+        self.soft_stiffness = QDoubleSpinBox()
+        self.soft_stiffness.setObjectName("softStiffness")
+        self.soft_stiffness.setRange(10.0, 10000.0)
+        self.soft_stiffness.setDecimals(0)
+        self.soft_stiffness.setSingleStep(50.0)
+        self.soft_stiffness.setValue(SoftAxisSettings().stiffness[2])
+        self.soft_stiffness.setSuffix(" N/m")
+        self.soft_stiffness.setToolTip("The soft axis's stiffness along the tool [N/m], 10 to 10000: each millimetre "
+                                       "the surface is higher than taught presses this much harder, per metre")
+        self.soft_stiffness_label = QLabel("Soft axis stiffness")
+        p.addRow(self.soft_stiffness_label, self.soft_stiffness)
+        self.pressing.currentIndexChanged.connect(lambda _: self._show_pressing())
+        self.pressing_box.hide()
+        c.addWidget(self.pressing_box)
         self.execute_button = QPushButton("Execute")
         self.execute_button.setObjectName("executeButton")
         self.execute_button.setEnabled(False)
@@ -530,6 +557,8 @@ class ExecuteTab(QWidget):
         self.plan_plot.addItem(self.violation_line)
         self.violation_line.hide()
         self.force_widget.setVisible(plan.force is not None)
+        self.pressing_box.setVisible(plan.force is not None)
+        self._show_pressing()
         if plan.force is not None:  # the mode along the plan: shaded where it presses
             wanted = np.concatenate([[0], (plan.force > HybridSettings().wanted_n).astype(int), [0]])
             edges = np.flatnonzero(np.diff(wanted))
@@ -538,6 +567,19 @@ class ExecuteTab(QWidget):
                                              brush=pg.mkBrush(40, 120, 200, 40))
                 region.setToolTip(f"pressing: up to {plan.force[a:b].max():.1f} N along the tool axis")
                 self.plan_plot.addItem(region)
+
+    def _show_pressing(self) -> None:
+        soft = self.pressing.currentData() == "soft"
+        self.soft_stiffness.setVisible(soft)
+        self.soft_stiffness_label.setVisible(soft)
+
+    def pressing_settings(self) -> HybridSettings | SoftAxisSettings | None:
+        """How a plan that presses holds its contact, as chosen (None: the default force control)."""
+        if self.pressing.currentData() != "soft":
+            return None
+        stiffness = list(SoftAxisSettings().stiffness)
+        stiffness[2] = self.soft_stiffness.value()
+        return SoftAxisSettings(stiffness=tuple(stiffness))
 
     def _use_slower(self) -> None:
         if self.checked is None:
@@ -586,7 +628,7 @@ class ExecuteTab(QWidget):
         # What defines the plan is fixed while it is checked or runs: an edit then would change nothing
         # that moves (the running plan is the certified one) and only ask for another check.
         locked = self.busy or self._executing
-        for widget in (self.motion_combo, self.start, self.goal, self.tau, self.reverse, self.ik_seed):
+        for widget in (self.motion_combo, self.start, self.goal, self.tau, self.reverse, self.ik_seed, self.pressing_box):
             widget.setEnabled(not locked)
         self.check_button.setEnabled(self.motion is not None and not self.busy and not self._executing)
         passed = self.checked is not None and self.checked.verdict.ok
@@ -617,6 +659,8 @@ class ExecuteTab(QWidget):
         if self.checked is None or not self.checked.verdict.ok or self.busy:
             return
         plan, certified, speed = self.checked.plan, self.checked.verdict.certified, self.speed.value()
+        pressing = self.pressing_settings() if plan.force is not None else None
+        self._pressing_how = "on a soft axis" if isinstance(pressing, SoftAxisSettings) else "with force control"
         engine = self.engine
         approach_needed = self._start_offset(plan) > START_TOLERANCE
         self._run_speed = speed
@@ -626,11 +670,12 @@ class ExecuteTab(QWidget):
 
         def start() -> tuple[str, set[int]]:
             if approach_needed:
-                ticket = engine.move_to_start(certified, speed=speed)
+                ticket = engine.move_to_start(certified, speed=speed, hybrid=pressing)
                 return (f"Moving to the start ({ticket.approach.duration:.1f} s, checked), then executing…",
                         {ticket.approach_id, ticket.plan_id})
-            if certified.plan.force is not None:  # the hybrid force controller presses as planned
-                return "Executing (pressing as taught)…", {engine.execute_compliant(certified, speed=speed)}
+            if certified.plan.force is not None:  # pressing as taught: a force loop, or a soft axis
+                return (f"Executing (pressing as taught, {self._pressing_how})…",
+                        {engine.execute_compliant(certified, speed=speed, hybrid=pressing)})
             return "Executing…", {engine.execute(certified, speed=speed)}
 
         self._job = Job(start, self)
@@ -704,7 +749,8 @@ class ExecuteTab(QWidget):
             # The bar shows the running part: the approach to the start, then the motion itself.
             what = "Moving to the start" if status.run_kind is RunKind.APPROACH else "Executing"
             if status.contact is not None:  # a compliant motion's error is the TCP's, in mm
-                self.run_label.setText(f"{what}: {100 * status.progress:.0f} %, {CONTACT_WORDS[status.contact.mode]} "
+                self.run_label.setText(f"{what} {self._pressing_how}: {100 * status.progress:.0f} %, "
+                                       f"{CONTACT_WORDS[status.contact.mode]} "
                                        f"(wanted {status.contact.wanted:.1f} N, measured {status.contact.measured:.1f} N), "
                                        f"TCP {status.tracking_error * 1000:.1f} mm off the path")
             else:

@@ -44,7 +44,8 @@ from kinteach_gui.ui.tab_layout import lay_out_tab, note_label
 from kinteach_gui.ui.trash_undo import UndoableDelete
 from kinteach_gui.ui.worker import Job
 
-DEMO_LABELS = {"pick_place": "Pick and place", "curve": "Curve with loops", "write": "Writing on the table (contact force)"}
+DEMO_LABELS = {"pick_place": "Pick and place", "curve": "Curve with loops", "write": "Writing on the table (contact force)",
+               "wipe": "Wiping a sprung plate (contact force)"}
 RECORD_HOTKEY = "F9"
 IMPORT_FILTER = "Demonstrations (*.bag *.mcap *.db3 *.csv);;All files (*)"
 LIVE_WINDOW_S = 5.0

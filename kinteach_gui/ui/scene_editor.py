@@ -248,6 +248,9 @@ class SceneEditor(QWidget):
             self.obstacle_name.setText(str(item.get("name", "")) if item else "")
             self.obstacle_kind.setText("" if item is None else
                                        f"mesh {Path(str(item['file'])).name} (its convex hull)" if kind == "mesh" else kind)
+            spring = item.get("spring") if item else None
+            if isinstance(spring, dict):  # kept as the file has it: the editor does not change a spring
+                self.obstacle_kind.setText(f"{self.obstacle_kind.text()}, on a {spring.get('stiffness', '?')} N/m spring")
             dims = DIMENSIONS.get(kind, ())
             for k, (label, spin) in enumerate(self.dimension_spins):
                 shown = k < len(dims)

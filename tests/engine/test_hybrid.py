@@ -4,14 +4,12 @@ hybrid controller on the simulation with a calibration error, a lowered board, a
 from __future__ import annotations
 
 import copy
-import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from kinteach_gui import cli
-from kinteach_gui.backends.protocol import CartesianTarget, ControlMode, WrenchSource
 from kinteach_gui.backends.simulation import SimulationBackend
 from kinteach_gui.core.errors import EngineRefused, InputError, ValidationFailed
 from kinteach_gui.core.plan import JointPlan
@@ -19,104 +17,27 @@ from kinteach_gui.core.resources import resource_path
 from kinteach_gui.engine.connection import ConnectionSettings
 from kinteach_gui.engine.engine import Engine
 from kinteach_gui.engine.events import RunKind, RunOutcome
-from kinteach_gui.engine.gate import CompliantLimits, Gate
+from kinteach_gui.engine.gate import Gate
 from kinteach_gui.engine.hybrid import HybridSettings
 from kinteach_gui.motion.contact_force import pressing_force
-from kinteach_gui.motion.dtw import dtw
-from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import load_scene, scene_from_dict
+from tests.engine.pressing_rig import LIMITS, UR5E, PressingRun, Sensorless, Taught, steady, teach
 from kinteach_gui.storage.demonstration import load_demonstration
-from kinteach_gui.teaching.learning import LearnParameters, learn
-from kinteach_gui.teaching.planning import PlanRequest, plan_timed
 
 pytestmark = pytest.mark.slow
 
 PEN = resource_path("scenes", "pen.yaml")
-UR5E = load_robot("ur5e")
-LIMITS = CompliantLimits(tube_m=0.05, max_force_n=60.0)
 #: A payload 0.2 kg lighter than the controller believes: 2 N down on the tool that only the force loop sees.
 BIAS = np.array([0.0, 0.0, -2.0])
 
 
-@dataclasses.dataclass
-class Writing:
-    times: np.ndarray  # the demonstration's, from 0 [s]
-    force: np.ndarray  # its pressing force [N]
-    tcp: np.ndarray  # its TCP path (N, 3) [m]
-    plan: JointPlan
-
-
 @pytest.fixture(scope="module")
-def writing(tmp_path_factory) -> Writing:
-    out = tmp_path_factory.mktemp("write") / "write"
-    assert cli.main(["record", "--robot", "ur5e", "--demo", "write", "--out", str(out), "--seconds", "12"]) == 0
-    demo = load_demonstration(out, UR5E.joint_names)
-    result = learn(demo, LearnParameters(force=True, n_bases=100), UR5E, load_scene(PEN))
-    plan = plan_timed(result.motion, PlanRequest(dt=0.002), UR5E, load_scene(PEN)).plan
-    return Writing(result.times, result.demonstrated_force, result.demonstrated_tcp, plan)
+def writing(tmp_path_factory) -> Taught:
+    return teach(tmp_path_factory.mktemp("write"), "write", PEN, 12)
 
 
-class _Run:
-    """One execution of the writing plan on the simulation: what the arm did, cycle by cycle."""
-
-    def __init__(self, tmp_path: Path, writing: Writing, settings: HybridSettings | None = None, scene=None,
-                 on_cycle=None) -> None:
-        made: list[SimulationBackend] = []
-
-        def factory(_settings):
-            made.append(SimulationBackend("ur5e", scene or load_scene(PEN), q0=writing.plan.positions[0],
-                                          tcp_force_bias=BIAS))
-            return made[-1]
-
-        engine = Engine(factory, require_heartbeat=False)
-        engine.connect(ConnectionSettings("ur5e", "sim", workspace=tmp_path, scene=PEN))
-        try:
-            verdict = engine.validate(writing.plan, limits=LIMITS)
-            assert verdict.ok, verdict.report.first_violation
-            backend = made[0]
-            started: list[float] = []  # the backend's time of the run's first command
-            command = backend.command
-
-            def commanded(target):
-                if not started and isinstance(target, CartesianTarget):
-                    started.append(backend.latest_state().t)
-                command(target)
-
-            backend.command = commanded
-            if on_cycle is not None:
-                original = backend.sync
-
-                def sync():
-                    on_cycle(backend, engine)
-                    return original()
-
-                backend.sync = sync
-            self.result = engine.wait_for_run(engine.execute_compliant(verdict.certified, hybrid=settings), 300,
-                                              heartbeat=False)
-        finally:
-            engine.shutdown()
-        start = started[0]
-        states = [s for s in made[0].samples_since(start - 1e-9) if s.t <= start + self.result.duration_s + 0.01]
-        self.t = np.array([s.t for s in states]) - states[0].t
-        self.tcp = np.array([s.tcp_pose for s in states])
-        self.force = pressing_force(self.tcp, np.array([s.wrench for s in states]))
-
-    def aligned(self, writing: Writing) -> tuple[float, float, np.ndarray, np.ndarray]:
-        """Force RMS [N] and position RMS [m] after DTW on the TCP path (every 5th sample), and the aligned pairs' times."""
-        warping = dtw(self.tcp[::5, :3], writing.tcp[::5])
-        i, j = warping.path[:, 0], warping.path[:, 1]
-        error = self.force[::5][i] - writing.force[::5][j]
-        return float(np.sqrt(np.mean(error**2))), warping.rms, error, writing.times[::5][j]
-
-
-def _edges(writing: Writing) -> np.ndarray:
-    """The demonstration's touch-downs and lift-offs [s]."""
-    pressing = (writing.force > 0.5).astype(int)
-    return writing.times[np.flatnonzero(np.diff(pressing))]
-
-
-def test_writing_follows_the_taught_force_and_path_despite_a_calibration_error(tmp_path: Path, writing: Writing) -> None:
-    on = _Run(tmp_path / "on", writing)
+def test_writing_follows_the_taught_force_and_path_despite_a_calibration_error(tmp_path: Path, writing: Taught) -> None:
+    on = PressingRun(tmp_path / "on", writing, bias=BIAS)
     assert on.result.outcome is RunOutcome.COMPLETED, on.result.reason
     force_rms, position_rms, error, when = on.aligned(writing)
     assert position_rms <= 0.002  # seed 003: 8.5 mm
@@ -125,19 +46,17 @@ def test_writing_follows_the_taught_force_and_path_despite_a_calibration_error(t
     raw = np.sqrt(np.mean((np.interp(writing.times, on.t, on.force) - writing.force) ** 2))
     assert raw <= 1.3  # without alignment (seed 003: 1.3 N); measured 0.86 N
     # In steady contact, 0.3 s from any touch-down or lift-off, the force stays with the demonstration's.
-    steady = (np.min(np.abs(when[:, None] - _edges(writing)[None, :]), axis=1) > 0.3) & (
-        np.interp(when, writing.times, writing.force) > 0.5)
-    assert np.sqrt(np.mean(error[steady] ** 2)) <= 1.0
+    assert np.sqrt(np.mean(error[steady(writing, when)] ** 2)) <= 1.0
     # Without the force loop the calibration error shows: at least twice as far from the demonstration.
-    off = _Run(tmp_path / "off", writing, HybridSettings(force_loop=False))
+    off = PressingRun(tmp_path / "off", writing, HybridSettings(force_loop=False), bias=BIAS)
     assert off.result.outcome is RunOutcome.COMPLETED, off.result.reason
     assert off.aligned(writing)[0] >= 2 * force_rms
 
 
-def test_a_lowered_board_is_found_by_approaching_at_the_set_speed(tmp_path: Path, writing: Writing) -> None:
+def test_a_lowered_board_is_found_by_approaching_at_the_set_speed(tmp_path: Path, writing: Taught) -> None:
     source = copy.deepcopy(load_scene(PEN).source)
     source["table"]["top"] = -0.02  # the board is 20 mm lower than the cell (and the check) believe
-    lowered = _Run(tmp_path, writing, scene=scene_from_dict(source))
+    lowered = PressingRun(tmp_path, writing, world=scene_from_dict(source), bias=BIAS)
     assert lowered.result.outcome is RunOutcome.COMPLETED, lowered.result.reason
     first = writing.times[np.argmax(writing.force > 0.5)]  # the demonstration's first touch-down
     wanted = lowered.t[np.argmax(np.interp(lowered.t, writing.plan.times, writing.plan.force) > 0.5)]
@@ -150,8 +69,8 @@ def test_a_lowered_board_is_found_by_approaching_at_the_set_speed(tmp_path: Path
     assert lowered.tcp[:, 2].min() < -0.015  # it wrote on the board where it was
 
 
-def test_holding_the_arm_in_the_air_stalls_the_motion_and_it_resumes_on_its_path(tmp_path: Path, writing: Writing) -> None:
-    free = _Run(tmp_path / "free", writing)
+def test_holding_the_arm_in_the_air_stalls_the_motion_and_it_resumes_on_its_path(tmp_path: Path, writing: Taught) -> None:
+    free = PressingRun(tmp_path / "free", writing, bias=BIAS)
     # [s of the run]: the pen in the air, on its way down and (2 s later than planned) between the first two strokes.
     holds = [(1.2, 3.2), (8.6, 10.6)]
     seen: dict[str, list] = {"progress": [], "hand": []}
@@ -171,7 +90,7 @@ def test_holding_the_arm_in_the_air_stalls_the_motion_and_it_resumes_on_its_path
         seen["progress"].append((t, engine.status.progress))
 
     start: list[float] = []
-    held = _Run(tmp_path / "held", writing, on_cycle=person)
+    held = PressingRun(tmp_path / "held", writing, on_cycle=person, bias=BIAS)
     assert held.result.outcome is RunOutcome.COMPLETED, held.result.reason
     progress = np.array(seen["progress"])
     for a, b in holds:
@@ -184,7 +103,7 @@ def test_holding_the_arm_in_the_air_stalls_the_motion_and_it_resumes_on_its_path
     assert np.max(gaps) <= 0.001
 
 
-def test_a_pressing_plan_needs_a_declared_contact_and_a_compliant_check(writing: Writing) -> None:
+def test_a_pressing_plan_needs_a_declared_contact_and_a_compliant_check(writing: Taught) -> None:
     pen = load_scene(PEN)
     gate = Gate(UR5E, pen)
     assert gate.check(writing.plan, 0, RunKind.COMPLIANT, LIMITS).ok
@@ -252,39 +171,14 @@ def test_the_command_line_learns_plans_checks_and_runs_a_pressing_motion(tmp_pat
     assert "joint formulation" in capsys.readouterr().err
 
 
-class _Sensorless:
-    """The simulation, told to have no force-controlled axis, or no force sensor, or a sensor that fails mid-run."""
-
-    def __init__(self, backend: SimulationBackend, change: str) -> None:
-        self._backend, self._change, self._cycles = backend, change, 0
-
-    def __getattr__(self, name):
-        return getattr(self._backend, name)
-
-    def connect(self, *args, **kwargs):
-        info = self._backend.connect(*args, **kwargs)
-        if self._change == "no_force_axis":
-            return dataclasses.replace(info, control_modes=info.control_modes - {ControlMode.FORCE_AXIS})
-        if self._change == "no_sensor":
-            return dataclasses.replace(info, wrench_source=WrenchSource.NONE)
-        return info
-
-    def sync(self):
-        state = self._backend.sync()
-        self._cycles += 1
-        if self._change == "nan" and self._cycles > 1500:
-            return dataclasses.replace(state, wrench=np.full(6, np.nan))
-        return state
-
-
 @pytest.mark.parametrize(("change", "message"), [("no_force_axis", "force_axis"), ("no_sensor", "no force/torque sensor"),
                                                  ("nan", "not a number")])
-def test_bad_force_input_stops_or_refuses_the_motion_with_the_reason(tmp_path: Path, writing: Writing, change: str,
+def test_bad_force_input_stops_or_refuses_the_motion_with_the_reason(tmp_path: Path, writing: Taught, change: str,
                                                                      message: str) -> None:
     made: list = []
 
     def factory(_settings):
-        made.append(_Sensorless(SimulationBackend("ur5e", load_scene(PEN), q0=writing.plan.positions[0]), change))
+        made.append(Sensorless(SimulationBackend("ur5e", load_scene(PEN), q0=writing.plan.positions[0]), change))
         return made[-1]
 
     engine = Engine(factory, require_heartbeat=False)

@@ -1,5 +1,5 @@
-"""Writing with a force through the tabs: learned with its contact force, checked with its declared contact, executed by
-the hybrid controller with the force shown live."""
+"""Pressing through the tabs: writing learned with its contact force, checked with its declared contact, executed by
+the hybrid controller with the force shown live; wiping a sprung plate on a soft axis chosen in the Execute tab."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from kinteach_gui.core.resources import resource_path
-from tests.ui.workflow import close_app, open_app
+from tests.ui.workflow import App, close_app, open_app
 
 pytestmark = pytest.mark.slow
 
@@ -21,9 +21,16 @@ def pen_app(qtbot, tmp_path: Path):
     close_app(opened)
 
 
-def test_a_writing_demonstration_is_learned_with_its_force_and_run_pressing(pen_app) -> None:
-    app = pen_app
-    recording = app.import_demo("write", seconds=6.0, demo="write")
+@pytest.fixture
+def wipe_app(qtbot, tmp_path: Path):
+    opened = open_app(qtbot, tmp_path / "workspace", scene=resource_path("scenes", "wipe.yaml"))
+    yield opened
+    close_app(opened)
+
+
+def _learned_with_force(app: App, demo: str) -> Path:
+    """The scripted ``demo`` (6 s) learned in the Learn tab with its contact force and saved; the motion file."""
+    recording = app.import_demo(demo, seconds=6.0, demo=demo)
     learn = app.learn
     app.window.tabs.setCurrentWidget(learn)
     learn.select_recording(recording)
@@ -32,26 +39,58 @@ def test_a_writing_demonstration_is_learned_with_its_force_and_run_pressing(pen_
     app.wait(lambda: learn.result is not None, 60)
     assert learn.result.motion.joint_names[-1] == "force_z" and learn.force_plot.isVisible()
     assert "contact force RMS" in learn.result_label.text()
-    learn.name_edit.setText("write")
+    learn.name_edit.setText(demo)
     saved = learn.save_motion()
     assert saved is not None, learn.save_label.text()
-    # Another formulation has no force channel: the box is off and disabled there.
-    learn.formulation_combo.setCurrentIndex(learn.formulation_combo.findData("cartesian"))
-    assert not learn.force_check.isEnabled() and not learn.force_check.isChecked()
+    return saved
 
+
+def _checked(app: App, motion: Path):
+    """``motion`` selected and checked in the Execute tab at speed 1; the tab."""
     execute = app.execute
-    app.wait(lambda: execute.motion_combo.findData(str(saved)) >= 0)
+    app.wait(lambda: execute.motion_combo.findData(str(motion)) >= 0)
     app.window.tabs.setCurrentWidget(execute)
-    execute.select_motion(saved)
+    execute.select_motion(motion)
     execute.speed.setValue(1.0)
     app.hold_still()
     app.check()
     assert execute.checked is not None and execute.checked.report.ok, execute.verdict.text()
     assert execute.checked.plan.force is not None and execute.force_widget.isVisible()
+    return execute
+
+
+def _run(app: App, execute) -> list[tuple[str, bool]]:
+    """Execute and wait for the end: what the progress line said, and whether Contact could be changed, meanwhile."""
     execute.execute_button.click()
     seen = []
-    app.wait(lambda: seen.append(execute.run_label.text()) or "Last run" in execute.run_label.text(), timeout_s=120)
+    app.wait(lambda: seen.append((execute.run_label.text(), execute.pressing_box.isEnabled()))
+             or "Last run" in execute.run_label.text(), timeout_s=120)
     assert "Last run completed" in execute.run_label.text(), execute.run_label.text()
-    assert any("pressing" in text for text in seen), seen[-5:]
     measured = execute.force_live.curves[2].getData()[1]
     assert measured is not None and np.max(measured) > 2.0  # it pressed, and the screen showed it
+    return seen
+
+
+def test_a_writing_demonstration_is_learned_with_its_force_and_run_pressing(pen_app) -> None:
+    saved = _learned_with_force(pen_app, "write")
+    # Another formulation has no force channel: the box is off and disabled there.
+    learn = pen_app.learn
+    learn.formulation_combo.setCurrentIndex(learn.formulation_combo.findData("cartesian"))
+    assert not learn.force_check.isEnabled() and not learn.force_check.isChecked()
+    execute = _checked(pen_app, saved)
+    assert execute.pressing.currentData() == "force" and execute.pressing_settings() is None
+    seen = _run(pen_app, execute)
+    assert any(text.startswith("Executing with force control:") and ", pressing (wanted" in text for text, _ in seen), seen[-5:]
+
+
+def test_a_wipe_runs_on_a_soft_axis_chosen_in_the_execute_tab(wipe_app) -> None:
+    execute = _checked(wipe_app, _learned_with_force(wipe_app, "wipe"))
+    assert execute.pressing.isVisible() and not execute.soft_stiffness.isVisible()
+    execute.pressing.setCurrentIndex(execute.pressing.findData("soft"))
+    assert execute.soft_stiffness.isVisible() and execute.pressing_settings().stiffness[2] == 100.0
+    execute.soft_stiffness.setValue(200.0)
+    assert execute.pressing_settings().stiffness[2] == 200.0
+    seen = _run(wipe_app, execute)
+    running = [enabled for text, enabled in seen if text.startswith("Executing on a soft axis:")]
+    assert running and not any(running), seen[-5:]  # shown while it ran, and locked then
+    assert execute.pressing_box.isEnabled()

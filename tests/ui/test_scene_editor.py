@@ -71,3 +71,14 @@ def test_the_tools_centre_point_is_edited_and_only_it_changes(qtbot) -> None:
     tool = editor.source()["tool"]
     assert tool["shapes"] == before["shapes"] and tool["name"] == before["name"]
     assert edited.digest != scene.digest  # every check made before is void
+
+
+def test_a_sprung_surface_keeps_its_spring_when_moved(qtbot) -> None:
+    from kinteach_gui.core.resources import resource_path
+
+    editor = _editor(qtbot, load_scene(resource_path("scenes", "wipe.yaml")))
+    editor.obstacle_list.setCurrentRow(0)
+    assert editor.obstacle_kind.text() == "box, on a 2000 N/m spring"
+    editor.place_spins[2].setValue(0.1)  # raised: still on its spring
+    plate = editor.scene().obstacles[0]
+    assert plate.spring is not None and plate.spring.stiffness == 2000.0 and plate.parent_T_shape[2, 3] == 0.1

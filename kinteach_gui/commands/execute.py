@@ -30,7 +30,7 @@ from kinteach_gui.engine.connection import ConnectionSettings
 from kinteach_gui.engine.engine import START_TOLERANCE, Engine
 from kinteach_gui.engine.events import RunResult
 from kinteach_gui.engine.gate import PRESSING_LIMITS
-from kinteach_gui.engine.hybrid import SoftAxisSettings
+from kinteach_gui.engine.hybrid import MIN_SOFT_STIFFNESS, SoftAxisSettings
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.scene import load_scene
 from kinteach_gui.storage.approvals import unapproved_plan
@@ -60,7 +60,7 @@ def add_arguments(parser: argparse.ArgumentParser):
                              "surface higher or lower than taught changes the force by the spring's stiffness)")
     parser.add_argument("--soft-stiffness", type=float, default=SoftAxisSettings().stiffness[2], metavar="N/M",
                         help=f"with --pressing soft-axis: the tool axis's stiffness [N/m] (default "
-                             f"{SoftAxisSettings().stiffness[2]:g}; 10 to 10000)")
+                             f"{SoftAxisSettings().stiffness[2]:g}; {MIN_SOFT_STIFFNESS:g} to 10000)")
     add_user_argument(parser)
     parser.add_argument("--json", action="store_true",
                         help="print one JSON object: completed, reason, samples executed, duration_s, "
@@ -73,8 +73,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--speed must be in [0.01, 1], got {args.speed}")
     pressing = None
     if args.pressing == "soft-axis":
-        if not (math.isfinite(args.soft_stiffness) and 10.0 <= args.soft_stiffness <= 1e4):
-            raise InputError(f"--soft-stiffness must be in [10, 10000] N/m, got {args.soft_stiffness}")
+        if not (math.isfinite(args.soft_stiffness) and MIN_SOFT_STIFFNESS <= args.soft_stiffness <= 1e4):
+            raise InputError(f"--soft-stiffness must be in [{MIN_SOFT_STIFFNESS:g}, 10000] N/m, got {args.soft_stiffness}")
         stiffness = list(SoftAxisSettings().stiffness)
         stiffness[2] = args.soft_stiffness
         pressing = SoftAxisSettings(stiffness=tuple(stiffness))
@@ -169,8 +169,8 @@ def _describe(result: RunResult, duration: float, speed: float, approach: RunRes
     if approach is not None:
         lines.append(f"approach: {approach.outcome.value}, {approach.duration_s:.2f} s")
     lines.append(f"{result.outcome.value}: {result.samples_executed} of {result.samples_total} samples "
-                 f"({duration:.3f} s at speed {speed:g}) in {result.duration_s:.3f} s; tracking error max "
-                 f"{result.max_tracking_error * 1000:.2f} mrad, RMS {result.rms_tracking_error * 1000:.2f} mrad")
+                 f"({duration:.3f} s at speed {speed:g}) in {result.duration_s:.3f} s; tracking error "
+                 f"{result.describe_tracking()}")
     offsets = np.abs(result.final_q - result.goal_q)
     lines.append(f"final joints: largest offset from the goal {offsets.max() * 1000:.2f} mrad "
                  f"({result.joint_names[int(np.argmax(offsets))]})")

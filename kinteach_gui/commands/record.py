@@ -45,7 +45,11 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--seed must be between 0 and 2^32-1, got {args.seed}")
     scene = args.scene or (resource_path("scenes", DEMO_SCENES[args.demo]) if args.demo in DEMO_SCENES else None)
     if scene is not None:
-        load_scene(check_scene(scene))  # a bad scene is bad input, said before anything starts
+        loaded = load_scene(check_scene(scene))  # a bad scene is bad input, said before anything starts
+        if args.demo == "wipe" and loaded.contact is None:
+            raise InputError(f"--demo wipe wipes the scene's declared contact surface, and {scene} declares none; "
+                             f"give --scene a scene that does (contact: {{tool: ..., surface: ...}}), e.g. "
+                             f"{resource_path('scenes', 'wipe.yaml')}")
     model = load_robot(args.robot)
     check_output_path(args.out, "recording")
     writer = RecordingWriter(args.out, RecordingInfo(args.robot, model.joint_names, 500.0,

@@ -1070,9 +1070,13 @@ class Engine:
             name, seconds, seed, sink = arg
             if self._recorder is not None and sink is not None:
                 raise EngineRefused("a recording is already running; stop it first")
-            self._go(Action.FREEDRIVE_ON, message=f"demonstration {name}")
+            self._operator.play(name, seconds, seed)  # refuses a demonstration the scene cannot have, before anything moves
+            try:
+                self._go(Action.FREEDRIVE_ON, message=f"demonstration {name}")
+            except Exception:
+                self._operator.stop()
+                raise
             backend.set_freedrive(True)
-            self._operator.play(name, seconds, seed)
             self._demo = True
             if sink is not None:
                 self._open_recording(sink)

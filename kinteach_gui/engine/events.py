@@ -150,16 +150,28 @@ class RunResult:
     def completed(self) -> bool:
         return self.outcome is RunOutcome.COMPLETED
 
+    @property
+    def tracking_unit(self) -> str:
+        """The tracking error's unit: "m" (the TCP's position) for a motion held compliantly, else "rad" (the joints)."""
+        return "m" if self.kind in (RunKind.COMPLIANT, RunKind.REFINE) else "rad"
+
+    def describe_tracking(self) -> str:
+        """The tracking error in words: ``max 0.24 mrad, RMS 0.06 mrad`` (or mm for a motion held compliantly)."""
+        unit = "mm" if self.tracking_unit == "m" else "mrad"
+        return (f"max {self.max_tracking_error * 1000:.2f} {unit}, RMS {self.rms_tracking_error * 1000:.2f} {unit}"
+                + (" (the TCP's distance from its path)" if unit == "mm" else ""))
+
     def to_dict(self) -> dict:
-        """The ``kinteach-cli execute --json`` object."""
+        """The ``kinteach-cli execute --json`` object (its tracking errors named by their unit, `tracking_unit`)."""
+        unit = self.tracking_unit
         return {
             "completed": self.completed, "outcome": self.outcome.value, "reason": self.reason, "kind": self.kind.value,
             "samples_executed": self.samples_executed, "samples_total": self.samples_total, "cycles": self.cycles,
             "duration_s": round(self.duration_s, 6),
             "final_joint_positions": {n: round(float(v), 6) for n, v in zip(self.joint_names, self.final_q, strict=True)},
             "goal_joint_positions": {n: round(float(v), 6) for n, v in zip(self.joint_names, self.goal_q, strict=True)},
-            "max_tracking_error_rad": round(self.max_tracking_error, 6),
-            "rms_tracking_error_rad": round(self.rms_tracking_error, 6),
+            f"max_tracking_error_{unit}": round(self.max_tracking_error, 6),
+            f"rms_tracking_error_{unit}": round(self.rms_tracking_error, 6),
             "stalled_cycles": self.stalled_cycles, "faults": list(self.faults),
         }
 

@@ -11,9 +11,10 @@ that axis, each cycle, it is in one of three modes (`ContactMode`):
 * **contact** (force wanted and measured): the axis is force-controlled (stiffness 0 there); the
   force commanded is f_d + k_p e + k_i ∫e with e = f_d − f_measured, clamped to [0, the limit].
   The integrator is reset at every switch. A surface higher than taught, touched where no force
-  is wanted yet and keeping the tool more than ``stall_start_m`` short of its path, is contact too:
-  the tool rests on it with `RESTING_N` (pressed by the path's stiffness it would stall the plan,
-  or strike it) until the path comes up off it.
+  is wanted yet and keeping the tool more than ``stall_start_m`` (and at most ``approach_travel_m``)
+  short of its path, is contact too: the tool rests on it with `RESTING_N` (pressed by the path's
+  stiffness it would stall the plan, or strike it) until the path comes up off it or the plan wants
+  more. Held back further, the tool stalls the plan as before.
 * **approach** (force wanted and rising, no contact measured, and the path going no further
   toward the surface within `LOOK_AHEAD_S`): the tool moves along its axis at
   `HybridSettings.approach_speed` and the plan's time waits; if it has travelled
@@ -55,8 +56,11 @@ from kinteach_gui.motion.contact_force import pressing_force, tool_axes
 LOOK_AHEAD_S = 0.3
 DESCENT_M = 0.002
 #: [N] Where a surface higher than taught stops the tool before the plan wants force, the tool rests on it with this
-#: force (held in contact, not pressed into it by the path's impedance) until the plan wants more.
+#: force (at least twice `HybridSettings.contact_on_n`: held in contact, not pressed into it by the path's impedance)
+#: until the plan wants more.
 RESTING_N = 1.0
+#: [N/m] The softest soft axis: its reference lies f/k beyond the path (10 N at 50 N/m: 0.2 m).
+MIN_SOFT_STIFFNESS = 50.0
 
 
 @dataclass(frozen=True)
@@ -131,9 +135,12 @@ class SoftAxisSettings:
         Time constant of the measured force's low-pass filter (0: none).
     stall_start_m, stall_full_m : float [m]
         The plan's time slows from a position error across the tool axis of the first and stops at the second.
-    search_travel_m : float [m]
-        Where force is wanted and none is measured, the tool may go this far beyond the path along its axis before
-        the run ends (the surface is missing or much lower than taught).
+    approach_speed : float [m/s]
+        In the air, the reference's offset toward the surface grows at most this fast (a surface lower than taught
+        is approached as slowly as the force loop approaches it).
+    search_travel_m, search_time_s : float [m, s]
+        Where force is wanted and none is measured, the tool may go this far beyond the path along its axis, for
+        this long, before the run ends (the surface is missing or much lower than taught).
     """
 
     stiffness: tuple[float, ...] = (1000.0, 1000.0, 100.0, 300.0, 300.0, 300.0)
@@ -142,14 +149,17 @@ class SoftAxisSettings:
     force_filter_s: float = 0.01
     stall_start_m: float = 0.0015
     stall_full_m: float = 0.005
+    approach_speed: float = 0.02
     search_travel_m: float = 0.03
+    search_time_s: float = 1.5
 
     def __post_init__(self) -> None:
-        _check_settings(self, (("search_travel_m", 0.001, 0.1),), "the soft axis's")
+        _check_settings(self, (("approach_speed", 0.001, 0.1), ("search_travel_m", 0.001, 0.1),
+                               ("search_time_s", 0.1, 10.0)), "the soft axis's")
         soft = self.stiffness[2]
-        if soft < 10.0:
-            raise InputError(f"the soft axis needs at least 10 N/m (its reference lies f/k deeper than the path: at "
-                             f"{soft:g} N/m, 1 N is {1 / soft:.2g} m), got {soft:g}")
+        if soft < MIN_SOFT_STIFFNESS:
+            raise InputError(f"the soft axis needs at least {MIN_SOFT_STIFFNESS:g} N/m (its reference lies f/k deeper than "
+                             f"the path: at {soft:g} N/m, 1 N is {1000 / soft:.3g} mm), got {soft:g}")
 
 
 def _check_settings(settings, ranges: tuple, what: str) -> None:
@@ -226,6 +236,8 @@ class HybridTracker(PressingTracker):
         self._offset = np.zeros(3)  # along the tool axis at lift-off [m]
         self._lifted_at: float | None = None
         self._hybrid_stiffness = np.array(self.settings.stiffness)
+        self._resting = False  # resting on a surface higher than taught
+        self._resting_n = max(RESTING_N, 2.0 * settings.contact_on_n)  # well inside the contact's hysteresis
 
     def step(self, measured: RobotState) -> CartesianTarget | None:
         s = self.settings
@@ -237,10 +249,16 @@ class HybridTracker(PressingTracker):
             return None
         self._in_contact = self.force_measured > (s.contact_off_n if self._in_contact else s.contact_on_n)
         self.force_wanted = self._wanted(self.t_plan)
-        # A surface higher than taught stops the tool short of its path before force is wanted: it rests on it.
-        blocked = self._in_contact and float(error @ axis) > (0.0 if self.mode is ContactMode.CONTACT else s.stall_start_m)
-        if self.force_wanted <= s.wanted_n:
-            mode = ContactMode.CONTACT if blocked else ContactMode.AIR
+        # A surface higher than taught stops the tool short of its path before force is wanted: it rests on it, from the
+        # air, while it keeps the tool short of the path by no more than the approach may travel.
+        short = float(error @ axis)  # how far the path lies beyond the tool along its axis [m]
+        resting = self._in_contact and short <= s.approach_travel_m and self.force_wanted < self._resting_n and (
+            short > 0.0 if self._resting else (self.mode is ContactMode.AIR and short > s.stall_start_m))
+        self._resting = resting
+        if resting:
+            mode = ContactMode.CONTACT
+        elif self.force_wanted <= s.wanted_n:
+            mode = ContactMode.AIR
         elif self._in_contact:
             mode = ContactMode.CONTACT
         elif self.mode is ContactMode.APPROACH:
@@ -281,7 +299,7 @@ class HybridTracker(PressingTracker):
             self.force_commanded = min(max(self.force_wanted, s.approach_force_n), self.limits.max_force_n)
             return CartesianTarget(pose, target.twist, self._hybrid_stiffness, frame, force_axis=2,
                                    force=self.force_commanded, max_speed=s.approach_speed)
-        wanted = max(self.force_wanted, RESTING_N) if self.force_wanted <= s.wanted_n else self.force_wanted
+        wanted = self._resting_n if resting else self.force_wanted
         difference = wanted - self.force_measured
         command = wanted
         if s.force_loop:
@@ -334,6 +352,8 @@ class SoftAxisTracker(PressingTracker):
         super().__init__(*args, force_filter_s=settings.force_filter_s, **kwargs)
         self.settings = settings
         self._soft_stiffness = np.array(settings.stiffness)
+        self._offset = 0.0  # the reference's offset beyond the path along the tool axis [m]
+        self._searching_since: float | None = None  # force wanted, none measured, since [s]
 
     def step(self, measured: RobotState) -> CartesianTarget | None:
         s = self.settings
@@ -341,15 +361,25 @@ class SoftAxisTracker(PressingTracker):
         axis = tool_axes(reference[None])[0]
         if not self._measure_force(measured):
             return None
-        on = self.mode is ContactMode.CONTACT
+        was = self.mode
+        on = was is ContactMode.CONTACT
         self.mode = ContactMode.CONTACT if self.force_measured > (s.contact_off_n if on else s.contact_on_n) else ContactMode.AIR
         error = reference[:3] - measured.tcp_pose[:3]
         counted = error - (error @ axis) * axis
         beyond = -float(error @ axis)  # how far past the path along the tool axis [m]
-        if self.mode is ContactMode.AIR and self._wanted(self.t_plan) > s.contact_on_n and beyond > s.search_travel_m:
-            self.end(RunOutcome.TUBE, f"no surface found: the tool went {beyond * 1000:.0f} mm past its path along its "
-                     f"axis (at most {s.search_travel_m * 1000:.0f} mm) where it should press with "
-                     f"{self._wanted(self.t_plan):.1f} N, at plan time {self.t_plan - self.plan.times[0]:.2f} s", measured)
+        if was is ContactMode.CONTACT and self.mode is ContactMode.AIR:  # contact lost: look again from where it was
+            self._offset = min(self._offset, max(beyond, 0.0))
+        wanted = self._wanted(self.t_plan)
+        searching = self.mode is ContactMode.AIR and wanted > s.contact_on_n
+        if not searching:
+            self._searching_since = None
+        elif self._searching_since is None:
+            self._searching_since = measured.t
+        if searching and (beyond > s.search_travel_m or measured.t - self._searching_since > s.search_time_s):
+            self.end(RunOutcome.TUBE, f"no surface found: {wanted:.1f} N wanted for "
+                     f"{measured.t - self._searching_since:.1f} s and no contact measured, the tool "
+                     f"{beyond * 1000:.0f} mm past its path along its axis (at most {s.search_travel_m * 1000:.0f} mm "
+                     f"and {s.search_time_s:g} s) at plan time {self.t_plan - self.plan.times[0]:.2f} s", measured)
             return None
         self._account(counted, measured)
         breach = self.breach(measured)
@@ -361,5 +391,13 @@ class SoftAxisTracker(PressingTracker):
             return None
         pose = np.array(target.pose)
         self.force_wanted = self.force_commanded = self._wanted(self.t_plan)
-        pose[:3] += tool_axes(pose[None])[0] * (self.force_wanted / self._soft_stiffness[2])
+        # Below contact_on_n the offset fades out smoothly: a few tenths of a newton learned in the air leave the tool
+        # on its path (at 100 N/m, 0.3 N would be 3 mm).
+        x = min(1.0, self.force_wanted / s.contact_on_n)
+        goal = self.force_wanted * x * x * (3.0 - 2.0 * x) / self._soft_stiffness[2]
+        if self.mode is ContactMode.AIR and goal > self._offset:  # toward a surface not yet touched: at approach speed
+            self._offset = min(goal, self._offset + s.approach_speed * self.dt)
+        else:
+            self._offset = goal
+        pose[:3] += tool_axes(pose[None])[0] * self._offset
         return CartesianTarget(pose, target.twist, self._soft_stiffness, quaternion_to_matrix(pose[3:]))

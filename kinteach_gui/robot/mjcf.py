@@ -82,8 +82,11 @@ def _sprung_bodies(worldbody: ET.Element, asset: ET.Element, scene: Scene) -> li
         body = ET.SubElement(worldbody, "body", name=f"sprung:{shape.name}", gravcomp="1")
         _place(body, shape.parent_T_shape)
         spring = shape.spring
+        # Its stops are stiff (a 2 ms limit, critically damped): at MuJoCo's default a released plate rose up to 2 mm
+        # above where it stands, into the space the check keeps free.
         ET.SubElement(body, "joint", name=sprung_joint_name(shape), type="slide", axis="0 0 1",
-                      stiffness=f"{spring.stiffness:g}", damping=f"{spring.damping:g}", range=_fmt([-spring.travel, 0.0]))
+                      stiffness=f"{spring.stiffness:g}", damping=f"{spring.damping:g}", range=_fmt([-spring.travel, 0.0]),
+                      solreflimit="0.004 1")
         _shape_geom(body, asset, shape, shape.name, np.eye(4), "0.55 0.7 0.55 1")
         body[-1].set("mass", f"{SPRUNG_MASS_KG:g}")
         names.append(body.get("name"))

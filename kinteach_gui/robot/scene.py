@@ -54,6 +54,8 @@ MAX_SCENE_VALUE = 1e3
 MIN_MESH_THICKNESS_M = 1e-4
 #: What a sprung surface may be (`Spring`): stiffness [N/m], damping [N s/m], travel [m].
 SPRING_RANGES = {"stiffness": (10.0, 1e5), "damping": (0.0, 1e4), "travel": (0.001, 0.1)}
+#: A sprung surface gives downward: its z axis within this many degrees of straight up.
+MAX_SPRING_TILT_DEG = 30.0
 
 
 @dataclass(frozen=True)
@@ -157,7 +159,8 @@ class _Reader:
             raise self.fail(where, f"expected a number, got {value!r}")
         number = float(value) if abs(value) <= 1e300 else math.inf  # a 400-digit integer is not a float
         if not math.isfinite(number) or abs(number) > limit:
-            raise self.fail(where, f"expected a finite number up to {limit:g} in size, got {value!r}")
+            size = f" up to {limit:g} in size" if math.isfinite(limit) else ""
+            raise self.fail(where, f"expected a finite number{size}, got {value!r}")
         if positive and number <= 0:
             raise self.fail(where, f"expected a positive length, got {number}")
         return number
@@ -183,7 +186,7 @@ class _Reader:
         self.mapping(item, where, common | extra, {"type"} | (extra - {"scale"}))
         name = str(item.get("name", default_name))
         placement = self.placement(item, where)
-        spring = self.spring(item["spring"], f"{where}.spring") if item.get("spring") is not None else None
+        spring = self.spring(item["spring"], f"{where}.spring") if "spring" in item else None
         if kind == "box":
             size = tuple(float(v) for v in self.vector(item["size"], f"{where}.size", 3, positive=True))
             return Shape(name, kind, placement, size=size, spring=spring)
@@ -288,6 +291,10 @@ def scene_from_dict(data: Any, base_dir: Path | None = None) -> Scene:
             raise r.fail("contact.surface", f"{c['surface']!r} is not in the scene; valid: {', '.join(names)}")
         contact = (str(c["tool"]), str(c["surface"]))
     for i, shape in enumerate(obstacles):
+        if shape.spring is not None and shape.parent_T_shape[2, 2] < math.cos(math.radians(MAX_SPRING_TILT_DEG)):
+            raise r.fail(f"obstacles[{i}].spring", f"{shape.name!r} is sprung along its own z axis, which points "
+                         f"{math.degrees(math.acos(max(-1.0, min(1.0, shape.parent_T_shape[2, 2])))):.0f}° from straight up; "
+                         f"a sprung surface gives downward, its z axis within {MAX_SPRING_TILT_DEG:g}° of up (rpy near 0)")
         if shape.spring is not None and (contact is None or contact[1] != shape.name):
             raise r.fail(f"obstacles[{i}].spring", f"{shape.name!r} is sprung, but only the declared contact surface may be "
                          f"(contact: {{tool: ..., surface: {shape.name}}}); the check takes every other obstacle to stand still")

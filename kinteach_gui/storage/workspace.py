@@ -17,7 +17,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from kinteach_gui.core.errors import InputError
 from kinteach_gui.core.files import check_name, fit_name

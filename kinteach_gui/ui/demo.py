@@ -203,8 +203,8 @@ def _run(args: argparse.Namespace) -> int:
         if execute.can_execute or execute.checked is None or execute.checked.report.ok:
             raise DemoFailed(f"a goal inside the table was not refused: {execute.verdict.text()}")
         shoot(window, "10-execute-check-failed.png")
-        print(f"workflow: {engine.last_result.cycles} cycles executed, tracking error max "
-              f"{engine.last_result.max_tracking_error * 1000:.2f} mrad; goal inside the table refused: "
+        print(f"workflow: {engine.last_result.cycles} cycles executed, tracking error "
+              f"{engine.last_result.describe_tracking()}; goal inside the table refused: "
               f"{execute.checked.report.first_violation.message}", flush=True)
 
         # Move: a joint step, then the position saved under a name.

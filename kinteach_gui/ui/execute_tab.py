@@ -29,7 +29,7 @@ from kinteach_gui.core.transforms import matrices_to_poses
 from kinteach_gui.engine.engine import START_TOLERANCE
 from kinteach_gui.engine.events import ContactMode, EngineEvent, EventKind, RunKind, RunResult
 from kinteach_gui.engine.gate import PRESSING_LIMITS, Verdict
-from kinteach_gui.engine.hybrid import HybridSettings, SoftAxisSettings
+from kinteach_gui.engine.hybrid import MIN_SOFT_STIFFNESS, HybridSettings, SoftAxisSettings
 from kinteach_gui.engine.states import EngineState
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.validation import ValidationReport
@@ -273,12 +273,12 @@ class ExecuteTab(QWidget):
         p.addRow("Contact", self.pressing)
         self.soft_stiffness = QDoubleSpinBox()
         self.soft_stiffness.setObjectName("softStiffness")
-        self.soft_stiffness.setRange(10.0, 10000.0)
+        self.soft_stiffness.setRange(MIN_SOFT_STIFFNESS, 10000.0)
         self.soft_stiffness.setDecimals(0)
         self.soft_stiffness.setSingleStep(50.0)
         self.soft_stiffness.setValue(SoftAxisSettings().stiffness[2])
         self.soft_stiffness.setSuffix(" N/m")
-        self.soft_stiffness.setToolTip("The soft axis's stiffness along the tool [N/m], 10 to 10000: each millimetre "
+        self.soft_stiffness.setToolTip(f"The soft axis's stiffness along the tool [N/m], {MIN_SOFT_STIFFNESS:g} to 10000: each millimetre "
                                        "the surface is higher than taught presses this much harder, per metre")
         self.soft_stiffness_label = QLabel("Soft axis stiffness")
         p.addRow(self.soft_stiffness_label, self.soft_stiffness)
@@ -791,8 +791,7 @@ class ExecuteTab(QWidget):
             share = min(1.0, max(0, result.samples_executed - 1) / (result.samples_total - 1))
             self._stopped_at = (self._running[0], share, np.asarray(result.final_q, dtype=float).copy())
         self.progress.setValue(1000 if completed else self.progress.value())
-        figures = (f" Tracking error max {result.max_tracking_error * 1000:.2f} mrad, "
-                   f"RMS {result.rms_tracking_error * 1000:.2f} mrad.") if result.cycles else ""
+        figures = f" Tracking error {result.describe_tracking()}." if result.cycles else ""
         what = "the approach to the start" if result.kind is RunKind.APPROACH else "the motion"
         self.run_label.setText(("Last run completed." if completed else f"Last run stopped ({what}): {result.reason}.")
                                + figures)

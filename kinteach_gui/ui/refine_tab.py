@@ -45,7 +45,6 @@ from kinteach_gui.ui.access import AccessLock
 from kinteach_gui.ui.execute_tab import FAIL_STYLE, NEUTRAL_STYLE, PASS_STYLE
 from kinteach_gui.ui.fields import number_spin
 from kinteach_gui.ui.live_feed import FeedBatch
-from kinteach_gui.ui.plots import make_plot
 from kinteach_gui.ui.scene_view import SceneView
 from kinteach_gui.ui.session import Session
 from kinteach_gui.ui.tab_layout import lay_out_tab, note_label, refill_combo, select_data

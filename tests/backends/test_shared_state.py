@@ -27,6 +27,11 @@ def test_references_and_cycles_cross_for_any_number_of_joints(n: int) -> None:
         assert lost == 0 and [c.index for c in cycles] == [0, 1, 2]
         assert np.array_equal(cycles[2].q, q + 2) and cycles[2].q.shape == (n,)
         assert np.array_equal(cycles[1].force, np.arange(6.0)) and cycles[1].mode is DriverMode.TRACKING
+        assert driver.read_freedrive() == (0, False, 0)  # none asked yet
+        app.request_freedrive(True)
+        app.request_stop()
+        assert app.request_freedrive(False) == 2
+        assert driver.read_freedrive() == (2, False, 2)  # only the newest counts; it knows the STOPs before it
         driver.write_text("protective stop")
         assert app.read_text() == "protective stop"
     finally:

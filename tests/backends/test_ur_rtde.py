@@ -434,7 +434,8 @@ def test_connecting_replaces_a_program_left_running_by_another_client() -> None:
 
 
 def test_a_freedrive_overtaken_by_stop_does_not_switch_on() -> None:
-    """STOP travels through shared memory, freedrive through a queue: the driver must not apply it after STOP."""
+    """A freedrive asked just before a STOP: the driver may see both in one cycle, or the freedrive first; either way
+    the arm ends holding, never in freedrive after the STOP."""
     with connected_ur("ur5") as (emulator, backend):
         backend.sync()
         for _ in range(5):

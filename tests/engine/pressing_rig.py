@@ -10,6 +10,7 @@ import numpy as np
 from kinteach_gui import cli
 from kinteach_gui.backends.protocol import CartesianTarget, ControlMode, WrenchSource
 from kinteach_gui.backends.simulation import SimulationBackend
+from kinteach_gui.core.errors import RobotConnectionError
 from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.engine.connection import ConnectionSettings
 from kinteach_gui.engine.engine import Engine
@@ -130,6 +131,12 @@ class Sensorless:
         if self._change == "no_sensor":
             return dataclasses.replace(info, wrench_source=WrenchSource.NONE)
         return info
+
+    def command(self, target) -> None:
+        """Without a force-controlled axis the robot refuses a target that asks for one (the engine must not send it)."""
+        if self._change == "no_force_axis" and getattr(target, "force_axis", None) is not None:
+            raise RobotConnectionError("this robot has no force-controlled axis")
+        self._backend.command(target)
 
     def sync(self):
         state = self._backend.sync()

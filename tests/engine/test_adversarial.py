@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from kinteach_gui.backends.registry import create_backend
-from kinteach_gui.core.errors import EngineRefused, InputError, RobotConnectionError, ValidationFailed
+from kinteach_gui.core.errors import InputError, RobotConnectionError, ValidationFailed
 from kinteach_gui.core.plan import JointPlan
 from kinteach_gui.engine.connection import ConnectionSettings
 from kinteach_gui.engine.engine import Engine

@@ -71,14 +71,17 @@ def test_a_lowered_board_is_found_by_approaching_at_the_set_speed(tmp_path: Path
 
 def test_holding_the_arm_in_the_air_stalls_the_motion_and_it_resumes_on_its_path(tmp_path: Path, writing: Taught) -> None:
     free = PressingRun(tmp_path / "free", writing, bias=BIAS)
-    # [s of the run]: the pen in the air, on its way down and (2 s later than planned) between the first two strokes.
-    holds = [(1.2, 3.2), (8.6, 10.6)]
+    # [s from the run's first cycle]: the pen in the air, gripped at 4 cm/s on its way down (the plan would take it to
+    # 20 cm/s), and (2 s later than planned) between the first two strokes.
+    holds = [(0.6, 2.6), (9.0, 11.0)]
     seen: dict[str, list] = {"progress": [], "hand": []}
 
     def person(backend, engine) -> None:
-        t = backend.latest_state().t - start[0] if start else 0.0
+        if not start and engine.status.contact is None:
+            return  # the run has not begun: the holds are timed from its first cycle, whatever the machine's load
         if not start:
             start.append(backend.latest_state().t)
+        t = backend.latest_state().t - start[0]
         holding = any(a <= t < b for a, b in holds)
         hand = backend.operator.hand
         if holding and not hand.active:

@@ -150,7 +150,7 @@ def test_the_speed_pass_keeps_the_path_and_teaches_half_speed_over_the_middle_th
 
     def middle_third(t: np.ndarray, tcp: np.ndarray) -> float:
         # where each sample is along the wanted path, as a fraction of its length
-        a, ab = refined.target[:-1], np.diff(refined.target, axis=0)
+        ab = np.diff(refined.target, axis=0)
         lengths = np.linalg.norm(ab, axis=1)
         arc = np.concatenate([[0.0], np.cumsum(lengths)])
         index = np.argmin(np.linalg.norm(tcp[:, None, :] - refined.target[None, :-1], axis=2), axis=1)

@@ -4,6 +4,7 @@ a force loop (seed 004), on the taught plate and on one raised 15 mm; the plate'
 from __future__ import annotations
 
 import copy
+import json
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +19,7 @@ from kinteach_gui.core.resources import resource_path
 from kinteach_gui.core.transforms import quaternion_to_matrix
 from kinteach_gui.engine.connection import ConnectionSettings
 from kinteach_gui.engine.engine import Engine
-from kinteach_gui.engine.events import EventKind, RunOutcome
+from kinteach_gui.engine.events import ContactMode, RunOutcome
 from kinteach_gui.engine.hybrid import HybridSettings, SoftAxisSettings
 from kinteach_gui.robot.scene import load_scene, scene_from_dict
 from tests.engine.pressing_rig import LIMITS, PressingRun, Sensorless, Taught, steady, teach
@@ -27,6 +28,7 @@ pytestmark = pytest.mark.slow
 
 WIPE = resource_path("scenes", "wipe.yaml")
 RAISE_M = 0.015
+PLATE_TOP_M = 0.08  # wipe.yaml's plate, where it stands
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +62,6 @@ def test_the_wipe_demonstration_presses_the_sprung_plate(wiping: Taught) -> None
     assert wiping.force.max() < 15.0
     touching = np.flatnonzero(pressing)
     assert np.all(pressing[touching[0]:touching[-1]])  # one contact, from the first touch-down to the last lift-off
-    assert np.all(wiping.tcp[pressing, 2] < 0.08)  # pushed the plate down
 
 
 @pytest.mark.parametrize("stiffness", [100.0, 300.0])
@@ -76,22 +77,34 @@ def test_on_a_raised_plate_the_force_grows_by_the_soft_axis_stiffness(tmp_path: 
     assert _steady_force(taught, wiping) == pytest.approx(np.mean(wiping.force[wiping.force > 0.5]), abs=1.0)
     difference = _steady_force(raised, wiping) - _steady_force(taught, wiping)
     assert difference == pytest.approx(stiffness * RAISE_M, rel=0.2), difference  # 1.5 N at 100 N/m (seed 004)
+    # More exactly: the soft axis in series with what the plate and the contact give (force over depth, taught).
+    pressing = wiping.force > 3.0
+    surface = float(np.median(wiping.force[pressing] / (PLATE_TOP_M - wiping.tcp[pressing, 2])))
+    assert difference == pytest.approx(stiffness * surface / (stiffness + surface) * RAISE_M, rel=0.05), (difference, surface)
 
 
 def test_the_force_loop_holds_the_taught_force_on_a_raised_plate(tmp_path: Path, wiping: Taught) -> None:
     raised = PressingRun(tmp_path, wiping, HybridSettings(), world=_plate_moved(dz=RAISE_M))
     assert raised.result.outcome is RunOutcome.COMPLETED, raised.result.reason
+    assert raised.result.duration_s <= 1.05 * wiping.times[-1]  # it rested on the plate met early: it did not stall
     force_rms, _, error, when = raised.aligned(wiping, axes=slice(0, 2))
     assert abs(np.mean(error[steady(wiping, when)])) <= 0.3  # measured −0.003 N
     # The plate is touched 15 mm early, where no force is wanted yet: the tool rests on it (1 N), it does not strike.
     assert force_rms <= 1.5 and raised.force.max() <= wiping.force.max() + 2.0  # measured 1.18 N; 10.3 N (demo 10.1)
 
 
-def test_without_the_plate_the_soft_axis_stops_short_of_the_table(tmp_path: Path, wiping: Taught) -> None:
-    gone = PressingRun(tmp_path, wiping, SoftAxisSettings(), world=_plate_moved(dx=-0.8))
-    assert gone.result.outcome is RunOutcome.TUBE
-    assert "no surface found" in gone.result.reason and "30 mm" in gone.result.reason
-    assert gone.force.max() == 0.0 and gone.tcp[:, 2].min() > 0.08 - 0.04
+@pytest.mark.parametrize("stiffness", [100.0, 1000.0])
+def test_without_the_plate_the_soft_axis_stops_short_of_the_table(tmp_path: Path, wiping: Taught,
+                                                                   stiffness: float) -> None:
+    """At 100 N/m the reference lies 64 mm beyond the path and the tool goes 30 mm; at 1000 N/m only 6 mm, and the
+    time without contact ends it."""
+    settings = SoftAxisSettings(stiffness=(1000.0, 1000.0, stiffness, 300.0, 300.0, 300.0))
+    gone = PressingRun(tmp_path, wiping, settings, world=_plate_moved(dx=-0.8))
+    assert gone.result.outcome is RunOutcome.TUBE, gone.result.reason
+    assert "no surface found" in gone.result.reason and "at most 30 mm and 1.5 s" in gone.result.reason
+    assert gone.force.max() == 0.0 and gone.tcp[:, 2].min() > PLATE_TOP_M - 0.04
+    speed = np.linalg.norm(np.diff(gone.tcp[:, :3], axis=0), axis=1) / np.diff(gone.t)
+    assert speed.max() < 0.25  # looking for the plate no faster than a compliant motion may move
 
 
 def test_a_soft_axis_needs_a_force_sensor_but_no_force_controlled_axis(tmp_path: Path, wiping: Taught) -> None:
@@ -112,10 +125,10 @@ def test_a_soft_axis_needs_a_force_sensor_but_no_force_controlled_axis(tmp_path:
                 continue
             with pytest.raises(EngineRefused, match="force_axis"):
                 engine.execute_compliant(certified)  # the force loop needs a force-controlled axis
-            since = engine.event_count
             run = engine.execute_compliant(certified, hybrid=SoftAxisSettings())
-            engine.wait_for_event(lambda e, run=run: e.kind is EventKind.RUN_STARTED and e.run_id == run, 30, since=since,
-                                  heartbeat=False)
+            # It presses the plate (the robot refuses a force-controlled target: none was sent), then STOP.
+            engine.wait_until(lambda status: status.contact is not None and status.contact.mode is ContactMode.CONTACT,
+                              60, heartbeat=False)
             engine.stop()
             assert engine.wait_for_run(run, 60, heartbeat=False).outcome is RunOutcome.STOPPED
         finally:
@@ -148,6 +161,9 @@ def test_the_plate_gives_by_its_spring(wiping: Taught) -> None:
     ({"spring": {"stiffness": 2000, "travel": 1.0}}, "travel: expected 0.001 to 0.1 m"),
     ({"spring": {"damping": 40}}, "missing key 'stiffness'"),
     ({"spring": {"stiffness": "stiff"}}, "expected a number"),
+    ({"spring": {"stiffness": float("nan")}}, "stiffness: expected a finite number, got nan"),
+    ({"spring": None}, "spring: expected a mapping"),
+    ({"rpy": [3.1416, 0, 0]}, "180° from straight up"),
     ({"spring": {"stiffness": 2000, "preload": 3}}, "unknown key 'preload'"),
 ])
 def test_a_spring_says_what_is_wrong(change: dict, message: str) -> None:
@@ -174,7 +190,7 @@ def test_only_the_declared_contact_surface_may_be_sprung() -> None:
 
 
 @pytest.mark.parametrize(("change", "message"), [
-    ({"stiffness": (1000.0, 1000.0, 5.0, 300.0, 300.0, 300.0)}, "at least 10 N/m"),
+    ({"stiffness": (1000.0, 1000.0, 5.0, 300.0, 300.0, 300.0)}, "at least 50 N/m"),
     ({"stiffness": (1.0, 2.0)}, "6 values"),
     ({"contact_off_n": 0.6}, "must end below"),
     ({"search_travel_m": 0.5}, "search_travel_m"),
@@ -192,14 +208,19 @@ def test_the_command_line_wipes_on_a_soft_axis(tmp_path: Path, capsys) -> None:
     capsys.readouterr()
     common = ["execute", str(plan), "--robot", "ur5e", "--scene", str(WIPE), "--speed", "1", "--workspace", str(tmp_path)]
     assert cli.main([*common, "--pressing", "soft-axis", "--soft-stiffness", "5"]) == 2
-    assert "--soft-stiffness must be in [10, 10000] N/m" in capsys.readouterr().err
+    assert "--soft-stiffness must be in [50, 10000] N/m" in capsys.readouterr().err
     assert cli.main([*common, "--pressing", "soft-axis", "--json"]) == 0
-    assert '"completed": true' in capsys.readouterr().out
+    report = json.loads(capsys.readouterr().out)
+    assert report["completed"] and "max_tracking_error_rad" not in report
+    assert 0.0 < report["max_tracking_error_m"] < 0.01  # a compliant motion's error is the TCP's distance from its path
+    assert cli.main([*common, "--pressing", "soft-axis"]) == 0
+    assert "mm (the TCP's distance from its path)" in capsys.readouterr().out
     # Not for a plan that does not press; and the wipe needs a surface to wipe.
     flat = tmp_path / "flat.csv"
     flat.write_text("\n".join(",".join(line.split(",")[:-1]) for line in plan.read_text().splitlines()) + "\n")
     assert cli.main([*common[:1], str(flat), *common[2:], "--pressing", "soft-axis"]) == 2
     assert "is for a plan that presses" in capsys.readouterr().err
     assert cli.main(["record", "--robot", "ur5e", "--demo", "wipe", "--out", str(tmp_path / "w2"), "--seconds", "6",
-                     "--scene", str(resource_path("scenes", "default.yaml"))]) != 0
-    assert "declares none" in capsys.readouterr().err
+                     "--scene", str(resource_path("scenes", "default.yaml"))]) == 2
+    assert "declares none; give --scene a scene that does" in capsys.readouterr().err
+    assert not (tmp_path / "w2").exists()

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from kinteach_gui.core.resources import resource_path
+from kinteach_gui.engine.events import ContactMode
 from tests.ui.workflow import App, close_app, open_app
 
 pytestmark = pytest.mark.slow
@@ -59,16 +60,24 @@ def _checked(app: App, motion: Path):
     return execute
 
 
-def _run(app: App, execute) -> list[tuple[str, bool]]:
-    """Execute and wait for the end: what the progress line said, and whether Contact could be changed, meanwhile."""
+def _run(app: App, execute) -> tuple[list[tuple[str, bool]], np.ndarray]:
+    """Execute and wait for the end: what the progress line said and whether Contact could be changed, meanwhile; and
+    the engine's contact snapshots while pressing (wanted, commanded, measured [N])."""
     execute.execute_button.click()
-    seen = []
-    app.wait(lambda: seen.append((execute.run_label.text(), execute.pressing_box.isEnabled()))
-             or "Last run" in execute.run_label.text(), timeout_s=120)
+    seen, forces = [], []
+
+    def look() -> bool:
+        seen.append((execute.run_label.text(), execute.pressing_box.isEnabled()))
+        contact = app.engine.status.contact
+        if contact is not None and contact.mode is ContactMode.CONTACT:
+            forces.append((contact.wanted, contact.commanded, contact.measured))
+        return "Last run" in execute.run_label.text()
+
+    app.wait(look, timeout_s=120)
     assert "Last run completed" in execute.run_label.text(), execute.run_label.text()
     measured = execute.force_live.curves[2].getData()[1]
     assert measured is not None and np.max(measured) > 2.0  # it pressed, and the screen showed it
-    return seen
+    return seen, np.array(forces)
 
 
 def test_a_writing_demonstration_is_learned_with_its_force_and_run_pressing(pen_app) -> None:
@@ -79,7 +88,8 @@ def test_a_writing_demonstration_is_learned_with_its_force_and_run_pressing(pen_
     assert not learn.force_check.isEnabled() and not learn.force_check.isChecked()
     execute = _checked(pen_app, saved)
     assert execute.pressing.currentData() == "force" and execute.pressing_settings() is None
-    seen = _run(pen_app, execute)
+    seen, forces = _run(pen_app, execute)
+    assert np.any(np.abs(forces[:, 1] - forces[:, 0]) > 0.05)  # the engine's force loop commanded its own force
     assert any(text.startswith("Executing with force control:") and ", pressing (wanted" in text for text, _ in seen), seen[-5:]
 
 
@@ -90,7 +100,8 @@ def test_a_wipe_runs_on_a_soft_axis_chosen_in_the_execute_tab(wipe_app) -> None:
     assert execute.soft_stiffness.isVisible() and execute.pressing_settings().stiffness[2] == 100.0
     execute.soft_stiffness.setValue(200.0)
     assert execute.pressing_settings().stiffness[2] == 200.0
-    seen = _run(wipe_app, execute)
+    seen, forces = _run(wipe_app, execute)
+    assert len(forces) > 10 and np.all(forces[:, 1] == forces[:, 0])  # the engine ran the soft axis: no force loop
     running = [enabled for text, enabled in seen if text.startswith("Executing on a soft axis:")]
     assert running and not any(running), seen[-5:]  # shown while it ran, and locked then
     assert execute.pressing_box.isEnabled()

@@ -281,9 +281,11 @@ class URBackend:
 
     # ----------------------------------------------------------- commands
     def set_freedrive(self, enabled: bool) -> None:
-        # Tagged with the STOPs so far: STOP travels through shared memory, faster than this queue, and the driver
-        # drops a freedrive that a later STOP overtook.
-        self._send(("freedrive", bool(enabled), self._shared.read_stop()[0]))
+        # Through the shared memory like STOP, not the command queue: the driver sees it at its next cycle whatever the
+        # machine's load (the queue's feeder thread may lag by many cycles), and a later STOP still wins.
+        if self._process is None:
+            raise RobotConnectionError("the robot is not connected")
+        self._shared.request_freedrive(bool(enabled))
 
     def command(self, target: Target) -> None:
         self.info.accepts(target)

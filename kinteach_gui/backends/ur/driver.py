@@ -4,8 +4,8 @@ Why a process of its own: ur-rtde's constructors hold the GIL while they connect
 a dropped connection makes servoJ block for ~4 s while ur-rtde reconnects, and connecting the
 control interface stops whatever program runs on the robot and uploads ur-rtde's script. So
 the app never calls ur-rtde from its GUI or engine thread: it starts this process, sends
-discrete commands on a queue, streams joint references and reads measured cycles through
-`SharedState`.
+acknowledge and disconnect on a queue, streams joint references, STOP and freedrive requests and
+reads measured cycles through `SharedState`.
 
 One loop, locked to the controller: wait for the next RTDE time stamp, read the state, look
 for faults, then send exactly one thing: servoJ toward the latest reference (tracking), or a
@@ -196,6 +196,7 @@ class _Driver:
         self.last_t = -1.0
         self.last_seen = time.monotonic()
         self.stops_seen = 0
+        self.freedrive_seen = 0  # the newest freedrive request acted on (`SharedState.request_freedrive`)
         self.cancelled_ref = 0
         self.reference: np.ndarray | None = None
         self.cause = ""
@@ -331,6 +332,20 @@ class _Driver:
             if self.mode is not DriverMode.FAULT:
                 self._leave_mode()
                 self.mode = DriverMode.HOLD
+        request = self.shared.read_freedrive()  # None while the app writes it: read again next cycle
+        if request is not None and request[0] != self.freedrive_seen:
+            self.freedrive_seen, enabled, stops_before = request
+            # Asked before a STOP that has reached us: STOP wins. In a fault, nothing changes mode.
+            if stops_before >= self.stops_seen and self.mode is not DriverMode.FAULT:
+                self._leave_mode()  # a failure here is a fault already
+                if self.mode is not DriverMode.FAULT:
+                    self.mode = DriverMode.HOLD
+                    if enabled:
+                        try:
+                            self._call("teachMode" if self.version < (5, 10) else "freedriveMode")
+                            self.mode = DriverMode.FREEDRIVE
+                        except _Fault as fault:
+                            self._fault(str(fault))
         while True:
             try:
                 command, *args = self.commands.get_nowait()
@@ -338,16 +353,7 @@ class _Driver:
                 return True
             if command == "disconnect":
                 return False
-            if command == "freedrive" and args[1] < self.stops_seen:
-                continue  # asked before a STOP that has reached us first: STOP wins
-            if command == "freedrive" and self.mode is not DriverMode.FAULT:
-                self._leave_mode()
-                if args[0]:
-                    self._call("teachMode" if self.version < (5, 10) else "freedriveMode")
-                    self.mode = DriverMode.FREEDRIVE
-                else:
-                    self.mode = DriverMode.HOLD
-            elif command == "acknowledge":
+            if command == "acknowledge":
                 self._acknowledge()
 
     def _leave_mode(self) -> None:

@@ -1,7 +1,7 @@
 """The shared memory between the app and the UR driver process.
 
-One block of float64: a header, the streamed joint reference (app → driver), a fault text
-(driver → app) and a ring of measured cycles (driver → app). No locks: each side writes only
+One block of float64: a header, the streamed joint reference, STOP and the freedrive request
+(app → driver), a fault text (driver → app) and a ring of measured cycles (driver → app). No locks: each side writes only
 its own fields, and a reader detects a torn copy by sequence numbers written before and
 after the data (x86 writes aligned 8-byte words atomically).
 """
@@ -33,12 +33,14 @@ class _Layout:
 
     def __init__(self, n: int) -> None:
         self.n = n
-        # header: cycles written, reference (seq, q, qd), stop (count, last cancelled reference), fault text (seq, length)
+        # header: cycles written, reference (seq, q, qd), stop (count, last cancelled reference), fault text (seq, length),
+        # freedrive request (seq, on, STOPs before it)
         self.written, self.ref_seq, self.ref_q = 0, 1, 2
         self.ref_qd = self.ref_q + n
         self.stop_count = self.ref_qd + n
         self.stop_ref, self.text_seq, self.text_len = self.stop_count + 1, self.stop_count + 2, self.stop_count + 3
-        self.header = self.text_len + 1
+        self.drive_seq, self.drive_on, self.drive_stops = self.text_len + 1, self.text_len + 2, self.text_len + 3
+        self.header = self.drive_stops + 1
         # record: seq, t, q, qd, target q, TCP (6), force (6), modes..., end seq
         self.seq, self.t, self.q = 0, 1, 2
         self.qd, self.target = self.q + n, self.q + 2 * n
@@ -132,6 +134,25 @@ class SharedState:
     def read_stop(self) -> tuple[int, int]:
         """(stop requests so far, the last reference they cancel)."""
         return int(self._header[self._l.stop_count]), int(self._header[self._l.stop_ref])
+
+    def request_freedrive(self, enabled: bool) -> int:
+        """Ask for freedrive on or off; returns the request's sequence number. It carries the STOPs requested so far,
+        and the driver drops it if a later STOP has reached it first. Only the newest request counts."""
+        seq = int(self._header[self._l.drive_seq]) + 1
+        self._header[self._l.drive_seq] = -1.0  # being written
+        self._header[self._l.drive_on] = 1.0 if enabled else 0.0
+        self._header[self._l.drive_stops] = self._header[self._l.stop_count]
+        self._header[self._l.drive_seq] = seq
+        return seq
+
+    def read_freedrive(self) -> tuple[int, bool, int] | None:
+        """(seq, on, STOPs requested before it) of the newest freedrive request (seq 0: none yet), or None while it
+        is being written."""
+        seq = self._header[self._l.drive_seq]
+        on, stops = self._header[self._l.drive_on], self._header[self._l.drive_stops]
+        if seq < 0 or self._header[self._l.drive_seq] != seq:
+            return None
+        return int(seq), bool(on), int(stops)
 
     def read_reference(self) -> tuple[int, np.ndarray, np.ndarray] | None:
         """(seq, q, qd) of the latest reference, or None while it is being written."""

@@ -201,7 +201,7 @@ class AppController(QObject):
         session.events.status.connect(self._show_fault)
         session.feed.start()
         session.refresh_library()
-        self._show_fault(self._link.status)
+        self._show_fault()
 
     @Slot(object)
     def _show_status(self, batch) -> None:
@@ -222,11 +222,15 @@ class AppController(QObject):
             text += f" — FAULT: {'; '.join(status.faults)}"
         self.main_window.robot_state_label.setText(text)
         if bool(status.faults) != self.main_window.fault_banner.isVisible():
-            self._show_fault(status)
+            # The poll saw the fault before the engine's status event came through the queue: every listener hears
+            # it now, so the banner and the controls a fault locks change together, in this turn of the event loop.
+            self.session.events.status.emit(status)
 
     @Slot(object)
-    def _show_fault(self, status) -> None:
+    def _show_fault(self, _status=None) -> None:
+        # The newest snapshot, not the signal's: a queued older status must not hide a fault the poll has shown.
         if self.main_window is not None:
+            status = self._link.status
             self.main_window.show_fault("; ".join(status.faults) if status.faults else None)
 
     @Slot()

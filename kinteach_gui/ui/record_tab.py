@@ -411,8 +411,9 @@ class RecordTab(QWidget):
         self.counters.setText(f"samples {status.recorded} · rate {rate_text} · dropped {self._missing}")
 
     @Slot(object)
-    def _on_status(self, status) -> None:
-        self._update_controls(status)
+    def _on_status(self, _status) -> None:
+        # The newest snapshot: a status event queued behind the one the app forwarded from its poll is older.
+        self._update_controls(self.engine.status)
 
     def _update_controls(self, status) -> None:
         state, recording = status.state, status.recording

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -217,6 +218,24 @@ def test_an_engine_fault_is_shown_and_the_app_recovers_to_a_safe_state(app: App,
     assert not execute.can_execute  # the old check does not survive a fault
     app.check()
     assert execute.can_execute  # and a new one works
+
+
+def test_a_fault_the_live_poll_sees_first_locks_the_controls_with_the_banner(app: App, motion: Path) -> None:
+    """On a loaded machine the feed's poll can see a fault before the engine's status event reaches the main thread:
+    the banner and the controls a fault locks still change in the same turn of the event loop."""
+    execute = app.execute
+    app.check()
+    assert execute.can_execute, execute.verdict.text()
+    app.engine._backend.fault("protective stop: joint 3 torque limit")
+    deadline = time.monotonic() + 10.0
+    while not app.engine.status.faults:  # no Qt event is processed meanwhile: the status event stays queued
+        assert time.monotonic() < deadline, "the engine did not take the fault"
+        time.sleep(0.005)
+    app.controller.session.feed.poll()
+    assert app.window.fault_banner.isVisible()
+    assert not execute.can_execute and not app.record.record_button.isEnabled()
+    app.qtbot.wait(50)  # the queued, older status events arrive: nothing unlocks or hides the fault
+    assert app.window.fault_banner.isVisible() and not execute.can_execute and not app.record.record_button.isEnabled()
 
 
 def test_the_approach_to_a_distant_start_is_offered_and_checked(app: App, motion: Path) -> None:

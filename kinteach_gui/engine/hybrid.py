@@ -252,6 +252,13 @@ class HybridTracker(PressingTracker):
         # A surface higher than taught stops the tool short of its path before force is wanted: it rests on it, from the
         # air, while it keeps the tool short of the path by no more than the approach may travel.
         short = float(error @ axis)  # how far the path lies beyond the tool along its axis [m]
+        if self._resting and self._in_contact and short > s.approach_travel_m and self.force_wanted < self._resting_n:
+            # Resting further would leave the tool that far from a path it could only regain by pressing into the
+            # surface (the path's impedance, or a lift-off offset fading into it): the cell is not what was taught.
+            self.end(RunOutcome.TUBE, f"the surface is higher than taught: the tool rests on it {short * 1000:.0f} mm "
+                     f"short of its path along its axis (at most {s.approach_travel_m * 1000:.0f} mm) at plan time "
+                     f"{self.t_plan - self.plan.times[0]:.2f} s", measured)
+            return None
         resting = self._in_contact and short <= s.approach_travel_m and self.force_wanted < self._resting_n and (
             short > 0.0 if self._resting else (self.mode is ContactMode.AIR and short > s.stall_start_m))
         self._resting = resting
@@ -300,6 +307,10 @@ class HybridTracker(PressingTracker):
             return CartesianTarget(pose, target.twist, self._hybrid_stiffness, frame, force_axis=2,
                                    force=self.force_commanded, max_speed=s.approach_speed)
         wanted = self._resting_n if resting else self.force_wanted
+        twist = target.twist
+        if resting:  # the path goes on into the surface: its velocity there is not fed forward (D v, 12 N at 6 cm/s)
+            twist = np.array(twist)
+            twist[:3] -= (twist[:3] @ axis) * axis
         difference = wanted - self.force_measured
         command = wanted
         if s.force_loop:
@@ -308,7 +319,7 @@ class HybridTracker(PressingTracker):
         self.force_commanded = float(np.clip(command, 0.0, self.limits.max_force_n))
         if self.force_commanded != command and s.force_loop:  # clamped: the integrator stops winding up
             self._integral -= difference * self.dt
-        return CartesianTarget(pose, target.twist, self._hybrid_stiffness, frame, force_axis=2,
+        return CartesianTarget(pose, twist, self._hybrid_stiffness, frame, force_axis=2,
                                force=self.force_commanded, max_speed=s.approach_speed)
 
     def _descent_ahead(self, reference: np.ndarray, axis: np.ndarray) -> float:
@@ -353,7 +364,7 @@ class SoftAxisTracker(PressingTracker):
         self.settings = settings
         self._soft_stiffness = np.array(settings.stiffness)
         self._offset = 0.0  # the reference's offset beyond the path along the tool axis [m]
-        self._searching_since: float | None = None  # force wanted, none measured, since [s]
+        self._searching_since: float | None = None  # force wanted, none measured, since this plan time [s]
 
     def step(self, measured: RobotState) -> CartesianTarget | None:
         s = self.settings
@@ -374,12 +385,23 @@ class SoftAxisTracker(PressingTracker):
         if not searching:
             self._searching_since = None
         elif self._searching_since is None:
-            self._searching_since = measured.t
-        if searching and (beyond > s.search_travel_m or measured.t - self._searching_since > s.search_time_s):
-            self.end(RunOutcome.TUBE, f"no surface found: {wanted:.1f} N wanted for "
-                     f"{measured.t - self._searching_since:.1f} s and no contact measured, the tool "
-                     f"{beyond * 1000:.0f} mm past its path along its axis (at most {s.search_travel_m * 1000:.0f} mm "
-                     f"and {s.search_time_s:g} s) at plan time {self.t_plan - self.plan.times[0]:.2f} s", measured)
+            self._searching_since = self.t_plan
+        # In the plan's time, not the robot's: at a low speed (or the slider low) the path takes longer to reach the
+        # surface, and a held arm is the stall's to end.
+        searched = self.t_plan - self._searching_since if searching else 0.0
+        if searching and (beyond > s.search_travel_m or searched > s.search_time_s):
+            self.end(RunOutcome.TUBE, f"no surface found: {wanted:.1f} N wanted for {searched:.1f} s of the plan and no "
+                     f"contact measured, the tool {beyond * 1000:.0f} mm past its path along its axis (at most "
+                     f"{s.search_travel_m * 1000:.0f} mm and {s.search_time_s:g} s) at plan time "
+                     f"{self.t_plan - self.plan.times[0]:.2f} s", measured)
+            return None
+        if self.mode is ContactMode.CONTACT and wanted > s.contact_on_n and beyond > s.search_travel_m:
+            # Contact measured, yet the tool far past its path: the surface gave way, or the sensor reads a force that
+            # is not there (then the offset, f/k, is not bounded by any surface).
+            self.end(RunOutcome.TUBE, f"the tool went {beyond * 1000:.0f} mm past its path along its axis while "
+                     f"measuring {self.force_measured:.1f} N of contact (at most {s.search_travel_m * 1000:.0f} mm): the "
+                     f"surface is lower or softer than taught, or the force sensor is off by that much; check it at rest "
+                     f"(plan time {self.t_plan - self.plan.times[0]:.2f} s)", measured)
             return None
         self._account(counted, measured)
         breach = self.breach(measured)

@@ -82,7 +82,7 @@ def _sprung_bodies(worldbody: ET.Element, asset: ET.Element, scene: Scene) -> li
         body = ET.SubElement(worldbody, "body", name=f"sprung:{shape.name}", gravcomp="1")
         _place(body, shape.parent_T_shape)
         spring = shape.spring
-        # Its stops are stiff (a 2 ms limit, critically damped): at MuJoCo's default a released plate rose up to 2 mm
+        # Its stops are stiff (a 4 ms time constant, twice the 2 ms step, critically damped): at MuJoCo's default a released plate rose up to 2 mm
         # above where it stands, into the space the check keeps free.
         ET.SubElement(body, "joint", name=sprung_joint_name(shape), type="slide", axis="0 0 1",
                       stiffness=f"{spring.stiffness:g}", damping=f"{spring.damping:g}", range=_fmt([-spring.travel, 0.0]),

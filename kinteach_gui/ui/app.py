@@ -214,14 +214,14 @@ class AppController(QObject):
             self.main_window.show_safety(status.safety)
         self._status_ticks = (self._status_ticks + 1) % TEXT_EVERY
         changed = status.state is not self._shown_state
-        if self._status_ticks and not changed and bool(status.faults) == self.main_window.fault_banner.isVisible():
+        if self._status_ticks and not changed and bool(status.faults) != self.main_window.fault_banner.isHidden():
             return  # text at a few hertz (every label change repaints the window), a new state at once
         self._shown_state = status.state
         text = f"Robot: {status.state.value}, t = {status.t:.1f} s"
         if status.faults:
             text += f" — FAULT: {'; '.join(status.faults)}"
         self.main_window.robot_state_label.setText(text)
-        if bool(status.faults) != self.main_window.fault_banner.isVisible():
+        if bool(status.faults) == self.main_window.fault_banner.isHidden():  # isHidden: a hidden window shows no banner
             # The poll saw the fault before the engine's status event came through the queue: every listener hears
             # it now, so the banner and the controls a fault locks change together, in this turn of the event loop.
             self.session.events.status.emit(status)

@@ -433,7 +433,7 @@ def test_connecting_replaces_a_program_left_running_by_another_client() -> None:
             backend.disconnect()
 
 
-def test_a_freedrive_overtaken_by_stop_does_not_switch_on() -> None:
+def test_a_freedrive_overtaken_by_stop_does_not_switch_on_and_one_after_a_stop_does() -> None:
     """A freedrive asked just before a STOP: the driver may see both in one cycle, or the freedrive first; either way
     the arm ends holding, never in freedrive after the STOP."""
     with connected_ur("ur5") as (emulator, backend):
@@ -444,6 +444,13 @@ def test_a_freedrive_overtaken_by_stop_does_not_switch_on() -> None:
             states = [backend.sync() for _ in range(20)]
             assert states[-1].mode is Mode.HOLD, [s.mode for s in states]
             assert not emulator.status()["teach"]
+        for _ in range(5):  # and asked right after a STOP, the driver may see both in one cycle: it switches on
+            backend.stop()
+            backend.set_freedrive(True)
+            states = [backend.sync() for _ in range(20)]
+            assert states[-1].mode is Mode.FREEDRIVE, [s.mode for s in states]
+            backend.set_freedrive(False)
+            assert [backend.sync() for _ in range(20)][-1].mode is Mode.HOLD
 
 
 def test_a_loopback_controller_gets_a_load_tolerant_staleness_bound_and_a_real_one_does_not() -> None:

@@ -116,7 +116,8 @@ def steady(taught: Taught, when: np.ndarray, margin_s: float = 0.3) -> np.ndarra
 
 
 class Sensorless:
-    """The simulation, told to have no force-controlled axis, or no force sensor, or a sensor that fails mid-run."""
+    """The simulation, told to have no force-controlled axis, or no force sensor, or a sensor that fails mid-run, or
+    one that reads 3 N of pressing that is not there."""
 
     def __init__(self, backend: SimulationBackend, change: str) -> None:
         self._backend, self._change, self._cycles = backend, change, 0
@@ -143,4 +144,6 @@ class Sensorless:
         self._cycles += 1
         if self._change == "nan" and self._cycles > 1500:
             return dataclasses.replace(state, wrench=np.full(6, np.nan))
+        if self._change == "offset":  # a sensor 3 N off, as if pressed (the tool points down)
+            return dataclasses.replace(state, wrench=state.wrench + np.array([0.0, 0.0, 3.0, 0.0, 0.0, 0.0]))
         return state

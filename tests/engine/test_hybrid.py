@@ -69,6 +69,21 @@ def test_a_lowered_board_is_found_by_approaching_at_the_set_speed(tmp_path: Path
     assert lowered.tcp[:, 2].min() < -0.015  # it wrote on the board where it was
 
 
+def test_a_board_much_higher_than_taught_ends_the_run_resting_on_it(tmp_path: Path, writing: Taught) -> None:
+    """40 mm higher, beyond the 30 mm an approach may travel: the pen rests on it until the path is 30 mm below, then
+    the run ends saying so, instead of pressing toward the path."""
+    source = copy.deepcopy(load_scene(PEN).source)
+    source["table"]["top"] = 0.04
+    raised = PressingRun(tmp_path, writing, world=scene_from_dict(source), bias=BIAS)
+    assert raised.result.outcome is RunOutcome.TUBE, raised.result.reason
+    assert "the surface is higher than taught" in raised.result.reason and "(at most 30 mm)" in raised.result.reason
+    # The pen strikes the board at its travel speed (nothing slows a path for a surface the cell does not have), then
+    # rests on it: 1 N and the unmodelled 2 N, not the path's impedance or its velocity pushing it in.
+    touched = raised.t[np.argmax(raised.force > 0.5)]
+    assert raised.force[raised.t > touched + 0.3].max() <= 1.0 + 2.0 + 0.5
+    assert raised.tcp[:, 2].min() > 0.035
+
+
 def test_holding_the_arm_in_the_air_stalls_the_motion_and_it_resumes_on_its_path(tmp_path: Path, writing: Taught) -> None:
     free = PressingRun(tmp_path / "free", writing, bias=BIAS)
     # [s from the run's first cycle]: the pen in the air, gripped at 4 cm/s on its way down (the plan would take it to

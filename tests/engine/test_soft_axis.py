@@ -88,9 +88,9 @@ def test_the_force_loop_holds_the_taught_force_on_a_raised_plate(tmp_path: Path,
     assert raised.result.outcome is RunOutcome.COMPLETED, raised.result.reason
     assert raised.result.duration_s <= 1.05 * wiping.times[-1]  # it rested on the plate met early: it did not stall
     force_rms, _, error, when = raised.aligned(wiping, axes=slice(0, 2))
-    assert abs(np.mean(error[steady(wiping, when)])) <= 0.3  # measured −0.003 N
+    assert abs(np.mean(error[steady(wiping, when)])) <= 0.3  # measured +0.018 N
     # The plate is touched 15 mm early, where no force is wanted yet: the tool rests on it (1 N), it does not strike.
-    assert force_rms <= 1.5 and raised.force.max() <= wiping.force.max() + 2.0  # measured 1.18 N; 10.3 N (demo 10.1)
+    assert force_rms <= 1.5 and raised.force.max() <= wiping.force.max() + 2.0  # measured 0.65 N; 10.3 N (demo 10.1)
 
 
 @pytest.mark.parametrize("stiffness", [100.0, 1000.0])
@@ -105,6 +105,29 @@ def test_without_the_plate_the_soft_axis_stops_short_of_the_table(tmp_path: Path
     assert gone.force.max() == 0.0 and gone.tcp[:, 2].min() > PLATE_TOP_M - 0.04
     speed = np.linalg.norm(np.diff(gone.tcp[:, :3], axis=0), axis=1) / np.diff(gone.t)
     assert speed.max() < 0.25  # looking for the plate no faster than a compliant motion may move
+
+
+def test_a_sensor_reading_a_force_that_is_not_there_cannot_take_the_soft_axis_deep(tmp_path: Path,
+                                                                                    wiping: Taught) -> None:
+    """3 N off, the sensor reads contact in the air: no search starts, and the reference lies f/k beyond the path with
+    no plate to stop the tool. The 30 mm bound holds in contact too, and says what to look at."""
+    made: list = []
+
+    def factory(_settings):
+        made.append(Sensorless(SimulationBackend("ur5e", _plate_moved(dx=-0.8), q0=wiping.plan.positions[0]), "offset"))
+        return made[-1]
+
+    engine = Engine(factory, require_heartbeat=False)
+    engine.connect(ConnectionSettings("ur5e", "sim", workspace=tmp_path, scene=WIPE))
+    try:
+        certified = engine.validate(wiping.plan, limits=LIMITS).certified
+        result = engine.wait_for_run(engine.execute_compliant(certified, hybrid=SoftAxisSettings()), 120, heartbeat=False)
+        lowest = min(state.tcp_pose[2] for state in made[0].samples_since(0.0))
+    finally:
+        engine.shutdown()
+    assert result.outcome is RunOutcome.TUBE, result.reason
+    assert "while measuring 3.0 N of contact (at most 30 mm)" in result.reason and "force sensor" in result.reason
+    assert lowest > PLATE_TOP_M - 0.04
 
 
 def test_a_soft_axis_needs_a_force_sensor_but_no_force_controlled_axis(tmp_path: Path, wiping: Taught) -> None:

@@ -325,6 +325,9 @@ class _Driver:
 
     def _commands(self) -> bool:
         """Apply queued commands; False when asked to disconnect."""
+        # The freedrive request before the STOPs: one asked after a STOP then finds that STOP counted, and one asked
+        # before it is dropped.
+        request = self.shared.read_freedrive()  # None while the app writes it: read again next cycle
         count, cancelled = self.shared.read_stop()
         if count != self.stops_seen:
             self.stops_seen = count
@@ -332,7 +335,6 @@ class _Driver:
             if self.mode is not DriverMode.FAULT:
                 self._leave_mode()
                 self.mode = DriverMode.HOLD
-        request = self.shared.read_freedrive()  # None while the app writes it: read again next cycle
         if request is not None and request[0] != self.freedrive_seen:
             self.freedrive_seen, enabled, stops_before = request
             # Asked before a STOP that has reached us: STOP wins. In a fault, nothing changes mode.

@@ -143,8 +143,8 @@ Target = JointTarget | CartesianTarget
 class UnsupportedControlMode(InputError):
     """A backend was sent a kind of reference it does not implement."""
 
-    def __init__(self, backend: str, mode: ControlMode, supported: Iterable[ControlMode]) -> None:
-        super().__init__(f"{backend} does not accept {mode.value} references; it accepts "
+    def __init__(self, backend: str, mode: ControlMode, supported: Iterable[ControlMode], why: str = "") -> None:
+        super().__init__(f"{backend} does not accept {mode.value} references{f' ({why})' if why else ''}; it accepts "
                          f"{', '.join(m.value for m in supported)}")
 
 
@@ -169,6 +169,8 @@ class BackendInfo:
         Cycles follow the wall clock (a robot, the app's simulation). An unpaced simulation
         (tests, the command line) runs as fast as it can, and the engine may wait for its
         recorder instead of dropping samples.
+    why_not : tuple of (ControlMode, str)
+        For a mode this robot's kind offers elsewhere but not here, why (a CB3 has no force/torque sensor).
     """
 
     robot: str
@@ -181,6 +183,7 @@ class BackendInfo:
     capabilities: frozenset[Capability]
     wrench_source: WrenchSource
     paced: bool = True
+    why_not: tuple[tuple[ControlMode, str], ...] = ()
 
     @property
     def dof(self) -> int:
@@ -190,8 +193,13 @@ class BackendInfo:
         """The control mode of ``target``; raises `UnsupportedControlMode` if this robot lacks it."""
         mode = ControlMode.JOINT_POSITION if isinstance(target, JointTarget) else target.mode
         if mode not in self.control_modes:
-            raise UnsupportedControlMode(self.robot, mode, sorted(self.control_modes, key=lambda m: m.value))
+            raise UnsupportedControlMode(self.robot, mode, sorted(self.control_modes, key=lambda m: m.value),
+                                         self.reason_without(mode))
         return mode
+
+    def reason_without(self, mode: ControlMode) -> str:
+        """Why ``mode`` is missing here, or "" when nothing more is known."""
+        return dict(self.why_not).get(mode, "")
 
 
 @dataclass(frozen=True, slots=True)

@@ -2,7 +2,8 @@
 
 Connect KinTeach to it with ``kinteach --backend ur-rtde --host 127.0.0.1`` (or the connect
 screen). While it runs, type a fault name, ``demo NAME SECONDS`` (a simulated hand guides the
-arm, which follows in freedrive), ``status`` or ``quit``. It stops at ``quit``, Ctrl+C or
+arm, which follows in freedrive), ``push FX FY FZ SECONDS`` (the hand leans on the tool: an
+e-Series's sensor feels it), ``status`` or ``quit``. It stops at ``quit``, Ctrl+C or
 SIGTERM.
 """
 
@@ -15,11 +16,13 @@ import signal
 import stat
 import sys
 import threading
+from pathlib import Path
 
 from kinteach_gui.backends.operator import DEMOS
 from kinteach_gui.backends.ur.emulator import UNLOCK_DELAY_S, Fault, URControllerEmulator
 from kinteach_gui.backends.ur.priority import raise_priority
 from kinteach_gui.core.errors import InputError
+from kinteach_gui.robot.scene import load_scene
 
 ROBOTS = ("ur3", "ur5", "ur10", "ur5e")
 
@@ -29,6 +32,9 @@ def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--unlock-delay", type=float, default=UNLOCK_DELAY_S, metavar="S",
                         help=f"a protective stop can be unlocked this long after it (default {UNLOCK_DELAY_S:g} s, "
                              "as on a real controller)")
+    parser.add_argument("--scene", type=Path, metavar="SCENE.yaml",
+                        help="the cell the simulated arm works in: its tool, obstacles and contact surface (default: "
+                             "the table and no tool)")
     parser.add_argument("--lockstep", action="store_true",
                         help="hold each controller cycle until the driver has answered the last one, so that a "
                              "loaded machine does not make cycles late (for tests; a real controller never waits)")
@@ -38,8 +44,9 @@ def add_arguments(parser: argparse.ArgumentParser):
 def run(args: argparse.Namespace) -> int:
     if not (0.0 <= args.unlock_delay <= 60.0):
         raise InputError(f"--unlock-delay must be between 0 and 60 s, got {args.unlock_delay}")
+    scene = None if args.scene is None else load_scene(args.scene)
     raise_priority()
-    emulator = URControllerEmulator(args.robot, unlock_delay_s=args.unlock_delay, lockstep=args.lockstep)
+    emulator = URControllerEmulator(args.robot, unlock_delay_s=args.unlock_delay, lockstep=args.lockstep, scene=scene)
     emulator.start()
     done = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
@@ -47,7 +54,8 @@ def run(args: argparse.Namespace) -> int:
     p = emulator.profile
     print(f"UR emulator: {p.model} ({p.series}, PolyScope {p.polyscope}, {p.rate_hz:g} Hz) on 127.0.0.1 — dashboard "
           f"{emulator.ports[0]}, script {emulator.ports[1]}, RTDE {emulator.ports[2]}", flush=True)
-    print(f"commands: {', '.join(f.value for f in Fault)}, demo NAME SECONDS ({', '.join(DEMOS)}), status, quit",
+    print(f"commands: {', '.join(f.value for f in Fault)}, demo NAME SECONDS ({', '.join(DEMOS)}), "
+          "push FX FY FZ SECONDS, status, quit",
           flush=True)
     threading.Thread(target=_read_commands, args=(emulator, done), daemon=True).start()
     try:
@@ -71,6 +79,12 @@ def _read_commands(emulator: URControllerEmulator, done: threading.Event) -> Non
                 status = emulator.status()
                 status.pop("log")
                 print(json.dumps(status), flush=True)
+            elif words[0] == "push":
+                if len(words) != 5:
+                    raise InputError("expected 'push FX FY FZ SECONDS' (a force on the tool [N, world frame] for a "
+                                     "number of seconds)")
+                emulator.push([float(w) for w in words[1:4]], float(words[4]))
+                print("pushing on the tool", flush=True)
             elif words[0] == "demo":
                 if len(words) != 3:
                     raise InputError(f"expected 'demo NAME SECONDS' with NAME one of {', '.join(DEMOS)}")

@@ -100,7 +100,12 @@ def matrices_to_poses(transforms: np.ndarray) -> np.ndarray:
 
 
 def rotation_log(rotation: np.ndarray) -> np.ndarray:
-    """Rotation vector (axis × angle) [rad] of rotations (..., 3, 3)."""
+    """Rotation vector (axis × angle) [rad] of rotations (..., 3, 3).
+
+    Near 180° the antisymmetric part that gives the axis vanishes (it is 2 sin θ), and the rotation vector taken
+    from it was off by up to 0.5° (a tool pointing down from a base is such a rotation); there the axis comes from
+    the rotation's quaternion instead.
+    """
     r = np.asarray(rotation, dtype=float)
     cos = np.clip((np.trace(r, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
     angle = np.arccos(cos)
@@ -109,12 +114,34 @@ def rotation_log(rotation: np.ndarray) -> np.ndarray:
     small = sin < 1e-9
     scale = np.where(small, 0.5, angle / (2.0 * np.where(small, 1.0, sin)))
     out = vee * scale[..., None]
-    near_pi = small & (angle > 3.0)
-    if np.any(near_pi):  # 180°: axis from the symmetric part
-        for index in zip(*np.nonzero(near_pi)) if r.ndim > 2 else [()]:
-            m = r[index]
-            axis = np.sqrt(np.clip((np.diag(m) + 1.0) / 2.0, 0.0, None))
-            k = int(np.argmax(axis))
-            axis = (m[k] + np.eye(3)[k]) / (2.0 * axis[k]) if axis[k] > 0 else axis
-            out[index] = axis / np.linalg.norm(axis) * np.pi
+    near_pi = angle > 3.0
+    if np.any(near_pi):
+        q = matrix_to_quaternion(r[near_pi] if r.ndim > 2 else r[None])
+        norm = np.linalg.norm(q[:, 1:], axis=1, keepdims=True)
+        exact = q[:, 1:] * (2.0 * np.arctan2(norm, q[:, :1]) / np.maximum(norm, 1e-300))
+        if r.ndim > 2:
+            out[near_pi] = exact
+        else:
+            out = exact[0]
     return out
+
+
+def rotation_exp(vector: np.ndarray) -> np.ndarray:
+    """The rotation matrix (3, 3) of a rotation vector (3,) [rad] (Rodrigues): the inverse of `rotation_log`."""
+    angle = float(np.linalg.norm(vector))
+    if angle < 1e-12:
+        return np.eye(3)
+    k = vector / angle
+    cross = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * cross + (1.0 - np.cos(angle)) * cross @ cross
+
+
+def to_ur_pose(transform: np.ndarray) -> np.ndarray:
+    """A (4, 4) transform as a UR pose (6,): x, y, z [m], rx, ry, rz [rad] (a rotation vector)."""
+    return np.concatenate([transform[:3, 3], rotation_log(transform[:3, :3])])
+
+
+def from_ur_pose(ur_pose) -> np.ndarray:
+    """The (4, 4) transform of a UR pose (6,): x, y, z [m], rx, ry, rz [rad]."""
+    values = np.asarray(ur_pose, dtype=float)
+    return pose(rotation_exp(values[3:]), values[:3])

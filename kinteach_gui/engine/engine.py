@@ -773,8 +773,9 @@ class Engine:
 
     def _require_mode(self, mode: ControlMode) -> None:
         if mode not in self.info.control_modes:
-            raise EngineRefused(f"this robot does not accept {mode.value} motions; it accepts "
-                                f"{', '.join(sorted(m.value for m in self.info.control_modes))}")
+            why = self.info.reason_without(mode)
+            raise EngineRefused(f"this robot does not accept {mode.value} motions{f' ({why})' if why else ''}; it "
+                                f"accepts {', '.join(sorted(m.value for m in self.info.control_modes))}")
 
     def _require_state(self) -> RobotState:
         with self._lock:

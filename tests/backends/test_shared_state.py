@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kinteach_gui.backends.ur.shared_state import DriverMode, SharedState
+from kinteach_gui.backends.ur.shared_state import CartesianReference, DriverMode, SharedState
 
 
 @pytest.mark.parametrize("n", [6, 7])
@@ -34,6 +34,28 @@ def test_references_and_cycles_cross_for_any_number_of_joints(n: int) -> None:
         assert driver.read_freedrive() == (2, False, 2)  # only the newest counts; it knows the STOPs before it
         driver.write_text("protective stop")
         assert app.read_text() == "protective stop"
+    finally:
+        driver.close()
+        app.close()
+
+
+def test_a_cartesian_reference_crosses_whole_and_a_stop_cancels_it_like_a_joint_one() -> None:
+    app = SharedState(create=True, n_joints=6)
+    driver = SharedState(app.name)
+    try:
+        rotation = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+        wanted = CartesianReference(np.array([0.4, -0.1, 0.2, 0.0, 1.0, 0.0, 0.0]), np.array([2e3, 2e3, 0, 200, 200, 200.0]),
+                                    rotation, 0.9, 2, 7.5, 0.02)
+        seq = app.write_cartesian(wanted)
+        got_seq, got = driver.read_reference()
+        assert got_seq == seq and isinstance(got, CartesianReference)
+        for name in ("pose", "stiffness", "base_R_frame"):
+            assert np.array_equal(getattr(got, name), getattr(wanted, name)), name
+        assert (got.damping_ratio, got.force_axis, got.force, got.max_speed) == (0.9, 2, 7.5, 0.02)
+        app.request_stop()
+        assert driver.read_stop() == (1, seq)
+        joint = app.write_reference(np.zeros(6), np.zeros(6))
+        assert joint == seq + 1 and len(driver.read_reference()) == 3  # a joint reference replaces it
     finally:
         driver.close()
         app.close()

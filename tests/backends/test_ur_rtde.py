@@ -463,7 +463,7 @@ def test_a_loopback_controller_gets_a_load_tolerant_staleness_bound_and_a_real_o
 
 
 def test_a_ur_without_cartesian_impedance_says_why_it_cannot_refine() -> None:
-    """This backend streams joint positions only: a refinement (a compliant hold) is refused, saying what it accepts."""
+    """A CB3 streams joint positions only: a refinement (a compliant hold) is refused, saying why and what it accepts."""
     with running_emulator("ur5"):
         engine = _ur_engine()
         try:
@@ -474,8 +474,8 @@ def test_a_ur_without_cartesian_impedance_says_why_it_cannot_refine() -> None:
                              engine.model.joint_names)
             verdict = engine.validate(plan, limits=REFINE_LIMITS)
             assert verdict.ok, verdict.report.first_violation
-            with pytest.raises(EngineRefused, match="does not accept cartesian_impedance motions; it accepts "
-                                                    "joint_position"):
+            with pytest.raises(EngineRefused, match=r"does not accept cartesian_impedance motions \(a CB3 has no "
+                                                    r"force/torque sensor.*\); it accepts joint_position"):
                 engine.refine(verdict.certified)
         finally:
             engine.shutdown()

@@ -59,9 +59,10 @@ def ur_ports(wait_s: float = 1800.0):
 
 
 @contextlib.contextmanager
-def running_emulator(robot: str = "ur5", lockstep: bool = True):
+def running_emulator(robot: str = "ur5", lockstep: bool = True, scene_path=None):
     """The loopback controller in lockstep with the driver: what the tests see does not depend on the load."""
-    with ur_ports(), EmulatorProcess(robot, unlock_delay_s=UNLOCK_DELAY_S, lockstep=lockstep) as emulator:
+    with ur_ports(), EmulatorProcess(robot, unlock_delay_s=UNLOCK_DELAY_S, lockstep=lockstep,
+                                     scene_path=scene_path) as emulator:
         yield emulator
 
 

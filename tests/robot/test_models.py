@@ -8,7 +8,7 @@ import pinocchio as pin
 import pytest
 import yaml
 
-from kinteach_gui.core.transforms import rotation_log
+from kinteach_gui.core.transforms import quaternion_to_matrix, rotation_exp, rotation_log
 from kinteach_gui.robot.catalog import ROBOT_IDS
 from kinteach_gui.robot.collision import load_allowed_pairs
 from kinteach_gui.robot.kinematics import IKSolver, body_poses, flange_poses, jacobian, joint_poses, tcp_poses
@@ -126,3 +126,16 @@ def test_ik_reports_an_unreachable_pose() -> None:
     result = ik.solve(far, model.home)
     assert not result.success
     assert result.position_error_m > 1.0
+
+
+@pytest.mark.parametrize("w", [0.0, 2e-7, -2e-7, 1e-4, 0.05, 0.3, 1.0])
+def test_a_rotation_vector_round_trips_near_half_a_turn_too(w: float) -> None:
+    """A tool pointing down from its base is a rotation of almost 180°: its UR pose (a rotation vector) must give the
+    same rotation back, singly and in a batch (it was 0.5° off at w = 2e-7)."""
+    q = np.array([w, -0.7071, 0.7071, -1e-4])
+    rotation = quaternion_to_matrix(q / np.linalg.norm(q))
+    assert np.abs(rotation_exp(rotation_log(rotation)) - rotation).max() < 1e-12
+    batch = rotation_log(np.stack([rotation, np.eye(3), rotation.T]))
+    for vector, wanted in zip(batch, (rotation, np.eye(3), rotation.T), strict=True):
+        assert np.abs(rotation_exp(vector) - wanted).max() < 1e-12
+    assert np.linalg.norm(rotation_log(rotation)) <= np.pi + 1e-12

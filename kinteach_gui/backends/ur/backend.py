@@ -3,8 +3,8 @@
 The engine thread calls this object as it calls the simulation; nothing here calls ur-rtde.
 `connect` starts `driver.run_driver` in a spawned process and waits for its answer; `sync`
 returns the driver's next measured cycle from shared memory (every cycle, in order, so a
-recording loses none); `command` publishes the joint reference; `stop`, `set_freedrive` and
-`acknowledge_fault` go to the driver at once.
+recording loses none); `command` publishes the reference (joint, or Cartesian in the robot's base
+frame); `stop`, `set_freedrive` and `acknowledge_fault` go to the driver at once.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ import numpy as np
 from kinteach_gui.backends.protocol import (
     BackendInfo,
     Capability,
+    CartesianTarget,
     ControlMode,
     Mode,
     RobotState,
@@ -30,10 +31,10 @@ from kinteach_gui.backends.protocol import (
 )
 from kinteach_gui.backends.ur.dashboard import check_resolves
 from kinteach_gui.backends.ur.driver import DriverConfig, run_driver
-from kinteach_gui.backends.ur.shared_state import Cycle, DriverMode, SharedState
+from kinteach_gui.backends.ur.shared_state import CartesianReference, Cycle, DriverMode, SharedState
 from kinteach_gui.core.errors import ConnectionCancelled, EngineRefused, RobotConnectionError
 from kinteach_gui.core.logs import log_folder
-from kinteach_gui.core.transforms import matrices_to_poses
+from kinteach_gui.core.transforms import matrices_to_poses, matrix_to_quaternion, quaternion_to_matrix, to_ur_pose
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import Scene, default_scene
@@ -48,6 +49,10 @@ DRIVER_SILENCE_S = 0.25
 #: data count as faults only after these [s] (a real controller: `DRIVER_SILENCE_S` and the driver's 50 ms).
 LOOPBACK_SILENCE_S = 1.0
 LOOPBACK_STALE_S = 0.5
+#: Why a CB3 is driven by joint positions only.
+CB3_NO_SENSOR = ("a CB3 has no force/torque sensor: it estimates the wrench from its joint currents, a few newtons off "
+                 "and payload-dependent, too coarse to hold a compliant path or control a contact force; an e-Series "
+                 "(ur5e) measures it at the flange")
 
 
 def is_loopback(host: str) -> bool:
@@ -76,15 +81,18 @@ class URBackend:
         For the TCP: poses are computed from the measured joints with KinTeach's own model and
         tool, in the world frame, as for the simulation.
 
-    What it declares: joint position tracking (servoJ) and freedrive (teach mode). The
+    What it declares: joint position tracking (servoJ) and freedrive (teach mode) on every UR;
+    on an e-Series also Cartesian impedance (an admittance on the measured wrench, through
+    servoL: `admittance`) and a force-controlled axis (the robot's force mode). The
     controller's ``actual_TCP_force`` is the wrench: measured by the flange's force/torque
     sensor on an e-Series (`WrenchSource.SENSOR`), estimated from joint currents on a CB3
-    (`WrenchSource.ESTIMATED`); it is rotated from the robot's base into the world frame.
-    ur-rtde also offers servoL, forceMode and speedL; they are not used yet, so they are not
-    declared.
+    (`WrenchSource.ESTIMATED`); it is rotated from the robot's base into the world frame. The
+    scene's tool centre point is set on the controller for KinTeach's script (setTcp), so
+    servoL, force mode and the wrench are about the same point as the poses reported here.
     """
 
     CONTROL_MODES = frozenset({ControlMode.JOINT_POSITION})
+    SENSOR_MODES = frozenset({ControlMode.CARTESIAN_IMPEDANCE, ControlMode.FORCE_AXIS})
 
     def __init__(self, robot: str, host: str, scene: Scene | None = None, **driver_options) -> None:
         if robot not in MODELS:
@@ -99,7 +107,8 @@ class URBackend:
         folder = log_folder()
         if folder is not None and "log_path" not in driver_options:
             driver_options["log_path"] = str(folder / "ur-driver.log")
-        self._requested = DriverConfig(host, model, series, **driver_options)
+        self._requested = DriverConfig(host, model, series, tcp=tuple(to_ur_pose(self.scene.flange_T_tcp).tolist()),
+                                       **driver_options)
         self.config = self._requested
         self._process = None
         self._shared: SharedState | None = None
@@ -166,10 +175,13 @@ class URBackend:
         self.polyscope = details["polyscope"]
         rate = float(details["rate_hz"])
         self._buffer = collections.deque(maxlen=int(BUFFER_SECONDS * rate))
-        sensor = WrenchSource.SENSOR if self.config.series == "e-Series" else WrenchSource.ESTIMATED
+        e_series = self.config.series == "e-Series"
+        sensor = WrenchSource.SENSOR if e_series else WrenchSource.ESTIMATED
+        modes = self.CONTROL_MODES | self.SENSOR_MODES if e_series else self.CONTROL_MODES
+        why_not = () if e_series else tuple((mode, CB3_NO_SENSOR) for mode in sorted(self.SENSOR_MODES))
         self._info = BackendInfo(self.model.id, self.model.joint_names, self.model.lower.copy(),
                                  self.model.upper.copy(), self.model.velocity_limits.copy(), rate,
-                                 self.CONTROL_MODES, frozenset({Capability.FREEDRIVE}), sensor)
+                                 modes, frozenset({Capability.FREEDRIVE}), sensor, why_not=why_not)
         self._last_cycle_at = time.monotonic()
         first = self._next_state(timeout_s=max(1.0, 20.0 / rate))
         if first is None:
@@ -289,15 +301,35 @@ class URBackend:
 
     def command(self, target: Target) -> None:
         self.info.accepts(target)
-        self._shared.write_reference(target.q, target.qd)
+        if isinstance(target, CartesianTarget):
+            self._shared.write_cartesian(self._in_base(target))
+        else:
+            self._shared.write_reference(target.q, target.qd)
+
+    def _in_base(self, target: CartesianTarget) -> CartesianReference:
+        """``target`` (world frame) as the driver takes it: in the robot's base frame. Its feed-forward twist is not
+        used: servoL's look-ahead smooths the path instead."""
+        base_T_world = np.linalg.inv(self.scene.world_T_base)
+        base_R_world = base_T_world[:3, :3]
+        position = base_T_world[:3, :3] @ target.pose[:3] + base_T_world[:3, 3]
+        quaternion = matrix_to_quaternion(base_R_world @ quaternion_to_matrix(target.pose[3:]))
+        return CartesianReference(np.concatenate([position, quaternion]), target.stiffness.copy(),
+                                  base_R_world @ target.world_R_frame, float(target.damping_ratio),
+                                  -1 if target.force_axis is None else int(target.force_axis), float(target.force),
+                                  float(target.max_speed))
 
     def stop(self) -> None:
         if self._shared is not None:
             self._shared.request_stop()
 
     def set_scene(self, scene: Scene) -> None:
-        # The controller's own TCP setting is the integrator's (PolyScope); ours only names the poses we report.
+        # The tool centre point goes to the controller for KinTeach's own script only (setTcp); the one set in
+        # PolyScope is the integrator's, and other programs keep it.
         self.scene = scene
+        self._requested = dataclasses.replace(self._requested, tcp=tuple(to_ur_pose(scene.flange_T_tcp).tolist()))
+        self.config = dataclasses.replace(self.config, tcp=self._requested.tcp)
+        if self._process is not None:
+            self._send(("tcp", self._requested.tcp))
 
     def reset_cell(self, q: np.ndarray) -> None:
         raise EngineRefused("a real UR cannot be reset to a configuration; jog it there (Move tab) or guide it by hand")
@@ -348,3 +380,4 @@ class URBackend:
         if self._process is None:
             raise RobotConnectionError("the robot is not connected")
         self._commands.put(message)
+

@@ -8,9 +8,16 @@ acknowledge and disconnect on a queue, streams joint references, STOP and freedr
 reads measured cycles through `SharedState`.
 
 One loop, locked to the controller: wait for the next RTDE time stamp, read the state, look
-for faults, then send exactly one thing: servoJ toward the latest reference (tracking), or a
-watchdog kick (holding, freedrive). Any False or exception from ur-rtde is a fault; a fault
-stops the program on the robot (dashboard ``stop``) so nothing can resume by itself.
+for faults, then send exactly one thing: servoJ toward the latest joint reference, servoL toward
+a Cartesian one displaced by the admittance (`admittance`), or a watchdog kick (holding,
+freedrive). A Cartesian reference with a force axis runs in the robot's force mode: that axis of
+its frame is compliant and pushes with the force asked, the others follow servoL; forceMode and
+servoL then take turns, each every second cycle (one command per cycle is what ur-rtde's script
+reads), and the frame, the force and the speed limit follow the reference that way. Once a run has
+asked for force it stays in force mode (on no axis in the air): forceModeStop ends with a stopl in
+ur-rtde's script, so it comes only with STOP, the end of a run or a joint reference. Any False or
+exception from ur-rtde is a fault; a fault stops the program on the robot (dashboard ``stop``) so
+nothing can resume by itself.
 
 Nothing restarts a robot program but an operator's acknowledge (docs/safety.md, rule 4):
 
@@ -39,15 +46,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kinteach_gui.backends.ur.admittance import Admittance
 from kinteach_gui.backends.ur.dashboard import DashboardClient
 from kinteach_gui.backends.ur.priority import raise_priority
-from kinteach_gui.backends.ur.shared_state import DriverMode, SharedState
+from kinteach_gui.backends.ur.shared_state import CartesianReference, DriverMode, SharedState
 from kinteach_gui.core.errors import KinTeachError, RobotConnectionError
+from kinteach_gui.core.transforms import rotation_log
 
 RTDE_PORT = 30004
 OUTPUTS = ["timestamp", "actual_q", "actual_qd", "target_q", "actual_TCP_pose", "actual_TCP_force", "robot_mode",
            "safety_mode", "safety_status_bits", "robot_status_bits", "runtime_state", "speed_scaling"]
 SAFETY_NORMAL, SAFETY_REDUCED = 1, 2
+#: forceMode's type 2: the task frame is used as given (not turned toward the TCP or its motion).
+FORCE_FRAME_AS_GIVEN = 2
+#: [m ×3, rad ×3] forceMode's limits on the axes that are not compliant: how far the TCP may deviate from servoL's pose.
+FORCE_MODE_DEVIATION = (0.05, 0.05, 0.05, 0.3, 0.3, 0.3)
 SAFETY_TEXT = {
     3: "protective stop on the robot (a collision or a joint limit): find the cause on the teach pendant, then "
        "acknowledge",
@@ -83,6 +96,9 @@ class DriverConfig:
         stops at once; this only decides when the silence is called a fault.
     log_path : str
         Where ur-rtde's own printing goes (it writes to stdout and stderr); empty: stderr.
+    tcp : (6,) tuple
+        flange_T_tcp as a UR pose (x, y, z [m], rx, ry, rz [rad]): set on the controller (setTcp, for the control
+        script only) so that servoL, force mode and the measured wrench are about KinTeach's TCP.
     """
 
     host: str
@@ -94,6 +110,7 @@ class DriverConfig:
     watchdog_hz: float = 10.0
     stale_after_s: float = 0.05
     log_path: str = ""
+    tcp: tuple[float, ...] = (0.0,) * 6
 
 
 class _Fault(Exception):
@@ -198,7 +215,10 @@ class _Driver:
         self.stops_seen = 0
         self.freedrive_seen = 0  # the newest freedrive request acted on (`SharedState.request_freedrive`)
         self.cancelled_ref = 0
-        self.reference: np.ndarray | None = None
+        self.reference: np.ndarray | CartesianReference | None = None
+        self.admittance = Admittance()
+        self.force_mode = False  # forceMode was sent since the last forceModeStop
+        self.cycles = 0
         self.cause = ""
         #: The connection itself failed: recovery needs a new driver, not ur-rtde's own reconnect (which
         #: re-uploads its script on its own schedule).
@@ -228,8 +248,13 @@ class _Driver:
         if not self.control.reuploadScript():
             raise RobotConnectionError("the robot did not accept KinTeach's control script (port 30003)")
         self._wait(self.control.isProgramRunning, 5.0, "the control script did not start within 5 s")
+        self._set_tcp(self.config.tcp)
         self.last_t = self.receive.getTimestamp()
         self.last_seen = time.monotonic()
+
+    def _set_tcp(self, tcp) -> None:
+        if not self.control.setTcp([float(v) for v in tcp]):
+            raise RobotConnectionError("the robot refused KinTeach's tool centre point (setTcp returned False)")
 
     def _arm_watchdog(self) -> None:
         """From here on the loop must reach the robot every 1 / ``watchdog_hz`` s, or the robot stops the program."""
@@ -266,7 +291,7 @@ class _Driver:
                 return
             if self.mode is not DriverMode.FAULT:
                 try:
-                    self._act()
+                    self._act(state)
                 except _Fault as fault:
                     self._fault(str(fault))
             self.shared.write_cycle(state["t"], state["q"], state["qd"], state["target"], state["tcp"],
@@ -357,9 +382,17 @@ class _Driver:
                 return False
             if command == "acknowledge":
                 self._acknowledge()
+            elif command == "tcp" and self.mode is not DriverMode.FAULT:
+                try:
+                    self._call("setTcp", [float(v) for v in args[0]])
+                except _Fault as fault:
+                    self._fault(str(fault))
 
     def _leave_mode(self) -> None:
         try:
+            if self.force_mode:
+                self.force_mode = False
+                self._call("forceModeStop")
             if self.mode is DriverMode.TRACKING:
                 self._call("servoStop")
             elif self.mode is DriverMode.FREEDRIVE:
@@ -368,16 +401,46 @@ class _Driver:
             self._fault(str(fault))
         self.reference = None
 
-    def _act(self) -> None:
+    def _act(self, state: dict) -> None:
         reference = self.shared.read_reference()
         if reference is not None and reference[0] > self.cancelled_ref and self.mode is not DriverMode.FREEDRIVE:
+            if not isinstance(self.reference, CartesianReference) or self.mode is not DriverMode.TRACKING:
+                self.admittance.reset()  # a Cartesian run starts from its reference, at rest
             self.reference = reference[1]
             self.mode = DriverMode.TRACKING
-        if self.mode is DriverMode.TRACKING:
+        self.cycles += 1
+        if self.mode is not DriverMode.TRACKING:
+            self._call("kickWatchdog")
+        elif isinstance(self.reference, CartesianReference):
+            self._cartesian(self.reference, state["force"])
+        else:
+            if self.force_mode:
+                self.force_mode = False
+                self._call("forceModeStop")
+                return
             self._call("servoJ", self.reference.tolist(), 0.0, 0.0, self.period, self.config.lookahead_s,
                        self.config.gain)
-        else:
-            self._call("kickWatchdog")
+
+    def _cartesian(self, reference: CartesianReference, wrench) -> None:
+        """servoL toward the reference displaced by the admittance; with a force axis, forceMode every second cycle."""
+        pose = self.admittance.step(reference, np.asarray(wrench, dtype=float), self.period)
+        pressing = reference.force_axis >= 0
+        if (pressing or self.force_mode) and self.cycles % 2 == 0:
+            # Without a force axis but after one: force mode on no axis (all follow servoL) until the run ends, so
+            # that a lift-off is not forceModeStop's stopl.
+            selection = [0] * 6
+            wrench_wanted = [0.0] * 6
+            limits = list(FORCE_MODE_DEVIATION)
+            if pressing:
+                selection[reference.force_axis] = 1
+                wrench_wanted[reference.force_axis] = reference.force
+                limits[reference.force_axis] = reference.max_speed
+            frame = [*reference.pose[:3], *rotation_log(reference.base_R_frame)]
+            self._call("forceMode", frame, selection, wrench_wanted, FORCE_FRAME_AS_GIVEN, limits)
+            self.force_mode = True
+            return
+        servo_time = 2 * self.period if self.force_mode else self.period
+        self._call("servoL", pose.tolist(), 0.0, 0.0, servo_time, self.config.lookahead_s, self.config.gain)
 
     def _call(self, name: str, *args):
         try:

@@ -8,8 +8,14 @@ It serves, on 127.0.0.1 only, what ur-rtde talks to:
   input_double_registers = arguments, output_int_register_0 = 1 ready / 2 done);
 * RTDE (30004), protocol version 2: V, v, O, I, S, P, U and M packages.
 
-The arm is our MuJoCo simulation of the same robot (`SimulationBackend`), stepped at the
-controller's rate: 125 Hz for CB3, 500 Hz for e-Series. Faults can be injected
+The arm is our MuJoCo simulation of the same robot (`SimulationBackend`) in a scene of the
+caller's choice (its tool, obstacles and declared contact surface), stepped at the controller's
+rate: 125 Hz for CB3, 500 Hz for e-Series. servoJ follows joints; servoL follows the TCP the
+client set (set_tcp) through a stiff Cartesian impedance (`SERVO_L_STIFFNESS`: a real
+controller's servoL is stiffer still); force_mode makes one translational axis of its task
+frame compliant, pushing with the force asked at no more than its speed limit (the simulation's
+force axis), and zero_ftsensor tares the wrench. Poses and the wrench go out as a controller
+sends them: in the base frame, about the client's TCP. Faults can be injected
 (`inject`): a dropped connection, protective stop, safeguard stop, emergency stop, speed
 scaling 0, stale time stamps, a delayed handshake, remote control off.
 
@@ -38,11 +44,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinteach_gui.backends.protocol import JointTarget
+from kinteach_gui.backends.corrective_intent import SteadyPush
+from kinteach_gui.backends.protocol import CartesianTarget, JointTarget
 from kinteach_gui.backends.simulation import TIMESTEP, SimulationBackend
 from kinteach_gui.backends.ur import rtde_wire as wire
 from kinteach_gui.core.errors import RobotConnectionError, UnknownChoiceError
-from kinteach_gui.core.transforms import quaternion_to_matrix, rotation_log
+from kinteach_gui.core.transforms import (
+    from_ur_pose,
+    matrix_to_quaternion,
+    pose,
+    poses_to_matrices,
+    rotation_exp,
+    rotation_log,
+    to_ur_pose,
+)
 
 log = logging.getLogger(__name__)
 
@@ -54,7 +69,8 @@ UNLOCK_DELAY_S = 5.0
 LOCKSTEP_SILENCE_S = 0.5
 
 # ur-rtde's command numbers (RTDE::RobotCommand::Type) that the emulator carries out.
-CMD_NONE, CMD_MOVEJ, CMD_SERVOJ, CMD_SERVO_STOP = 0, 1, 11, 16
+CMD_NONE, CMD_MOVEJ, CMD_SERVOJ, CMD_SERVO_STOP, CMD_SERVOL = 0, 1, 11, 16, 24
+CMD_FORCE_MODE, CMD_FORCE_MODE_STOP, CMD_ZERO_FT_SENSOR, CMD_SET_TCP = 6, 7, 8, 29
 CMD_TEACH, CMD_END_TEACH, CMD_PROTECTIVE_STOP, CMD_STOPL, CMD_STOPJ = 18, 19, 31, 33, 34
 CMD_SET_WATCHDOG, CMD_FREEDRIVE, CMD_END_FREEDRIVE, CMD_WATCHDOG, CMD_STOP_SCRIPT = 35, 52, 53, 99, 255
 #: Commands the uploaded script processes every cycle and answers "ready" (its realtime list).
@@ -69,6 +85,10 @@ ROBOT_MODE_NAMES = {3: "POWER_OFF", 4: "POWER_ON", 5: "IDLE", 7: "RUNNING"}
 _SAFETY_BITS = {SAFETY_NORMAL: 1 << 0, SAFETY_PROTECTIVE_STOP: 1 << 2, SAFETY_SAFEGUARD_STOP: 1 << 4,
                 SAFETY_ROBOT_EMERGENCY_STOP: (1 << 6) | (1 << 7)}
 RUNTIME_STOPPED, RUNTIME_PLAYING, RUNTIME_PAUSED = 1, 2, 4
+#: [N/m ×3, N m/rad ×3] How stiffly servoL holds the TCP on its target (the simulation's Cartesian impedance).
+SERVO_L_STIFFNESS = np.array([20000.0, 20000.0, 20000.0, 1000.0, 1000.0, 1000.0])
+#: [s] servoL's target velocity (fed forward) is low-passed over this.
+SERVO_L_VELOCITY_FILTER_S = 0.02
 
 
 class Fault(str, enum.Enum):
@@ -141,16 +161,18 @@ class URControllerEmulator:
         How soon after a protective stop it may be unlocked [s] (5 s on a real controller).
     lockstep : bool
         Hold each cycle until the driver has answered the last one (the module's docstring).
+    scene : Scene, optional
+        The cell the simulated arm works in (default: the table and no tool).
     """
 
     def __init__(self, robot: str, ports: tuple[int, int, int] = (DASHBOARD_PORT, SCRIPT_PORT, RTDE_PORT),
-                 unlock_delay_s: float = UNLOCK_DELAY_S, lockstep: bool = False) -> None:
+                 unlock_delay_s: float = UNLOCK_DELAY_S, lockstep: bool = False, scene=None) -> None:
         self.profile = profile_for(robot)
         self.robot = robot
         self.ports = ports
         self.unlock_delay_s = unlock_delay_s
         self.lockstep = bool(lockstep)
-        self.sim = SimulationBackend(robot, realtime=False)
+        self.sim = SimulationBackend(robot, scene=scene, realtime=False)
         self._lock = threading.RLock()
         self._answered = threading.Condition(self._lock)  # the driver wrote its command register
         self._answers = 0
@@ -181,6 +203,14 @@ class URControllerEmulator:
         self.servo_target: np.ndarray | None = None
         self.servo_time = 0.002
         self.reference = np.zeros(6)
+        self.flange_T_tcp = np.eye(4)  # the client's TCP (set_tcp); the controller's default is the flange
+        self.servo_pose: np.ndarray | None = None  # servoL's target, base_T_tcp (4, 4)
+        self.pose_reference: np.ndarray | None = None  # where servoL's smoothing has got to (4, 4)
+        self.servo_velocity = np.zeros(6)  # fed forward: the target's velocity, filtered [m/s, rad/s], base frame
+        self._target_velocity = np.zeros(6)  # between the last two servoL targets
+        self._target_at = 0.0  # the controller's time of the last new servoL target [s]
+        self.force_mode: tuple[np.ndarray, int, float, float] | None = None  # base_R_task, axis, force [N], speed [m/s]
+        self.ft_zero = np.zeros(6)
         self.last_servo_cycle = -1  # the last cycle whose servoJ moved the target (fault tests)
         self.fault_cycle = -1
         self.log: list[str] = []
@@ -280,6 +310,7 @@ class URControllerEmulator:
         self.teach = False
         self._answered.notify_all()  # no program, no lockstep: the clock goes on at once (the caller holds the lock)
         self.servo_target = None
+        self.servo_pose = self.pose_reference = self.force_mode = None
         self.watchdog_hz = 0.0
         self.outputs_int[0] = 0
         self.sim.stop()
@@ -290,6 +321,13 @@ class URControllerEmulator:
         with self._lock:
             self.sim.operator.play(name, seconds, seed)
 
+    def push(self, force, seconds: float) -> None:
+        """The simulated hand leans on the tool with ``force`` (3,) [N, world frame] for ``seconds`` [s]; the
+        force/torque sensor feels it (an inspection or a refinement by pushing)."""
+        push = SteadyPush(force, seconds)  # raises InputError naming what is wrong
+        with self._lock:
+            self.sim.operator.guide(push)
+
     def status(self) -> dict:
         """What tests and the command line want to know (plain values: it crosses a process pipe)."""
         with self._lock:
@@ -298,7 +336,10 @@ class URControllerEmulator:
                     "teach": self.teach, "safety_mode": SAFETY_NAMES.get(self.safety_mode, str(self.safety_mode)),
                     "q": state.q.tolist(), "qd": state.qd.tolist(), "last_servo_cycle": self.last_servo_cycle,
                     "fault_cycle": self.fault_cycle, "sessions": len(self._sessions), "watchdog_hz": self.watchdog_hz,
-                    "demo_running": self.sim.operator.playing,
+                    "demo_running": self.sim.operator.playing, "servo_l": self.servo_pose is not None,
+                    "force_mode": None if self.force_mode is None else {
+                        "axis": self.force_mode[1], "force": self.force_mode[2], "speed": self.force_mode[3]},
+                    "tcp": to_ur_pose(self.flange_T_tcp).tolist(),
                     "rate_hz": self.profile.rate_hz, "lockstep": self.lockstep, "log": list(self.log[-50:])}
 
     def _note(self, text: str) -> None:
@@ -344,7 +385,9 @@ class URControllerEmulator:
             if self.script is not None:
                 self._run_script(period)
         moving = self.script is not None and self.safety_mode == SAFETY_NORMAL and not self.teach
-        if moving and self.servo_target is not None:
+        if moving and self.servo_pose is not None:
+            self._servo_l(steps, period)
+        elif moving and self.servo_target is not None:
             scale = 0.0 if self.speed_zero else 1.0
             # servoj(q, t): the target is reached in t, slowed by the speed scaling (0 halts it).
             share = min(1.0, scale * period / max(self.servo_time, period))
@@ -357,6 +400,49 @@ class URControllerEmulator:
         else:
             for _ in range(steps):
                 self.sim.sync()
+
+    def _servo_l(self, steps: int, period: float) -> None:
+        """servoL (and force mode): the simulation's Cartesian impedance toward the target, reached in servo time.
+
+        The velocity fed forward is the target's own, measured between servoL commands and low-passed over
+        `SERVO_L_VELOCITY_FILTER_S` (a controller's servo smooths its target; a per-cycle difference of a target that
+        comes every second cycle, late or early, would shake the arm through the impedance's damping)."""
+        scale = 0.0 if self.speed_zero else 1.0
+        share = min(1.0, scale * period / max(self.servo_time, period))
+        previous = self.pose_reference
+        turn = rotation_log(self.servo_pose[:3, :3] @ previous[:3, :3].T)
+        self.pose_reference = pose(rotation_exp(share * turn) @ previous[:3, :3],
+                                   previous[:3, 3] + share * (self.servo_pose[:3, 3] - previous[:3, 3]))
+        self.servo_velocity += min(1.0, period / SERVO_L_VELOCITY_FILTER_S) * (scale * self._target_velocity
+                                                                              - self.servo_velocity)
+        world_T_base = self.sim.scene.world_T_base
+        world_R_base = world_T_base[:3, :3]
+        # The client's TCP → the flange → the simulation's TCP (its scene's tool).
+        world_T_tcp = (world_T_base @ self.pose_reference @ np.linalg.inv(self.flange_T_tcp)
+                       @ self.sim.scene.flange_T_tcp)
+        twist = np.concatenate([world_R_base @ self.servo_velocity[:3], world_R_base @ self.servo_velocity[3:]])
+        target_pose = np.concatenate([world_T_tcp[:3, 3], matrix_to_quaternion(world_T_tcp[:3, :3])])
+        if self.force_mode is None:
+            target = CartesianTarget(target_pose, twist, SERVO_L_STIFFNESS)
+        else:
+            # Nothing fed forward in force mode: through the damping of the contact, a target that comes every
+            # second cycle shook the force by several newtons while the tool slid (0.11 N without).
+            base_R_task, axis, force, speed = self.force_mode
+            target = CartesianTarget(target_pose, np.zeros(6), SERVO_L_STIFFNESS, world_R_base @ base_R_task,
+                                     force_axis=axis, force=force, max_speed=speed)
+        for _ in range(steps):
+            self.sim.command(target)
+            self.sim.sync()
+
+    def _measured(self) -> tuple[np.ndarray, np.ndarray]:
+        """base_T_tcp (4, 4) of the client's TCP and the wrench (6,) on the tool about it, in the base frame, tared."""
+        state = self.sim.latest_state()
+        base_T_world = np.linalg.inv(self.sim.scene.world_T_base)
+        base_T_sim = base_T_world @ poses_to_matrices(state.tcp_pose[None])[0]
+        base_T_tcp = base_T_sim @ np.linalg.inv(self.sim.scene.flange_T_tcp) @ self.flange_T_tcp
+        force = base_T_world[:3, :3] @ state.wrench[:3]
+        torque = base_T_world[:3, :3] @ state.wrench[3:] + np.cross(base_T_sim[:3, 3] - base_T_tcp[:3, 3], force)
+        return base_T_tcp, np.concatenate([force, torque]) - self.ft_zero
 
     def _watchdog(self) -> None:
         if self.watchdog_hz > 0 and self.time - self.watchdog_last > 1.0 / self.watchdog_hz:
@@ -395,9 +481,41 @@ class URControllerEmulator:
             if self.servo_target is None:
                 self.reference = self.sim.latest_state().q.copy()
             self.servo_target = target
+            self.servo_pose = self.pose_reference = None
             script.servoing = True
+        elif cmd == CMD_SERVOL:
+            target = from_ur_pose(self._floats(script, 0, 6))
+            self.servo_time = float(self.inputs_double[script.float_offset + 8]) or 0.002
+            if self.servo_pose is None or np.any(target != self.servo_pose):
+                self.last_servo_cycle = self.cycle
+            if self.pose_reference is None:
+                self.pose_reference = self._measured()[0]
+                self.servo_velocity = np.zeros(6)
+                self._target_velocity = np.zeros(6)
+            elif np.any(target != self.servo_pose):
+                elapsed = max(self.time - self._target_at, 1.0 / self.profile.rate_hz)
+                self._target_velocity = np.concatenate([
+                    target[:3, 3] - self.servo_pose[:3, 3],
+                    rotation_log(target[:3, :3] @ self.servo_pose[:3, :3].T)]) / elapsed
+            if self.servo_pose is None or np.any(target != self.servo_pose):
+                self._target_at = self.time
+            self.servo_pose = target
+            self.servo_target = None
+            script.servoing = True
+        elif cmd == CMD_FORCE_MODE:
+            self._set_force_mode(script)
+        elif cmd == CMD_FORCE_MODE_STOP:  # ur-rtde's script ends force mode with stopl(10)
+            self.force_mode = self.servo_pose = self.pose_reference = self.servo_target = None
+            self.sim.stop()
+            self.reference = self.sim.latest_state().q.copy()
+        elif cmd == CMD_ZERO_FT_SENSOR:
+            self.ft_zero = self.ft_zero + self._measured()[1]
+        elif cmd == CMD_SET_TCP:
+            self.flange_T_tcp = from_ur_pose(self._floats(script, 0, 6))
+            self._note(f"TCP set to {np.round(self._floats(script, 0, 6), 4).tolist()}")
         elif cmd in (CMD_SERVO_STOP, CMD_STOPJ, CMD_STOPL):
             self.servo_target = None
+            self.servo_pose = self.pose_reference = None
             script.servoing = False
             self.sim.stop()
             self.reference = self.sim.latest_state().q.copy()
@@ -426,6 +544,21 @@ class URControllerEmulator:
         elif cmd == CMD_STOP_SCRIPT:
             self._end_program("stop script received")
         # every other command of the script: accepted and done, without effect on the emulated arm
+
+    def _set_force_mode(self, script: _Script) -> None:
+        """force_mode(task_frame, selection, wrench, type, limits): registers float 0–17, int 1 (type), int 2–7."""
+        task = from_ur_pose(self._floats(script, 0, 6))
+        wrench, limits = self._floats(script, 6, 6), self._floats(script, 12, 6)
+        offset = script.int_offset
+        kind = self.inputs_int[offset + 1]
+        selection = [self.inputs_int[offset + 2 + k] for k in range(6)]
+        compliant = [k for k in range(6) if selection[k]]
+        if kind != 2 or any(k >= 3 for k in compliant) or len(compliant) > 1:
+            self._end_program(f"force_mode(type {kind}, selection {selection}): the emulator models type 2 with at most "
+                              "one compliant translational axis")
+            return
+        self.force_mode = (task[:3, :3], compliant[0], float(wrench[compliant[0]]),
+                           float(limits[compliant[0]])) if compliant else None
 
     def _continue_move(self, script: _Script) -> None:
         start, goal, t0, duration = script.move
@@ -593,9 +726,9 @@ class URControllerEmulator:
         if name == "target_q":
             return tuple(self.reference)
         if name == "actual_TCP_pose":  # UR writes poses as x, y, z [m] and a rotation vector [rad]
-            return (*state.tcp_pose[:3], *rotation_log(quaternion_to_matrix(state.tcp_pose[3:])))
+            return tuple(to_ur_pose(self._measured()[0]))
         if name == "actual_TCP_force":
-            return tuple(state.wrench)
+            return tuple(self._measured()[1])
         if name == "robot_mode":
             return self.robot_mode
         if name == "safety_mode":

@@ -11,13 +11,19 @@ import multiprocessing
 from kinteach_gui.core.errors import RobotConnectionError
 
 
-def _serve(robot: str, unlock_delay_s: float, lockstep: bool, pipe) -> None:
+def _serve(robot: str, unlock_delay_s: float, lockstep: bool, scene_path: str | None, pipe) -> None:
     from kinteach_gui.backends.ur.emulator import URControllerEmulator
     from kinteach_gui.backends.ur.priority import raise_priority
+    from kinteach_gui.core.errors import KinTeachError
+    from kinteach_gui.robot.scene import load_scene
 
     raise_priority()
-
-    emulator = URControllerEmulator(robot, unlock_delay_s=unlock_delay_s, lockstep=lockstep)
+    try:
+        scene = None if scene_path is None else load_scene(scene_path)
+    except KinTeachError as exc:
+        pipe.send(("failed", str(exc)))
+        return
+    emulator = URControllerEmulator(robot, unlock_delay_s=unlock_delay_s, lockstep=lockstep, scene=scene)
     try:
         emulator.start()
     except RobotConnectionError as exc:
@@ -39,10 +45,13 @@ def _serve(robot: str, unlock_delay_s: float, lockstep: bool, pipe) -> None:
                 elif request == "demo":
                     emulator.start_demo(*args)
                     pipe.send(("ok", None))
+                elif request == "push":
+                    emulator.push(*args)
+                    pipe.send(("ok", None))
                 elif request == "status":
                     pipe.send(("ok", emulator.status()))
                 else:
-                    pipe.send(("error", f"unknown request {request!r}; valid: inject, demo, status, stop"))
+                    pipe.send(("error", f"unknown request {request!r}; valid: inject, demo, push, status, stop"))
             except Exception as exc:  # answer the caller instead of dying: it decides what to do
                 pipe.send(("error", str(exc)))
     finally:
@@ -50,12 +59,13 @@ def _serve(robot: str, unlock_delay_s: float, lockstep: bool, pipe) -> None:
 
 
 class EmulatorProcess:
-    """Start with `start`; `inject`, `demo`, `status` while it runs; `stop` (or a ``with`` block) ends it."""
+    """Start with `start`; `inject`, `demo`, `push`, `status` while it runs; `stop` (or a ``with`` block) ends it."""
 
-    def __init__(self, robot: str, unlock_delay_s: float = 5.0, lockstep: bool = False) -> None:
+    def __init__(self, robot: str, unlock_delay_s: float = 5.0, lockstep: bool = False, scene_path=None) -> None:
         self.robot = robot
         self.unlock_delay_s = unlock_delay_s
         self.lockstep = lockstep
+        self.scene_path = None if scene_path is None else str(scene_path)
         self._process = None
         self.rate_hz = 0.0
 
@@ -63,7 +73,7 @@ class EmulatorProcess:
         """Raises `RobotConnectionError` if a UR port is busy or the emulator does not come up."""
         context = multiprocessing.get_context("spawn")
         self._pipe, child = context.Pipe()
-        self._process = context.Process(target=_serve, args=(self.robot, self.unlock_delay_s, self.lockstep, child), daemon=True,
+        self._process = context.Process(target=_serve, args=(self.robot, self.unlock_delay_s, self.lockstep, self.scene_path, child), daemon=True,
                                         name="kinteach-ur-emulator")
         self._process.start()
         child.close()
@@ -91,6 +101,9 @@ class EmulatorProcess:
 
     def demo(self, name: str, seconds: float, seed: int = 0) -> None:
         self._ask("demo", name, seconds, seed)
+
+    def push(self, force, seconds: float) -> None:
+        self._ask("push", [float(v) for v in force], float(seconds))
 
     def status(self) -> dict:
         return self._ask("status")

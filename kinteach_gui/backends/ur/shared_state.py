@@ -1,6 +1,7 @@
 """The shared memory between the app and the UR driver process.
 
-One block of float64: a header, the streamed joint reference, STOP and the freedrive request
+One block of float64: a header, the streamed reference (joint, or Cartesian: `CartesianReference`), STOP and the
+freedrive request
 (app → driver), a fault text (driver → app) and a ring of measured cycles (driver → app). No locks: each side writes only
 its own fields, and a reader detects a torn copy by sequence numbers written before and
 after the data (x86 writes aligned 8-byte words atomically).
@@ -28,6 +29,48 @@ class DriverMode(enum.IntEnum):
 _TEXT_WORDS = TEXT_BYTES // 8
 
 
+@dataclass(frozen=True, slots=True)
+class CartesianReference:
+    """A Cartesian impedance reference as the driver uses it: everything in the robot's base frame, for the TCP the
+    driver has set on the controller.
+
+    Attributes
+    ----------
+    pose : (7,) array
+        base_T_tcp wanted: x, y, z [m], qw, qx, qy, qz.
+    stiffness : (6,) array [N/m ×3, N m/rad ×3]
+        Along the axes of ``base_R_frame``.
+    base_R_frame : (3, 3) array
+    damping_ratio : float
+    force_axis : int
+        0, 1, 2: that axis of ``base_R_frame`` is force-controlled by the robot (force mode); −1: none.
+    force : float [N]
+        What the tool exerts on the environment along ``+force_axis``.
+    max_speed : float [m/s]
+        The speed limit along the force axis.
+    """
+
+    pose: np.ndarray
+    stiffness: np.ndarray
+    base_R_frame: np.ndarray
+    damping_ratio: float
+    force_axis: int
+    force: float
+    max_speed: float
+
+    def words(self) -> np.ndarray:
+        return np.concatenate([self.pose, self.stiffness, self.base_R_frame.ravel(),
+                               [self.damping_ratio, self.force_axis, self.force, self.max_speed]])
+
+    @staticmethod
+    def of_words(words: np.ndarray) -> CartesianReference:
+        return CartesianReference(words[:7].copy(), words[7:13].copy(), words[13:22].reshape(3, 3).copy(),
+                                  float(words[22]), int(words[23]), float(words[24]), float(words[25]))
+
+
+CARTESIAN_WORDS = 26
+
+
 class _Layout:
     """Word offsets of the header and of one cycle record, for ``n`` joints."""
 
@@ -37,7 +80,10 @@ class _Layout:
         # freedrive request (seq, on, STOPs before it)
         self.written, self.ref_seq, self.ref_q = 0, 1, 2
         self.ref_qd = self.ref_q + n
-        self.stop_count = self.ref_qd + n
+        # Cartesian reference: kind (0 joint, 1 Cartesian), then `CartesianReference`'s fields
+        self.ref_kind = self.ref_qd + n
+        self.ref_cart = self.ref_kind + 1
+        self.stop_count = self.ref_cart + CARTESIAN_WORDS
         self.stop_ref, self.text_seq, self.text_len = self.stop_count + 1, self.stop_count + 2, self.stop_count + 3
         self.drive_seq, self.drive_on, self.drive_stops = self.text_len + 1, self.text_len + 2, self.text_len + 3
         self.header = self.drive_stops + 1
@@ -123,6 +169,17 @@ class SharedState:
         self._header[self._l.ref_seq] = -1.0  # being written
         self._header[self._l.ref_q:self._l.ref_q + self.n_joints] = q
         self._header[self._l.ref_qd:self._l.ref_qd + self.n_joints] = qd
+        self._header[self._l.ref_kind] = 0.0
+        self._header[self._l.ref_seq] = seq
+        return seq
+
+    def write_cartesian(self, reference: CartesianReference) -> int:
+        """Publish the next reference as a Cartesian one; returns its sequence number (shared with joint references:
+        a STOP cancels either)."""
+        seq = int(self._header[self._l.ref_seq]) + 1
+        self._header[self._l.ref_seq] = -1.0
+        self._header[self._l.ref_cart:self._l.ref_cart + CARTESIAN_WORDS] = reference.words()
+        self._header[self._l.ref_kind] = 1.0
         self._header[self._l.ref_seq] = seq
         return seq
 
@@ -154,14 +211,18 @@ class SharedState:
             return None
         return int(seq), bool(on), int(stops)
 
-    def read_reference(self) -> tuple[int, np.ndarray, np.ndarray] | None:
-        """(seq, q, qd) of the latest reference, or None while it is being written."""
+    def read_reference(self) -> tuple[int, np.ndarray, np.ndarray] | tuple[int, CartesianReference] | None:
+        """(seq, q, qd) or (seq, `CartesianReference`) of the latest reference, or None while it is being written."""
         seq = self._header[self._l.ref_seq]
-        q = self._header[self._l.ref_q:self._l.ref_q + self.n_joints].copy()
-        qd = self._header[self._l.ref_qd:self._l.ref_qd + self.n_joints].copy()
+        kind = self._header[self._l.ref_kind]
+        if kind == 1.0:
+            cartesian = CartesianReference.of_words(self._header[self._l.ref_cart:self._l.ref_cart + CARTESIAN_WORDS])
+        else:
+            q = self._header[self._l.ref_q:self._l.ref_q + self.n_joints].copy()
+            qd = self._header[self._l.ref_qd:self._l.ref_qd + self.n_joints].copy()
         if seq < 0 or self._header[self._l.ref_seq] != seq:
             return None
-        return int(seq), q, qd
+        return (int(seq), cartesian) if kind == 1.0 else (int(seq), q, qd)
 
     # ------------------------------------------------------- driver → app
     def write_cycle(self, t: float, q, qd, target, tcp, force, mode: DriverMode, robot_mode: int, safety_mode: int,

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +41,8 @@ from kinteach_gui.storage.recording import RecordingInfo, RecordingWriter
 
 
 PRESSING_CHOICES = ("force", "soft-axis")
+#: [s] A run whose progress stands still this long is given up (a held arm ends its run sooner by itself).
+IDLE_LIMIT_S = 120.0
 
 
 def add_arguments(parser: argparse.ArgumentParser):
@@ -123,17 +126,16 @@ def run(args: argparse.Namespace) -> int:
             engine.start_recording(writer)
         certified = verdict.certified
         approach = None
-        limit = 120 + 4 * plan.duration / args.speed
         if np.max(np.abs(engine.status.q - certified.start)) > START_TOLERANCE:
             ticket = engine.move_to_start(certified, speed=args.speed, hybrid=pressing if presses else None)
             if not args.json:
                 print(f"moving to the start ({ticket.approach.duration:.1f} s, checked)", flush=True)
             approach = engine.wait_for_run(ticket.approach_id, 60 + 2 * ticket.approach.duration)
-            result = engine.wait_for_run(ticket.plan_id, limit)
+            result = _wait_while_moving(engine, ticket.plan_id)
         else:
             run = (engine.execute_compliant(certified, speed=args.speed, hybrid=pressing) if presses
                    else engine.execute(certified, speed=args.speed))
-            result = engine.wait_for_run(run, limit)
+            result = _wait_while_moving(engine, run)
         if writer is not None:  # the recording may have ended already (a failed disk): wait for its end since it began
             engine.stop_recording()
             recording = engine.wait_for_event(lambda e: e.recording is not None, 60, since=since).recording
@@ -162,6 +164,24 @@ def _failure(outcome: str, reason: str, samples_total: int | None = None) -> dic
 
 def _report(args: argparse.Namespace, document: dict, text: str) -> None:
     print(json.dumps(document, indent=2) if args.json else text, flush=True)
+
+
+def _wait_while_moving(engine: Engine, run_id: int) -> RunResult:
+    """The run's result. A run that goes on making progress is waited for however long it takes (on a loaded
+    machine the engine may step on a fraction of a real robot's cycles, and the plan's time with it); one whose
+    progress stands still for `IDLE_LIMIT_S` is given up: the engine is then shut down, which stops the robot."""
+    seen, since = -1.0, time.monotonic()
+    while True:
+        try:
+            return engine.wait_for_run(run_id, 1.0)
+        except RobotConnectionError:
+            progress = engine.status.progress
+            if progress != seen:
+                seen, since = progress, time.monotonic()
+            elif time.monotonic() - since > IDLE_LIMIT_S:
+                raise RobotConnectionError(f"motion {run_id} made no progress for {IDLE_LIMIT_S:g} s (at "
+                                           f"{progress * 100:.0f} %, the engine {engine.status.state.value}); "
+                                           "it was stopped") from None
 
 
 def _describe(result: RunResult, duration: float, speed: float, approach: RunResult | None) -> str:

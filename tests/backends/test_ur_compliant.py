@@ -4,6 +4,10 @@ the real ur-rtde."""
 
 from __future__ import annotations
 
+import multiprocessing
+import os
+import signal
+import time
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +24,7 @@ from kinteach_gui.engine.engine import Engine
 from kinteach_gui.engine.events import RefineMode, RunOutcome
 from kinteach_gui.engine.refinement import REFINE_LIMITS, RefineSettings
 from kinteach_gui.motion import ReversibleDMP
+from kinteach_gui.core.errors import InputError, RobotConnectionError
 from kinteach_gui.core.transforms import quaternion_to_matrix, rotation_exp, rotation_log
 from kinteach_gui.motion.contact_force import pressing_force
 from kinteach_gui.motion.dtw import dtw
@@ -64,12 +69,30 @@ def test_the_admittance_gives_way_as_the_spring_asked_for_and_holds_the_referenc
     free = _settle(Admittance(), _reference(stiffness=(0.0, 2000.0, 2000.0, 200.0, 200.0, 200.0)),
                    [50.0, 0.0, 0.0, 0.0, 0.0, 0.0], 10.0)
     assert free[0] - reference.pose[0] == pytest.approx(MAX_OFFSET[0])
+    # Stiff axes stay stable at 500 Hz (the engine accepts up to 1e4 on every axis): a small torque settles.
+    stiff = _reference(stiffness=(1e4, 1e4, 1e4, 1e4, 1e4, 1e4))
+    shaken = Admittance()
+    offsets = [shaken.step(stiff, np.array([0.0, 0.0, 0.0, 0.05, 0.0, 0.0]), DT) for _ in range(2000)]
+    settled = rotation_log(rotation_exp(offsets[-1][3:]) @ base_R_tcp.T)[0]
+    assert settled == pytest.approx(0.05 / 1e4, rel=0.01) and np.all(np.isfinite(offsets))
+    # The offset lies along the reference frame's axes: a frame turned a quarter about z moves a push along x there.
+    turned_frame = CartesianReference(reference.pose, reference.stiffness,
+                                      np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]), 1.0, 1, 0.0, 0.02)
+    sideways = _settle(Admittance(), turned_frame, [10.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    assert sideways[0] == pytest.approx(reference.pose[0], abs=1e-12)  # world x is the frame's force axis (y)
+    # A failed sensor gives no pose to send.
+    with pytest.raises(InputError, match="force/torque sensor reads .*not 6 finite numbers"):
+        admittance.step(reference, np.array([0.0, 0.0, np.nan, 0.0, 0.0, 0.0]), DT)
 
 
 @pytest.mark.slow
-def test_an_e_series_holds_a_cartesian_pose_and_presses_with_its_force_mode() -> None:
-    with running_emulator("ur5e", scene_path=PEN) as emulator:
-        backend = URBackend("ur5e", "127.0.0.1", scene=load_scene(PEN))
+def test_an_e_series_holds_a_cartesian_pose_and_presses_with_its_force_mode(tmp_path: Path) -> None:
+    """On a robot base turned 1.2 rad and moved in the world: poses, frames and the wrench cross between the world,
+    the model's base and the controller's (half a turn from the model's)."""
+    scene = tmp_path / "pen-turned.yaml"
+    scene.write_text(PEN.read_text() + "robot_base: {xyz: [0.05, -0.02, 0], rpy: [0, 0, 1.2]}\n")
+    with running_emulator("ur5e", scene_path=scene) as emulator:
+        backend = URBackend("ur5e", "127.0.0.1", scene=load_scene(scene))
         info = backend.connect(10.0)
         try:
             assert {ControlMode.CARTESIAN_IMPEDANCE, ControlMode.FORCE_AXIS} <= info.control_modes
@@ -77,16 +100,20 @@ def test_an_e_series_holds_a_cartesian_pose_and_presses_with_its_force_mode() ->
             assert emulator.status()["tcp"] == pytest.approx([0.0, 0.0, 0.14, 0.0, 0.0, 0.0])  # the pen's tip
             start = newest(backend)
             target = start.tcp_pose.copy()
-            goal = start.tcp_pose[:3] + np.array([-0.1, 0.0, -0.33])  # 20 mm above the table (its top at z = 0)
+            goal = start.tcp_pose[:3] + np.array([0.0, -0.1, -0.33])  # 20 mm above the table (its top at z = 0)
             for k in range(1, 1001):
                 target[:3] = start.tcp_pose[:3] + (goal - start.tcp_pose[:3]) * min(1.0, k / 750)
                 backend.command(CartesianTarget(target))
                 state = backend.sync()
-            for _ in range(5000):  # the states come in order, and this loop may lag the robot: wait in its time
+            # This loop may lag the robot (states come in order, the ramp only stretches): judge on the newest state.
+            deadline = time.monotonic() + 30.0
+            while True:
                 backend.command(CartesianTarget(target))
-                state = backend.sync()
-                if np.linalg.norm(state.tcp_pose[:3] - goal) < 1e-3 and np.abs(state.qd).max() < 1e-3:
+                state = newest(backend)
+                settled = np.linalg.norm(state.tcp_pose[:3] - goal) < 1e-3 and np.abs(state.qd).max() < 1e-3
+                if settled or time.monotonic() > deadline:
                     break
+            assert state.mode is Mode.TRACKING, state.faults
             assert np.linalg.norm(state.tcp_pose[:3] - goal) < 1e-3, state.tcp_pose[:3] - goal
             assert emulator.status()["servo_l"]
             down = quaternion_to_matrix(state.tcp_pose[3:])  # the tool's z axis points down
@@ -116,6 +143,19 @@ def test_an_e_series_holds_a_cartesian_pose_and_presses_with_its_force_mode() ->
             backend.disconnect()
 
 
+def test_connecting_refuses_a_robot_whose_tool_pose_disagrees_with_the_model(monkeypatch) -> None:
+    """The controller's base is the model's turned half a turn about z (as on a real UR): a backend that took them for
+    one frame would send every Cartesian pose mirrored through the base axis; connecting says so and moves nothing."""
+    import kinteach_gui.backends.ur.backend as ur_backend
+
+    monkeypatch.setattr(ur_backend, "world_T_controller_base", lambda world_T_base: world_T_base)
+    with running_emulator("ur5e") as emulator:
+        with pytest.raises(RobotConnectionError, match=r"tool centre point \d+ mm and .* away from where KinTeach's "
+                                                       r"ur5e model puts it .*nothing was moved"):
+            URBackend("ur5e", "127.0.0.1").connect(10.0)
+        assert emulator.status()["last_servo_cycle"] == -1
+
+
 def test_a_cb3_refuses_a_compliant_target_and_says_it_has_no_force_sensor() -> None:
     with running_emulator("ur5"):
         backend = URBackend("ur5", "127.0.0.1")
@@ -138,9 +178,10 @@ def test_the_command_line_runs_a_pressing_plan_on_an_e_series_in_force_mode(tmp_
     capsys.readouterr()
     with running_emulator("ur5e", scene_path=PEN) as emulator:
         code = cli.main(["execute", str(plan), "--robot", "ur5e", "--backend", "ur-rtde", "--host", "127.0.0.1",
-                         "--scene", str(PEN), "--record", str(run), "--json", "--workspace", str(tmp_path)])
-        out = capsys.readouterr().out
-        assert code == 0, out
+                         "--scene", str(PEN), "--record", str(run), "--json", "--workspace", str(tmp_path),
+                         "--speed", "0.8"])
+        out, err = capsys.readouterr()
+        assert code == 0, out + err
         assert any("TCP set to" in line for line in emulator.status()["log"])
     assert '"completed": true' in out
     model = load_robot("ur5e")
@@ -148,11 +189,12 @@ def test_the_command_line_runs_a_pressing_plan_on_an_e_series_in_force_mode(tmp_
     pressed = pressing_force(executed.tcp_pose, executed.wrench)
     wanted = pressing_force(taught.tcp_pose, taught.wrench)
     assert pressed.max() > 2.0 and executed.tcp_pose[:, 2].min() < 0.002  # it wrote: pressed on the table
-    every = 12  # DTW on every 12th sample (2 ms): the run at half speed is twice as long as the demonstration
-    warping = dtw(executed.tcp_pose[::every, :3], taught.tcp_pose[::every, :3])
-    error = pressed[::every][warping.path[:, 0]] - wanted[::every][warping.path[:, 1]]
+    # DTW on at most 2,000 samples of each (DTW's cells are bounded): the run is slower than the demonstration.
+    ran, every = max(1, len(pressed) // 2000), max(1, len(wanted) // 2000)
+    warping = dtw(executed.tcp_pose[::ran, :3], taught.tcp_pose[::every, :3])
+    error = pressed[::ran][warping.path[:, 0]] - wanted[::every][warping.path[:, 1]]
     rms = float(np.sqrt(np.mean(error**2)))
-    print(f"UR5e force mode, write at half speed: aligned force RMS {rms:.3f} N, position RMS "
+    print(f"UR5e force mode, write at 0.8 of its speed: aligned force RMS {rms:.3f} N, position RMS "
           f"{warping.rms * 1000:.2f} mm, peak {pressed.max():.2f} N (taught {wanted.max():.2f} N)")
     assert rms <= 1.3 and warping.rms <= 0.002  # seed 003's raw force error and the issue's position bound
     # Touch-downs strike harder than on the simulation (10.9–22.4 N over runs on a loaded 2-core machine, where the
@@ -192,3 +234,38 @@ def test_an_e_series_inspects_a_path_a_5_n_push_holds_it_10_mm_off_through_its_s
     assert held.displacement == pytest.approx(balance, rel=0.05)
     assert not np.any(held.weights)  # inspection changes nothing
     assert result.outcome in (RunOutcome.COMPLETED, RunOutcome.STOPPED), result.reason
+
+
+def _pressing_app(pipe) -> None:
+    """An app that starts a force-mode press into the air and then hangs (its parent kills it)."""
+    backend = URBackend("ur5e", "127.0.0.1", scene=load_scene(PEN))
+    backend.connect(10.0)
+    state = newest(backend)
+    down = quaternion_to_matrix(state.tcp_pose[3:])
+    for _ in range(200):
+        backend.command(CartesianTarget(state.tcp_pose, world_R_frame=down, force_axis=2, force=5.0, max_speed=0.02))
+        backend.sync()
+    pipe.send("pressing")
+    time.sleep(60)
+
+
+@pytest.mark.slow
+def test_a_killed_app_stops_a_force_mode_press_on_the_robot() -> None:
+    """With the app gone nothing watches the tube and the forces: its driver stops the robot's program at once."""
+    context = multiprocessing.get_context("spawn")
+    with running_emulator("ur5e", scene_path=PEN) as emulator:
+        here, there = context.Pipe()
+        app = context.Process(target=_pressing_app, args=(there,))  # not a daemon: it starts the driver
+        app.start()
+        try:
+            assert here.poll(60), "the app did not start pressing"
+            here.recv()
+            assert emulator.status()["force_mode"]["axis"] == 2
+            os.kill(app.pid, signal.SIGKILL)
+            killed = time.monotonic()
+            wait_for(lambda: not emulator.status()["program_running"], 5.0, "the robot's program to stop")
+            print(f"the program stopped {time.monotonic() - killed:.2f} s after the app was killed")
+            log = emulator.status()["log"]
+            assert any("stopped" in line for line in log), log
+        finally:
+            app.join(5.0)

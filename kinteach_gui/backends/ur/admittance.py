@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from kinteach_gui.backends.ur.shared_state import CartesianReference
+from kinteach_gui.core.errors import InputError
 from kinteach_gui.core.transforms import quaternion_to_matrix, rotation_exp, rotation_log
 
 #: [kg ×3, kg m² ×3] along and about the reference frame's axes.
@@ -28,6 +29,8 @@ VIRTUAL_MASS = np.array([4.0, 4.0, 4.0, 0.05, 0.05, 0.05])
 MIN_DAMPED_STIFFNESS = np.array([100.0, 100.0, 100.0, 5.0, 5.0, 5.0])
 #: [m ×3, rad ×3] The offset never grows beyond this (the engine's tube ends a run long before).
 MAX_OFFSET = np.array([0.1, 0.1, 0.1, 0.5, 0.5, 0.5])
+#: The fastest an axis may be for the cycle: ω dt, ω = √(K / M).
+MAX_OMEGA_DT = 0.5
 #: [s] The measured wrench is low-passed over this (sensor noise would otherwise shake the arm).
 WRENCH_FILTER_S = 0.008
 
@@ -44,6 +47,16 @@ class Admittance:
         self.rate = np.zeros(6)
         self._wrench: np.ndarray | None = None
 
+    @staticmethod
+    def _mass(stiffness: np.ndarray, damping_ratio: float, dt: float) -> np.ndarray:
+        """The virtual mass (6,), made heavier where the axis would be too fast for the cycle.
+
+        Semi-implicit Euler on a damped spring is stable only while ω dt and 2ζ ω dt stay small: with ζ = 1 it
+        diverges beyond ω dt = 0.83 (8,600 N m/rad at 0.05 kg m² and 500 Hz). Each axis keeps ω dt ≤ 0.5 and
+        2ζ ω dt ≤ 1: a stiff axis then feels heavier, not unstable."""
+        limit = min(MAX_OMEGA_DT, 1.0 / (2.0 * max(damping_ratio, 1e-6)))
+        return np.maximum(VIRTUAL_MASS, stiffness * (dt / limit) ** 2)
+
     def step(self, reference: CartesianReference, wrench: np.ndarray, dt: float) -> np.ndarray:
         """One cycle: the pose to send, x, y, z [m], rx, ry, rz [rad] (a UR pose), in the base frame.
 
@@ -53,18 +66,24 @@ class Admittance:
         wrench : (6,) array [N, N m]
             What the environment exerts on the tool, base frame, torque about the TCP.
         dt : float [s]
+
+        Raises `InputError` when the wrench is not 6 finite numbers (a failed sensor): nothing is sent on it.
         """
         wrench = np.asarray(wrench, dtype=float)
-        if self._wrench is None or not np.all(np.isfinite(self._wrench)):
+        if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
+            raise InputError(f"the force/torque sensor reads {np.round(wrench, 3).tolist()}, not 6 finite numbers: "
+                             "the compliant motion stopped; check the sensor (or its cable), then acknowledge")
+        if self._wrench is None:
             self._wrench = wrench.copy()
         share = min(1.0, dt / WRENCH_FILTER_S)
         self._wrench += share * (wrench - self._wrench)
         rotation = reference.base_R_frame
         pushed = np.concatenate([rotation.T @ self._wrench[:3], rotation.T @ self._wrench[3:]])
         stiffness = np.maximum(reference.stiffness, 0.0)
-        damping = 2.0 * reference.damping_ratio * np.sqrt(np.maximum(stiffness, MIN_DAMPED_STIFFNESS) * VIRTUAL_MASS)
-        # Semi-implicit Euler: the rate first, then the offset with the new rate (stable for ω dt < 2).
-        self.rate += dt * (pushed - damping * self.rate - stiffness * self.offset) / VIRTUAL_MASS
+        mass = self._mass(np.maximum(stiffness, MIN_DAMPED_STIFFNESS), reference.damping_ratio, dt)
+        damping = 2.0 * reference.damping_ratio * np.sqrt(np.maximum(stiffness, MIN_DAMPED_STIFFNESS) * mass)
+        # Semi-implicit Euler: the rate first, then the offset with the new rate.
+        self.rate += dt * (pushed - damping * self.rate - stiffness * self.offset) / mass
         self.offset += dt * self.rate
         if reference.force_axis >= 0:
             self.offset[reference.force_axis] = self.rate[reference.force_axis] = 0.0

@@ -31,10 +31,18 @@ from kinteach_gui.backends.protocol import (
 )
 from kinteach_gui.backends.ur.dashboard import check_resolves
 from kinteach_gui.backends.ur.driver import DriverConfig, run_driver
+from kinteach_gui.backends.ur.frames import world_T_controller_base
 from kinteach_gui.backends.ur.shared_state import CartesianReference, Cycle, DriverMode, SharedState
 from kinteach_gui.core.errors import ConnectionCancelled, EngineRefused, RobotConnectionError
 from kinteach_gui.core.logs import log_folder
-from kinteach_gui.core.transforms import matrices_to_poses, matrix_to_quaternion, quaternion_to_matrix, to_ur_pose
+from kinteach_gui.core.transforms import (
+    from_ur_pose,
+    matrices_to_poses,
+    matrix_to_quaternion,
+    quaternion_to_matrix,
+    rotation_log,
+    to_ur_pose,
+)
 from kinteach_gui.robot.kinematics import tcp_poses
 from kinteach_gui.robot.model import load_robot
 from kinteach_gui.robot.scene import Scene, default_scene
@@ -49,6 +57,10 @@ DRIVER_SILENCE_S = 0.25
 #: data count as faults only after these [s] (a real controller: `DRIVER_SILENCE_S` and the driver's 50 ms).
 LOOPBACK_SILENCE_S = 1.0
 LOOPBACK_STALE_S = 0.5
+LOOPBACK_REFERENCE_TIMEOUT_S = 5.0
+#: The controller's TCP pose and KinTeach's model of it (at the same joints) may differ by this much at connect.
+FRAME_TOLERANCE_M = 0.01
+FRAME_TOLERANCE_DEG = 3.0
 #: Why a CB3 is driven by joint positions only.
 CB3_NO_SENSOR = ("a CB3 has no force/torque sensor: it estimates the wrench from its joint currents, a few newtons off "
                  "and payload-dependent, too coarse to hold a compliant path or control a contact force; an e-Series "
@@ -104,6 +116,7 @@ class URBackend:
         self._silence_s = LOOPBACK_SILENCE_S if is_loopback(host) else DRIVER_SILENCE_S
         if is_loopback(host):
             driver_options.setdefault("stale_after_s", LOOPBACK_STALE_S)
+            driver_options.setdefault("reference_timeout_s", LOOPBACK_REFERENCE_TIMEOUT_S)
         folder = log_folder()
         if folder is not None and "log_path" not in driver_options:
             driver_options["log_path"] = str(folder / "ur-driver.log")
@@ -119,6 +132,8 @@ class URBackend:
         self._fault_text = ""
         self._driver_lost: str | None = None
         self._last_cycle_at = 0.0
+        self._frame_mismatch: str | None = None  # set from the first cycle: see `_check_frames`
+        self._frames_checked = False
         self.lost_cycles = 0
         self.polyscope = ""
 
@@ -187,6 +202,9 @@ class URBackend:
         if first is None:
             self._teardown()
             raise RobotConnectionError(f"the robot at {self.config.host} connected but sent no state")
+        if self._frame_mismatch:
+            self._teardown()
+            raise RobotConnectionError(self._frame_mismatch)
         self._latest = first
         self._buffer.append(self._latest)
         return self._info
@@ -272,9 +290,12 @@ class URBackend:
         that cannot keep up falls ever further behind the robot."""
         q = np.array([c.q for c in cycles])
         poses = matrices_to_poses(tcp_poses(self.model, q, self.scene.flange_T_tcp, self.scene.world_T_base))
-        world_R_base = self.scene.world_T_base[:3, :3]
+        world_R_base = world_T_controller_base(self.scene.world_T_base)[:3, :3]  # the controller's base
         if any(_MODES[c.mode] is Mode.FAULT for c in cycles):  # the driver's text of its fault, once a batch
             self._fault_text = self._shared.read_text() or self._fault_text or "the robot reported a fault"
+        if not self._frames_checked:
+            self._frames_checked = True
+            self._frame_mismatch = self._check_frames(cycles[0], poses[0])
         states = []
         for cycle, pose, joints in zip(cycles, poses, q, strict=True):
             mode = _MODES[cycle.mode]
@@ -282,6 +303,23 @@ class URBackend:
             wrench = np.concatenate([world_R_base @ cycle.force[:3], world_R_base @ cycle.force[3:]])
             states.append(RobotState(cycle.t, joints, cycle.qd.copy(), pose, wrench, mode, faults, cycle.speed_scaling))
         return states
+
+    def _check_frames(self, cycle: Cycle, pose: np.ndarray) -> str | None:
+        """Why the controller's own TCP pose disagrees with KinTeach's model at the same joints, or None.
+
+        Compliant motions send poses: a base frame, a tool or a model that differ from the robot's would send the
+        arm elsewhere. A robot's calibration moves its TCP by a few millimetres from the nominal model; a wrong
+        frame or tool moves it by centimetres.
+        """
+        world_T_tcp = world_T_controller_base(self.scene.world_T_base) @ from_ur_pose(cycle.tcp)
+        offset = float(np.linalg.norm(world_T_tcp[:3, 3] - pose[:3]))
+        turn = float(np.degrees(np.linalg.norm(rotation_log(quaternion_to_matrix(pose[3:]).T @ world_T_tcp[:3, :3]))))
+        if offset <= FRAME_TOLERANCE_M and turn <= FRAME_TOLERANCE_DEG:
+            return None
+        return (f"the robot reports its tool centre point {offset * 1000:.0f} mm and {turn:.1f}° away from where "
+                f"KinTeach's {self.model.id} model puts it at the same joint angles (at most "
+                f"{FRAME_TOLERANCE_M * 1000:.0f} mm and {FRAME_TOLERANCE_DEG:g}°): the robot model chosen, the tool's "
+                "TCP in the scene or the robot's base in the scene is not this robot's; nothing was moved")
 
     def latest_state(self) -> RobotState:
         if self._latest is None:
@@ -307,9 +345,9 @@ class URBackend:
             self._shared.write_reference(target.q, target.qd)
 
     def _in_base(self, target: CartesianTarget) -> CartesianReference:
-        """``target`` (world frame) as the driver takes it: in the robot's base frame. Its feed-forward twist is not
+        """``target`` (world frame) as the driver takes it: in the controller's base frame (`frames`). Its feed-forward twist is not
         used: servoL's look-ahead smooths the path instead."""
-        base_T_world = np.linalg.inv(self.scene.world_T_base)
+        base_T_world = np.linalg.inv(world_T_controller_base(self.scene.world_T_base))
         base_R_world = base_T_world[:3, :3]
         position = base_T_world[:3, :3] @ target.pose[:3] + base_T_world[:3, 3]
         quaternion = matrix_to_quaternion(base_R_world @ quaternion_to_matrix(target.pose[3:]))

@@ -96,6 +96,9 @@ class DriverConfig:
         stops at once; this only decides when the silence is called a fault.
     log_path : str
         Where ur-rtde's own printing goes (it writes to stdout and stderr); empty: stderr.
+    reference_timeout_s : float
+        A Cartesian reference not renewed for this long [s of controller time] is a fault: in force mode the
+        robot would go on pushing, or moving along the force axis, with nothing watching its tube and forces.
     tcp : (6,) tuple
         flange_T_tcp as a UR pose (x, y, z [m], rx, ry, rz [rad]): set on the controller (setTcp, for the control
         script only) so that servoL, force mode and the measured wrench are about KinTeach's TCP.
@@ -110,6 +113,7 @@ class DriverConfig:
     watchdog_hz: float = 10.0
     stale_after_s: float = 0.05
     log_path: str = ""
+    reference_timeout_s: float = 0.5
     tcp: tuple[float, ...] = (0.0,) * 6
 
 
@@ -194,7 +198,10 @@ def run_driver(config: DriverConfig, shm_name: str, commands, replies) -> None:
     if not link_lost:
         driver.close()
     shared.close()
-    replies.send(("closed", reason))
+    try:
+        replies.send(("closed", reason))
+    except OSError:  # the app has gone (the driver stopped the robot's program for that reason)
+        pass
     # ur-rtde's disconnect and destructors sleep 0.5 s each (1.5 s in all) for sockets the OS closes at exit
     # anyway; the script is stopped already, so end the process now.
     os._exit(0)
@@ -219,6 +226,9 @@ class _Driver:
         self.admittance = Admittance()
         self.force_mode = False  # forceMode was sent since the last forceModeStop
         self.cycles = 0
+        self.reference_seq = 0  # the newest reference acted on, and the controller's time it came [s]
+        self.reference_t = 0.0
+        self.parent = os.getppid()
         self.cause = ""
         #: The connection itself failed: recovery needs a new driver, not ur-rtde's own reconnect (which
         #: re-uploads its script on its own schedule).
@@ -289,6 +299,9 @@ class _Driver:
                     self._fault(str(fault))
             if not self._commands():
                 return
+            if os.getppid() != self.parent:  # the app is gone (killed): nothing may go on moving for it
+                self._fault("KinTeach ended while connected: the driver stopped the robot's program")
+                return True
             if self.mode is not DriverMode.FAULT:
                 try:
                     self._act(state)
@@ -406,9 +419,16 @@ class _Driver:
         if reference is not None and reference[0] > self.cancelled_ref and self.mode is not DriverMode.FREEDRIVE:
             if not isinstance(self.reference, CartesianReference) or self.mode is not DriverMode.TRACKING:
                 self.admittance.reset()  # a Cartesian run starts from its reference, at rest
+            if reference[0] != self.reference_seq:
+                self.reference_seq, self.reference_t = reference[0], state["t"]
             self.reference = reference[1]
             self.mode = DriverMode.TRACKING
         self.cycles += 1
+        silent = state["t"] - self.reference_t
+        if (self.mode is DriverMode.TRACKING and isinstance(self.reference, CartesianReference)
+                and silent > self.config.reference_timeout_s):
+            raise _Fault(f"KinTeach sent no new reference for {silent:.2f} s during a compliant motion (limit "
+                         f"{self.config.reference_timeout_s:g} s): stopped, since nothing watched the robot meanwhile")
         if self.mode is not DriverMode.TRACKING:
             self._call("kickWatchdog")
         elif isinstance(self.reference, CartesianReference):
@@ -423,7 +443,10 @@ class _Driver:
 
     def _cartesian(self, reference: CartesianReference, wrench) -> None:
         """servoL toward the reference displaced by the admittance; with a force axis, forceMode every second cycle."""
-        pose = self.admittance.step(reference, np.asarray(wrench, dtype=float), self.period)
+        try:
+            pose = self.admittance.step(reference, np.asarray(wrench, dtype=float), self.period)
+        except KinTeachError as exc:  # a failed sensor: no pose is sent on it
+            raise _Fault(str(exc)) from None
         pressing = reference.force_axis >= 0
         if (pressing or self.force_mode) and self.cycles % 2 == 0:
             # Without a force axis but after one: force mode on no axis (all follow servoL) until the run ends, so

@@ -48,6 +48,7 @@ from kinteach_gui.backends.corrective_intent import SteadyPush
 from kinteach_gui.backends.protocol import CartesianTarget, JointTarget
 from kinteach_gui.backends.simulation import TIMESTEP, SimulationBackend
 from kinteach_gui.backends.ur import rtde_wire as wire
+from kinteach_gui.backends.ur.frames import world_T_controller_base
 from kinteach_gui.core.errors import RobotConnectionError, UnknownChoiceError
 from kinteach_gui.core.transforms import (
     from_ur_pose,
@@ -208,8 +209,9 @@ class URControllerEmulator:
         self.pose_reference: np.ndarray | None = None  # where servoL's smoothing has got to (4, 4)
         self.servo_velocity = np.zeros(6)  # fed forward: the target's velocity, filtered [m/s, rad/s], base frame
         self._target_velocity = np.zeros(6)  # between the last two servoL targets
-        self._target_at = 0.0  # the controller's time of the last new servoL target [s]
-        self.force_mode: tuple[np.ndarray, int, float, float] | None = None  # base_R_task, axis, force [N], speed [m/s]
+        self._target_at = 0.0  # the controller's time of the last servoL command [s]
+        # base_R_task, the compliant axis (None: force mode on no axis), force [N], speed [m/s]
+        self.force_mode: tuple[np.ndarray, int | None, float, float] | None = None
         self.ft_zero = np.zeros(6)
         self.last_servo_cycle = -1  # the last cycle whose servoJ moved the target (fault tests)
         self.fault_cycle = -1
@@ -415,14 +417,14 @@ class URControllerEmulator:
                                    previous[:3, 3] + share * (self.servo_pose[:3, 3] - previous[:3, 3]))
         self.servo_velocity += min(1.0, period / SERVO_L_VELOCITY_FILTER_S) * (scale * self._target_velocity
                                                                               - self.servo_velocity)
-        world_T_base = self.sim.scene.world_T_base
+        world_T_base = world_T_controller_base(self.sim.scene.world_T_base)  # a controller's base (`frames`)
         world_R_base = world_T_base[:3, :3]
         # The client's TCP → the flange → the simulation's TCP (its scene's tool).
         world_T_tcp = (world_T_base @ self.pose_reference @ np.linalg.inv(self.flange_T_tcp)
                        @ self.sim.scene.flange_T_tcp)
         twist = np.concatenate([world_R_base @ self.servo_velocity[:3], world_R_base @ self.servo_velocity[3:]])
         target_pose = np.concatenate([world_T_tcp[:3, 3], matrix_to_quaternion(world_T_tcp[:3, :3])])
-        if self.force_mode is None:
+        if self.force_mode is None or self.force_mode[1] is None:
             target = CartesianTarget(target_pose, twist, SERVO_L_STIFFNESS)
         else:
             # Nothing fed forward in force mode: through the damping of the contact, a target that comes every
@@ -435,9 +437,10 @@ class URControllerEmulator:
             self.sim.sync()
 
     def _measured(self) -> tuple[np.ndarray, np.ndarray]:
-        """base_T_tcp (4, 4) of the client's TCP and the wrench (6,) on the tool about it, in the base frame, tared."""
+        """base_T_tcp (4, 4) of the client's TCP and the wrench (6,) on the tool about it, in the controller's base
+        frame, tared."""
         state = self.sim.latest_state()
-        base_T_world = np.linalg.inv(self.sim.scene.world_T_base)
+        base_T_world = np.linalg.inv(world_T_controller_base(self.sim.scene.world_T_base))
         base_T_sim = base_T_world @ poses_to_matrices(state.tcp_pose[None])[0]
         base_T_tcp = base_T_sim @ np.linalg.inv(self.sim.scene.flange_T_tcp) @ self.flange_T_tcp
         force = base_T_world[:3, :3] @ state.wrench[:3]
@@ -492,13 +495,12 @@ class URControllerEmulator:
                 self.pose_reference = self._measured()[0]
                 self.servo_velocity = np.zeros(6)
                 self._target_velocity = np.zeros(6)
-            elif np.any(target != self.servo_pose):
+            else:  # since the last servoL (zero for a target held: a stale velocity would push the arm off it)
                 elapsed = max(self.time - self._target_at, 1.0 / self.profile.rate_hz)
                 self._target_velocity = np.concatenate([
                     target[:3, 3] - self.servo_pose[:3, 3],
                     rotation_log(target[:3, :3] @ self.servo_pose[:3, :3].T)]) / elapsed
-            if self.servo_pose is None or np.any(target != self.servo_pose):
-                self._target_at = self.time
+            self._target_at = self.time
             self.servo_pose = target
             self.servo_target = None
             script.servoing = True
@@ -557,8 +559,9 @@ class URControllerEmulator:
             self._end_program(f"force_mode(type {kind}, selection {selection}): the emulator models type 2 with at most "
                               "one compliant translational axis")
             return
+        # On no axis it is still force mode (every axis follows servoL) until force_mode_stop.
         self.force_mode = (task[:3, :3], compliant[0], float(wrench[compliant[0]]),
-                           float(limits[compliant[0]])) if compliant else None
+                           float(limits[compliant[0]])) if compliant else (task[:3, :3], None, 0.0, 0.0)
 
     def _continue_move(self, script: _Script) -> None:
         start, goal, t0, duration = script.move

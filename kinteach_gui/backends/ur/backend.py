@@ -198,6 +198,7 @@ class URBackend:
                                  self.model.upper.copy(), self.model.velocity_limits.copy(), rate,
                                  modes, frozenset({Capability.FREEDRIVE}), sensor, why_not=why_not)
         self._last_cycle_at = time.monotonic()
+        self._frames_checked, self._frame_mismatch = False, None  # on every connect: a reconnect is checked too
         first = self._next_state(timeout_s=max(1.0, 20.0 / rate))
         if first is None:
             self._teardown()

@@ -80,8 +80,9 @@ class Admittance:
         rotation = reference.base_R_frame
         pushed = np.concatenate([rotation.T @ self._wrench[:3], rotation.T @ self._wrench[3:]])
         stiffness = np.maximum(reference.stiffness, 0.0)
-        mass = self._mass(np.maximum(stiffness, MIN_DAMPED_STIFFNESS), reference.damping_ratio, dt)
-        damping = 2.0 * reference.damping_ratio * np.sqrt(np.maximum(stiffness, MIN_DAMPED_STIFFNESS) * mass)
+        damped = np.maximum(stiffness, MIN_DAMPED_STIFFNESS)
+        mass = self._mass(damped, reference.damping_ratio, dt)
+        damping = 2.0 * reference.damping_ratio * np.sqrt(damped * mass)
         # Semi-implicit Euler: the rate first, then the offset with the new rate.
         self.rate += dt * (pushed - damping * self.rate - stiffness * self.offset) / mass
         self.offset += dt * self.rate

@@ -111,7 +111,7 @@ class URBackend:
             raise RobotConnectionError(f"{robot} is not a Universal Robots arm; the UR backend drives "
                                        f"{', '.join(sorted(MODELS))}")
         self.model = load_robot(robot)
-        self.scene = scene or default_scene()
+        self._use_scene(scene or default_scene())
         model, series = MODELS[robot]
         self._silence_s = LOOPBACK_SILENCE_S if is_loopback(host) else DRIVER_SILENCE_S
         if is_loopback(host):
@@ -291,7 +291,7 @@ class URBackend:
         that cannot keep up falls ever further behind the robot."""
         q = np.array([c.q for c in cycles])
         poses = matrices_to_poses(tcp_poses(self.model, q, self.scene.flange_T_tcp, self.scene.world_T_base))
-        world_R_base = world_T_controller_base(self.scene.world_T_base)[:3, :3]  # the controller's base
+        world_R_base = self._world_T_controller[:3, :3]  # the controller's base
         if any(_MODES[c.mode] is Mode.FAULT for c in cycles):  # the driver's text of its fault, once a batch
             self._fault_text = self._shared.read_text() or self._fault_text or "the robot reported a fault"
         if not self._frames_checked:
@@ -305,6 +305,12 @@ class URBackend:
             states.append(RobotState(cycle.t, joints, cycle.qd.copy(), pose, wrench, mode, faults, cycle.speed_scaling))
         return states
 
+    def _use_scene(self, scene: Scene) -> None:
+        """The scene, and the controller's base in its world (both ways: every Cartesian command needs it)."""
+        self.scene = scene
+        self._world_T_controller = world_T_controller_base(scene.world_T_base)
+        self._controller_T_world = np.linalg.inv(self._world_T_controller)
+
     def _check_frames(self, cycle: Cycle, pose: np.ndarray) -> str | None:
         """Why the controller's own TCP pose disagrees with KinTeach's model at the same joints, or None.
 
@@ -312,7 +318,7 @@ class URBackend:
         arm elsewhere. A robot's calibration moves its TCP by a few millimetres from the nominal model; a wrong
         frame or tool moves it by centimetres.
         """
-        world_T_tcp = world_T_controller_base(self.scene.world_T_base) @ from_ur_pose(cycle.tcp)
+        world_T_tcp = self._world_T_controller @ from_ur_pose(cycle.tcp)
         offset = float(np.linalg.norm(world_T_tcp[:3, 3] - pose[:3]))
         turn = float(np.degrees(np.linalg.norm(rotation_log(quaternion_to_matrix(pose[3:]).T @ world_T_tcp[:3, :3]))))
         if offset <= FRAME_TOLERANCE_M and turn <= FRAME_TOLERANCE_DEG:
@@ -348,9 +354,9 @@ class URBackend:
     def _in_base(self, target: CartesianTarget) -> CartesianReference:
         """``target`` (world frame) as the driver takes it: in the controller's base frame (`frames`). Its feed-forward twist is not
         used: servoL's look-ahead smooths the path instead."""
-        base_T_world = np.linalg.inv(world_T_controller_base(self.scene.world_T_base))
+        base_T_world = self._controller_T_world
         base_R_world = base_T_world[:3, :3]
-        position = base_T_world[:3, :3] @ target.pose[:3] + base_T_world[:3, 3]
+        position = base_R_world @ target.pose[:3] + base_T_world[:3, 3]
         quaternion = matrix_to_quaternion(base_R_world @ quaternion_to_matrix(target.pose[3:]))
         return CartesianReference(np.concatenate([position, quaternion]), target.stiffness.copy(),
                                   base_R_world @ target.world_R_frame, float(target.damping_ratio),
@@ -364,7 +370,7 @@ class URBackend:
     def set_scene(self, scene: Scene) -> None:
         # The tool centre point goes to the controller for KinTeach's own script only (setTcp); the one set in
         # PolyScope is the integrator's, and other programs keep it.
-        self.scene = scene
+        self._use_scene(scene)
         self._requested = dataclasses.replace(self._requested, tcp=tuple(to_ur_pose(scene.flange_T_tcp).tolist()))
         self.config = dataclasses.replace(self.config, tcp=self._requested.tcp)
         if self._process is not None:

@@ -189,9 +189,12 @@ def test_the_command_line_runs_a_pressing_plan_on_an_e_series_in_force_mode(tmp_
     pressed = pressing_force(executed.tcp_pose, executed.wrench)
     wanted = pressing_force(taught.tcp_pose, taught.wrench)
     assert pressed.max() > 2.0 and executed.tcp_pose[:, 2].min() < 0.002  # it wrote: pressed on the table
-    # DTW on at most 2,000 samples of each (DTW's cells are bounded): the run is slower than the demonstration.
+    # DTW on at most 2,000 samples of each (DTW's cells are bounded), over the whole band: the run is slower than the
+    # demonstration, and unevenly so on a loaded machine (the engine, stepping on a third of the cycles, advances the
+    # plan by a cycle at each step), beyond the default band of 10 %.
     ran, every = max(1, len(pressed) // 2000), max(1, len(wanted) // 2000)
-    warping = dtw(executed.tcp_pose[::ran, :3], taught.tcp_pose[::every, :3])
+    query, reference = executed.tcp_pose[::ran, :3], taught.tcp_pose[::every, :3]
+    warping = dtw(query, reference, window=max(len(query), len(reference)))
     error = pressed[::ran][warping.path[:, 0]] - wanted[::every][warping.path[:, 1]]
     rms = float(np.sqrt(np.mean(error**2)))
     print(f"UR5e force mode, write at 0.8 of its speed: aligned force RMS {rms:.3f} N, position RMS "

@@ -415,6 +415,13 @@ class URControllerEmulator:
         turn = rotation_log(self.servo_pose[:3, :3] @ previous[:3, :3].T)
         self.pose_reference = pose(rotation_exp(share * turn) @ previous[:3, :3],
                                    previous[:3, 3] + share * (self.servo_pose[:3, 3] - previous[:3, 3]))
+        direction = self._compliant_direction()
+        if direction is not None:
+            # Along the compliant axis the controller's target is where the force has put the tool: when the axis
+            # leaves force mode the arm holds there and servoL takes it on, rather than springing back to a target
+            # the force kept it from (below a surface: a blow of tens of newtons).
+            actual = self._measured()[0][:3, 3]
+            self.pose_reference[:3, 3] += ((actual - self.pose_reference[:3, 3]) @ direction) * direction
         self.servo_velocity += min(1.0, period / SERVO_L_VELOCITY_FILTER_S) * (scale * self._target_velocity
                                                                               - self.servo_velocity)
         world_T_base = world_T_controller_base(self.sim.scene.world_T_base)  # a controller's base (`frames`)
@@ -500,6 +507,9 @@ class URControllerEmulator:
                 self._target_velocity = np.concatenate([
                     target[:3, 3] - self.servo_pose[:3, 3],
                     rotation_log(target[:3, :3] @ self.servo_pose[:3, :3].T)]) / elapsed
+                axis = self._compliant_direction()
+                if axis is not None:  # the force decides where the tool goes along it, not servoL's target
+                    self._target_velocity[:3] -= (self._target_velocity[:3] @ axis) * axis
             self._target_at = self.time
             self.servo_pose = target
             self.servo_target = None
@@ -559,9 +569,23 @@ class URControllerEmulator:
             self._end_program(f"force_mode(type {kind}, selection {selection}): the emulator models type 2 with at most "
                               "one compliant translational axis")
             return
+        leaving = self._compliant_direction()
+        if leaving is not None and not compliant and self.servo_pose is not None:
+            # servoL takes the axis on from where the tool is: its target there, and the velocity measured toward
+            # it, start from the tool (a target the force kept the tool from is no velocity to feed forward).
+            actual = self._measured()[0][:3, 3]
+            self.servo_pose = self.servo_pose.copy()
+            self.servo_pose[:3, 3] += ((actual - self.servo_pose[:3, 3]) @ leaving) * leaving
+            self.servo_velocity[:3] -= (self.servo_velocity[:3] @ leaving) * leaving
         # On no axis it is still force mode (every axis follows servoL) until force_mode_stop.
         self.force_mode = (task[:3, :3], compliant[0], float(wrench[compliant[0]]),
                            float(limits[compliant[0]])) if compliant else (task[:3, :3], None, 0.0, 0.0)
+
+    def _compliant_direction(self) -> np.ndarray | None:
+        """The force-controlled axis (3,) in the controller's base frame, or None (no force mode, or on no axis)."""
+        if self.force_mode is None or self.force_mode[1] is None:
+            return None
+        return self.force_mode[0][:, self.force_mode[1]]
 
     def _continue_move(self, script: _Script) -> None:
         start, goal, t0, duration = script.move

@@ -149,6 +149,11 @@ class _Script:
         self.move: tuple[np.ndarray, np.ndarray, float, float] | None = None  # start, goal, t0, duration
 
 
+def _along(vector: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """The part (3,) of ``vector`` (3,) along the unit ``axis`` (3,)."""
+    return (vector @ axis) * axis
+
+
 class URControllerEmulator:
     """The loopback controller. ``start`` binds the three ports; ``stop`` closes everything.
 
@@ -420,8 +425,7 @@ class URControllerEmulator:
             # Along the compliant axis the controller's target is where the force has put the tool: when the axis
             # leaves force mode the arm holds there and servoL takes it on, rather than springing back to a target
             # the force kept it from (below a surface: a blow of tens of newtons).
-            actual = self._measured()[0][:3, 3]
-            self.pose_reference[:3, 3] += ((actual - self.pose_reference[:3, 3]) @ direction) * direction
+            self.pose_reference[:3, 3] += _along(self._measured()[0][:3, 3] - self.pose_reference[:3, 3], direction)
         self.servo_velocity += min(1.0, period / SERVO_L_VELOCITY_FILTER_S) * (scale * self._target_velocity
                                                                               - self.servo_velocity)
         world_T_base = world_T_controller_base(self.sim.scene.world_T_base)  # a controller's base (`frames`)
@@ -431,7 +435,7 @@ class URControllerEmulator:
                        @ self.sim.scene.flange_T_tcp)
         twist = np.concatenate([world_R_base @ self.servo_velocity[:3], world_R_base @ self.servo_velocity[3:]])
         target_pose = np.concatenate([world_T_tcp[:3, 3], matrix_to_quaternion(world_T_tcp[:3, :3])])
-        if self.force_mode is None or self.force_mode[1] is None:
+        if direction is None:
             target = CartesianTarget(target_pose, twist, SERVO_L_STIFFNESS)
         else:
             # Nothing fed forward in force mode: through the damping of the contact, a target that comes every
@@ -509,7 +513,7 @@ class URControllerEmulator:
                     rotation_log(target[:3, :3] @ self.servo_pose[:3, :3].T)]) / elapsed
                 axis = self._compliant_direction()
                 if axis is not None:  # the force decides where the tool goes along it, not servoL's target
-                    self._target_velocity[:3] -= (self._target_velocity[:3] @ axis) * axis
+                    self._target_velocity[:3] -= _along(self._target_velocity[:3], axis)
             self._target_at = self.time
             self.servo_pose = target
             self.servo_target = None
@@ -573,10 +577,9 @@ class URControllerEmulator:
         if leaving is not None and not compliant and self.servo_pose is not None:
             # servoL takes the axis on from where the tool is: its target there, and the velocity measured toward
             # it, start from the tool (a target the force kept the tool from is no velocity to feed forward).
-            actual = self._measured()[0][:3, 3]
             self.servo_pose = self.servo_pose.copy()
-            self.servo_pose[:3, 3] += ((actual - self.servo_pose[:3, 3]) @ leaving) * leaving
-            self.servo_velocity[:3] -= (self.servo_velocity[:3] @ leaving) * leaving
+            self.servo_pose[:3, 3] += _along(self._measured()[0][:3, 3] - self.servo_pose[:3, 3], leaving)
+            self.servo_velocity[:3] -= _along(self.servo_velocity[:3], leaving)
         # On no axis it is still force mode (every axis follows servoL) until force_mode_stop.
         self.force_mode = (task[:3, :3], compliant[0], float(wrench[compliant[0]]),
                            float(limits[compliant[0]])) if compliant else (task[:3, :3], None, 0.0, 0.0)
